@@ -1,0 +1,82 @@
+"""The ``sct-sim`` command.
+
+Each subcommand lives in its own module that defines ``add_arguments(parser)`` and
+``run(args) -> int``; it is listed in :data:`COMMANDS` (or :data:`BENCHMARKS` for
+``sct-sim bench NAME``) once the feature behind it exists. Modules are imported only when
+their command is parsed, so ``sct-sim --help`` stays fast and a broken optional feature cannot
+stop the others.
+
+Errors derived from :class:`sct_sim.errors.SctSimError` are printed as one line and give exit
+code 2; nothing the user typed should end in a traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+from collections.abc import Sequence
+
+from sct_sim.errors import SctSimError
+
+# name -> (module, one-line help)
+COMMANDS: dict[str, tuple[str, str]] = {}
+
+# name -> (module, one-line help), run as ``sct-sim bench NAME``
+BENCHMARKS: dict[str, tuple[str, str]] = {}
+
+
+def _add_module_command(subparsers, name: str, module: str, help_text: str) -> None:
+    parser = subparsers.add_parser(name, help=help_text, description=help_text)
+    mod = importlib.import_module(module)
+    mod.add_arguments(parser)
+    parser.set_defaults(_run=mod.run)
+
+
+def build_parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
+    """Build the parser; only the module of the chosen command is imported."""
+    argv = list(sys.argv[1:] if argv is None else argv)
+    parser = argparse.ArgumentParser(
+        prog="sct-sim",
+        description="Learn, adapt and use Shared Control Templates in a MuJoCo simulation.",
+    )
+    subparsers = parser.add_subparsers(dest="command", metavar="COMMAND")
+    chosen = next((a for a in argv if not a.startswith("-")), None)
+    for name, (module, help_text) in COMMANDS.items():
+        if name == chosen:
+            _add_module_command(subparsers, name, module, help_text)
+        else:
+            subparsers.add_parser(name, help=help_text)
+    if BENCHMARKS:
+        bench = subparsers.add_parser("bench", help="run a benchmark script and print its table")
+        bench_sub = bench.add_subparsers(dest="benchmark", metavar="BENCHMARK", required=True)
+        rest = argv[argv.index("bench") + 1 :] if chosen == "bench" else []
+        chosen_bench = next((a for a in rest if not a.startswith("-")), None)
+        for name, (module, help_text) in BENCHMARKS.items():
+            if name == chosen_bench:
+                _add_module_command(bench_sub, name, module, help_text)
+            else:
+                bench_sub.add_parser(name, help=help_text)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``sct-sim`` console script."""
+    parser = build_parser(argv)
+    args = parser.parse_args(argv)
+    run = getattr(args, "_run", None)
+    if run is None:
+        parser.print_help()
+        return 0 if args.command is None else 2
+    try:
+        return int(run(args) or 0)
+    except SctSimError as exc:
+        print(f"sct-sim: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("sct-sim: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,21 @@
+"""Exceptions raised by sct_sim.
+
+Every error a user can cause derives from :class:`SctSimError`, so the command line can turn
+it into one line of text instead of a traceback. Messages say what was expected and what came.
+"""
+
+
+class SctSimError(Exception):
+    """Base class of all errors that sct_sim raises on purpose."""
+
+
+class InvalidInputError(SctSimError, ValueError):
+    """An argument has the wrong shape, a non-finite value, or is outside its valid range."""
+
+
+class NotFittedError(SctSimError, RuntimeError):
+    """A model was queried before ``fit`` was called."""
+
+
+class FileFormatError(SctSimError, ValueError):
+    """A file is missing, malformed, truncated, or of an unsupported format version."""
