@@ -1,0 +1,212 @@
+"""Demonstration files (DESIGN.md §8).
+
+One ``.npz`` file holds a set of demonstrations recorded on one scene. It loads with
+``np.load(path, allow_pickle=False)``: metadata is a JSON string stored as a 0-d unicode array,
+and every demonstration ``i`` contributes arrays named ``demo{i}.{field}``:
+
+=============== =========== ==========================================================
+field           shape       meaning
+=============== =========== ==========================================================
+``time``        (T,)        sim time of each sample in seconds, strictly increasing
+``tcp_pos``     (T, 3)      measured TCP position, world frame, metres
+``tcp_quat``    (T, 4)      measured TCP orientation, unit quaternion, MuJoCo order wxyz
+``target_pos``  (T, 3)      TCP target sent to the controller at that sample
+``target_quat`` (T, 4)      TCP target orientation (wxyz)
+``gripper``     (T,)        gripper command, 0 = open, 1 = closed
+``opening``     (T,)        measured finger opening in metres
+``qpos``        (T, nq)     all joint positions
+``object_pose`` (T, 7)      object position and orientation (xyz, wxyz)
+``command``     (T, 3)      user joystick command in [-1, 1]^3 (zeros for scripted demos)
+``phase``       (T,)        index into ``meta["state_names"]`` (e.g. 0 approach, 1 lift)
+``mj_state``    (T, S)      full MuJoCo physics state (``mjSTATE_FULLPHYSICS``) for exact playback
+=============== =========== ==========================================================
+
+``meta`` holds ``format`` (``"sct_sim.demos"``), ``version``, ``scene``, ``created`` (ISO 8601),
+``source`` (``"scripted"`` or ``"browser"``), ``state_names`` and ``n_demos``.
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import json
+import zipfile
+from dataclasses import dataclass, field, fields
+from pathlib import Path
+
+import numpy as np
+
+from sct_sim.errors import FileFormatError, InvalidInputError
+from sct_sim.fileio import atomic_savez
+
+FORMAT = "sct_sim.demos"
+VERSION = 1
+SOURCES = ("scripted", "browser")
+
+# field -> trailing shape (None: any width, fixed within a demo)
+_FIELDS: dict[str, tuple[int | None, ...]] = {
+    "time": (),
+    "tcp_pos": (3,),
+    "tcp_quat": (4,),
+    "target_pos": (3,),
+    "target_quat": (4,),
+    "gripper": (),
+    "opening": (),
+    "qpos": (None,),
+    "object_pose": (7,),
+    "command": (3,),
+    "phase": (),
+    "mj_state": (None,),
+}
+
+
+@dataclass
+class Demo:
+    """One recorded demonstration; all arrays share their first dimension T (samples)."""
+
+    time: np.ndarray
+    tcp_pos: np.ndarray
+    tcp_quat: np.ndarray
+    target_pos: np.ndarray
+    target_quat: np.ndarray
+    gripper: np.ndarray
+    opening: np.ndarray
+    qpos: np.ndarray
+    object_pose: np.ndarray
+    command: np.ndarray
+    phase: np.ndarray
+    mj_state: np.ndarray
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            dtype = np.int64 if f.name == "phase" else np.float64
+            setattr(self, f.name, np.asarray(getattr(self, f.name), dtype=dtype))
+
+    def __len__(self) -> int:
+        return int(self.time.shape[0])
+
+    def validate(self, where: str = "demo") -> None:
+        """Check shapes and values; raise :class:`InvalidInputError` naming the problem."""
+        n = len(self)
+        if n < 2:
+            raise InvalidInputError(f"{where}: needs at least 2 samples, got {n}")
+        for name, trailing in _FIELDS.items():
+            arr = getattr(self, name)
+            ok = arr.ndim == 1 + len(trailing) and arr.shape[0] == n
+            ok = ok and all(t is None or t == w for t, w in zip(trailing, arr.shape[1:]))
+            if not ok:
+                want = ", ".join(["T"] + ["*" if t is None else str(t) for t in trailing])
+                raise InvalidInputError(
+                    f"{where}: '{name}' has shape {arr.shape}, expected ({want}) with T = {n}"
+                )
+            if not np.all(np.isfinite(arr)):
+                raise InvalidInputError(f"{where}: '{name}' contains NaN or inf")
+        if np.any(np.diff(self.time) <= 0):
+            raise InvalidInputError(f"{where}: 'time' is not strictly increasing")
+
+    def segment(self, phase: int) -> slice:
+        """The contiguous sample range of one phase (state) of the demonstration."""
+        idx = np.flatnonzero(self.phase == phase)
+        if idx.size == 0:
+            raise InvalidInputError(f"demo has no samples in phase {phase}")
+        if np.any(np.diff(idx) != 1):
+            raise InvalidInputError(f"phase {phase} is not one contiguous segment")
+        return slice(int(idx[0]), int(idx[-1]) + 1)
+
+
+@dataclass
+class DemoSet:
+    """Demonstrations recorded on one scene, with their metadata."""
+
+    demos: list[Demo]
+    scene: str
+    source: str = "scripted"
+    state_names: tuple[str, ...] = ("approach", "lift")
+    created: str = field(
+        default_factory=lambda: _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
+    )
+
+    def validate(self) -> None:
+        if not self.demos:
+            raise InvalidInputError("demo set is empty")
+        if self.source not in SOURCES:
+            raise InvalidInputError(f"source must be one of {SOURCES}, got {self.source!r}")
+        widths = None
+        for i, demo in enumerate(self.demos):
+            demo.validate(f"demo {i}")
+            if demo.phase.min() < 0 or demo.phase.max() >= len(self.state_names):
+                raise InvalidInputError(
+                    f"demo {i}: 'phase' values must index state_names {list(self.state_names)}"
+                )
+            w = (demo.qpos.shape[1], demo.mj_state.shape[1])
+            if widths is not None and w != widths:
+                raise InvalidInputError(
+                    f"demo {i}: qpos/mj_state widths {w} differ from demo 0's {widths}"
+                )
+            widths = w
+
+    def save(self, path: str | Path) -> Path:
+        """Validate and write the set atomically as ``.npz``."""
+        self.validate()
+        meta = {
+            "format": FORMAT,
+            "version": VERSION,
+            "scene": self.scene,
+            "created": self.created,
+            "source": self.source,
+            "state_names": list(self.state_names),
+            "n_demos": len(self.demos),
+        }
+        arrays: dict[str, np.ndarray] = {"meta": np.array(json.dumps(meta))}
+        for i, demo in enumerate(self.demos):
+            for name in _FIELDS:
+                arrays[f"demo{i}.{name}"] = getattr(demo, name)
+        return atomic_savez(path, arrays)
+
+    @classmethod
+    def load(cls, path: str | Path) -> DemoSet:
+        """Load and validate a demonstration file.
+
+        Raises:
+            FileFormatError: the file is missing, not an npz, truncated, of another format or
+                version, or its arrays are inconsistent. The message names the file.
+        """
+        path = Path(path)
+        if not path.is_file():
+            raise FileFormatError(f"{path}: no such demonstration file")
+        try:
+            with np.load(path, allow_pickle=False) as npz:
+                data = {k: npz[k] for k in npz.files}
+        except (OSError, ValueError, zipfile.BadZipFile, EOFError) as exc:
+            raise FileFormatError(
+                f"{path}: not a readable .npz demonstration file ({exc})"
+            ) from exc
+        try:
+            meta = json.loads(str(data["meta"][()]))
+        except (KeyError, json.JSONDecodeError, TypeError) as exc:
+            raise FileFormatError(f"{path}: missing or unreadable 'meta' record") from exc
+        if not isinstance(meta, dict) or meta.get("format") != FORMAT:
+            raise FileFormatError(f"{path}: not an sct_sim demonstration file")
+        if meta.get("version") != VERSION:
+            raise FileFormatError(
+                f"{path}: format version {meta.get('version')!r} is not supported "
+                f"(this sct_sim reads version {VERSION})"
+            )
+        try:
+            n = int(meta["n_demos"])
+            demos = [
+                Demo(**{name: data[f"demo{i}.{name}"] for name in _FIELDS}) for i in range(n)
+            ]
+            out = cls(
+                demos=demos,
+                scene=str(meta["scene"]),
+                source=str(meta["source"]),
+                state_names=tuple(meta["state_names"]),
+                created=str(meta["created"]),
+            )
+            out.validate()
+        except KeyError as exc:
+            raise FileFormatError(f"{path}: missing entry {exc}") from exc
+        except InvalidInputError as exc:
+            raise FileFormatError(f"{path}: {exc}") from exc
+        return out
+
