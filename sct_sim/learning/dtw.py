@@ -139,7 +139,9 @@ def align_demos(
     if reference is None:
         reference = int(np.argsort(lengths, kind="stable")[(len(demos) - 1) // 2])
     elif not 0 <= reference < len(demos):
-        raise InvalidInputError(f"reference: expected an index in [0, {len(demos)}), got {reference}")
+        raise InvalidInputError(
+            f"reference: expected an index in [0, {len(demos)}), got {reference!r}"
+        )
     ref = demos[reference]
     s = np.linspace(0.0, 1.0, n_samples)
     u = s * (ref.shape[0] - 1)  # position on the reference timeline
