@@ -1,0 +1,16 @@
+"""Active constraints: the generalized cylinder derived from a KMP (paper §IV-A).
+
+numpy/scipy/trimesh only (DESIGN.md §2): nothing here imports the simulator or the viewer.
+"""
+
+from sct_sim.constraints.cylinder import GeneralizedCylinder
+from sct_sim.constraints.ellipse import closest_on_ellipse, closest_on_ellipses
+from sct_sim.constraints.frames import polyline_tangents, rotation_minimizing_frames
+
+__all__ = [
+    "GeneralizedCylinder",
+    "closest_on_ellipse",
+    "closest_on_ellipses",
+    "polyline_tangents",
+    "rotation_minimizing_frames",
+]

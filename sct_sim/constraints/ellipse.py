@@ -1,0 +1,114 @@
+"""Exact closest point on the boundary of a 2-D ellipse given by a quadratic form.
+
+A cross-section of the generalized cylinder (DESIGN.md §3) is the ellipse {y : yᵀ Q y ≤ 1} with
+Q = Bᵀ Σ⁻¹ B / c² (2×2, symmetric positive definite). A point outside it is moved to the exact
+closest boundary point, not scaled radially: radial scaling moves a point by more than needed
+and, on an elongated ellipse, in a direction far from the boundary normal, so a target pushed
+sideways would also slide along the section.
+
+In principal axes (semi-axes a ≥ b, point z), the closest boundary point is
+x = (a² z₀ / (t + a²), b² z₁ / (t + b²)), where t > 0 is the unique root of the secular equation
+
+    G(t) = (a z₀ / (t + a²))² + (b z₁ / (t + b²))² − 1 = 0.
+
+G is convex and decreasing on t > −b², so Newton's method started at a lower bound of the root
+climbs to it monotonically (no overshoot, no bracketing needed). The bound comes from each term
+alone: G(t*) = 0 forces a|z₀| ≤ t* + a² and b|z₁| ≤ t* + b².
+
+Two versions exist: plain Python floats for one point (the control loop's hot path, where numpy
+call overhead on 2-vectors would dominate) and a vectorized one for batches.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+_MAX_ITER = 100
+_STEP_RTOL = 1e-15
+
+
+def principal_axes(qa: float, qb: float, qc: float) -> tuple[float, float, float, float]:
+    """Semi-axes and major-axis direction of the ellipse yᵀ Q y = 1, Q = [[qa, qb], [qb, qc]].
+
+    Returns:
+        (a, b, cos θ, sin θ): semi-axes a ≥ b and the unit major-axis direction (cos θ, sin θ);
+        the minor axis is (−sin θ, cos θ).
+    """
+    h = math.hypot(0.5 * (qa - qc), qb)
+    lmax = 0.5 * (qa + qc) + h
+    lmin = (qa * qc - qb * qb) / lmax  # det / λmax: no cancellation for elongated ellipses
+    # The λmax eigenvector has angle ½·atan2(2qb, qa − qc); the major axis (λmin) is ⟂ to it.
+    phi = 0.5 * math.atan2(2.0 * qb, qa - qc)
+    return 1.0 / math.sqrt(lmin), 1.0 / math.sqrt(lmax), -math.sin(phi), math.cos(phi)
+
+
+def closest_on_ellipse(
+    qa: float, qb: float, qc: float, y0: float, y1: float
+) -> tuple[float, float]:
+    """Closest point of the boundary yᵀ Q y = 1 to an outside point (y0, y1); one point, floats."""
+    a, b, ca, sa = principal_axes(qa, qb, qc)
+    z0 = ca * y0 + sa * y1
+    z1 = -sa * y0 + ca * y1
+    a2, b2 = a * a, b * b
+    w0, w1 = a * abs(z0), b * abs(z1)
+    t = max(0.0, w0 - a2, w1 - b2)
+    for _ in range(_MAX_ITER):
+        g0 = w0 / (t + a2)
+        g1 = w1 / (t + b2)
+        g = g0 * g0 + g1 * g1 - 1.0
+        if g <= 0.0:
+            break
+        step = 0.5 * g / (g0 * g0 / (t + a2) + g1 * g1 / (t + b2))
+        t += step
+        if step <= _STEP_RTOL * (t + b2):
+            break
+    x0 = a2 * z0 / (t + a2)
+    x1 = b2 * z1 / (t + b2)
+    # Newton stops within rounding of the root; this last rescale (a relative change of order
+    # 1e-16) puts the point on the boundary to machine precision.
+    k = 1.0 / math.sqrt(x0 * x0 / a2 + x1 * x1 / b2)
+    x0 *= k
+    x1 *= k
+    return ca * x0 - sa * x1, sa * x0 + ca * x1
+
+
+def closest_on_ellipses(q: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """Vectorized :func:`closest_on_ellipse`.
+
+    Args:
+        q: quadratic forms Q, shape (K, 2, 2), symmetric positive definite.
+        y: points outside their ellipse, shape (K, 2).
+
+    Returns:
+        Closest boundary points, shape (K, 2).
+    """
+    qa, qb, qc = q[:, 0, 0], q[:, 0, 1], q[:, 1, 1]
+    h = np.hypot(0.5 * (qa - qc), qb)
+    lmax = 0.5 * (qa + qc) + h
+    lmin = (qa * qc - qb * qb) / lmax
+    phi = 0.5 * np.arctan2(2.0 * qb, qa - qc)
+    ca, sa = -np.sin(phi), np.cos(phi)
+    a2, b2 = 1.0 / lmin, 1.0 / lmax
+    z0 = ca * y[:, 0] + sa * y[:, 1]
+    z1 = -sa * y[:, 0] + ca * y[:, 1]
+    w0, w1 = np.sqrt(a2) * np.abs(z0), np.sqrt(b2) * np.abs(z1)
+    t = np.maximum(0.0, np.maximum(w0 - a2, w1 - b2))
+    active = np.ones(t.shape, dtype=bool)
+    for _ in range(_MAX_ITER):
+        ta, tb = t[active] + a2[active], t[active] + b2[active]
+        g0, g1 = w0[active] / ta, w1[active] / tb
+        g = g0 * g0 + g1 * g1 - 1.0
+        step = np.where(g > 0.0, 0.5 * g / (g0 * g0 / ta + g1 * g1 / tb), 0.0)
+        t[active] += step
+        still = step > _STEP_RTOL * (t[active] + b2[active])
+        active[active] = still
+        if not active.any():
+            break
+    x0 = a2 * z0 / (t + a2)
+    x1 = b2 * z1 / (t + b2)
+    k = 1.0 / np.sqrt(x0 * x0 / a2 + x1 * x1 / b2)
+    x0 *= k
+    x1 *= k
+    return np.stack([ca * x0 - sa * x1, sa * x0 + ca * x1], axis=-1)
