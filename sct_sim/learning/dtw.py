@@ -121,7 +121,8 @@ def align_demos(
 
     Each demo is matched against the reference demo by :func:`dtw_path`. For every reference
     sample the matched samples of demo h form a contiguous run; its midpoint is the fractional
-    index of demo h at that reference time. These index maps are resampled at
+    index of demo h at that reference time (the first and last reference samples map to the
+    first and last samples of demo h). These index maps are resampled at
     s_m = m / (M − 1) along the reference timeline and used to interpolate the demo.
 
     Args:
@@ -157,6 +158,9 @@ def align_demos(
             np.minimum.at(lo, i, j)
             np.maximum.at(hi, i, j)
             per_ref = 0.5 * (lo + hi)
+            # The ends are pinned to the demo's ends (start pose, grasp pose), not to the middle
+            # of the run of samples where the demo lingers there.
+            per_ref[0], per_ref[-1] = 0.0, x.shape[0] - 1.0
         maps[h] = np.interp(u, np.arange(ref.shape[0]), per_ref)
         lo_i = np.floor(maps[h]).astype(int)
         hi_i = np.minimum(lo_i + 1, x.shape[0] - 1)
