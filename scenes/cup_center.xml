@@ -1,0 +1,39 @@
+<!--
+  Scenario cup-center: the cup 0.25 m further toward the table centre (+x) than in cup-edge.
+  Includes the static world and the arm; the object has a free joint and its frame (site
+  "object") is at the centre of its bottom face.
+-->
+<mujoco model="cup_center">
+  <include file="world.xml"/>
+  <include file="arm.xml"/>
+
+  <default>
+    <default class="object">
+      <geom contype="3" conaffinity="3" condim="4" friction="1 0.005 0.0001" group="3"
+            rgba="0.4 0.6 0.9 0.4"/>
+    </default>
+    <default class="object_visual">
+      <geom contype="0" conaffinity="0" group="2" density="0"/>
+    </default>
+  </default>
+
+  <worldbody>
+    <body name="object" pos="0.90 -0.65 0.72">
+      <freejoint name="object"/>
+      <!-- Cup: radius 0.038 m, height 0.10 m, 0.2 kg. -->
+      <geom name="object_col" class="object" type="cylinder" size="0.038 0.05" pos="0 0 0.05" mass="0.2"/>
+      <geom class="object_visual" type="cylinder" size="0.038 0.05" pos="0 0 0.05" rgba="0.85 0.15 0.15 1"/>
+      <geom class="object_visual" type="cylinder" size="0.032 0.001" pos="0 0 0.1" rgba="0.35 0.05 0.05 1"/>
+      <geom class="object_visual" type="capsule" fromto="-0.03 -0.05 0.075 -0.03 -0.05 0.03" size="0.007"
+            rgba="0.85 0.15 0.15 1"/>
+      <site name="object" pos="0 0 0" size="0.005" group="4"/>
+    </body>
+  </worldbody>
+
+  <keyframe>
+    <!-- rest: folded low beside the chair, TCP below the table top, gripper pitched 45 deg down. -->
+    <key name="rest" qpos="-0.573 1.757 -0.494 -1.68 -0.671 -1.313 0.255 0.045 0.045 0.9 -0.65 0.72 1 0 0 0" ctrl="-0.573 1.757 -0.494 -1.68 -0.671 -1.313 0.255 0.045"/>
+    <!-- home: TCP above the table's near part, gripper horizontal pointing +x. -->
+    <key name="home" qpos="-0.58 1.124 -0.44 -1.701 -0.692 -1.575 0.522 0.045 0.045 0.9 -0.65 0.72 1 0 0 0" ctrl="-0.58 1.124 -0.44 -1.701 -0.692 -1.575 0.522 0.045"/>
+  </keyframe>
+</mujoco>

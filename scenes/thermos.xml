@@ -1,0 +1,40 @@
+<!--
+  Scenario thermos: a 0.25 m thermos at the cup-edge place; its 0.12 m foot is wider than the open gripper.
+  Includes the static world and the arm; the object has a free joint and its frame (site
+  "object") is at the centre of its bottom face.
+-->
+<mujoco model="thermos">
+  <include file="world.xml"/>
+  <include file="arm.xml"/>
+
+  <default>
+    <default class="object">
+      <geom contype="3" conaffinity="3" condim="4" friction="1 0.005 0.0001" group="3"
+            rgba="0.4 0.6 0.9 0.4"/>
+    </default>
+    <default class="object_visual">
+      <geom contype="0" conaffinity="0" group="2" density="0"/>
+    </default>
+  </default>
+
+  <worldbody>
+    <body name="object" pos="0.65 -0.65 0.72">
+      <freejoint name="object"/>
+      <!-- Thermos: 0.25 m tall; the lower 0.12 m is a foot of radius 0.06 m (0.12 m wide, wider than
+           the 0.102 m open gripper), the upper part a body of radius 0.04 m that the gripper fits. -->
+      <geom name="object_foot_col" class="object" type="cylinder" size="0.06 0.06" pos="0 0 0.06" mass="0.3"/>
+      <geom name="object_col" class="object" type="cylinder" size="0.04 0.065" pos="0 0 0.185" mass="0.15"/>
+      <geom class="object_visual" type="cylinder" size="0.06 0.06" pos="0 0 0.06" rgba="0.2 0.45 0.75 1"/>
+      <geom class="object_visual" type="cylinder" size="0.04 0.065" pos="0 0 0.185" rgba="0.75 0.78 0.8 1"/>
+      <geom class="object_visual" type="cylinder" size="0.042 0.012" pos="0 0 0.238" rgba="0.15 0.15 0.15 1"/>
+      <site name="object" pos="0 0 0" size="0.005" group="4"/>
+    </body>
+  </worldbody>
+
+  <keyframe>
+    <!-- rest: folded low beside the chair, TCP below the table top, gripper pitched 45 deg down. -->
+    <key name="rest" qpos="-0.573 1.757 -0.494 -1.68 -0.671 -1.313 0.255 0.045 0.045 0.65 -0.65 0.72 1 0 0 0" ctrl="-0.573 1.757 -0.494 -1.68 -0.671 -1.313 0.255 0.045"/>
+    <!-- home: TCP above the table's near part, gripper horizontal pointing +x. -->
+    <key name="home" qpos="-0.58 1.124 -0.44 -1.701 -0.692 -1.575 0.522 0.045 0.045 0.65 -0.65 0.72 1 0 0 0" ctrl="-0.58 1.124 -0.44 -1.701 -0.692 -1.575 0.522 0.045"/>
+  </keyframe>
+</mujoco>

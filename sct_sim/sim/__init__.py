@@ -1,0 +1,22 @@
+"""MuJoCo world, mink controller and scripted motions (DESIGN §5, §6).
+
+Quaternions are MuJoCo's ``(w, x, y, z)`` everywhere in this package.
+"""
+
+from sct_sim.sim.controller import ARM_JOINTS, DiffIKController, arm_model
+from sct_sim.sim.scenarios import SCENARIOS, SCENES_DIR, Scenario, get_scenario
+from sct_sim.sim.simulation import Contacts, Simulation, SimUnstable, load_scenario
+
+__all__ = [
+    "ARM_JOINTS",
+    "SCENARIOS",
+    "SCENES_DIR",
+    "Contacts",
+    "DiffIKController",
+    "Scenario",
+    "SimUnstable",
+    "Simulation",
+    "arm_model",
+    "get_scenario",
+    "load_scenario",
+]

@@ -1,0 +1,207 @@
+"""Differential-IK controller of the arm (mink), DESIGN §6.
+
+One tick turns a TCP target pose into joint position targets for the arm's position actuators:
+
+1. The IK configuration ``q_ik`` (its own ``MjData`` on an arm-only model) is kept within
+   ``sync_tolerance`` of the measured joint positions. The IK integrates on its own, which is
+   smooth and does not feed the actuators' tracking lag back into the IK; the bound stops it from
+   winding up when contact blocks the arm, so that nothing jumps when the arm is released.
+2. The target is clamped to at most ``max_linear_speed * dt`` and ``max_angular_speed * dt`` away
+   from the IK's current TCP pose, so a far or unreachable target is approached at bounded speed
+   and saturates smoothly.
+3. mink solves one QP (daqp) for the joint velocity ``v``: a FrameTask on the ``tcp`` site, a
+   PostureTask with a small cost toward the ``home`` posture for the redundancy, and the limits
+   ConfigurationLimit, VelocityLimit (data-sheet speeds) and CollisionAvoidanceLimit between the
+   arm links and the table / wheelchair.
+4. ``q_ik += v dt`` becomes the actuators' position targets. Nothing here writes the physics
+   ``qpos``.
+
+Quaternions are MuJoCo's ``(w, x, y, z)``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import mink
+import mujoco
+import numpy as np
+
+from sct_sim.errors import InvalidInputError
+
+#: Arm joints, base to flange.
+ARM_JOINTS: tuple[str, ...] = ("a1", "a2", "a3", "a4", "a5", "a6", "a7")
+
+#: Arm collision geoms kept away from the table top. The gripper is left out on purpose: it has
+#: to work a few centimetres above the table, and a finger–table contact is a failure that the
+#: Shared Control Template (not the IK) must prevent, so it has to stay observable.
+ARM_TABLE_GEOMS: tuple[str, ...] = ("link3_col", "link4_col", "link5_col", "link6_col")
+#: Arm and gripper collision geoms kept away from the wheelchair (and thus from its user).
+ARM_CHAIR_GEOMS: tuple[str, ...] = ("link4_col", "link5_col", "link6_col", "palm_col")
+TABLE_GEOMS: tuple[str, ...] = ("table_top",)
+CHAIR_GEOMS: tuple[str, ...] = ("seat", "armrest_right", "wheel_right", "back")
+
+
+def arm_model(spec: mujoco.MjSpec) -> mujoco.MjModel:
+    """Compile the IK's model from a scenario spec: the arm and the static world only.
+
+    The object, the finger joints (the fingers become rigid, closed; no IK pair uses them), their
+    coupling, tendon and actuator and the keyframes are removed, so the IK's configuration is
+    exactly the seven arm joints. ``spec`` is modified; pass a copy.
+    """
+    for key in list(spec.keys):
+        spec.delete(key)
+    for eq in list(spec.equalities):
+        spec.delete(eq)
+    spec.delete(spec.actuator("gripper"))
+    spec.delete(spec.tendon("grip"))
+    for name in ("finger_left", "finger_right"):
+        spec.delete(spec.joint(name))
+    if spec.body("object") is not None:
+        spec.delete(spec.body("object"))
+    return spec.compile()
+
+
+def _clamp_quat_step(q_from: np.ndarray, q_to: np.ndarray, max_angle: float) -> np.ndarray:
+    """Rotate ``q_from`` toward ``q_to`` by at most ``max_angle`` radians (shortest way)."""
+    err = np.empty(3)
+    mujoco.mju_subQuat(err, q_to, q_from)  # q_from * exp(err) = q_to, err in the local frame
+    angle = float(np.linalg.norm(err))
+    if angle <= max_angle:
+        return np.array(q_to, dtype=float)
+    out = np.array(q_from, dtype=float)
+    mujoco.mju_quatIntegrate(out, err / angle, max_angle)
+    return out
+
+
+class DiffIKController:
+    """mink differential IK with joint position output.
+
+    Args:
+        model: The arm-only kinematic model (:func:`arm_model`): the seven arm joints and
+            nothing else, with the static world for collision avoidance.
+        dt: Control period in seconds.
+        posture: Arm configuration (7,) the redundancy is pulled toward.
+        max_linear_speed: Bound on the TCP target's speed, m/s.
+        max_angular_speed: Bound on the TCP target's angular speed, rad/s.
+        velocity_scale: Fraction of the data-sheet joint speeds (joint ``user`` field) the IK
+            may use; below 1 so that the physical joints, which lag the command slightly, stay
+            under the real limits.
+        posture_cost: Cost of the PostureTask (the FrameTask costs 1 per metre / radian).
+        sync_tolerance: Largest allowed gap, in rad, between the IK configuration and the
+            measured joint positions.
+        collision_pairs: mink collision pairs (arm geoms, obstacle geoms); ``None`` uses the
+            arm–table and arm–wheelchair pairs above.
+    """
+
+    def __init__(
+        self,
+        model: mujoco.MjModel,
+        dt: float,
+        posture: np.ndarray,
+        *,
+        max_linear_speed: float = 0.3,
+        max_angular_speed: float = 1.2,
+        velocity_scale: float = 0.9,
+        posture_cost: float = 1e-2,
+        sync_tolerance: float = 0.1,
+        collision_pairs: Sequence[tuple[Sequence[str], Sequence[str]]] | None = None,
+    ) -> None:
+        if not dt > 0:
+            raise InvalidInputError(f"control period must be positive, got {dt}")
+        self.model = model
+        self.dt = float(dt)
+        self.max_linear_speed = float(max_linear_speed)
+        self.max_angular_speed = float(max_angular_speed)
+        self.sync_tolerance = float(sync_tolerance)
+        if model.nq != len(ARM_JOINTS):
+            raise InvalidInputError(
+                f"the IK model must have the {len(ARM_JOINTS)} arm joints only, got nq={model.nq}"
+            )
+
+        self.configuration = mink.Configuration(model, np.asarray(posture, dtype=float))
+        self.frame_task = mink.FrameTask(
+            "tcp", "site", position_cost=1.0, orientation_cost=0.5, lm_damping=1e-3
+        )
+        self.posture_task = mink.PostureTask(model, cost=posture_cost)
+        self.posture_task.set_target(np.asarray(posture, dtype=float))
+        # The data-sheet joint speeds are in each joint's `user` field (rad/s).
+        speeds = {j: velocity_scale * float(model.joint(j).user[0]) for j in ARM_JOINTS}
+        if collision_pairs is None:
+            collision_pairs = [(ARM_TABLE_GEOMS, TABLE_GEOMS), (ARM_CHAIR_GEOMS, CHAIR_GEOMS)]
+        self.limits: list[mink.Limit] = [
+            mink.ConfigurationLimit(model, gain=0.5, min_distance_from_limits=0.03),
+            mink.VelocityLimit(model, speeds),
+            mink.CollisionAvoidanceLimit(
+                model,
+                [(list(a), list(b)) for a, b in collision_pairs],
+                gain=0.5,
+                minimum_distance_from_collisions=0.01,
+                collision_detection_distance=0.05,
+            ),
+        ]
+        self._tcp_id = model.site("tcp").id
+        self.last_target_pos = np.zeros(3)
+        self.last_target_quat = np.array([1.0, 0.0, 0.0, 0.0])
+
+    @property
+    def q(self) -> np.ndarray:
+        """IK configuration (copy), (7,)."""
+        return self.configuration.q.copy()
+
+    def reset(self, q: np.ndarray) -> None:
+        """Start the IK at arm configuration ``q`` (7,), target at its TCP pose."""
+        self.configuration.update(np.asarray(q, dtype=float).copy())
+        self.last_target_pos, self.last_target_quat = self.tcp_pose()
+
+    def tcp_pose(self) -> tuple[np.ndarray, np.ndarray]:
+        """TCP position and quaternion (w, x, y, z) of the IK configuration."""
+        d = self.configuration.data
+        quat = np.empty(4)
+        mujoco.mju_mat2Quat(quat, d.site_xmat[self._tcp_id])
+        return d.site_xpos[self._tcp_id].copy(), quat
+
+    def clamp_target(
+        self, target_pos: np.ndarray, target_quat: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Limit the target to one tick's worth of motion from the IK's TCP pose."""
+        pos, quat = self.tcp_pose()
+        step = np.asarray(target_pos, dtype=float) - pos
+        dist = float(np.linalg.norm(step))
+        max_step = self.max_linear_speed * self.dt
+        if dist > max_step:
+            step *= max_step / dist
+        quat_goal = _clamp_quat_step(quat, target_quat, self.max_angular_speed * self.dt)
+        return pos + step, quat_goal
+
+    def command(
+        self, q_measured: np.ndarray, target_pos: np.ndarray, target_quat: np.ndarray
+    ) -> np.ndarray:
+        """One control tick: returns the arm's joint position targets (7,).
+
+        Args:
+            q_measured: Measured arm joint positions (7,).
+            target_pos: TCP target position, world frame, metres.
+            target_quat: TCP target orientation, unit quaternion (w, x, y, z).
+        """
+        q_measured = np.asarray(q_measured, dtype=float)
+        # Anti-windup: stay within sync_tolerance of the measured arm (see module docstring).
+        tol = self.sync_tolerance
+        q = q_measured + np.clip(self.configuration.q - q_measured, -tol, tol)
+        self.configuration.update(q)
+
+        pos, quat = self.clamp_target(target_pos, target_quat)
+        self.last_target_pos, self.last_target_quat = pos, quat
+        self.frame_task.set_target(
+            mink.SE3.from_rotation_and_translation(mink.SO3(quat), pos)
+        )
+        v = mink.solve_ik(
+            self.configuration,
+            [self.frame_task, self.posture_task],
+            self.dt,
+            solver="daqp",
+            damping=1e-4,
+            limits=self.limits,
+        )
+        self.configuration.integrate_inplace(v, self.dt)
+        return self.configuration.q.copy()

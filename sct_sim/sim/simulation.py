@@ -1,0 +1,338 @@
+"""The simulated world: load a scenario, reset, step with a TCP target, observe.
+
+Conventions: world frame as in DESIGN §5 (origin on the floor under the seat centre, x forward,
+y left, z up), metres, seconds. Quaternions are MuJoCo's ``(w, x, y, z)``, unit norm.
+
+Only :meth:`Simulation.reset` (and :meth:`Simulation.set_state`, which restores a saved state)
+write the physics configuration; :meth:`Simulation.step` moves the arm only through its
+position actuators.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from sct_sim.errors import InvalidInputError, SctSimError
+from sct_sim.sim.controller import ARM_JOINTS, DiffIKController, arm_model
+from sct_sim.sim.scenarios import Scenario, get_scenario
+
+#: MuJoCo state components saved by :meth:`Simulation.state`: everything mj_step depends on
+#: (time, qpos, qvel, act, warm start, ctrl, applied forces, mocap, equality activation).
+STATE_SPEC = mujoco.mjtState.mjSTATE_INTEGRATION
+
+_BAD_WARNINGS = (
+    mujoco.mjtWarning.mjWARN_BADQACC,
+    mujoco.mjtWarning.mjWARN_BADQPOS,
+    mujoco.mjtWarning.mjWARN_BADQVEL,
+)
+
+#: Gap between the finger pads with the fingers fully closed and fully open, metres.
+PAD_GAP_CLOSED = 0.012
+FINGER_TRAVEL = 0.045
+
+
+class SimUnstable(SctSimError, RuntimeError):
+    """The physics diverged (MuJoCo flagged a bad acceleration / position / velocity, or a NaN).
+
+    Trials report it as the failure reason ``sim_unstable``.
+    """
+
+
+@dataclass(frozen=True)
+class Contacts:
+    """Which groups of geoms touch right now.
+
+    ``finger`` means any gripper geom (fingers, pads, palm); ``arm`` means the arm links.
+    """
+
+    finger_table: bool
+    arm_table: bool
+    arm_wheelchair: bool
+    finger_wheelchair: bool
+    left_finger_object: bool
+    right_finger_object: bool
+    object_table: bool
+
+
+def _quat_tilt_deg(quat: np.ndarray) -> float:
+    """Angle between the body's z axis and the world's z axis, degrees."""
+    w, x, y, _z = quat
+    # Third column of the rotation matrix, z component: 1 - 2(x² + y²).
+    cz = 1.0 - 2.0 * (x * x + y * y)
+    return float(np.degrees(np.arccos(np.clip(cz, -1.0, 1.0))))
+
+
+class Simulation:
+    """One scenario's physics, controller and observations.
+
+    Args:
+        scenario: The scenario to load.
+        control_dt: Control period, seconds (the IK runs once per period).
+        object_jitter: Half-width of the uniform jitter of the object's (x, y) at reset, m.
+        start_jitter_rad: Half-width of the uniform jitter of the arm joints at reset, rad.
+    """
+
+    def __init__(
+        self,
+        scenario: Scenario,
+        *,
+        control_dt: float = 0.01,
+        object_jitter: float = 0.01,
+        start_jitter_rad: float = 0.03,
+    ) -> None:
+        self.scenario = scenario
+        spec = mujoco.MjSpec.from_file(str(scenario.path))
+        self.model: mujoco.MjModel = spec.compile()
+        self.data = mujoco.MjData(self.model)
+        m = self.model
+        n_sub = round(control_dt / m.opt.timestep)
+        if n_sub < 1 or abs(n_sub * m.opt.timestep - control_dt) > 1e-9:
+            raise InvalidInputError(
+                f"control_dt must be a multiple of the physics timestep {m.opt.timestep}, "
+                f"got {control_dt}"
+            )
+        self.n_substeps = n_sub
+        self.control_dt = n_sub * m.opt.timestep
+        self.object_jitter = float(object_jitter)
+        self.start_jitter_rad = float(start_jitter_rad)
+
+        self._arm_qadr = np.array([m.joint(j).qposadr[0] for j in ARM_JOINTS])
+        self._arm_vadr = np.array([m.joint(j).dofadr[0] for j in ARM_JOINTS])
+        self._arm_act = np.array([m.actuator(j).id for j in ARM_JOINTS])
+        self._grip_act = m.actuator("gripper").id
+        self._tcp = m.site("tcp").id
+        obj_joint = m.joint("object")
+        self._obj_qadr = obj_joint.qposadr[0]
+        self._obj_body = m.body("object").id
+        self.rest_key = m.key("rest").id
+        self.home_key = m.key("home").id
+
+        def body_geoms(*bodies: str) -> np.ndarray:
+            ids = {m.body(b).id for b in bodies}
+            return np.array([g for g in range(m.ngeom) if m.geom_bodyid[g] in ids], dtype=int)
+
+        finger_bodies = ("palm", "finger_left", "finger_right")
+        arm_bodies = tuple(f"link{i}" for i in range(8))
+        self._groups = {
+            "finger": body_geoms(*finger_bodies),
+            "arm": body_geoms(*arm_bodies),
+            "table": body_geoms("table"),
+            "wheelchair": body_geoms("wheelchair"),
+            "object": body_geoms("object"),
+            "left": body_geoms("finger_left"),
+            "right": body_geoms("finger_right"),
+        }
+        self._group_mask = {
+            k: np.isin(np.arange(m.ngeom), v) for k, v in self._groups.items()
+        }
+
+        home = m.key_qpos[self.home_key][self._arm_qadr]
+        self.controller = DiffIKController(arm_model(spec), self.control_dt, posture=home)
+        self.object_rest_z = 0.0
+        self.unstable = False
+        self.reset()
+
+    # ----------------------------------------------------------------------------- reset
+    def reset(
+        self,
+        seed: int = 0,
+        object_xy: tuple[float, float] | np.ndarray | None = None,
+        start_jitter: bool = True,
+        keyframe: str = "rest",
+    ) -> None:
+        """Put the arm at a keyframe and the object on the table.
+
+        Deterministic for a given argument set: the same seed gives the same state.
+
+        Args:
+            seed: Seed of the jitter (object (x, y) and yaw; arm joints).
+            object_xy: Explicit object (x, y) on the table, world frame; jitter is not added.
+                ``None`` uses the scene's placement plus a uniform jitter of
+                ``object_jitter``.
+            start_jitter: Jitter the arm's joints by up to ``start_jitter_rad`` around the key.
+            keyframe: ``"rest"`` (low beside the chair) or ``"home"``.
+        """
+        m, d = self.model, self.data
+        try:
+            key = m.key(keyframe).id
+        except KeyError:
+            raise InvalidInputError(
+                f"unknown keyframe {keyframe!r}; valid keyframes: rest, home"
+            ) from None
+        rng = np.random.default_rng(seed)
+        mujoco.mj_resetDataKeyframe(m, d, key)
+        arm_q = d.qpos[self._arm_qadr].copy()
+        if start_jitter:
+            arm_q += rng.uniform(-self.start_jitter_rad, self.start_jitter_rad, size=arm_q.shape)
+            lo, hi = m.jnt_range[[m.joint(j).id for j in ARM_JOINTS]].T
+            arm_q = np.clip(arm_q, lo + 0.05, hi - 0.05)
+        d.qpos[self._arm_qadr] = arm_q
+        d.ctrl[self._arm_act] = arm_q
+        a = self._obj_qadr
+        if object_xy is None:
+            d.qpos[a : a + 2] += rng.uniform(-self.object_jitter, self.object_jitter, size=2)
+        else:
+            xy = np.asarray(object_xy, dtype=float)
+            if xy.shape != (2,) or not np.all(np.isfinite(xy)):
+                raise InvalidInputError(f"object_xy must be 2 finite numbers, got {object_xy!r}")
+            d.qpos[a : a + 2] = xy
+        yaw = rng.uniform(-np.pi, np.pi)
+        d.qpos[a + 3 : a + 7] = [np.cos(yaw / 2), 0.0, 0.0, np.sin(yaw / 2)]
+        mujoco.mj_forward(m, d)
+        self.object_rest_z = float(d.qpos[a + 2])
+        self.controller.reset(arm_q)
+        self.unstable = False
+
+    # ------------------------------------------------------------------------------ step
+    def step(
+        self,
+        target_pos: np.ndarray,
+        target_quat: np.ndarray,
+        gripper: bool | float = False,
+    ) -> None:
+        """Advance one control period: IK tick, then ``n_substeps`` physics steps.
+
+        Args:
+            target_pos: TCP target position (3,), world frame, metres.
+            target_quat: TCP target orientation (4,), unit quaternion (w, x, y, z).
+            gripper: ``True`` closes, ``False`` opens; a float in [0, 1] is the commanded
+                opening as a fraction of the full opening (1 = open).
+
+        Raises:
+            InvalidInputError: On a wrongly shaped or non-finite target.
+            SimUnstable: If the physics diverges; :attr:`unstable` stays True until reset.
+        """
+        if self.unstable:
+            raise SimUnstable("the simulation is unstable; call reset() first")
+        pos = np.asarray(target_pos, dtype=float)
+        quat = np.asarray(target_quat, dtype=float)
+        if pos.shape != (3,) or not np.all(np.isfinite(pos)):
+            raise InvalidInputError(f"target_pos must be 3 finite numbers, got {target_pos!r}")
+        norm = float(np.linalg.norm(quat)) if quat.shape == (4,) else 0.0
+        if not (np.isfinite(norm) and norm > 1e-9):
+            raise InvalidInputError(
+                f"target_quat must be 4 finite numbers (w, x, y, z), not zero, got {target_quat!r}"
+            )
+        if isinstance(gripper, bool | np.bool_):
+            opening = 0.0 if gripper else 1.0
+        else:
+            opening = float(gripper)
+            if not 0.0 <= opening <= 1.0:
+                raise InvalidInputError(f"gripper opening must be in [0, 1], got {gripper!r}")
+        m, d = self.model, self.data
+        d.ctrl[self._arm_act] = self.controller.command(
+            d.qpos[self._arm_qadr], pos, quat / norm
+        )
+        d.ctrl[self._grip_act] = opening * FINGER_TRAVEL
+        counts = [d.warning[w].number for w in _BAD_WARNINGS]
+        mujoco.mj_step(m, d, nstep=self.n_substeps)
+        bad = any(d.warning[w].number > c for w, c in zip(_BAD_WARNINGS, counts, strict=True))
+        if bad or not (np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))):
+            self.unstable = True
+            raise SimUnstable(f"physics diverged at t={d.time:.3f} s in {self.scenario.name}")
+
+    # ------------------------------------------------------------------------ observing
+    @property
+    def time(self) -> float:
+        """Simulation time, seconds since reset."""
+        return float(self.data.time)
+
+    def tcp_pose(self) -> tuple[np.ndarray, np.ndarray]:
+        """Measured TCP position (3,) and orientation (w, x, y, z) in the world frame."""
+        quat = np.empty(4)
+        mujoco.mju_mat2Quat(quat, self.data.site_xmat[self._tcp])
+        return self.data.site_xpos[self._tcp].copy(), quat
+
+    def object_pose(self) -> tuple[np.ndarray, np.ndarray]:
+        """Object position (3,) (centre of its base) and orientation (w, x, y, z)."""
+        a = self._obj_qadr
+        return self.data.qpos[a : a + 3].copy(), self.data.qpos[a + 3 : a + 7].copy()
+
+    def joint_positions(self) -> np.ndarray:
+        """Measured arm joint positions (7,), rad."""
+        return self.data.qpos[self._arm_qadr].copy()
+
+    def joint_velocities(self) -> np.ndarray:
+        """Measured arm joint velocities (7,), rad/s."""
+        return self.data.qvel[self._arm_vadr].copy()
+
+    def gripper_opening(self) -> float:
+        """Measured gap between the finger pads, metres."""
+        q = self.data.qpos[[self.model.joint(n).qposadr[0] for n in ("finger_left", "finger_right")]]
+        return float(PAD_GAP_CLOSED + q.sum())
+
+    def lift_height(self) -> float:
+        """Object height above its rest height at reset, metres."""
+        return float(self.data.qpos[self._obj_qadr + 2] - self.object_rest_z)
+
+    def tilt_deg(self) -> float:
+        """Tilt of the object's axis from vertical, degrees."""
+        return _quat_tilt_deg(self.data.qpos[self._obj_qadr + 3 : self._obj_qadr + 7])
+
+    def contacts(self) -> Contacts:
+        """Which geom groups are in contact now (from the last physics step)."""
+        d = self.data
+        g = d.contact.geom[: d.ncon]
+        mask = self._group_mask
+
+        def touch(a: str, b: str) -> bool:
+            ma, mb = mask[a], mask[b]
+            return bool(np.any((ma[g[:, 0]] & mb[g[:, 1]]) | (mb[g[:, 0]] & ma[g[:, 1]])))
+
+        return Contacts(
+            finger_table=touch("finger", "table"),
+            arm_table=touch("arm", "table"),
+            arm_wheelchair=touch("arm", "wheelchair"),
+            finger_wheelchair=touch("finger", "wheelchair"),
+            left_finger_object=touch("left", "object"),
+            right_finger_object=touch("right", "object"),
+            object_table=touch("object", "table"),
+        )
+
+    def grasped(self) -> bool:
+        """True when both fingers touch the object."""
+        c = self.contacts()
+        return c.left_finger_object and c.right_finger_object
+
+    # --------------------------------------------------------------------------- state
+    @property
+    def state_size(self) -> int:
+        """Length of the vector returned by :meth:`state`."""
+        return mujoco.mj_stateSize(self.model, STATE_SPEC) + len(ARM_JOINTS) + 1
+
+    def state(self) -> np.ndarray:
+        """Everything needed to continue exactly from here.
+
+        Layout: ``mj_getState(..., mjSTATE_INTEGRATION)``, then the IK configuration (7), then
+        the object's rest height.
+        """
+        mj = np.empty(mujoco.mj_stateSize(self.model, STATE_SPEC))
+        mujoco.mj_getState(self.model, self.data, mj, STATE_SPEC)
+        return np.concatenate([mj, self.controller.configuration.q, [self.object_rest_z]])
+
+    def set_state(self, state: np.ndarray) -> None:
+        """Restore a vector from :meth:`state` (same scenario)."""
+        state = np.asarray(state, dtype=float)
+        if state.shape != (self.state_size,):
+            raise InvalidInputError(
+                f"state must have shape ({self.state_size},) for {self.scenario.name}, "
+                f"got {state.shape}"
+            )
+        n = mujoco.mj_stateSize(self.model, STATE_SPEC)
+        mujoco.mj_setState(self.model, self.data, state[:n], STATE_SPEC)
+        mujoco.mj_forward(self.model, self.data)
+        self.controller.reset(state[n : n + len(ARM_JOINTS)])
+        self.object_rest_z = float(state[-1])
+        self.unstable = False
+
+
+def load_scenario(name: str, **kwargs) -> Simulation:
+    """Load a scenario by name (see :data:`sct_sim.sim.SCENARIOS`) and reset it with seed 0.
+
+    Raises:
+        InvalidInputError: On an unknown name; the message lists the valid ones.
+    """
+    return Simulation(get_scenario(name), **kwargs)
