@@ -67,7 +67,9 @@
 
     <!-- Table: top at z = 0.72, near edge at x = 0.55, centred to the right of the chair. -->
     <body name="table" childclass="static">
-      <geom name="table_top" type="box" size="0.4 0.5 0.02" pos="0.95 -0.55 0.70" material="wood"/>
+      <!-- priority: the wood's friction holds for everything on the table, the thermos's foot too. -->
+      <geom name="table_top" type="box" size="0.4 0.5 0.02" pos="0.95 -0.55 0.70" material="wood"
+            priority="3"/>
       <geom name="table_leg1" type="box" size="0.025 0.025 0.34" pos="0.6 -0.1 0.34" material="wood"/>
       <geom name="table_leg2" type="box" size="0.025 0.025 0.34" pos="0.6 -1.0 0.34" material="wood"/>
       <geom name="table_leg3" type="box" size="0.025 0.025 0.34" pos="1.3 -0.1 0.34" material="wood"/>

@@ -32,6 +32,9 @@ _BAD_WARNINGS = (
 #: Gap between the finger pads with the fingers fully closed and fully open, metres.
 PAD_GAP_CLOSED = 0.012
 FINGER_TRAVEL = 0.045
+#: Speed of each finger's position target, m/s (a full close takes 0.3 s, like an electric
+#: parallel gripper); it keeps the jaws from slamming into the object.
+FINGER_SPEED = 0.15
 
 
 class SimUnstable(SctSimError, RuntimeError):
@@ -103,6 +106,7 @@ class Simulation:
         self._arm_vadr = np.array([m.joint(j).dofadr[0] for j in ARM_JOINTS])
         self._arm_act = np.array([m.actuator(j).id for j in ARM_JOINTS])
         self._grip_act = m.actuator("gripper").id
+        self._finger_qadr = [m.joint(n).qposadr[0] for n in ("finger_left", "finger_right")]
         self._tcp = m.site("tcp").id
         obj_joint = m.joint("object")
         self._obj_qadr = obj_joint.qposadr[0]
@@ -226,7 +230,9 @@ class Simulation:
         d.ctrl[self._arm_act] = self.controller.command(
             d.qpos[self._arm_qadr], pos, quat / norm
         )
-        d.ctrl[self._grip_act] = opening * FINGER_TRAVEL
+        step = FINGER_SPEED * self.control_dt
+        current = d.ctrl[self._grip_act]
+        d.ctrl[self._grip_act] = current + np.clip(opening * FINGER_TRAVEL - current, -step, step)
         counts = [d.warning[w].number for w in _BAD_WARNINGS]
         mujoco.mj_step(m, d, nstep=self.n_substeps)
         bad = any(d.warning[w].number > c for w, c in zip(_BAD_WARNINGS, counts, strict=True))
@@ -261,8 +267,7 @@ class Simulation:
 
     def gripper_opening(self) -> float:
         """Measured gap between the finger pads, metres."""
-        q = self.data.qpos[[self.model.joint(n).qposadr[0] for n in ("finger_left", "finger_right")]]
-        return float(PAD_GAP_CLOSED + q.sum())
+        return float(PAD_GAP_CLOSED + self.data.qpos[self._finger_qadr].sum())
 
     def lift_height(self) -> float:
         """Object height above its rest height at reset, metres."""
