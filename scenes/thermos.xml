@@ -37,7 +37,7 @@
   <keyframe>
     <!-- rest: folded low beside the chair, TCP below the table top, gripper pitched 45 deg down. -->
     <key name="rest" qpos="-0.573 1.757 -0.494 -1.68 -0.671 -1.313 0.255 0.045 0.045 0.65 -0.65 0.72 1 0 0 0" ctrl="-0.573 1.757 -0.494 -1.68 -0.671 -1.313 0.255 0.045"/>
-    <!-- home: TCP above the table's near part, gripper horizontal pointing +x. -->
-    <key name="home" qpos="-0.58 1.124 -0.44 -1.701 -0.692 -1.575 0.522 0.045 0.045 0.65 -0.65 0.72 1 0 0 0" ctrl="-0.58 1.124 -0.44 -1.701 -0.692 -1.575 0.522 0.045"/>
+    <!-- home: TCP 0.13 m above the cup-edge cup and 0.10 m to its right, gripper horizontal, +x. -->
+    <key name="home" qpos="-0.653 0.943 -0.565 -1.715 -0.866 -1.596 0.704 0.045 0.045 0.65 -0.65 0.72 1 0 0 0" ctrl="-0.653 0.943 -0.565 -1.715 -0.866 -1.596 0.704 0.045"/>
   </keyframe>
 </mujoco>

@@ -297,6 +297,15 @@ class Simulation:
             object_table=touch("object", "table"),
         )
 
+    def geom_ids(self, group: str) -> np.ndarray:
+        """Geom ids of a group: ``finger`` (palm, fingers, pads), ``arm``, ``table``,
+        ``wheelchair``, ``object``, ``left`` / ``right`` (one finger each)."""
+        try:
+            return self._groups[group].copy()
+        except KeyError:
+            valid = ", ".join(self._groups)
+            raise InvalidInputError(f"unknown geom group {group!r}; valid: {valid}") from None
+
     def grasped(self) -> bool:
         """True when both fingers touch the object."""
         c = self.contacts()

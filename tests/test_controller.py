@@ -1,0 +1,157 @@
+"""The mink controller: step response, limits, saturation, instability detection."""
+
+import mujoco
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from scipy.spatial.transform import Rotation, Slerp
+
+from sct_sim.errors import InvalidInputError
+from sct_sim.sim import ARM_JOINTS, Simulation, SimUnstable, load_scenario
+
+#: Object placement for the tracking tests: far on the table, out of the arm's way.
+FAR = (1.25, -0.95)
+
+
+@pytest.fixture(scope="module")
+def sim() -> Simulation:
+    return load_scenario("cup-edge")
+
+
+def _limits(sim: Simulation) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    m = sim.model
+    rng = np.array([m.joint(j).range for j in ARM_JOINTS])
+    speed = np.array([m.joint(j).user[0] for j in ARM_JOINTS])
+    return rng[:, 0], rng[:, 1], speed
+
+
+def _track(sim: Simulation, pos, quat, seconds: float) -> list[float]:
+    """Step toward a fixed target; assert limits every tick; return the position errors."""
+    lo, hi, speed = _limits(sim)
+    errors = []
+    for _ in range(int(round(seconds / sim.control_dt))):
+        sim.step(pos, quat)
+        q, v = sim.joint_positions(), sim.joint_velocities()
+        assert np.all(np.isfinite(q)) and np.all(np.isfinite(v))
+        assert np.all(q >= lo) and np.all(q <= hi)
+        assert np.all(np.abs(v) <= speed)
+        errors.append(float(np.linalg.norm(sim.tcp_pose()[0] - pos)))
+    return errors
+
+
+@pytest.mark.parametrize(
+    "step", [(0.1, 0, 0), (-0.1, 0, 0), (0, 0.1, 0), (0, -0.1, 0), (0, 0, 0.1), (0, 0, -0.1)]
+)
+def test_10cm_step_within_2mm_in_1_5s(sim, step):
+    sim.reset(seed=0, object_xy=FAR, keyframe="home", start_jitter=False)
+    pos, quat = sim.tcp_pose()
+    target = pos + np.array(step)
+    errors = _track(sim, target, quat, 1.5)
+    assert errors[-1] < 0.002
+    # Orientation is held while moving.
+    err = (Rotation.from_quat(sim.tcp_pose()[1], scalar_first=True).inv()
+           * Rotation.from_quat(quat, scalar_first=True))
+    assert err.magnitude() < np.radians(1.0)
+
+
+@settings(max_examples=6, deadline=None)
+@given(st.integers(0, 2**31 - 1))
+def test_random_reachable_targets_respect_limits(sim, seed):
+    rng = np.random.default_rng(seed)
+    home = sim.model.key_qpos[sim.home_key].copy()
+    # A reachable pose: forward kinematics of a configuration near home.
+    q = home.copy()
+    q[:7] += rng.uniform(-0.35, 0.35, size=7)
+    d = mujoco.MjData(sim.model)
+    d.qpos[:] = q
+    mujoco.mj_kinematics(sim.model, d)
+    tcp = sim.model.site("tcp").id
+    pos = d.site_xpos[tcp].copy()
+    quat = np.empty(4)
+    mujoco.mju_mat2Quat(quat, d.site_xmat[tcp])
+    if pos[2] < 0.80:  # keep clear of the table top
+        pos[2] = 0.80
+    sim.reset(seed=seed % 1000, object_xy=FAR, keyframe="home")
+    errors = _track(sim, pos, quat, 2.5)
+    assert errors[-1] < 0.01
+
+
+def test_unreachable_target_saturates_smoothly(sim):
+    sim.reset(seed=0, object_xy=FAR, keyframe="home", start_jitter=False)
+    start = sim.tcp_pose()[0]
+    target = np.array([2.5, -2.0, 1.5])
+    _track(sim, target, sim.tcp_pose()[1], 3.0)
+    end = sim.tcp_pose()[0]
+    # It went as far as it could toward the target: the arm is (nearly) stretched out.
+    assert np.linalg.norm(target - end) < np.linalg.norm(target - start) - 0.2
+    shoulder = sim.data.xpos[sim.model.body("link2").id]
+    wrist = sim.data.xpos[sim.model.body("link6").id]
+    assert np.linalg.norm(wrist - shoulder) > 0.95 * (0.40 + 0.39)
+    # ...and it creeps at most slowly there, without oscillating.
+    before = end.copy()
+    _track(sim, target, sim.tcp_pose()[1], 0.5)
+    assert np.linalg.norm(sim.tcp_pose()[0] - before) < 0.05
+
+
+def test_target_step_is_clamped_toward_the_target(sim):
+    """Independent check of the per-tick clamp with scipy's slerp."""
+    sim.reset(seed=0, object_xy=FAR, keyframe="home", start_jitter=False)
+    c = sim.controller
+    pos, quat = c.tcp_pose()
+    far_pos = pos + np.array([0.3, -0.4, 0.0])
+    far_rot = Rotation.from_quat(quat, scalar_first=True) * Rotation.from_euler("x", 1.0)
+    goal_pos, goal_quat = c.clamp_target(far_pos, far_rot.as_quat(scalar_first=True))
+    step = c.max_linear_speed * c.dt
+    np.testing.assert_allclose(goal_pos, pos + np.array([0.6, -0.8, 0.0]) * step, atol=1e-12)
+    max_angle = c.max_angular_speed * c.dt
+    start = Rotation.from_quat(quat, scalar_first=True)
+    expected = Slerp([0, 1], Rotation.concatenate([start, far_rot]))(max_angle / 1.0)
+    assert 0 < max_angle < 1.0
+    got = Rotation.from_quat(goal_quat, scalar_first=True)
+    assert (expected.inv() * got).magnitude() < 1e-9
+    near_pos, near_quat = c.clamp_target(pos + 1e-4, quat)
+    np.testing.assert_allclose(near_pos, pos + 1e-4, atol=1e-15)
+
+
+def test_ik_runs_on_its_own_data(sim):
+    speed = _limits(sim)[2]
+    assert sim.controller.configuration.data is not sim.data
+    assert sim.controller.model.nq == 7
+    sim.reset(seed=0, object_xy=FAR, keyframe="home", start_jitter=False)
+    # The IK never goes further than sync_tolerance from the measured arm, even when blocked.
+    pos, quat = sim.tcp_pose()
+    for _ in range(100):
+        sim.step(pos - np.array([0, 0, 0.5]), quat)  # pushes into the table
+        gap = np.abs(sim.controller.q - sim.joint_positions()).max()
+        # Clipped to sync_tolerance before the IK step, plus at most one step of motion.
+        assert gap <= sim.controller.sync_tolerance + speed.max() * sim.control_dt
+
+
+def test_bad_targets_rejected(sim):
+    sim.reset()
+    pos, quat = sim.tcp_pose()
+    with pytest.raises(InvalidInputError):
+        sim.step([np.nan, 0, 0], quat)
+    with pytest.raises(InvalidInputError):
+        sim.step(pos, [0, 0, 0, 0])
+    with pytest.raises(InvalidInputError):
+        sim.step(pos, quat, gripper=1.5)
+
+
+def test_instability_is_reported_not_crashed():
+    sim = load_scenario("cup-edge")
+    pos, quat = sim.tcp_pose()
+    sim.step(pos, quat)
+    # A huge force on the cup makes the accelerations blow up.
+    sim.data.xfrc_applied[sim.model.body("object").id, :3] = 1e30
+    with pytest.raises(SimUnstable):
+        for _ in range(10):
+            sim.step(pos, quat)
+    assert sim.unstable
+    with pytest.raises(SimUnstable):
+        sim.step(pos, quat)
+    sim.data.xfrc_applied[:] = 0.0
+    sim.reset()
+    assert not sim.unstable
+    sim.step(pos, quat)
