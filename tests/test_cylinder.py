@@ -226,6 +226,10 @@ def test_orientation_slerps_the_table():
         gc.orientation_at(0.5, quat[:-1])
     with pytest.raises(InvalidInputError):
         gc.orientation_at(1.5, quat)
+    with pytest.raises(InvalidInputError):
+        gc.orientation_at(float("nan"), quat)
+    with pytest.raises(InvalidInputError):
+        gc.orientation_at(np.array([0.2, np.nan]), quat)
 
 
 @pytest.mark.parametrize(

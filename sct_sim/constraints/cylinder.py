@@ -54,6 +54,8 @@ _BATCH = 4096  # rows per block in batched queries: bounds the (K, N) temporarie
 
 
 def _as_points(p: ArrayLike, name: str = "p") -> np.ndarray:
+    if isinstance(p, np.ndarray) and p.shape == (3,) and p.dtype == np.float64:
+        return p  # hot path: finiteness is checked on the floats in _section_one
     arr = np.asarray(p, dtype=float)
     if not (arr.shape == (3,) or (arr.ndim == 2 and arr.shape[1] == 3)):
         raise InvalidInputError(f"{name}: expected shape (3,) or (K, 3), got shape {arr.shape}")
@@ -87,6 +89,26 @@ def _segment_roots(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> np.ndarray:
     d1 = np.maximum(np.maximum(-u1, u1 - 1.0), 0.0)
     d2 = np.maximum(np.maximum(-u2, u2 - 1.0), 0.0)
     return np.clip(np.where(d2 < d1, u2, u1), 0.0, 1.0)
+
+
+def _slerp(a: list[float], b: list[float], w: float) -> list[float]:
+    """Slerp of two (unnormalized) quaternions along the shorter arc, plain floats."""
+    na = math.sqrt(sum(v * v for v in a))
+    nb = math.sqrt(sum(v * v for v in b))
+    if not (na > 0.0 and nb > 0.0):
+        raise InvalidInputError("quaternions: expected non-zero quaternions, got a zero row")
+    dot = sum(u * v for u, v in zip(a, b, strict=True)) / (na * nb)
+    sign = 1.0 if dot >= 0.0 else -1.0  # q and −q are the same rotation
+    angle = math.acos(min(abs(dot), 1.0))
+    sin = math.sin(angle)
+    if sin < 1e-9:  # nearly equal: the linear blend is exact to rounding
+        w0, w1 = 1.0 - w, w
+    else:
+        w0, w1 = math.sin((1.0 - w) * angle) / sin, math.sin(w * angle) / sin
+    w0, w1 = w0 / na, sign * w1 / nb
+    q = [w0 * u + w1 * v for u, v in zip(a, b, strict=True)]
+    k = 1.0 / math.sqrt(sum(v * v for v in q))
+    return [v * k for v in q]
 
 
 class GeneralizedCylinder:
@@ -431,8 +453,6 @@ class GeneralizedCylinder:
         Returns:
             Array of the same shape.
         """
-        if isinstance(p, np.ndarray) and p.shape == (3,) and p.dtype == np.float64:
-            return self._project_one(p)  # hot path: finiteness is checked on the floats
         arr = _as_points(p)
         return self._project_one(arr) if arr.ndim == 1 else self._project_batch(arr)
 
@@ -505,28 +525,20 @@ class GeneralizedCylinder:
             raise InvalidInputError(
                 f"quaternions: expected finite shape ({n}, 4), got shape {quat.shape}"
             )
+        if isinstance(s, (float, int)):  # one query: plain floats (the control loop's path)
+            if not 0.0 <= s <= 1.0:  # also rejects NaN
+                raise InvalidInputError(f"s: expected a value in [0, 1], got {s!r}")
+            x = s * (n - 1)
+            j = min(int(x), n - 2)
+            return np.array(_slerp(quat[j].tolist(), quat[j + 1].tolist(), x - j))
         s_arr = np.asarray(s, dtype=float)
         if not (np.isfinite(s_arr).all() and ((s_arr >= 0.0) & (s_arr <= 1.0)).all()):
             raise InvalidInputError("s: expected finite values in [0, 1]")
         x = np.atleast_1d(s_arr) * (n - 1)
         j = np.minimum(x.astype(int), n - 2)
-        w = (x - j)[:, None]
-        q0, q1 = quat[j], quat[j + 1]
-        norms = np.linalg.norm(q0, axis=1) * np.linalg.norm(q1, axis=1)
-        if not (norms > 0.0).all():
-            raise InvalidInputError("quaternions: expected non-zero quaternions")
-        dot = np.einsum("ij,ij->i", q0, q1) / norms
-        q1 = np.where(dot[:, None] < 0.0, -q1, q1)
-        q0 = q0 / np.linalg.norm(q0, axis=1, keepdims=True)
-        q1 = q1 / np.linalg.norm(q1, axis=1, keepdims=True)
-        angle = np.arccos(np.clip(np.abs(dot), 0.0, 1.0))[:, None]
-        sin = np.sin(angle)
-        small = sin < 1e-9  # nearly equal: the linear blend is exact to rounding
-        safe = np.where(small, 1.0, sin)
-        w0 = np.where(small, 1.0 - w, np.sin((1.0 - w) * angle) / safe)
-        w1 = np.where(small, w, np.sin(w * angle) / safe)
-        out = w0 * q0 + w1 * q1
-        out /= np.linalg.norm(out, axis=1, keepdims=True)
+        w = (x - j).tolist()
+        rows = zip(quat[j].tolist(), quat[j + 1].tolist(), w, strict=True)
+        out = np.array([_slerp(a, b, t) for a, b, t in rows])
         return out[0] if s_arr.ndim == 0 else out
 
     def orientation(self, p: ArrayLike, quaternions: ArrayLike) -> np.ndarray:

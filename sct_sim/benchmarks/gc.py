@@ -1,0 +1,152 @@
+"""``sct-sim bench gc``: generalized-cylinder projection and rebuild times (DESIGN.md §9).
+
+The cylinder comes from a KMP (N = 100, paper hyper-parameters) fitted on the synthetic
+approach demonstrations of ``sct-sim bench kmp``. Measured in one run:
+
+* one-point ``project`` (the SCT control loop's hot path) for inside and outside targets, plus
+  ``closest`` and the orientation lookup, as µs and as a fraction of a 1 kHz control tick;
+* batch ``project`` throughput for K = 10⁴ points, and its per-point cost over the one-point
+  call;
+* construction: ``from_distribution`` alone, a correction-mode rebuild (modulated mean, eq 7,
+  plus ``from_distribution`` with the unchanged covariances — null-space actions never change
+  the covariance) and a full ``from_kmp`` (mean and covariance (2) at 100 inputs, then build).
+
+Each figure is the median of repeated timings (``time.perf_counter``); every repeat of the
+one-point timings runs over 100 different targets so the branch pattern is realistic.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import statistics
+import time
+from collections.abc import Callable
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+from tqdm import tqdm
+
+from sct_sim.benchmarks.kmp import synthetic_approach_demos
+from sct_sim.constraints import GeneralizedCylinder
+from sct_sim.fileio import atomic_write_text
+from sct_sim.learning import KMP, align_demos, reference_distribution, spread_actions
+
+TICK_S = 1e-3  # 1 kHz control loop
+N_POINTS = 100
+BATCH = 10_000
+XI_HAT = np.array([0.0, 0.0, 0.05])
+
+
+def _median(fn: Callable[[], object], repeats: int) -> float:
+    fn()  # warm-up
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t0)
+    return statistics.median(times)
+
+
+def _targets(gc: GeneralizedCylinder, rng: np.random.Generator, inside: bool) -> np.ndarray:
+    """100 targets along the whole directrix, all inside or all outside the cylinder."""
+    i = rng.integers(1, N_POINTS - 1, 100)
+    angle = rng.uniform(0.0, 2.0 * np.pi, (100, 1))
+    frac = rng.uniform(0.0, 0.8, (100, 1)) if inside else rng.uniform(1.5, 4.0, (100, 1))
+    a = gc.semi_axes[i]
+    p = (
+        gc.centers[i]
+        + frac * a[:, :1] * np.cos(angle) * gc.axes[i, 0]
+        + frac * a[:, 1:] * np.sin(angle) * gc.axes[i, 1]
+    )
+    assert (gc.contains(p, tol=0.0) == inside).all()
+    return p
+
+
+def run_benchmark(repeats: int, progress: bool = True) -> dict:
+    """Time the cylinder's queries and builds; returns the JSON-ready result."""
+    aligned = align_demos(synthetic_approach_demos(), n_samples=200)
+    s, mu, sigma = reference_distribution(aligned.s, aligned.positions, n_points=N_POINTS)
+    kmp = KMP().fit(s, mu, sigma)
+    s_star = np.linspace(0.0, 1.0, N_POINTS)
+    gc = GeneralizedCylinder.from_kmp(kmp, n_points=N_POINTS)
+    rng = np.random.default_rng(0)
+    quat = Rotation.random(N_POINTS, random_state=1).as_quat()
+    loops: dict[str, Callable[[], object]] = {}
+    for name, inside in (("inside", True), ("outside", False)):
+        pts = list(_targets(gc, rng, inside))
+        loops[f"project_{name}"] = lambda pts=pts: [gc.project(p) for p in pts]
+        loops[f"closest_{name}"] = lambda pts=pts: [gc.closest(p) for p in pts]
+    pts = list(_targets(gc, rng, False))
+    loops["orientation"] = lambda: [gc.orientation(p, quat) for p in pts]
+    batch = gc.centers[rng.integers(0, N_POINTS, BATCH)] + rng.normal(size=(BATCH, 3)) * (
+        2.0 * gc.semi_axes.max()
+    )
+    actions = spread_actions(0.5, XI_HAT, 20, 0.3, 1.0 / (N_POINTS - 1))
+    kmp.predict_mean(s_star, actions)  # builds the KMP's Ψ cache once, as a session would
+    covs = gc.covariances
+    builds: dict[str, Callable[[], object]] = {
+        "from_distribution": lambda: GeneralizedCylinder.from_distribution(gc.centers, covs),
+        "correction_rebuild": lambda: GeneralizedCylinder.from_distribution(
+            kmp.predict_mean(s_star, actions), covs
+        ),
+        "modulated_mean_only": lambda: kmp.predict_mean(s_star, actions),
+        "from_kmp": lambda: GeneralizedCylinder.from_kmp(kmp, N_POINTS),
+    }
+    jobs = [*loops.items(), ("project_batch", lambda: gc.project(batch)), *builds.items()]
+    times = {}
+    for name, fn in tqdm(jobs, desc="bench gc", disable=not progress):
+        per = 100 if name in loops else 1
+        times[name] = _median(fn, repeats) / per
+    one = {k: times[k] for k in loops}
+    return {
+        "one_point_us": {k: 1e6 * v for k, v in one.items()},
+        "one_point_tick_fraction": {k: v / TICK_S for k, v in one.items()},
+        "batch": {
+            "K": BATCH,
+            "ms": 1e3 * times["project_batch"],
+            "points_per_s": BATCH / times["project_batch"],
+            "per_point_over_one_point_outside": times["project_batch"]
+            / BATCH
+            / times["project_outside"],
+        },
+        "build_ms": {k: 1e3 * times[k] for k in builds},
+        "build_tick_fraction": {k: times[k] / TICK_S for k in builds},
+        "N": N_POINTS,
+        "repeats": repeats,
+        "machine": {
+            "python": platform.python_version(),
+            "numpy": np.__version__,
+            "processor": platform.processor() or platform.machine(),
+        },
+    }
+
+
+def format_table(result: dict) -> str:
+    lines = [f"{'one-point query (N=100)':<28} {'median µs':>10} {'of a 1 kHz tick':>16}"]
+    for k, us in result["one_point_us"].items():
+        lines.append(f"{k:<28} {us:>10.2f} {result['one_point_tick_fraction'][k]:>15.2%}")
+    b = result["batch"]
+    lines.append(
+        f"batch project K={b['K']}: {b['ms']:.2f} ms, {b['points_per_s']:.3g} points/s, "
+        f"{b['per_point_over_one_point_outside']:.2f}x the one-point time per point"
+    )
+    lines.append(f"{'build (N=100)':<28} {'median ms':>10} {'of a 1 kHz tick':>16}")
+    for k, ms in result["build_ms"].items():
+        lines.append(f"{k:<28} {ms:>10.3f} {result['build_tick_fraction'][k]:>15.1%}")
+    return "\n".join(lines)
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--json", metavar="PATH", help="write the measurements as JSON")
+    parser.add_argument("--quick", action="store_true", help="few repeats (a smoke run)")
+
+
+def run(args: argparse.Namespace) -> int:
+    result = run_benchmark(repeats=5 if args.quick else 101)
+    print(format_table(result))
+    if args.json:
+        atomic_write_text(args.json, json.dumps(result, indent=2) + "\n")
+        print(f"wrote {args.json}")
+    return 0
