@@ -226,3 +226,27 @@ def test_predict_rejects_bad_actions():
         kmp.predict_mean([0.5], [NullSpaceAction(0.5, [1.0, 2.0])])
     with pytest.raises(InvalidInputError, match="NullSpaceAction"):
         kmp.predict([0.5], [(0.5, np.zeros(3))])
+
+
+def test_query_cache_paths_agree_with_dense():
+    """Q ≤ N (cached k*Ψ) and Q > N (Ψ mat-vec) routes, repeated and in-place-mutated queries."""
+    s, mu, sigma = _correlated_problem(seed=6, n=8)
+    kmp, dense = KMP().fit(s, mu, sigma), DenseKMP(s, mu, sigma)
+    actions = spread_actions(0.55, [0.1, -0.2, 0.05], 3, 0.5, 0.1)
+    pairs = [(a.s_hat, a.xi_hat) for a in actions]
+    for q in (np.linspace(0, 1, 5), np.linspace(0, 1, 23)):
+        for _ in range(2):  # the second call is served from the query cache
+            mean = kmp.predict_mean(q, actions)
+            for i, qi in enumerate(q):
+                np.testing.assert_allclose(mean[i], dense.mean_decorrelated(qi, pairs), atol=1e-12)
+    q = np.linspace(0, 1, 5)
+    first = kmp.predict_mean(q, actions)
+    q[2] = 0.9  # the caller mutates its array in place: no stale cached result
+    np.testing.assert_allclose(
+        kmp.predict_mean(q, actions)[2], dense.mean_decorrelated(0.9, pairs), atol=1e-12
+    )
+    assert not np.allclose(first[2], kmp.predict_mean(q, actions)[2])
+    # Returned arrays are the caller's to modify.
+    out = kmp.predict_mean(q)
+    out[:] = 0.0
+    assert np.abs(kmp.predict_mean(q)).max() > 0

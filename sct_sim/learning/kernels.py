@@ -60,8 +60,11 @@ class Kernel(abc.ABC):
         """
         a = _as_inputs(a, "a")
         b = a if b is None else _as_inputs(b, "b")
-        r = np.abs(a[:, None] - b[None, :]) * (1.0 / self.length_scale)
-        return self.profile(r)
+        return self.gram(a, b)
+
+    def gram(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        """Gram matrix of already validated 1-D float arrays (the hot path skips the checks)."""
+        return self.profile(np.abs(a[:, None] - b[None, :]) * (1.0 / self.length_scale))
 
 
 @dataclass(frozen=True)

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
@@ -80,6 +81,16 @@ def check_reference(
             f"{lowest[i]:.3g}"
         ) from None
     return s, mu, sigma
+
+
+@dataclass
+class _Query:
+    """Cached per-query quantities (see :meth:`KMP._query`)."""
+
+    s_ext: np.ndarray  # [s_1 … s_N, s*_1 … s*_Q]
+    kq: np.ndarray  # k*_s, (Q, N)
+    mean: np.ndarray  # eq (1), (Q, D)
+    kq_psi: np.ndarray | None = None  # k*_s Ψ_aa per axis, (D, Q, N), for decorrelated actions
 
 
 def _check_positive(value: float, name: str) -> float:
@@ -158,6 +169,7 @@ class KMP:
             else cho_factor(self._regularized(k_big, sigma, lam2), lower=True, check_finite=False)
         )
         self._psi_diag = None  # built on first decorrelated action, see _psi_diagonal
+        self._query_cache: _Query | None = None  # the last query, see _query
         self.s_, self.mu_, self.sigma_ = s, mu, sigma
         self.psi_mu_ = cho_solve(chol1, mu.ravel(), check_finite=False).reshape(n, d)
         return self
@@ -202,9 +214,8 @@ class KMP:
             D[ξ(s*)] = α (k** − k* (K + λ2Σ)⁻¹ k*ᵀ).
         """
         mean = self.predict_mean(s_star, actions, decorrelate)
-        s_star = check_inputs(s_star, "s_star")
+        kq = self._query(s_star).kq  # (Q, N)
         n, d = self.mu_.shape
-        kq = self.kernel(s_star, self.s_)  # (Q, N)
         q = kq.shape[0]
         # (K + λ2Σ)⁻¹ k*ᵀ for all queries in one solve; k*ᵀ = kq.T ⊗ I_D is (ND, QD).
         x = cho_solve(self._chol2, np.kron(kq.T, np.eye(d)), check_finite=False)
@@ -240,19 +251,48 @@ class KMP:
             mean, shape (Q, D).
         """
         self._check_fitted()
-        s_star = check_inputs(s_star, "s_star")
-        kq = self.kernel(s_star, self.s_)
-        mean = kq @ self.psi_mu_
+        q = self._query(s_star)
         if len(actions) == 0:
-            return mean
+            return q.mean.copy()
         s_hat, xi_hat = self._stack_actions(actions)
-        khat_xi = self.kernel(self.s_, s_hat) @ xi_hat  # Σ_i K̂_i ξ̂_i as (N, D)
-        if decorrelate:
-            w = np.einsum("aij,ja->ia", self._psi_diagonal(), khat_xi)
+        n, d = self.mu_.shape
+        if decorrelate and q.kq_psi is None and q.kq.shape[0] <= n:
+            # Repeated queries on one grid (the correction-mode tick) then cost one batched
+            # mat-vec; building it is O(Q N² D) ≤ O(N³ D), once per grid.
+            q.kq_psi = np.matmul(q.kq, self._psi_diagonal())
+        k_hat = self.kernel.gram(q.s_ext, s_hat)  # rows k(s_n, ŝ_i) for n < N, then k(s*, ŝ_i)
+        khat_xi = k_hat[:n] @ xi_hat  # Σ_i K̂_i ξ̂_i as (N, D)
+        if decorrelate and q.kq_psi is not None:
+            # (k*_s Ψ_aa)(K̂ξ̂)[:, a]: one batched mat-vec per axis.
+            leak = np.matmul(q.kq_psi, khat_xi.T[:, :, None])[:, :, 0].T
+        elif decorrelate:
+            # w[:, a] = Ψ_aa (K̂ξ̂)[:, a], one batched mat-vec per axis, then k*_s w.
+            w = np.matmul(self._psi_diagonal(), khat_xi.T[:, :, None])[:, :, 0].T
+            leak = q.kq @ w
         else:
-            n, d = self.mu_.shape
             w = cho_solve(self._chol1, khat_xi.ravel(), check_finite=False).reshape(n, d)
-        return mean + self.kernel(s_star, s_hat) @ xi_hat - kq @ w
+            leak = q.kq @ w
+        return q.mean + k_hat[n:] @ xi_hat - leak
+
+    def _query(self, s_star: ArrayLike) -> _Query:
+        """Kernel rows and base mean (1) for s*, reusing the last query's if s* is equal.
+
+        Correction mode and the cylinder rebuild query the same N inputs on every tick, so the
+        Q×N kernel evaluation and the base mean are kept for the last s* (a one-entry cache;
+        results are identical with or without it).
+        """
+        arr = np.asarray(s_star, dtype=float)
+        q = self._query_cache
+        n = self.s_.shape[0]
+        if q is not None and arr.shape == (q.kq.shape[0],) and np.array_equal(arr, q.s_ext[n:]):
+            return q
+        s_q = check_inputs(arr, "s_star")
+        kq = self.kernel.gram(s_q, self.s_)
+        q = _Query(np.concatenate([self.s_, s_q]), kq, kq @ self.psi_mu_)
+        for a in (q.s_ext, q.kq, q.mean):
+            a.flags.writeable = False
+        self._query_cache = q
+        return q
 
     def projector(self, s_star: ArrayLike, s_hat: ArrayLike) -> np.ndarray:
         """Soft null-space projector P(s*, ŝ) = k̂* − k* Ψ K̂ of eq (3).
@@ -295,17 +335,20 @@ class KMP:
 
     def _stack_actions(self, actions: Sequence[NullSpaceAction]) -> tuple[np.ndarray, np.ndarray]:
         d = self.mu_.shape[1]
-        for a in actions:
-            if not isinstance(a, NullSpaceAction):
-                raise InvalidInputError(
-                    f"actions: expected NullSpaceAction items, got {type(a).__name__}"
-                )
-            if a.xi_hat.shape != (d,):
-                raise InvalidInputError(
-                    f"actions: expected xi_hat of shape ({d},), got shape {a.xi_hat.shape}"
-                )
-        s_hat = np.fromiter((a.s_hat for a in actions), dtype=float, count=len(actions))
-        return s_hat, np.stack([a.xi_hat for a in actions])
+        if not all(isinstance(a, NullSpaceAction) for a in actions):
+            bad = next(a for a in actions if not isinstance(a, NullSpaceAction))
+            raise InvalidInputError(
+                f"actions: expected NullSpaceAction items, got {type(bad).__name__}"
+            )
+        s_hat = np.array([a.s_hat for a in actions])
+        try:
+            xi_hat = np.array([a.xi_hat for a in actions])
+        except ValueError:  # ragged: the dimensions differ between actions
+            xi_hat = np.empty((0,))
+        if xi_hat.shape != (len(actions), d):
+            shapes = sorted({a.xi_hat.shape for a in actions})
+            raise InvalidInputError(f"actions: expected xi_hat of shape ({d},), got {shapes}")
+        return s_hat, xi_hat
 
     # ------------------------------------------------------------------ via-points
 

@@ -43,6 +43,14 @@ class NullSpaceAction:
         object.__setattr__(self, "s_hat", s)
         object.__setattr__(self, "xi_hat", xi)
 
+    @classmethod
+    def _trusted(cls, s_hat: float, xi_hat: np.ndarray) -> NullSpaceAction:
+        """Build from values that are valid by construction (read-only xi_hat), unchecked."""
+        action = object.__new__(cls)
+        object.__setattr__(action, "s_hat", s_hat)
+        object.__setattr__(action, "xi_hat", xi_hat)
+        return action
+
 
 def spread_actions(
     s_hat: float, xi_hat: ArrayLike, n_actions: int, decay: float, spacing: float
@@ -78,9 +86,12 @@ def spread_actions(
     if not (math.isfinite(spacing) and spacing > 0.0):
         raise InvalidInputError(f"spacing: expected a finite value > 0, got {spacing!r}")
     centre = NullSpaceAction(s_hat, xi_hat)  # validates ŝ and ξ̂ once
+    if n_actions == 1:
+        return (centre,)
     offsets = np.arange(n_actions) - 0.5 * (n_actions - 1)
-    s_i = np.clip(centre.s_hat + offsets * spacing, 0.0, 1.0)
-    w_i = np.exp(-decay * np.abs(offsets))
-    return tuple(
-        NullSpaceAction(float(s), w * centre.xi_hat) for s, w in zip(s_i, w_i, strict=True)
-    )
+    s_i = np.clip(centre.s_hat + offsets * spacing, 0.0, 1.0).tolist()
+    xi_i = np.exp(-decay * np.abs(offsets))[:, None] * centre.xi_hat
+    xi_i.flags.writeable = False
+    # Every ŝ_i is clipped into [0, 1] and every ξ̂_i is a finite multiple of the validated ξ̂,
+    # so the P actions need no second validation (this is on the correction-mode hot path).
+    return tuple(NullSpaceAction._trusted(s, xi) for s, xi in zip(s_i, xi_i, strict=True))

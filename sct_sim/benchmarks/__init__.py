@@ -1,0 +1,1 @@
+"""Benchmarks run by ``sct-sim bench NAME`` (DESIGN.md §9); they print ratios from one run."""
