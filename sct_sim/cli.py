@@ -25,6 +25,7 @@ COMMANDS: dict[str, tuple[str, str]] = {}
 # name -> (module, one-line help), run as ``sct-sim bench NAME``
 BENCHMARKS: dict[str, tuple[str, str]] = {}
 BENCHMARKS["gc"] = ("sct_sim.benchmarks.gc", "generalized cylinder: projection and rebuild times")
+BENCHMARKS["kmp"] = ("sct_sim.benchmarks.kmp", "KMP null-space actions vs via-point refits")
 
 
 def _add_module_command(subparsers, name: str, module: str, help_text: str) -> None:
