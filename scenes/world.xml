@@ -41,8 +41,10 @@
     <light pos="0.4 -0.6 2.6" dir="0 0 -1" directional="false" diffuse="0.6 0.6 0.6" castshadow="true"/>
     <geom name="floor" class="static" type="plane" size="3 3 0.05" material="floor"/>
 
-    <camera name="overview" pos="1.75 1.0 1.75" xyaxes="-0.55 0.835 0 -0.42 -0.28 0.86" fovy="50"/>
-    <camera name="side" pos="0.6 1.6 1.0" xyaxes="-1 0 0 0 -0.2 0.98" fovy="55"/>
+    <!-- overview: from the front left, showing the chair, the arm and the table. -->
+    <camera name="overview" pos="2.1 0.9 1.8" xyaxes="-0.592 0.806 0 -0.378 -0.278 0.883" fovy="38"/>
+    <!-- side: from the left, level with the table top: shows heights (approach below the edge). -->
+    <camera name="side" pos="0.5 1.7 1.0" xyaxes="-1 0 0 0 -0.118 0.993" fovy="50"/>
 
     <!-- Wheelchair: seat, back, armrests, drive wheels, casters, footrest. -->
     <body name="wheelchair" childclass="static">

@@ -21,6 +21,7 @@ from sct_sim.errors import SctSimError
 
 # name -> (module, one-line help)
 COMMANDS: dict[str, tuple[str, str]] = {}
+COMMANDS["render"] = ("sct_sim.sim.render", "render a scenario headless to a PNG file")
 
 # name -> (module, one-line help), run as ``sct-sim bench NAME``
 BENCHMARKS: dict[str, tuple[str, str]] = {}

@@ -150,3 +150,22 @@ def test_state_round_trip_replays_exactly(sims):
     np.testing.assert_array_equal(sim.state(), after)
     with pytest.raises(InvalidInputError):
         sim.set_state(saved[:-1])
+
+
+def test_render_command_writes_a_picture(tmp_path):
+    from sct_sim import cli
+    from sct_sim.errors import SctSimError
+    from sct_sim.sim.render import render_frame
+
+    sim = load_scenario("cup-edge")
+    try:
+        image = render_frame(sim, 160, 120, "overview")
+    except SctSimError as exc:  # no EGL/OSMesa on this machine
+        pytest.skip(str(exc))
+    assert image.shape == (120, 160, 3) and image.dtype == np.uint8
+    assert image.std() > 10  # a scene, not a blank frame
+    out = tmp_path / "f.png"
+    assert cli.main(["render", "--scenario", "thermos", "--out", str(out), "--width", "96",
+                     "--height", "72", "--camera", "side"]) == 0
+    assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert cli.main(["render", "--scenario", "cup-edge", "--out", str(out), "--camera", "x"]) == 2
