@@ -119,9 +119,9 @@ def test_ellipse_on_axis_limit():
 
 
 @SETTINGS
-@given(st.integers(0, 2**32 - 1))
-def test_inside_unchanged_outside_on_boundary_idempotent(seed):
-    means, covs = smooth_cylinder(seed)
+@given(st.integers(0, 2**32 - 1), st.integers(2, 100))
+def test_inside_unchanged_outside_on_boundary_idempotent(seed, n):
+    means, covs = smooth_cylinder(seed, n)
     gc = GeneralizedCylinder.from_distribution(means, covs, n_std=N_STD)
     rng = np.random.default_rng(seed + 1)
     p = near_points(means, covs, rng, 300)
@@ -291,4 +291,24 @@ def test_repeated_points_give_finite_projection():
     assert gc.contains(proj).all()
     q = means[11] + np.array([0.0, 0.5, 0.5])
     assert np.isfinite(gc.project(q)).all()
+    assert gc.to_trimesh().is_watertight
+
+
+@pytest.mark.parametrize("kind", ["reversal", "jitter"])
+def test_degenerate_directrix_stays_finite(kind):
+    """A directrix that turns back on itself, or jitters in place during a stall."""
+    rng = np.random.default_rng(2)
+    if kind == "reversal":
+        means = np.array([[0.0, 0, 0], [1, 0, 0], [2, 0, 0], [1, 0, 0], [0, 0, 0]])
+    else:
+        s = np.linspace(0.0, 1.0, 60)
+        means = np.stack([s, 0 * s, 0 * s], 1)
+        means[20:40] = means[20] + rng.normal(size=(20, 3)) * 1e-7
+    n = len(means)
+    gc = GeneralizedCylinder.from_distribution(means, np.broadcast_to(np.eye(3) * 1e-3, (n, 3, 3)))
+    p = means[rng.integers(0, n, 2000)] + rng.normal(size=(2000, 3)) * 0.3
+    proj = gc.project(p)
+    assert np.isfinite(proj).all()
+    np.testing.assert_allclose(np.array([gc.project(q) for q in p[:300]]), proj[:300], atol=1e-14)
+    np.testing.assert_allclose(gc.project(proj), proj, atol=1e-12)
     assert gc.to_trimesh().is_watertight

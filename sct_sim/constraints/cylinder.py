@@ -50,6 +50,7 @@ from sct_sim.constraints.frames import polyline_tangents, rotation_minimizing_fr
 from sct_sim.errors import InvalidInputError
 
 _SYM_RTOL = 1e-8
+_DEGENERATE = 1e-20  # squared norm below which a blended unit vector has no direction
 _BATCH = 4096  # rows per block in batched queries: bounds the (K, N) temporaries
 
 
@@ -350,13 +351,20 @@ class GeneralizedCylinder:
         (cx, cy, cz, dx, dy, dz, mx, my, mz, _, _, tx, ty, tz,
          ex, ey, ez, gx, gy, gz, qa, qb, qc, ra, rb, rc) = self._rows[j]  # fmt: skip
         nx, ny, nz = tx + u * mx, ty + u * my, tz + u * mz
-        inv = 1.0 / math.sqrt(nx * nx + ny * ny + nz * nz)
+        nn = nx * nx + ny * ny + nz * nz
+        if nn < _DEGENERATE:  # tangents reversing across a stall: use the vertex frame
+            nx, ny, nz, nn, gx, gy, gz = tx, ty, tz, 1.0, 0.0, 0.0, 0.0
+        inv = 1.0 / math.sqrt(nn)
         nx, ny, nz = nx * inv, ny * inv, nz * inv
         bx, by, bz = x - shift * nx, y - shift * ny, z - shift * nz  # clamp onto the end plane
         ex, ey, ez = ex + u * gx, ey + u * gy, ez + u * gz
         k = ex * nx + ey * ny + ez * nz
         ex, ey, ez = ex - k * nx, ey - k * ny, ez - k * nz
-        inv = 1.0 / math.sqrt(ex * ex + ey * ey + ez * ez)
+        ee = ex * ex + ey * ey + ez * ez
+        if ee < _DEGENERATE:  # blended e1 along n (a sharp turn): any vector ⟂ n will do
+            ex, ey, ez = (0.0, -nz, ny) if abs(nx) < 0.9 else (nz, 0.0, -nx)
+            ee = ex * ex + ey * ey + ez * ez
+        inv = 1.0 / math.sqrt(ee)
         ex, ey, ez = ex * inv, ey * inv, ez * inv
         fx, fy, fz = ny * ez - nz * ey, nz * ex - nx * ez, nx * ey - ny * ex  # e2 = n × e1
         vx, vy, vz = bx - cx - u * dx, by - cy - u * dy, bz - cz - u * dz
@@ -406,10 +414,21 @@ class GeneralizedCylinder:
         first = order[np.concatenate([[True], ksorted[1:] != ksorted[:-1]])]  # one per point
         j, u, shift = j_all[first], u_all[first], s_all[first]
         nrm = self._t[j] + u[:, None] * self._m[j]
+        e = self._e[j] + u[:, None] * self._de[j]
+        bad = np.einsum("ij,ij->i", nrm, nrm) < _DEGENERATE  # see _section_one
+        nrm[bad], e[bad] = self._t[j[bad]], self._e[j[bad]]
         nrm /= np.linalg.norm(nrm, axis=1, keepdims=True)
         base = p - shift[:, None] * nrm
-        e = self._e[j] + u[:, None] * self._de[j]
         e -= np.einsum("ij,ij->i", e, nrm)[:, None] * nrm
+        bad = np.einsum("ij,ij->i", e, e) < _DEGENERATE
+        if bad.any():
+            nb = nrm[bad]
+            alt = np.where(
+                (np.abs(nb[:, 0]) < 0.9)[:, None],
+                np.stack([np.zeros(len(nb)), -nb[:, 2], nb[:, 1]], 1),
+                np.stack([nb[:, 2], np.zeros(len(nb)), -nb[:, 0]], 1),
+            )
+            e[bad] = alt
         e /= np.linalg.norm(e, axis=1, keepdims=True)
         e2 = np.cross(nrm, e)
         v = base - self._c[j] - u[:, None] * self._d[j]
