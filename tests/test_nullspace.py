@@ -250,3 +250,13 @@ def test_query_cache_paths_agree_with_dense():
     out = kmp.predict_mean(q)
     out[:] = 0.0
     assert np.abs(kmp.predict_mean(q)).max() > 0
+
+
+def test_projector_at_its_own_input_is_the_covariance_over_alpha():
+    """For λ1 = λ2, P(ŝ, ŝ) = k** − k*ΨK̂ with K̂ = k*ᵀ, i.e. exactly D[ξ(ŝ)] / α (eq 2)."""
+    s, mu, sigma = _correlated_problem(seed=7)
+    kmp = KMP(lambda1=0.4, lambda2=0.4, alpha=0.6).fit(s, mu, sigma)
+    q = np.array([0.0, 0.33, 0.9])
+    _, cov = kmp.predict(q)
+    for i, qi in enumerate(q):
+        np.testing.assert_allclose(kmp.projector([qi], qi)[0], cov[i] / 0.6, atol=1e-12)
