@@ -271,3 +271,18 @@ def test_bad_queries_are_rejected():
     # Lists and integer arrays are accepted like float arrays.
     np.testing.assert_allclose(gc.project(list(means[2])), means[2])
     np.testing.assert_allclose(gc.project(np.zeros(3, dtype=int)), gc.project(np.zeros(3)))
+
+
+def test_bench_gc_smoke(tmp_path, capsys):
+    """The benchmark runs end to end and writes its JSON (timings themselves are not checked)."""
+    import json
+
+    from sct_sim import cli
+
+    out = tmp_path / "gc.json"
+    assert cli.main(["bench", "gc", "--quick", "--json", str(out)]) == 0
+    result = json.loads(out.read_text())
+    assert set(result["one_point_us"]) >= {"project_inside", "project_outside", "orientation"}
+    assert result["batch"]["K"] == 10_000 and result["N"] == 100
+    assert "correction_rebuild" in result["build_ms"]
+    assert "project_inside" in capsys.readouterr().out

@@ -23,7 +23,9 @@ This is used instead of the closest point on the polyline because the latter sti
 while p sweeps through the wedge on the outside of a bend (the position along Γ would stop, then
 jump), and there the offset p − μ_i is in no section plane. With the swept plane the position
 is continuous in p, the offset always lies in the section plane, and a projected point stays
-in the same plane, so projecting again finds the same place: the map is idempotent.
+in the same plane, so projecting again finds the same place: the map is idempotent. (Farther
+from a bend than its radius of curvature a point lies in several planes and the nearest one can
+switch; any projection onto a non-convex set jumps somewhere, here only far outside the tube.)
 
 Projection (``project``). Inside points are unchanged. Outside ones keep their place along Γ
 (their component along n(u) is untouched) and only their in-plane offset moves to the exact
@@ -39,15 +41,17 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import trimesh
 from numpy.typing import ArrayLike
 
 from sct_sim.constraints.ellipse import closest_on_ellipse, closest_on_ellipses
 from sct_sim.constraints.frames import polyline_tangents, rotation_minimizing_frames
 from sct_sim.errors import InvalidInputError
+
+if TYPE_CHECKING:
+    import trimesh
 
 _SYM_RTOL = 1e-8
 _DEGENERATE = 1e-20  # squared norm below which a blended unit vector has no direction
@@ -221,7 +225,7 @@ class GeneralizedCylinder:
             ) from None
         tangents, repeated = polyline_tangents(means)
         frames = rotation_minimizing_frames(means, tangents, repeated)
-        # S = Bᵀ Σ⁻¹ B = (L⁻¹ Bᵀ)ᵀ (L⁻¹ Bᵀ) with Σ = L Lᵀ: one triangular solve per point.
+        # S = Bᵀ Σ⁻¹ B = (L⁻¹ Bᵀ)ᵀ (L⁻¹ Bᵀ) with Σ = L Lᵀ: symmetric by construction, no inverse.
         w = np.linalg.solve(chol, frames.transpose(0, 2, 1))
         sections = w.transpose(0, 2, 1) @ w
         return cls(means, tangents, frames, sections, n_std, covariances=covs)
@@ -236,6 +240,11 @@ class GeneralizedCylinder:
         decorrelate: bool = True,
     ) -> GeneralizedCylinder:
         """Cylinder from a fitted (optionally modulated) KMP queried at N equal steps in [0, 1].
+
+        The directrix is the mean (1) (with the actions, eqs 3/5–7) and the sections come from
+        the covariance (2), as in paper §IV-A. In correction mode the covariance does not change
+        (actions only move the mean), so a rebuild can skip it: keep ``covariances`` and call
+        ``from_distribution(kmp.predict_mean(s, actions), cylinder.covariances)``.
 
         Args:
             kmp: a fitted :class:`sct_sim.learning.KMP` (anything with its ``predict``).
@@ -581,6 +590,8 @@ class GeneralizedCylinder:
         Args:
             n_around: vertices per ring, ≥ 3.
         """
+        import trimesh  # only for display: keeps importing the control-loop code light
+
         if isinstance(n_around, bool) or not isinstance(n_around, (int, np.integer)):
             raise InvalidInputError(f"n_around: expected an integer >= 3, got {n_around!r}")
         if n_around < 3:
