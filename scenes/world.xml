@@ -6,8 +6,12 @@
 <mujoco model="world">
   <compiler angle="radian" autolimits="true"/>
 
+  <!-- 500 Hz physics; elliptic friction cones with impratio 10 keep grasped objects from
+       creeping out of the jaws. multiccd gives box-on-cylinder contacts several points (on by
+       default in MuJoCo 4, stated for older versions). autoreset is off so that a diverging
+       simulation keeps its state and is reported as sim_unstable instead of jumping to qpos0. -->
   <option timestep="0.002" integrator="implicitfast" cone="elliptic" impratio="10">
-    <flag multiccd="enable"/>
+    <flag multiccd="enable" autoreset="disable"/>
   </option>
 
   <visual>

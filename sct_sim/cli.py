@@ -27,6 +27,7 @@ COMMANDS["render"] = ("sct_sim.sim.render", "render a scenario headless to a PNG
 BENCHMARKS: dict[str, tuple[str, str]] = {}
 BENCHMARKS["gc"] = ("sct_sim.benchmarks.gc", "generalized cylinder: projection and rebuild times")
 BENCHMARKS["kmp"] = ("sct_sim.benchmarks.kmp", "KMP null-space actions vs via-point refits")
+BENCHMARKS["sim"] = ("sct_sim.benchmarks.sim", "real-time factor: bare physics vs physics + mink IK")
 
 
 def _add_module_command(subparsers, name: str, module: str, help_text: str) -> None:

@@ -23,6 +23,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
+import daqp
 import mink
 import mujoco
 import numpy as np
@@ -141,6 +142,8 @@ class DiffIKController:
             ),
         ]
         self._tcp_id = model.site("tcp").id
+        self._lower = np.zeros(0)
+        self._sense = np.zeros(0, dtype=np.int32)
         self.last_target_pos = np.zeros(3)
         self.last_target_quat = np.array([1.0, 0.0, 0.0, 0.0])
 
@@ -195,13 +198,29 @@ class DiffIKController:
         self.frame_task.set_target(
             mink.SE3.from_rotation_and_translation(mink.SO3(quat), pos)
         )
-        v = mink.solve_ik(
+        v = self._solve()
+        self.configuration.integrate_inplace(v, self.dt)
+        return self.configuration.q.copy()
+
+    def _solve(self) -> np.ndarray:
+        """mink's QP for this tick, solved by daqp directly.
+
+        Calling daqp without qpsolvers' generic checks saves a good share of the tick, and an
+        infeasible QP (which the limits' gains make unlikely) holds the arm still instead of
+        raising in the middle of a trial.
+        """
+        qp = mink.build_ik(
             self.configuration,
             [self.frame_task, self.posture_task],
             self.dt,
-            solver="daqp",
             damping=1e-4,
             limits=self.limits,
         )
-        self.configuration.integrate_inplace(v, self.dt)
-        return self.configuration.q.copy()
+        h = np.minimum(qp.h, 1e30)  # daqp wants finite bounds; inactive rows carry +inf
+        if len(self._lower) != len(h):
+            self._lower = np.full(len(h), -1e30)
+            self._sense = np.zeros(len(h), dtype=np.int32)
+        dq, _, exitflag, _ = daqp.solve(qp.P, qp.q, qp.G, h, self._lower, self._sense)
+        if exitflag < 1:
+            return np.zeros(self.model.nv)
+        return dq / self.dt

@@ -129,9 +129,13 @@ class Simulation:
             "left": body_geoms("finger_left"),
             "right": body_geoms("finger_right"),
         }
-        self._group_mask = {
-            k: np.isin(np.arange(m.ngeom), v) for k, v in self._groups.items()
-        }
+        # One bit per group and geom, as a Python list: contacts() loops over the few active
+        # contacts in Python, which is faster than numpy for ncon ~ 10.
+        self._bit = {k: 1 << i for i, k in enumerate(self._groups)}
+        bits = np.zeros(m.ngeom, dtype=int)
+        for k, ids in self._groups.items():
+            bits[ids] |= self._bit[k]
+        self._geom_bits: list[int] = bits.tolist()
 
         home = m.key_qpos[self.home_key][self._arm_qadr]
         self.controller = DiffIKController(arm_model(spec), self.control_dt, posture=home)
@@ -280,12 +284,13 @@ class Simulation:
     def contacts(self) -> Contacts:
         """Which geom groups are in contact now (from the last physics step)."""
         d = self.data
-        g = d.contact.geom[: d.ncon]
-        mask = self._group_mask
+        bits = self._geom_bits
+        b = self._bit
+        pairs = {(bits[g1], bits[g2]) for g1, g2 in d.contact.geom[: d.ncon].tolist()}
 
-        def touch(a: str, b: str) -> bool:
-            ma, mb = mask[a], mask[b]
-            return bool(np.any((ma[g[:, 0]] & mb[g[:, 1]]) | (mb[g[:, 0]] & ma[g[:, 1]])))
+        def touch(x: str, y: str) -> bool:
+            bx, by = b[x], b[y]
+            return any((p & bx and q & by) or (p & by and q & bx) for p, q in pairs)
 
         return Contacts(
             finger_table=touch("finger", "table"),
