@@ -246,3 +246,18 @@ def test_predict_bad_queries():
         kmp.predict_mean([np.nan])
     with pytest.raises(InvalidInputError, match="s_star: expected a non-empty 1-D"):
         kmp.predict(np.zeros((2, 2)))
+
+
+def test_repeated_queries_return_fresh_equal_arrays():
+    kmp = KMP().fit(*_problem(seed=10))
+    q = np.linspace(0, 1, 9)
+    mean, cov = kmp.predict(q)
+    mean[:] = 0.0
+    cov[:] = 0.0
+    mean2, cov2 = kmp.predict(q)  # served from the query cache
+    dense = DenseKMP(*_problem(seed=10))
+    np.testing.assert_allclose(mean2[4], dense.mean(q[4]), atol=1e-10)
+    np.testing.assert_allclose(cov2[4], dense.cov(q[4]), atol=1e-12)
+    mean3, cov3 = kmp.predict(q[:5])  # another grid replaces the cached one
+    np.testing.assert_allclose(cov3, cov2[:5], atol=1e-14)
+    np.testing.assert_allclose(mean3, mean2[:5], atol=1e-14)

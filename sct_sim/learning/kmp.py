@@ -91,6 +91,7 @@ class _Query:
     kq: np.ndarray  # k*_s, (Q, N)
     mean: np.ndarray  # eq (1), (Q, D)
     kq_psi: np.ndarray | None = None  # k*_s Ψ_aa per axis, (D, Q, N), for decorrelated actions
+    cov: np.ndarray | None = None  # eq (2), (Q, D, D)
 
 
 def _check_positive(value: float, name: str) -> float:
@@ -214,15 +215,20 @@ class KMP:
             D[ξ(s*)] = α (k** − k* (K + λ2Σ)⁻¹ k*ᵀ).
         """
         mean = self.predict_mean(s_star, actions, decorrelate)
-        kq = self._query(s_star).kq  # (Q, N)
-        n, d = self.mu_.shape
-        q = kq.shape[0]
-        # (K + λ2Σ)⁻¹ k*ᵀ for all queries in one solve; k*ᵀ = kq.T ⊗ I_D is (ND, QD).
-        x = cho_solve(self._chol2, np.kron(kq.T, np.eye(d)), check_finite=False)
-        kxk = np.einsum("qi,iaqb->qab", kq, x.reshape(n, d, q, d))
-        k_ss = self.kernel.profile(np.zeros(1))[0]
-        cov = self.alpha * (k_ss * np.eye(d) - kxk)
-        return mean, 0.5 * (cov + cov.transpose(0, 2, 1))
+        query = self._query(s_star)
+        if query.cov is None:  # actions never change it: kept with the query grid
+            kq = query.kq  # (Q, N)
+            n, d = self.mu_.shape
+            q = kq.shape[0]
+            # (K + λ2Σ)⁻¹ k*ᵀ for all queries in one solve; k*ᵀ = kq.T ⊗ I_D is (ND, QD).
+            x = cho_solve(self._chol2, np.kron(kq.T, np.eye(d)), check_finite=False)
+            kxk = np.einsum("qi,iaqb->qab", kq, x.reshape(n, d, q, d))
+            k_ss = self.kernel.profile(np.zeros(1))[0]
+            cov = self.alpha * (k_ss * np.eye(d) - kxk)
+            cov = 0.5 * (cov + cov.transpose(0, 2, 1))
+            cov.flags.writeable = False
+            query.cov = cov
+        return mean, query.cov.copy()
 
     def predict_mean(
         self,
@@ -278,8 +284,8 @@ class KMP:
         """Kernel rows and base mean (1) for s*, reusing the last query's if s* is equal.
 
         Correction mode and the cylinder rebuild query the same N inputs on every tick, so the
-        Q×N kernel evaluation and the base mean are kept for the last s* (a one-entry cache;
-        results are identical with or without it).
+        Q×N kernel evaluation, the base mean and (once asked for) the covariance are kept for
+        the last s* (a one-entry cache; results are identical with or without it).
         """
         arr = np.asarray(s_star, dtype=float)
         q = self._query_cache
