@@ -1,0 +1,19 @@
+"""Shared Control Templates: the state machine, its learned constraints and its runtime.
+
+May import numpy, scipy, :mod:`sct_sim.learning` and :mod:`sct_sim.constraints`; never viser or
+:mod:`sct_sim.ui`. The runtime drives a simulation through its public methods only.
+"""
+
+from sct_sim.sct.learn import PICK_STATES, learn_pick_sct, learn_state
+from sct_sim.sct.runtime import Runtime, check_command
+from sct_sim.sct.template import SctState, SharedControlTemplate
+
+__all__ = [
+    "PICK_STATES",
+    "Runtime",
+    "SctState",
+    "SharedControlTemplate",
+    "check_command",
+    "learn_pick_sct",
+    "learn_state",
+]

@@ -1,0 +1,146 @@
+"""Learning an SCT from demonstrations (paper §IV-A, §V-A).
+
+Per state: cut each demonstration to the state's samples, express the TCP path in the object
+frame (the object's position when the state starts), align the demos with DTW, fit a GMM on
+(s, ξ) and condition it at N inputs (GMR), fit the KMP and derive the cylinder. The TCP
+orientation of each reference point is the mean of the aligned demo orientations there.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from sct_sim.demos import DemoSet
+from sct_sim.errors import InvalidInputError
+from sct_sim.learning import KMP, align_demos, reference_distribution
+from sct_sim.sct.template import SctState, SharedControlTemplate
+
+#: Transition and gripper of the states of the pick skill (paper §V-A).
+PICK_STATES: dict[str, tuple[str, dict]] = {
+    "approach": ("open", {"type": "user_trigger"}),
+    "lift": ("closed", {"type": "lifted", "height": 0.10, "hold_s": 1.0}),
+}
+
+
+def _wxyz_to_xyzw(q: np.ndarray) -> np.ndarray:
+    return np.concatenate([q[..., 1:], q[..., :1]], axis=-1)
+
+
+def calibrated_alpha(kmp: KMP, s: np.ndarray, mu: np.ndarray, sigma: np.ndarray) -> float:
+    """The covariance scale α of eq (2) that makes the KMP reproduce the reference spread.
+
+    Eq (2)'s bracket shrinks like λ2·Σn over the number of reference points within a length
+    scale, so with N = 100 the paper's α = 0.75 predicts a spread several times narrower than
+    the demonstrations (the original KMP uses α = N/λ2, which overshoots). We pick α so that the
+    predicted covariance matches Σn at the reference inputs, in the median over n of
+    tr(D1(s_n)⁻¹ Σn) / D, with D1 the bracket of eq (2) (α = 1).
+    """
+    unit = KMP(kmp.kernel, kmp.lambda1, kmp.lambda2, alpha=1.0).fit(s, mu, sigma)
+    d1 = unit.predict(s)[1]
+    ratios = np.trace(np.linalg.solve(d1, sigma), axis1=1, axis2=2) / mu.shape[1]
+    return float(np.median(ratios))
+
+
+def learn_state(
+    demo_set: DemoSet,
+    state: str,
+    *,
+    n_points: int = 100,
+    n_components: int = 8,
+    n_std: float = 5.0,
+    kmp: KMP | None = None,
+    calibrate_alpha: bool = True,
+    cov_floor: float = 1e-6,
+) -> SctState:
+    """Learn one state's reference distribution, KMP, cylinder and orientation table.
+
+    Args:
+        demo_set: Demonstrations whose ``phase`` labels include ``state``.
+        state: State name; its gripper mode and transition come from :data:`PICK_STATES`.
+        n_points: N reference points (and directrix points).
+        n_components: GMM components. The paper uses 2; our demonstrations rise steeply and
+            then run level to the object, and two linear-Gaussian pieces misplace that corner
+            by up to 5 cm, so the default is 8 (README "Learning" has the measurements).
+        n_std: Cylinder size c in standard deviations (paper: 5).
+        kmp: Hyper-parameters (paper's defaults if None).
+        calibrate_alpha: Replace the KMP's α by :func:`calibrated_alpha`, so that the
+            cylinder's n_std is measured in standard deviations of the demonstrations.
+        cov_floor: Diagonal floor added to every Σn, m².
+    """
+    if state not in PICK_STATES:
+        raise InvalidInputError(f"unknown state {state!r}; known: {list(PICK_STATES)}")
+    if state not in demo_set.state_names:
+        raise InvalidInputError(
+            f"the demonstrations have no state {state!r} (they have {list(demo_set.state_names)})"
+        )
+    if len(demo_set.demos) < 2:
+        raise InvalidInputError(
+            f"learning needs at least 2 demonstrations, got {len(demo_set.demos)}"
+        )
+    phase = demo_set.state_names.index(state)
+    paths, quats = [], []
+    for i, demo in enumerate(demo_set.demos):
+        try:
+            seg = demo.segment(phase)
+        except InvalidInputError as exc:
+            raise InvalidInputError(f"demo {i}: {exc}") from None
+        if seg.stop - seg.start < 2:
+            raise InvalidInputError(f"demo {i}: state {state!r} has fewer than 2 samples")
+        origin = demo.object_pose[seg.start, :3]
+        paths.append(demo.tcp_pos[seg] - origin)
+        quats.append(_wxyz_to_xyzw(demo.tcp_quat[seg]))
+    aligned = align_demos(paths, n_samples=n_points)
+    s, mu, sigma = reference_distribution(
+        aligned.s, aligned.positions, n_points=n_points, n_components=n_components,
+        cov_floor=cov_floor,
+    )
+    warped = np.stack([aligned.warp(h, q, interpolate=False) for h, q in enumerate(quats)])
+    orientations = np.stack(
+        [Rotation.from_quat(warped[:, m]).mean().as_quat() for m in range(n_points)]
+    )
+    kmp = KMP() if kmp is None else kmp
+    if calibrate_alpha:
+        kmp = KMP(kmp.kernel, kmp.lambda1, kmp.lambda2, calibrated_alpha(kmp, s, mu, sigma))
+    gripper, transition = PICK_STATES[state]
+    return SctState(
+        name=state,
+        gripper=gripper,
+        transition=dict(transition),
+        s=s,
+        mu=mu,
+        sigma=sigma,
+        orientations=orientations,
+        kmp=kmp,
+        n_points=n_points,
+        n_std=n_std,
+    )
+
+
+def learn_pick_sct(
+    demo_set: DemoSet,
+    *,
+    object_kind: str = "cup",
+    v_max: float = 0.10,
+    source: str = "",
+    **kwargs,
+) -> SharedControlTemplate:
+    """Learn the two-state pick SCT (approach, lift) from labelled demonstrations.
+
+    Args:
+        demo_set: Demonstrations labelled with phases ``approach`` and ``lift``.
+        object_kind: Object the skill is for.
+        v_max: Input mapping gain, m/s at full deflection.
+        source: Provenance string stored in the file (e.g. the demo file path).
+        **kwargs: Passed to :func:`learn_state`.
+    """
+    demo_set.validate()
+    states = [learn_state(demo_set, name, **kwargs) for name in PICK_STATES]
+    return SharedControlTemplate(
+        name="pick",
+        object_kind=object_kind,
+        states=states,
+        v_max=v_max,
+        scene=demo_set.scene,
+        source=source,
+    )

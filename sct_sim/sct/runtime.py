@@ -1,0 +1,148 @@
+"""The SCT runtime: one control tick from a joystick command to the simulated arm (DESIGN §4).
+
+Tick order: validate u (reject NaN/inf, clip to [−1, 1]) → target += v_max·u·dt → project the
+target into the active state's cylinder → orientation from the closest directrix point → the
+controller (mink IK → joint position targets → physics) → transitions. The target integrates
+from the previous *projected* target, not from the measured TCP, so it never leaves the
+constraint, and u = 0 holds it exactly still.
+
+The runtime drives anything with the :class:`sct_sim.sim.Simulation` interface (``step``,
+``tcp_pose``, ``object_pose``, ``lift_height``, ``grasped``, ``control_dt``, ``time``); it does
+not import the simulator, so it can be tested and reused on its own.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from sct_sim.constraints import GeneralizedCylinder
+from sct_sim.errors import InvalidInputError
+from sct_sim.sct.template import SctState, SharedControlTemplate
+
+
+def check_command(u: Any) -> np.ndarray:
+    """A joystick command as a (3,) array clipped to [−1, 1].
+
+    Raises:
+        InvalidInputError: wrong shape, or a NaN / inf component (nothing is moved).
+    """
+    try:
+        arr = np.asarray(u, dtype=float)
+    except (TypeError, ValueError):
+        raise InvalidInputError(f"joystick command must be 3 numbers, got {u!r}") from None
+    if arr.shape != (3,):
+        raise InvalidInputError(f"joystick command must have 3 components, got shape {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise InvalidInputError(f"joystick command has a NaN or inf component: {arr.tolist()}")
+    return np.clip(arr, -1.0, 1.0)
+
+
+def _xyzw_to_wxyz(q: np.ndarray) -> np.ndarray:
+    return np.array([q[3], q[0], q[1], q[2]])
+
+
+class Runtime:
+    """Runs an SCT on a simulation.
+
+    Args:
+        sim: A reset simulation (see module docstring for the interface used).
+        sct: The template to execute.
+        close_time: Seconds after the grasp trigger during which the arm holds still while the
+            gripper closes (motion commands are ignored then).
+
+    Attributes:
+        sct: The template.
+        state_index: Index of the active state in ``sct.states``.
+        target: The current projected TCP target (3,), world frame.
+        target_quat: The current TCP target orientation (w, x, y, z).
+        constraint: The active state's cylinder in the world frame.
+        frame_origin: Object position when the active state was entered (object frame origin).
+        done: True once the last state's transition condition held.
+        events: Transitions so far as (sim time, from state, to state or "done").
+    """
+
+    def __init__(self, sim: Any, sct: SharedControlTemplate, close_time: float = 0.4) -> None:
+        self.sim = sim
+        self.sct = sct
+        self.close_time = float(close_time)
+        self.reset()
+
+    # ------------------------------------------------------------------ state machine
+    @property
+    def state(self) -> SctState:
+        """The active state."""
+        return self.sct.states[self.state_index]
+
+    def reset(self) -> None:
+        """Start from the first state at the simulation's current pose (call after sim.reset)."""
+        self.state_index = 0
+        self.done = False
+        self.events: list[tuple[float, str, str]] = []
+        self._held_since: float | None = None
+        self._enter_state(0, self.sim.tcp_pose()[0])
+
+    def _enter_state(self, index: int, start: np.ndarray) -> None:
+        self.state_index = index
+        self._entered_at = self.sim.time
+        self.frame_origin = self.sim.object_pose()[0]
+        self.reload()
+        self.target = self.constraint.project(np.asarray(start, dtype=float))
+        self.target_quat = self._orientation(self.target)
+
+    def reload(self) -> None:
+        """Re-place the active state's (possibly rebuilt) constraint at the object frame."""
+        self.constraint: GeneralizedCylinder = self.state.constraint_in_world(self.frame_origin)
+        if hasattr(self, "target"):
+            self.target = self.constraint.project(self.target)
+            self.target_quat = self._orientation(self.target)
+
+    def _orientation(self, p: np.ndarray) -> np.ndarray:
+        return _xyzw_to_wxyz(self.constraint.orientation(p, self.state.orientations))
+
+    def _gripper_closed(self) -> bool:
+        return self.state.gripper == "closed"
+
+    # ------------------------------------------------------------------ the tick
+    def tick(self, u: Any, trigger: bool = False) -> None:
+        """One control period.
+
+        Args:
+            u: Joystick command, three numbers in [−1, 1] (larger values are clipped).
+            trigger: The user's grasp / next-state button.
+
+        Raises:
+            InvalidInputError: A malformed or non-finite command; nothing moves then.
+        """
+        u = check_command(u)
+        dt = self.sim.control_dt
+        settling = self.sim.time - self._entered_at < self.close_time and self.state_index > 0
+        if not self.done and not settling:
+            self.target = self.constraint.project(self.target + self.sct.v_max * dt * u)
+            self.target_quat = self._orientation(self.target)
+        self.sim.step(self.target, self.target_quat, self._gripper_closed())
+        self._check_transition(trigger)
+
+    def _check_transition(self, trigger: bool) -> None:
+        if self.done:
+            return
+        tr = self.state.transition
+        if tr["type"] == "user_trigger":
+            fired = bool(trigger)
+        else:  # "lifted": the object held at least `height` up for `hold_s` seconds
+            up = self.sim.lift_height() >= tr["height"] and self.sim.grasped()
+            if not up:
+                self._held_since = None
+            elif self._held_since is None:
+                self._held_since = self.sim.time
+            fired = up and self.sim.time - self._held_since >= tr["hold_s"] - 1e-9
+        if not fired:
+            return
+        last = self.state_index == len(self.sct.states) - 1
+        self.events.append((self.sim.time, self.state.name, "done" if last else
+                            self.sct.states[self.state_index + 1].name))
+        if last:
+            self.done = True
+        else:
+            self._enter_state(self.state_index + 1, self.target)

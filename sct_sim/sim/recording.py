@@ -1,0 +1,222 @@
+"""Recording demonstrations from the simulation, and playing them back (DESIGN §1, §8).
+
+:class:`DemoRecorder` samples everything a :class:`~sct_sim.demos.Demo` holds after every
+control tick, whoever drives the arm (the scripted "kinesthetic" teacher here, or the browser).
+:func:`record_scripted_demos` makes a set of scripted demonstrations that differ the way a
+person's do: start pose, path height and speed vary, while all of them end at the same grasp.
+:func:`playback_states` and :func:`playback_targets` replay a recorded demonstration.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from sct_sim.demos import Demo, DemoSet
+from sct_sim.errors import InvalidInputError
+from sct_sim.sim.scripted import Waypoint, densify, nominal_approach
+from sct_sim.sim.simulation import Simulation
+
+APPROACH, LIFT = 0, 1
+
+
+class DemoRecorder:
+    """Collects one demonstration, one sample per control tick.
+
+    Sample 0 is the state before the first step; every :meth:`record` call after a
+    ``sim.step`` appends the state reached and the target and command that led there.
+    """
+
+    def __init__(self, sim: Simulation) -> None:
+        self.sim = sim
+        self._rows: dict[str, list[np.ndarray]] = {k: [] for k in Demo.__dataclass_fields__}
+        pos, quat = sim.tcp_pose()
+        self.record(pos, quat, 0.0, np.zeros(3), APPROACH)
+
+    def record(
+        self,
+        target_pos: np.ndarray,
+        target_quat: np.ndarray,
+        gripper: float,
+        command: np.ndarray,
+        phase: int,
+    ) -> None:
+        """Append the current sim state with the target/command that was just applied."""
+        sim = self.sim
+        pos, quat = sim.tcp_pose()
+        obj_pos, obj_quat = sim.object_pose()
+        row = {
+            "time": sim.time,
+            "tcp_pos": pos,
+            "tcp_quat": quat,
+            "target_pos": np.asarray(target_pos, dtype=float),
+            "target_quat": np.asarray(target_quat, dtype=float),
+            "gripper": float(gripper),
+            "opening": sim.gripper_opening(),
+            "qpos": sim.data.qpos.copy(),
+            "object_pose": np.concatenate([obj_pos, obj_quat]),
+            "command": np.asarray(command, dtype=float),
+            "phase": int(phase),
+            "mj_state": sim.state(),
+        }
+        if self._rows["time"] and row["time"] <= self._rows["time"][-1]:
+            raise InvalidInputError("record() must be called once after every sim.step()")
+        for key, value in row.items():
+            self._rows[key].append(value)
+
+    def __len__(self) -> int:
+        return len(self._rows["time"])
+
+    def finish(self) -> Demo:
+        """The recorded demonstration (validated)."""
+        demo = Demo(**{k: np.array(v) for k, v in self._rows.items()})
+        demo.validate("recorded demo")
+        return demo
+
+
+def varied_pick_waypoints(
+    object_pos: np.ndarray, grasp_height: float, rng: np.random.Generator, lift: float = 0.15
+) -> list[Waypoint]:
+    """The nominal approach with a person's variation, then close and lift.
+
+    The first waypoints (near the chair) vary by several centimetres, the edge crossing varies
+    in height only upward (a person keeps clear of the table), the pre-grasp by millimetres and
+    the grasp not at all: demonstrations spread far from the object and agree at it, which is
+    what gives the learned cylinder its funnel shape (paper Fig. 5 [A]).
+    """
+    nominal = nominal_approach(object_pos, grasp_height)
+    spread = [
+        rng.uniform(-0.04, 0.04, 3),  # near rest
+        rng.uniform([-0.02, -0.02, -0.02], [0.02, 0.02, 0.03]),  # risen, in front of the edge
+        np.array([rng.uniform(-0.02, 0.02), rng.uniform(-0.01, 0.01), rng.uniform(0.0, 0.02)]),
+        np.array([0.0, rng.uniform(-0.004, 0.004), rng.uniform(0.0, 0.006)]),  # pre-grasp
+        np.zeros(3),  # grasp
+    ]
+    approach = [Waypoint(w.pos + d, w.quat) for w, d in zip(nominal, spread, strict=True)]
+    grasp = approach[-1]
+    up = grasp.pos + np.array([rng.uniform(-0.01, 0.01), rng.uniform(-0.01, 0.01), lift])
+    return [
+        *approach,
+        Waypoint(grasp.pos, grasp.quat, closed=True, dwell=0.6),
+        Waypoint(up, grasp.quat, closed=True, dwell=0.5),
+    ]
+
+
+def record_scripted_demo(
+    sim: Simulation, seed: int, on_step: Callable[[], None] | None = None
+) -> Demo:
+    """Reset ``sim`` with ``seed`` and record one varied scripted pick.
+
+    The approach phase ends when the gripper is commanded closed; the lift phase is the rest.
+    """
+    rng = np.random.default_rng(seed)
+    sim.reset(seed=seed)
+    obj = sim.object_pose()[0]
+    waypoints = varied_pick_waypoints(obj, sim.scenario.grasp_height, rng)
+    start_pos, start_quat = sim.tcp_pose()
+    speed = rng.uniform(0.10, 0.18)
+    pos, quat, closed = densify(waypoints, sim.control_dt, start_pos, start_quat, speed=speed)
+    rec = DemoRecorder(sim)
+    for p, q, c in zip(pos, quat, closed, strict=True):
+        sim.step(p, q, bool(c))
+        rec.record(p, q, float(c), np.zeros(3), LIFT if c else APPROACH)
+        if on_step is not None:
+            on_step()
+    return rec.finish()
+
+
+def record_scripted_demos(
+    sim: Simulation,
+    n: int,
+    seed: int = 0,
+    progress: Callable[[int], None] | None = None,
+) -> DemoSet:
+    """``n`` varied scripted picks on ``sim``'s scenario, seeds ``seed … seed + n − 1``.
+
+    Raises:
+        InvalidInputError: if n < 2 (a KMP needs at least two demonstrations) or a
+            demonstration does not lift the object (the teacher failed: nothing to learn from).
+    """
+    if n < 2:
+        raise InvalidInputError(f"--n must be at least 2 demonstrations, got {n}")
+    demos = []
+    for k in range(n):
+        demo = record_scripted_demo(sim, seed + k)
+        lifted = demo.object_pose[-1, 2] - demo.object_pose[0, 2]
+        if lifted < 0.10:
+            raise InvalidInputError(
+                f"scripted demo {k} (seed {seed + k}) lifted the object only {lifted:.3f} m"
+            )
+        demos.append(demo)
+        if progress is not None:
+            progress(k + 1)
+    return DemoSet(demos=demos, scene=sim.scenario.name, source="scripted")
+
+
+@dataclass(frozen=True)
+class PlaybackReport:
+    """Result of a playback: the TCP deviation from the recording at every sample."""
+
+    mode: str
+    time: np.ndarray
+    deviation: np.ndarray
+
+    @property
+    def max_deviation(self) -> float:
+        return float(self.deviation.max())
+
+
+def _check_scene(sim: Simulation, demo: Demo) -> None:
+    if demo.mj_state.shape[1] != sim.state_size:
+        raise InvalidInputError(
+            f"the demonstration's states have {demo.mj_state.shape[1]} values, the scenario "
+            f"{sim.scenario.name!r} needs {sim.state_size}: recorded on another scene?"
+        )
+
+
+def playback_states(
+    sim: Simulation, demo: Demo, on_step: Callable[[int], None] | None = None
+) -> PlaybackReport:
+    """Restore every recorded MuJoCo state in turn (exact replay; no physics is stepped)."""
+    _check_scene(sim, demo)
+    dev = np.empty(len(demo))
+    for k in range(len(demo)):
+        sim.set_state(demo.mj_state[k])
+        dev[k] = np.linalg.norm(sim.tcp_pose()[0] - demo.tcp_pos[k])
+        if on_step is not None:
+            on_step(k)
+    return PlaybackReport("states", demo.time.copy(), dev)
+
+
+def playback_targets(
+    sim: Simulation, demo: Demo, on_step: Callable[[int], None] | None = None
+) -> PlaybackReport:
+    """Start from the recorded first state and re-execute the recorded targets.
+
+    The physics and the controller run again, so the deviation measures how far today's
+    simulation drifts from the recording (robosuite-style divergence).
+    """
+    _check_scene(sim, demo)
+    sim.set_state(demo.mj_state[0])
+    dev = np.zeros(len(demo))
+    for k in range(1, len(demo)):
+        sim.step(demo.target_pos[k], demo.target_quat[k], float(1.0 - demo.gripper[k]))
+        dev[k] = np.linalg.norm(sim.tcp_pose()[0] - demo.tcp_pos[k])
+        if on_step is not None:
+            on_step(k)
+    return PlaybackReport("targets", demo.time.copy(), dev)
+
+
+__all__ = [
+    "APPROACH",
+    "LIFT",
+    "DemoRecorder",
+    "PlaybackReport",
+    "playback_states",
+    "playback_targets",
+    "record_scripted_demo",
+    "record_scripted_demos",
+    "varied_pick_waypoints",
+]
