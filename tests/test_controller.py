@@ -1,5 +1,7 @@
 """The mink controller: step response, limits, saturation, instability detection."""
 
+import json
+
 import mujoco
 import numpy as np
 import pytest
@@ -7,6 +9,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation, Slerp
 
+from sct_sim import cli
 from sct_sim.errors import InvalidInputError
 from sct_sim.sim import ARM_JOINTS, Simulation, SimUnstable, load_scenario
 
@@ -155,3 +158,12 @@ def test_instability_is_reported_not_crashed():
     sim.reset()
     assert not sim.unstable
     sim.step(pos, quat)
+
+
+def test_bench_sim_reports_both_rates(tmp_path):
+    out = tmp_path / "bench.json"
+    assert cli.main(["bench", "sim", "--quick", "--json", str(out)]) == 0
+    r = json.loads(out.read_text())
+    assert r["bare_rtf"] > 0 and r["controlled_rtf"] > 0
+    assert r["physics_hz"] >= 500 and r["control_hz"] >= 100
+    assert 0 < r["ratio"] < 2  # a median of per-round ratios, near controlled / bare
