@@ -5,7 +5,7 @@ import json
 import mujoco
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation, Slerp
 
@@ -58,26 +58,31 @@ def test_10cm_step_within_2mm_in_1_5s(sim, step):
     assert err.magnitude() < np.radians(1.0)
 
 
-@settings(max_examples=6, deadline=None)
+@settings(max_examples=6, deadline=None, derandomize=True)
 @given(st.integers(0, 2**31 - 1))
 def test_random_reachable_targets_respect_limits(sim, seed):
     rng = np.random.default_rng(seed)
-    home = sim.model.key_qpos[sim.home_key].copy()
-    # A reachable pose: forward kinematics of a configuration near home.
+    m = sim.model
+    home = m.key_qpos[sim.home_key].copy()
+    # A reachable pose: forward kinematics of a configuration near home, well inside the joint
+    # ranges and with the whole arm clear of the table top (z = 0.72).
     q = home.copy()
-    q[:7] += rng.uniform(-0.35, 0.35, size=7)
-    d = mujoco.MjData(sim.model)
+    q[:7] += rng.uniform(-0.3, 0.3, size=7)
+    lo, hi, _ = _limits(sim)
+    assume(np.all(q[:7] > lo + 0.1) and np.all(q[:7] < hi - 0.1))
+    d = mujoco.MjData(m)
     d.qpos[:] = q
-    mujoco.mj_kinematics(sim.model, d)
-    tcp = sim.model.site("tcp").id
+    mujoco.mj_kinematics(m, d)
+    arm = [m.body(f"link{i}").id for i in range(3, 8)]
+    assume(np.all(d.xpos[arm, 2] > 0.82))
+    tcp = m.site("tcp").id
     pos = d.site_xpos[tcp].copy()
     quat = np.empty(4)
     mujoco.mju_mat2Quat(quat, d.site_xmat[tcp])
-    if pos[2] < 0.80:  # keep clear of the table top
-        pos[2] = 0.80
+    assume(pos[2] > 0.80)
     sim.reset(seed=seed % 1000, object_xy=FAR, keyframe="home")
     errors = _track(sim, pos, quat, 2.5)
-    assert errors[-1] < 0.01
+    assert errors[-1] < 0.005
 
 
 def test_unreachable_target_saturates_smoothly(sim):
