@@ -169,3 +169,34 @@ def test_render_command_writes_a_picture(tmp_path):
                      "--height", "72", "--camera", "side"]) == 0
     assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert cli.main(["render", "--scenario", "cup-edge", "--out", str(out), "--camera", "x"]) == 2
+
+
+def test_tilt_matches_an_independent_rotation(sims):
+    from scipy.spatial.transform import Rotation
+
+    sim = sims["cup-center"]
+    rng = np.random.default_rng(0)
+    a = sim.model.joint("object").qposadr[0]
+    for rot in Rotation.random(5, random_state=rng.integers(1 << 30)):
+        sim.reset(seed=0)
+        sim.data.qpos[a + 3 : a + 7] = rot.as_quat(scalar_first=True)  # test-only write
+        expected = np.degrees(np.arccos(np.clip(rot.apply([0, 0, 1])[2], -1, 1)))
+        assert sim.tilt_deg() == pytest.approx(expected, abs=1e-9)
+    sim.reset(seed=0)
+    assert sim.tilt_deg() == pytest.approx(0.0, abs=1e-9)
+    assert sim.lift_height() == 0.0
+
+
+def test_gripper_into_the_table_is_a_finger_contact(sims):
+    """The IK keeps the arm links off the table but not the gripper: that is the SCT's job."""
+    sim = sims["cup-center"]
+    sim.reset(seed=0, object_xy=(1.25, -0.95), keyframe="home", start_jitter=False)
+    pos, quat = sim.tcp_pose()
+    seen_finger = seen_arm = False
+    for _ in range(150):
+        sim.step(pos - np.array([0.0, 0.0, 0.3]), quat)
+        c = sim.contacts()
+        seen_finger |= c.finger_table
+        seen_arm |= c.arm_table
+    assert seen_finger and not seen_arm
+    assert sim.tcp_pose()[0][2] > 0.72  # the table stopped it
