@@ -1,0 +1,63 @@
+"""``sct-sim learn``: demonstrations in, SCT file out (paper §IV-A, §V-A)."""
+
+from __future__ import annotations
+
+import argparse
+
+import numpy as np
+
+from sct_sim.demos import DemoSet
+from sct_sim.learning import KMP
+from sct_sim.sct import learn_pick_sct
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("demos", help="demonstration .npz file (from sct-sim record)")
+    parser.add_argument("--out", required=True, help="output SCT .json file")
+    parser.add_argument("--object", default="cup", help="object the skill is for")
+    parser.add_argument("--components", type=int, default=8, help="GMM components (paper: 2)")
+    parser.add_argument("--n-points", type=int, default=100, help="reference points N")
+    parser.add_argument("--n-std", type=float, default=5.0, help="cylinder size in std devs")
+    parser.add_argument("--v-max", type=float, default=0.10, help="TCP speed at full command, m/s")
+    parser.add_argument(
+        "--paper-alpha",
+        action="store_true",
+        help="keep the paper's alpha = 0.75 instead of calibrating it to the demonstrations",
+    )
+
+
+def containment(demo_set: DemoSet, sct) -> list[tuple[str, float]]:
+    """Fraction of each state's demonstration samples inside its learned cylinder."""
+    out = []
+    for phase, state in enumerate(sct.states):
+        inside = total = 0
+        for demo in demo_set.demos:
+            seg = demo.segment(phase)
+            path = demo.tcp_pos[seg] - demo.object_pose[seg.start, :3]
+            inside += int(np.count_nonzero(state.constraint.contains(path)))
+            total += len(path)
+        out.append((state.name, inside / total))
+    return out
+
+
+def run(args: argparse.Namespace) -> int:
+    demo_set = DemoSet.load(args.demos)
+    sct = learn_pick_sct(
+        demo_set,
+        object_kind=args.object,
+        v_max=args.v_max,
+        source=str(args.demos),
+        n_points=args.n_points,
+        n_components=args.components,
+        n_std=args.n_std,
+        kmp=KMP(),
+        calibrate_alpha=not args.paper_alpha,
+    )
+    path = sct.save(args.out)
+    print(f"learned SCT '{sct.name}' from {len(demo_set.demos)} demonstrations -> {path}")
+    print(f"{'state':<10} {'alpha':>7} {'length m':>9} {'semi-axes m (start/end)':>24} inside")
+    for (name, frac), state in zip(containment(demo_set, sct), sct.states, strict=True):
+        c = state.constraint
+        axes = f"{c.semi_axes[0, 0]:.3f}/{c.semi_axes[-1, 0]:.3f}"
+        print(f"{name:<10} {state.kmp.alpha:7.2f} {c.length:9.3f} {axes:>24} {frac:6.1%}")
+    return 0

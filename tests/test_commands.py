@@ -1,0 +1,78 @@
+"""record → learn → playback from the command line, and one-line errors for bad arguments."""
+
+import json
+
+import numpy as np
+import pytest
+
+from sct_sim import cli
+from sct_sim.demos import DemoSet
+from sct_sim.sct import SharedControlTemplate
+from sct_sim.sim import load_scenario
+from sct_sim.sim.recording import playback_states, playback_targets
+
+
+@pytest.fixture(scope="module")
+def demo_file(tmp_path_factory):
+    path = tmp_path_factory.mktemp("demos") / "d.npz"
+    assert cli.main(["record", "--scripted", "--n", "3", "--seed", "5", "--out", str(path)]) == 0
+    return path
+
+
+def test_record_writes_labelled_demos(demo_file):
+    demos = DemoSet.load(demo_file)
+    assert len(demos.demos) == 3 and demos.scene == "cup-edge" and demos.source == "scripted"
+    for d in demos.demos:
+        assert d.phase[0] == 0 and d.phase[-1] == 1 and np.all(np.diff(d.phase) >= 0)
+        assert d.object_pose[-1, 2] - d.object_pose[0, 2] > 0.10  # the teacher lifted the cup
+        start_z = d.tcp_pos[0, 2]
+        assert start_z < 0.72  # the approach starts below the table top (DESIGN §5)
+
+
+def test_learn_writes_a_loadable_sct(demo_file, tmp_path, capsys):
+    out = tmp_path / "pick.json"
+    assert cli.main(["learn", str(demo_file), "--out", str(out)]) == 0
+    sct = SharedControlTemplate.load(out)
+    assert [s.name for s in sct.states] == ["approach", "lift"]
+    assert "inside" in capsys.readouterr().out
+
+
+def test_states_playback_is_exact(demo_file):
+    demo = DemoSet.load(demo_file).demos[1]
+    sim = load_scenario("cup-edge")
+    assert playback_states(sim, demo).max_deviation == 0.0
+
+
+def test_targets_playback_reexecutes(demo_file, tmp_path):
+    demo = DemoSet.load(demo_file).demos[0]
+    report = playback_targets(load_scenario("cup-edge"), demo)
+    assert report.max_deviation < 1e-3  # deterministic physics: same targets, same path
+    out = tmp_path / "r.json"
+    plot = tmp_path / "r.png"
+    assert cli.main(["playback", str(demo_file), "--demo", "0", "--json", str(out),
+                     "--plot", str(plot)]) == 0
+    assert json.loads(out.read_text())["mode"] == "targets"
+    assert plot.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["record", "--n", "3", "--out", "x.npz"], "pass --scripted"),
+        (["record", "--scripted", "--n", "1", "--out", "x.npz"], "at least 2"),
+        (["record", "--scripted", "--scenario", "moon", "--out", "x.npz"], "cup-edge"),
+        (["learn", "missing.npz", "--out", "x.json"], "no such demonstration file"),
+        (["playback", "missing.npz"], "no such demonstration file"),
+    ],
+)
+def test_bad_arguments_one_line(argv, message, capsys, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    assert cli.main(argv) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and message in err[0]
+    assert not list(tmp_path.iterdir())  # nothing half-written
+
+
+def test_playback_demo_index_checked(demo_file, capsys):
+    assert cli.main(["playback", str(demo_file), "--demo", "7"]) == 2
+    assert "--demo must be in [0, 2]" in capsys.readouterr().err
