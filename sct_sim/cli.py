@@ -22,12 +22,15 @@ from sct_sim.errors import SctSimError
 # name -> (module, one-line help)
 COMMANDS: dict[str, tuple[str, str]] = {}
 COMMANDS["render"] = ("sct_sim.sim.render", "render a scenario headless to a PNG file")
+COMMANDS["record"] = ("sct_sim.commands.record", "record scripted demonstrations to a file")
+COMMANDS["learn"] = ("sct_sim.commands.learn", "learn an SCT file from demonstrations")
+COMMANDS["playback"] = ("sct_sim.commands.playback", "replay recorded demonstrations headless")
 
 # name -> (module, one-line help), run as ``sct-sim bench NAME``
 BENCHMARKS: dict[str, tuple[str, str]] = {}
 BENCHMARKS["gc"] = ("sct_sim.benchmarks.gc", "generalized cylinder: projection and rebuild times")
 BENCHMARKS["kmp"] = ("sct_sim.benchmarks.kmp", "KMP null-space actions vs via-point refits")
-BENCHMARKS["sim"] = ("sct_sim.benchmarks.sim", "real-time factor: bare physics vs physics + mink IK")
+BENCHMARKS["sim"] = ("sct_sim.benchmarks.sim", "real-time factor: physics vs physics + mink IK")
 
 
 def _add_module_command(subparsers, name: str, module: str, help_text: str) -> None:
