@@ -198,3 +198,18 @@ def test_too_few_demonstrations(demos):
     one = DemoSet(demos=demos.demos[:1], scene="cup-edge")
     with pytest.raises(InvalidInputError, match="at least 2 demonstrations"):
         learn_pick_sct(one)
+
+
+def test_direct_teleop_moves_the_target_without_constraint(sim):
+    from sct_sim.sct import DirectTeleop
+
+    quat = np.array([np.cos(np.pi / 4), 0.0, np.sin(np.pi / 4), 0.0])
+    tele = DirectTeleop(sim, quat, v_max=0.1)
+    start = tele.target.copy()
+    for _ in range(100):
+        tele.tick([1.0, 0.0, 2.0])  # clipped to [1, 0, 1]
+    np.testing.assert_allclose(tele.target - start, [0.1, 0.0, 0.1], atol=1e-12)
+    tele.tick(np.zeros(3), trigger=True)
+    assert tele.closed and tele.state_name == "closed"
+    with pytest.raises(InvalidInputError):
+        tele.tick([np.nan, 0, 0])

@@ -5,10 +5,11 @@ May import numpy, scipy, :mod:`sct_sim.learning` and :mod:`sct_sim.constraints`;
 """
 
 from sct_sim.sct.learn import PICK_STATES, learn_pick_sct, learn_state
-from sct_sim.sct.runtime import Runtime, check_command
+from sct_sim.sct.runtime import DirectTeleop, Runtime, check_command
 from sct_sim.sct.template import SctState, SharedControlTemplate
 
 __all__ = [
+    "DirectTeleop",
     "PICK_STATES",
     "Runtime",
     "SctState",

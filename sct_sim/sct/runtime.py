@@ -146,3 +146,48 @@ class Runtime:
             self.done = True
         else:
             self._enter_state(self.state_index + 1, self.target)
+
+
+class DirectTeleop:
+    """Teleoperation without an SCT: the joystick drives the TCP directly (the baseline).
+
+    Same tick interface as :class:`Runtime`: ``v = v_max · u`` moves the target, the
+    orientation stays fixed (the demonstrations' grasp orientation), the trigger toggles the
+    gripper, and nothing constrains the target. Used for the no-SCT baseline of the trials and
+    for recording demonstrations from the browser.
+
+    Args:
+        sim: A reset simulation.
+        orientation: Fixed TCP orientation (w, x, y, z).
+        v_max: m/s at full deflection.
+    """
+
+    def __init__(self, sim: Any, orientation: np.ndarray, v_max: float = 0.10) -> None:
+        q = np.asarray(orientation, dtype=float)
+        if q.shape != (4,) or not np.all(np.isfinite(q)) or np.linalg.norm(q) < 1e-9:
+            raise InvalidInputError(f"orientation must be a (w, x, y, z) quaternion, got {q}")
+        self.sim = sim
+        self.target_quat = q / np.linalg.norm(q)
+        self.v_max = float(v_max)
+        self.reset()
+
+    def reset(self) -> None:
+        """Start at the measured TCP position, gripper open."""
+        self.target = self.sim.tcp_pose()[0]
+        self.closed = False
+        self.done = False
+        self.events: list[tuple[float, str, str]] = []
+
+    @property
+    def state_name(self) -> str:
+        return "closed" if self.closed else "open"
+
+    def tick(self, u: Any, trigger: bool = False) -> None:
+        """One control period; ``trigger`` toggles the gripper."""
+        u = check_command(u)
+        if trigger:
+            self.closed = not self.closed
+            self.events.append((self.sim.time, "open" if self.closed else "closed",
+                                self.state_name))
+        self.target = self.target + self.v_max * self.sim.control_dt * u
+        self.sim.step(self.target, self.target_quat, self.closed)
