@@ -70,12 +70,12 @@
               <geom class="arm_collision" name="link4_col" fromto="0 0 0 0 0 0.19" size="0.06" mass="2.7"/>
               <body name="link5" pos="0 0 0.19" gravcomp="1">
                 <joint name="a5" axis="0 0 1" range="-2.967 2.967" armature="0.1" user="3.560"/>
-                <geom class="arm_visual" fromto="0 0 0 0 0 0.17" size="0.052"/>
-                <geom class="arm_collision" name="link5_col" fromto="0 0 0 0 0 0.17" size="0.054" mass="1.7"/>
+                <geom class="arm_visual" fromto="0 0 0 0 0 0.15" size="0.05"/>
+                <geom class="arm_collision" name="link5_col" fromto="0 0 0 0 0 0.15" size="0.05" mass="1.7"/>
                 <body name="link6" pos="0 0 0.20" gravcomp="1">
                   <joint name="a6" axis="0 1 0" range="-2.094 2.094" armature="0.05" user="3.211"/>
-                  <geom class="arm_visual_dark" type="sphere" size="0.055"/>
-                  <geom class="arm_collision" name="link6_col" type="sphere" size="0.057" mass="1.6"/>
+                  <geom class="arm_visual_dark" type="sphere" size="0.05"/>
+                  <geom class="arm_collision" name="link6_col" type="sphere" size="0.05" mass="1.6"/>
                   <body name="link7" pos="0 0 0.078" gravcomp="1">
                     <joint name="a7" axis="0 0 1" range="-2.967 2.967" armature="0.05" user="3.211"/>
                     <geom class="arm_visual_dark" type="cylinder" size="0.04 0.012" pos="0 0 -0.012"/>

@@ -137,7 +137,7 @@ class DiffIKController:
                 model,
                 [(list(a), list(b)) for a, b in collision_pairs],
                 gain=0.5,
-                minimum_distance_from_collisions=0.01,
+                minimum_distance_from_collisions=0.005,
                 collision_detection_distance=0.05,
             ),
         ]
