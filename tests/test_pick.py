@@ -103,3 +103,20 @@ def test_cup_edge_path_on_cup_center_hits_the_table(cup_edge):
     log = run_targets(center, *densify(carried, center.control_dt, start_pos, start_quat))
     assert any(log.finger_table)
     assert max(log.lift) < 0.02
+
+
+def test_cup_center_pick_works_once_the_rise_is_kept_before_the_edge(cup_edge):
+    """The world allows the fix the SCT correction has to find: rise before the near edge,
+    then cross the table low to the moved cup."""
+    cup_edge.reset(seed=0)
+    edge_obj = cup_edge.object_pose()[0]
+    center = load_scenario("cup-center")
+    center.reset(seed=0)
+    obj = center.object_pose()[0]
+    early = nominal_approach(edge_obj, CUP_GRASP_HEIGHT)[:3]  # in front of the edge, as shown
+    late = pick_waypoints(obj, CUP_GRASP_HEIGHT)[3:]  # pre-grasp, grasp, close, lift
+    assert all(w.pos[0] < NEAR_EDGE for w in early)
+    start_pos, start_quat = center.tcp_pose()
+    log = run_targets(center, *densify(early + late, center.control_dt, start_pos, start_quat))
+    assert not any(log.finger_table)
+    assert log.held_time(min_lift=0.10) >= 2.0
