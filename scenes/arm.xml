@@ -7,9 +7,15 @@
   The base sits on the wheelchair's right armrest mount at (0.2, -0.30, 0.70) in the world.
 
   Gripper: two slide joints coupled by an equality, driven through a tendon by one position
-  actuator whose force limit bounds the squeeze force. Each finger travels 0.045 m; the pads are 0.012 m apart
-  when closed and 0.102 m apart when open. The `tcp` site lies between the finger pads; its z axis is the approach
-  direction and its y axis the closing direction.
+  actuator whose force limit (100 N on the tendon, 50 N per finger) bounds the squeeze force.
+  Each finger travels 0.045 m; the pads are 0.012 m apart when closed and 0.102 m apart when
+  open. Pads: friction 1.8, condim 4 (torsional friction), stiff contacts (solref 4 ms), and
+  priority so that their friction is the one used. The `tcp` site lies between the pads; its
+  z axis is the approach direction and its y axis the closing direction.
+
+  Actuators: position servos with kp from 4000 N m/rad (shoulder) to 400 N m/rad (flange),
+  critically damped (dampratio 1), torque-limited; joint armature models the reflected rotor
+  inertia of the harmonic drives and keeps the stiff servos stable at a 2 ms step.
 
   The arm and gripper bodies use gravcomp="1" with actuatorgravcomp on the joints: like the real
   LWR's joint controller, the actuators add the gravity torque (within their torque limits), so
