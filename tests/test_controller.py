@@ -120,6 +120,10 @@ def test_target_step_is_clamped_toward_the_target(sim):
     assert (expected.inv() * got).magnitude() < 1e-9
     near_pos, near_quat = c.clamp_target(pos + 1e-4, quat)
     np.testing.assert_allclose(near_pos, pos + 1e-4, atol=1e-15)
+    # -q is the same rotation as q: no rotation is commanded (shortest way).
+    _, same = c.clamp_target(pos, -quat)
+    rel = Rotation.from_quat(same, scalar_first=True).inv() * start
+    assert rel.magnitude() < 1e-9
 
 
 def test_ik_runs_on_its_own_data(sim):
