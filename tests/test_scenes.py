@@ -140,6 +140,11 @@ def test_state_round_trip_replays_exactly(sims):
         sim.step(target, quat, gripper=0.5)
     saved = sim.state()
     assert saved.shape == (sim.state_size,)
+    # Observations after a step belong to the state reached, as after restoring it.
+    tcp, contacts = sim.tcp_pose()[0], sim.contacts()
+    sim.set_state(saved)
+    np.testing.assert_array_equal(sim.tcp_pose()[0], tcp)
+    assert sim.contacts() == contacts
     for _ in range(30):
         sim.step(target, quat, gripper=True)
     after = sim.state()

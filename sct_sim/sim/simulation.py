@@ -239,6 +239,10 @@ class Simulation:
         d.ctrl[self._grip_act] = current + np.clip(opening * FINGER_TRAVEL - current, -step, step)
         counts = [d.warning[w].number for w in _BAD_WARNINGS]
         mujoco.mj_step(m, d, nstep=self.n_substeps)
+        # mj_step leaves poses and contacts computed at the start of its last substep; one
+        # forward pass makes every observation (TCP, contacts, ...) match the state reached,
+        # exactly as after set_state. It changes no state variable.
+        mujoco.mj_forward(m, d)
         bad = any(d.warning[w].number > c for w, c in zip(_BAD_WARNINGS, counts, strict=True))
         if bad or not (np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))):
             self.unstable = True
