@@ -17,9 +17,9 @@ from sct_sim.learning import KMP, align_demos, reference_distribution
 from sct_sim.sct.template import SctState, SharedControlTemplate
 
 #: Transition and gripper of the states of the pick skill (paper §V-A).
-PICK_STATES: dict[str, tuple[str, dict]] = {
-    "approach": ("open", {"type": "user_trigger"}),
-    "lift": ("closed", {"type": "lifted", "height": 0.10, "hold_s": 1.0}),
+PICK_STATES: dict[str, tuple[str, dict, str]] = {
+    "approach": ("open", {"type": "user_trigger"}, "object"),
+    "lift": ("closed", {"type": "lifted", "height": 0.10, "hold_s": 1.0}, "entry"),
 }
 
 
@@ -57,7 +57,8 @@ def learn_state(
 
     Args:
         demo_set: Demonstrations whose ``phase`` labels include ``state``.
-        state: State name; its gripper mode and transition come from :data:`PICK_STATES`.
+        state: State name; its gripper mode, transition and anchor come from
+            :data:`PICK_STATES`.
         n_points: N reference points (and directrix points).
         n_components: GMM components. The paper uses 2; our demonstrations rise steeply and
             then run level to the object, and two linear-Gaussian pieces misplace that corner
@@ -102,7 +103,7 @@ def learn_state(
     kmp = KMP() if kmp is None else kmp
     if calibrate_alpha:
         kmp = KMP(kmp.kernel, kmp.lambda1, kmp.lambda2, calibrated_alpha(kmp, s, mu, sigma))
-    gripper, transition = PICK_STATES[state]
+    gripper, transition, anchor = PICK_STATES[state]
     return SctState(
         name=state,
         gripper=gripper,
@@ -114,6 +115,7 @@ def learn_state(
         kmp=kmp,
         n_points=n_points,
         n_std=n_std,
+        anchor=anchor,
     )
 
 

@@ -19,6 +19,7 @@ import numpy as np
 
 from sct_sim.constraints import GeneralizedCylinder
 from sct_sim.errors import InvalidInputError
+from sct_sim.sct.correction import CorrectionSession, CorrectionSettings, deformation_pct
 from sct_sim.sct.template import SctState, SharedControlTemplate
 
 
@@ -51,6 +52,7 @@ class Runtime:
         sct: The template to execute.
         close_time: Seconds after the grasp trigger during which the arm holds still while the
             gripper closes (motion commands are ignored then).
+        correction: Settings of correction mode.
 
     Attributes:
         sct: The template.
@@ -58,15 +60,29 @@ class Runtime:
         target: The current projected TCP target (3,), world frame.
         target_quat: The current TCP target orientation (w, x, y, z).
         constraint: The active state's cylinder in the world frame.
-        frame_origin: Object position when the active state was entered (object frame origin).
+        frame_origin: Origin of the active state's frame in the world: the object position
+            when the state was entered, or for an ``"entry"``-anchored state the point that
+            puts the directrix start at the target the previous state ended with.
         done: True once the last state's transition condition held.
         events: Transitions so far as (sim time, from state, to state or "done").
+        correction: The open correction session, or None outside correction mode.
+        corrections_log: One record per committed correction: state, modulation time (sim
+            seconds in correction mode), number of commands, deformation % after it.
     """
 
-    def __init__(self, sim: Any, sct: SharedControlTemplate, close_time: float = 0.4) -> None:
+    def __init__(
+        self,
+        sim: Any,
+        sct: SharedControlTemplate,
+        close_time: float = 0.4,
+        correction: CorrectionSettings | None = None,
+    ) -> None:
         self.sim = sim
         self.sct = sct
         self.close_time = float(close_time)
+        self.correction_settings = correction or CorrectionSettings()
+        self.correction: CorrectionSession | None = None
+        self.corrections_log: list[dict[str, Any]] = []
         self.reset()
 
     # ------------------------------------------------------------------ state machine
@@ -79,6 +95,7 @@ class Runtime:
         """Start from the first state at the simulation's current pose (call after sim.reset)."""
         self.state_index = 0
         self.done = False
+        self.correction = None
         self.events: list[tuple[float, str, str]] = []
         self._held_since: float | None = None
         self._enter_state(0, self.sim.tcp_pose()[0])
@@ -86,7 +103,10 @@ class Runtime:
     def _enter_state(self, index: int, start: np.ndarray) -> None:
         self.state_index = index
         self._entered_at = self.sim.time
-        self.frame_origin = self.sim.object_pose()[0]
+        if self.state.anchor == "entry":
+            self.frame_origin = np.asarray(start, dtype=float) - self.state.constraint.centers[0]
+        else:
+            self.frame_origin = self.sim.object_pose()[0]
         self.reload()
         self.target = self.constraint.project(np.asarray(start, dtype=float))
         self.target_quat = self._orientation(self.target)
@@ -104,19 +124,96 @@ class Runtime:
     def _gripper_closed(self) -> bool:
         return self.state.gripper == "closed"
 
+    @property
+    def mode(self) -> str:
+        """``"correction"``, ``"done"`` or ``"teleop"``."""
+        if self.correction is not None:
+            return "correction"
+        return "done" if self.done else "teleop"
+
+    # ------------------------------------------------------------------ correction mode
+    def enter_correction(self) -> None:
+        """Pause shared control and start bending the active state's constraint.
+
+        ŝ starts where the target is along the directrix. Does nothing if already correcting.
+        """
+        if self.correction is not None:
+            return
+        s_hat = float(self.constraint.closest(self.target)[0])
+        self.correction = CorrectionSession(self.state, s_hat, self.correction_settings)
+
+    def leave_correction(self, commit: bool = True) -> dict[str, Any] | None:
+        """End correction mode; with ``commit`` the actions become part of the state.
+
+        The SCT state is rebuilt and the constraint reloaded, so the target is re-projected
+        into the new cylinder. ``commit=False`` discards the session (e.g. the browser that
+        was correcting disconnected): the SCT stays exactly as before it.
+
+        Returns:
+            The log record of a committed correction, None otherwise.
+        """
+        session, self.correction = self.correction, None
+        if session is None or not commit or not session.actions:
+            return None
+        self.state.commit(session.actions)
+        self.reload()
+        record = {
+            "state": self.state.name,
+            "modulation_time_s": session.duration,
+            "n_commands": session.n_commands,
+            "n_actions": len(session.actions),
+            "deformation_pct": deformation_pct(self.state),
+        }
+        self.corrections_log.append(record)
+        return record
+
+    def undo_correction(self) -> bool:
+        """Remove the active state's last committed correction; False if it had none."""
+        if self.correction is not None:
+            self.leave_correction(commit=False)
+        if not self.state.undo():
+            return False
+        self.reload()
+        return True
+
+    @property
+    def preview_constraint(self) -> GeneralizedCylinder:
+        """The live (possibly bent) constraint in the world frame."""
+        if self.correction is None:
+            return self.constraint
+        return self.correction.preview.transformed(np.eye(3), self.frame_origin)
+
+    @property
+    def correction_point(self) -> np.ndarray | None:
+        """World position of μ(ŝ) while correcting (the red sphere), else None."""
+        if self.correction is None:
+            return None
+        return self.correction.point() + self.frame_origin
+
+    @property
+    def deformation_pct(self) -> float:
+        """Deformation of the active state's (preview) constraint, percent."""
+        if self.correction is None:
+            return deformation_pct(self.state)
+        return deformation_pct(self.state, self.correction.preview)
+
     # ------------------------------------------------------------------ the tick
     def tick(self, u: Any, trigger: bool = False) -> None:
         """One control period.
 
         Args:
             u: Joystick command, three numbers in [−1, 1] (larger values are clipped).
-            trigger: The user's grasp / next-state button.
+            trigger: The user's grasp / next-state button (ignored in correction mode).
 
         Raises:
             InvalidInputError: A malformed or non-finite command; nothing moves then.
         """
         u = check_command(u)
         dt = self.sim.control_dt
+        if self.correction is not None:  # the arm holds still while the user bends the model
+            self.correction.tick(u, dt)
+            self.sim.step(self.target, self.target_quat, self._gripper_closed())
+            return
         settling = self.sim.time - self._entered_at < self.close_time and self.state_index > 0
         if not self.done and not settling:
             self.target = self.constraint.project(self.target + self.sct.v_max * dt * u)

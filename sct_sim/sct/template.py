@@ -26,7 +26,7 @@ File format (JSON, written atomically)::
                  "reference": {"s": [N], "mu": [N][3], "sigma": [N][3][3]},
                  "cylinder": {"n_points", "n_std"},
                  "orientation": {"convention": "xyzw", "quaternions": [n_points][4]},
-                 "decorrelate": true,
+                 "decorrelate": true, "anchor": "object"|"entry",
                  "corrections": [[{"s_hat", "xi_hat": [3]}, ...], ...]}, ...]}
 """
 
@@ -50,6 +50,7 @@ from sct_sim.learning import KMP, RBF, Matern, NullSpaceAction
 FORMAT = "sct_sim.sct"
 VERSION = 1
 GRIPPER_MODES = ("open", "closed")
+ANCHORS = ("object", "entry")
 TRANSITIONS = ("user_trigger", "lifted")
 
 
@@ -86,6 +87,11 @@ class SctState:
             object frame (= world axes).
         decorrelate: Apply the corrections with eq (5)/(7) (True) or (3)/(6).
         corrections: Committed corrections, each a tuple of null-space actions.
+        anchor: Where the object frame's origin is put when the state is entered:
+            ``"object"``, the object's position (approach), or ``"entry"``, so that the
+            directrix starts at the TCP target the previous state ended with (lift: the
+            motion is learned relative to the grasp, so a grasp made higher on a taller
+            object lifts just as far).
     """
 
     name: str
@@ -100,8 +106,13 @@ class SctState:
     n_std: float = 5.0
     decorrelate: bool = True
     corrections: list[tuple[NullSpaceAction, ...]] = field(default_factory=list)
+    anchor: str = "object"
 
     def __post_init__(self) -> None:
+        if self.anchor not in ANCHORS:
+            raise InvalidInputError(
+                f"state {self.name!r}: anchor must be one of {ANCHORS}, got {self.anchor!r}"
+            )
         if self.gripper not in GRIPPER_MODES:
             raise InvalidInputError(
                 f"state {self.name!r}: gripper must be one of {GRIPPER_MODES}, got "
@@ -160,6 +171,15 @@ class SctState:
             self.constraint = cyl
         return cyl
 
+    @property
+    def original_length(self) -> float:
+        """Directrix length of the learned constraint without any correction (cached)."""
+        if getattr(self, "_original_length", None) is None:
+            self._original_length = GeneralizedCylinder.from_kmp(
+                self._fitted, n_points=self.n_points, n_std=self.n_std
+            ).length
+        return self._original_length
+
     def commit(self, actions: Sequence[NullSpaceAction]) -> None:
         """Add one correction (the actions of one correction-mode visit) and rebuild."""
         if actions:
@@ -198,6 +218,7 @@ class SctState:
             "cylinder": {"n_points": self.n_points, "n_std": self.n_std},
             "orientation": {"convention": "xyzw", "quaternions": self.orientations.tolist()},
             "decorrelate": self.decorrelate,
+            "anchor": self.anchor,
             "corrections": [
                 [{"s_hat": a.s_hat, "xi_hat": a.xi_hat.tolist()} for a in c]
                 for c in self.corrections
@@ -229,6 +250,7 @@ class SctState:
             n_points=int(d["cylinder"]["n_points"]),
             n_std=float(d["cylinder"]["n_std"]),
             decorrelate=bool(d["decorrelate"]),
+            anchor=str(d["anchor"]),
             corrections=[
                 tuple(NullSpaceAction(a["s_hat"], a["xi_hat"]) for a in c)
                 for c in d["corrections"]

@@ -1,0 +1,162 @@
+"""Correction mode: the user bends a state's constraint with the joystick (paper §IV-B–D).
+
+While correcting, the arm holds still and the 3D command is split against the directrix
+tangent t at the modulation input ŝ:
+
+* u∥ = (u·t) t slides ŝ along the directrix (the red sphere at μ(ŝ) in the viewer);
+* u⊥ = u − u∥ accumulates the modulation ξ̂ = g ∫ u⊥ dt of eq (4), applied at ŝ;
+* if ‖u∥‖ > ‖u⊥‖ the user mainly means to slide, so u⊥ is treated as zero (§V-B).
+
+Each push (ξ̂ accumulated at one ŝ) becomes P null-space actions spread around ŝ with
+exponential decay (eqs 6/7, :func:`~sct_sim.learning.spread_actions`), decorrelated (eq 5)
+unless the state says otherwise. The preview cylinder is rebuilt from the state's committed
+corrections plus these actions on every change; the covariance is never modified.
+
+Gain. The soft null-space projector P(ŝ, ŝ) scales ξ̂ by the local data variance relative to
+the kernel's unit variance, which for positions in metres is of order 1e-5. The gain therefore
+divides by the largest diagonal entry of P(s, s) over the state's inputs: where the
+demonstrations vary most, one command-second moves the mean by ``gain`` metres; where they agree
+(near the grasp) the same push moves it proportionally less, as in the paper.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from sct_sim.constraints import GeneralizedCylinder
+from sct_sim.errors import InvalidInputError
+from sct_sim.learning import NullSpaceAction, spread_actions
+from sct_sim.sct.template import SctState
+
+
+@dataclass(frozen=True)
+class CorrectionSettings:
+    """Parameters of correction mode.
+
+    Attributes:
+        gain: Metres per command-second at the least constrained place (eq 4's gain).
+        s_speed: Speed of ŝ along the directrix at full tangential command, 1/s.
+        n_actions: P, actions per push (eqs 6/7); 1 reproduces eq (3)/(5).
+        decay: Exponential decay of the action magnitudes per step away from ŝ.
+        spacing: Distance between neighbouring actions in s; None: the reference spacing.
+    """
+
+    gain: float = 0.05
+    s_speed: float = 0.25
+    n_actions: int = 9
+    decay: float = 0.3
+    spacing: float | None = None
+
+    def __post_init__(self) -> None:
+        for name in ("gain", "s_speed", "decay"):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v >= 0):
+                raise InvalidInputError(f"correction {name} must be finite and >= 0, got {v!r}")
+        if self.n_actions < 1:
+            raise InvalidInputError(f"correction n_actions must be >= 1, got {self.n_actions}")
+
+
+@dataclass
+class _Push:
+    s_hat: float
+    xi: np.ndarray  # accumulated g·∫u⊥dt / p_ref, object frame
+
+
+def softest_projector_gain(state: SctState) -> float:
+    """max over the state's inputs s and axes a of P(s, s)[a, a] (the least stiff place)."""
+    s = state.inputs
+    p = state.fitted_kmp.projector(s, s)  # (Q, Q, D, D)
+    idx = np.arange(len(s))
+    diag = np.diagonal(p[idx, idx], axis1=1, axis2=2)
+    return float(diag.max())
+
+
+class CorrectionSession:
+    """One visit to correction mode on one state.
+
+    Args:
+        state: The state whose constraint is bent.
+        s_hat: Starting modulation input ŝ ∈ [0, 1] (usually where the target is).
+        settings: Gains and action spreading.
+    """
+
+    def __init__(self, state: SctState, s_hat: float, settings: CorrectionSettings) -> None:
+        self.state = state
+        self.settings = settings
+        self.s_hat = float(np.clip(s_hat, 0.0, 1.0))
+        self.n_commands = 0
+        self.duration = 0.0
+        self._pushes: list[_Push] = []
+        self._xi_per_command_second = settings.gain / softest_projector_gain(state)
+        self._spacing = settings.spacing or 1.0 / (state.n_points - 1)
+        self.preview: GeneralizedCylinder = state.constraint
+
+    # ------------------------------------------------------------------ inputs
+    def tangent(self) -> np.ndarray:
+        """Unit directrix tangent of the preview at ŝ (object frame = world axes)."""
+        t = self.preview.tangents
+        x = self.s_hat * (len(t) - 1)
+        j = min(int(x), len(t) - 2)
+        w = x - j
+        v = (1.0 - w) * t[j] + w * t[j + 1]
+        return v / np.linalg.norm(v)
+
+    def split(self, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(u∥, u⊥) against the tangent at ŝ, with the nullify rule applied to u⊥."""
+        t = self.tangent()
+        u_par = float(u @ t) * t
+        u_perp = u - u_par
+        if np.linalg.norm(u_par) > np.linalg.norm(u_perp):
+            u_perp = np.zeros(3)
+        return u_par, u_perp
+
+    def tick(self, u: np.ndarray, dt: float) -> bool:
+        """Apply one command for ``dt`` seconds; True if the preview changed."""
+        self.duration += dt
+        if not np.any(u):
+            return False
+        self.n_commands += 1
+        u_par, u_perp = self.split(u)
+        changed = False
+        if np.any(u_perp):
+            xi = self._xi_per_command_second * dt * u_perp
+            last = self._pushes[-1] if self._pushes else None
+            if last is not None and last.s_hat == self.s_hat:
+                last.xi = last.xi + xi
+            else:
+                self._pushes.append(_Push(self.s_hat, xi))
+            changed = True
+        else:
+            step = self.settings.s_speed * dt * float(u_par @ self.tangent())
+            self.s_hat = float(np.clip(self.s_hat + step, 0.0, 1.0))
+        if changed:
+            self.preview = self.state.rebuild(extra=self.actions)
+        return changed
+
+    # ------------------------------------------------------------------ results
+    @property
+    def actions(self) -> tuple[NullSpaceAction, ...]:
+        """The null-space actions of this session (P per push)."""
+        st = self.settings
+        out: list[NullSpaceAction] = []
+        for push in self._pushes:
+            out.extend(spread_actions(push.s_hat, push.xi, st.n_actions, st.decay, self._spacing))
+        return tuple(out)
+
+    def point(self) -> np.ndarray:
+        """μ(ŝ) on the preview directrix, object frame (where the red sphere is drawn)."""
+        c = self.preview.centers
+        x = self.s_hat * (len(c) - 1)
+        j = min(int(x), len(c) - 2)
+        w = x - j
+        return (1.0 - w) * c[j] + w * c[j + 1]
+
+
+def deformation_pct(state: SctState, constraint: GeneralizedCylinder | None = None) -> float:
+    """Deformed directrix length / original length − 1, in percent (paper Table I)."""
+    original = state.original_length
+    c = state.constraint if constraint is None else constraint
+    return 100.0 * (c.length / original - 1.0)
