@@ -12,6 +12,16 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 
 from sct_sim.sim.controller import ARM_JOINTS, DiffIKController, arm_model
 from sct_sim.sim.scenarios import SCENARIOS, SCENES_DIR, Scenario, get_scenario
+from sct_sim.sim.scripted import (
+    PickLog,
+    Waypoint,
+    densify,
+    gripper_quat,
+    nominal_approach,
+    pick_waypoints,
+    run_targets,
+    scripted_pick,
+)
 from sct_sim.sim.simulation import Contacts, Simulation, SimUnstable, load_scenario
 
 __all__ = [
@@ -20,10 +30,18 @@ __all__ = [
     "SCENES_DIR",
     "Contacts",
     "DiffIKController",
+    "PickLog",
     "Scenario",
     "SimUnstable",
     "Simulation",
+    "Waypoint",
     "arm_model",
+    "densify",
     "get_scenario",
+    "gripper_quat",
     "load_scenario",
+    "nominal_approach",
+    "pick_waypoints",
+    "run_targets",
+    "scripted_pick",
 ]
