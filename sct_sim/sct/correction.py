@@ -13,10 +13,17 @@ unless the state says otherwise. The preview cylinder is rebuilt from the state'
 corrections plus these actions on every change; the covariance is never modified.
 
 Gain. The soft null-space projector P(ŝ, ŝ) scales ξ̂ by the local data variance relative to
-the kernel's unit variance, which for positions in metres is of order 1e-5. The gain therefore
-divides by the largest diagonal entry of P(s, s) over the state's inputs: where the
-demonstrations vary most, one command-second moves the mean by ``gain`` metres; where they agree
-(near the grasp) the same push moves it proportionally less, as in the paper.
+the kernel's unit variance, which for positions in metres is of order 1e-5 (and some 50 times
+smaller near the grasp, where the demonstrations agree). Eq (4) is therefore multiplied by
+
+    g / (p_max^(1−γ) · p(ŝ)^γ),
+
+with p(s) = tr P(s, s) / D and p_max its largest value over the state's inputs. With γ = 0 the
+paper's uncertainty-aware scaling is kept unchanged: where the demonstrations vary most one
+command-second moves the mean by g metres, elsewhere proportionally less. γ = 1 removes the
+scaling (every place moves g metres per command-second). The paper (§VI-B) proposes such a
+hyper-parameter as an outlook; the default γ = 0.5 keeps stiff places stiffer, but by the
+square root of the ratio, so raising the grasp takes tens of seconds rather than minutes.
 """
 
 from __future__ import annotations
@@ -37,7 +44,8 @@ class CorrectionSettings:
     """Parameters of correction mode.
 
     Attributes:
-        gain: Metres per command-second at the least constrained place (eq 4's gain).
+        gain: g, metres per command-second at the least constrained place (eq 4's gain).
+        stiffness_compensation: γ ∈ [0, 1], see the module docstring (0: the paper's scaling).
         s_speed: Speed of ŝ along the directrix at full tangential command, 1/s.
         n_actions: P, actions per push (eqs 6/7); 1 reproduces eq (3)/(5).
         decay: Exponential decay of the action magnitudes per step away from ŝ.
@@ -45,6 +53,7 @@ class CorrectionSettings:
     """
 
     gain: float = 0.05
+    stiffness_compensation: float = 0.5
     s_speed: float = 0.25
     n_actions: int = 9
     decay: float = 0.3
@@ -55,6 +64,10 @@ class CorrectionSettings:
             v = getattr(self, name)
             if not (math.isfinite(v) and v >= 0):
                 raise InvalidInputError(f"correction {name} must be finite and >= 0, got {v!r}")
+        if not 0.0 <= self.stiffness_compensation <= 1.0:
+            raise InvalidInputError(
+                f"stiffness_compensation must be in [0, 1], got {self.stiffness_compensation!r}"
+            )
         if self.n_actions < 1:
             raise InvalidInputError(f"correction n_actions must be >= 1, got {self.n_actions}")
 
@@ -65,13 +78,12 @@ class _Push:
     xi: np.ndarray  # accumulated g·∫u⊥dt / p_ref, object frame
 
 
-def softest_projector_gain(state: SctState) -> float:
-    """max over the state's inputs s and axes a of P(s, s)[a, a] (the least stiff place)."""
+def projector_softness(state: SctState) -> np.ndarray:
+    """p(s) = tr P(s, s) / D at the state's inputs: how far a unit action at s moves the mean."""
     s = state.inputs
     p = state.fitted_kmp.projector(s, s)  # (Q, Q, D, D)
     idx = np.arange(len(s))
-    diag = np.diagonal(p[idx, idx], axis1=1, axis2=2)
-    return float(diag.max())
+    return np.trace(p[idx, idx], axis1=1, axis2=2) / p.shape[-1]
 
 
 class CorrectionSession:
@@ -90,7 +102,7 @@ class CorrectionSession:
         self.n_commands = 0
         self.duration = 0.0
         self._pushes: list[_Push] = []
-        self._xi_per_command_second = settings.gain / softest_projector_gain(state)
+        self._softness = projector_softness(state)
         self._spacing = settings.spacing or 1.0 / (state.n_points - 1)
         self.preview: GeneralizedCylinder = state.constraint
 
@@ -122,7 +134,7 @@ class CorrectionSession:
         u_par, u_perp = self.split(u)
         changed = False
         if np.any(u_perp):
-            xi = self._xi_per_command_second * dt * u_perp
+            xi = self.xi_per_command_second() * dt * u_perp
             last = self._pushes[-1] if self._pushes else None
             if last is not None and last.s_hat == self.s_hat:
                 last.xi = last.xi + xi
@@ -135,6 +147,13 @@ class CorrectionSession:
         if changed:
             self.preview = self.state.rebuild(extra=self.actions)
         return changed
+
+    def xi_per_command_second(self) -> float:
+        """g / (p_max^(1−γ) p(ŝ)^γ): the factor of eq (4) at the current ŝ."""
+        gamma = self.settings.stiffness_compensation
+        p_here = float(np.interp(self.s_hat, self.state.inputs, self._softness))
+        p_max = float(self._softness.max())
+        return self.settings.gain / (p_max ** (1.0 - gamma) * max(p_here, 1e-300) ** gamma)
 
     # ------------------------------------------------------------------ results
     @property

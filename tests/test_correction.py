@@ -1,0 +1,151 @@
+"""Correction mode (paper §IV-B–D): splitting the command, the nullify rule, the live preview,
+commit, discard and undo, and the decorrelated effect of the accumulated command (eq 4, 5, 7)."""
+
+import numpy as np
+import pytest
+
+from sct_sim.learning import NullSpaceAction
+from sct_sim.sct import Runtime, SharedControlTemplate
+from sct_sim.sct.correction import CorrectionSession, CorrectionSettings, projector_softness
+from sct_sim.sim import load_scenario
+from sct_sim.sim.scenarios import SCENES_DIR
+
+SCT_PATH = SCENES_DIR.parent / "assets" / "sct" / "pick_cup.json"
+
+
+@pytest.fixture
+def runtime():
+    sim = load_scenario("cup-edge")
+    return Runtime(sim, SharedControlTemplate.load(SCT_PATH))
+
+
+def test_arm_holds_still_in_correction_mode(runtime):
+    runtime.enter_correction()
+    target = runtime.target.copy()
+    for _ in range(50):
+        runtime.tick([0.3, -1.0, 0.7], trigger=True)  # the trigger is ignored too
+    np.testing.assert_array_equal(runtime.target, target)
+    assert runtime.state.name == "approach" and runtime.mode == "correction"
+
+
+def test_nullify_rule_and_split(runtime):
+    runtime.enter_correction()
+    session = runtime.correction
+    t = session.tangent()
+    normal = np.cross(t, [0.0, 0.0, 1.0] if abs(t[2]) < 0.9 else [1.0, 0.0, 0.0])
+    normal /= np.linalg.norm(normal)
+    u = 0.8 * t + 0.5 * normal  # mostly along the directrix: no bending at all
+    u_par, u_perp = session.split(u)
+    np.testing.assert_allclose(u_par, 0.8 * t, atol=1e-12)
+    assert not np.any(u_perp)
+    u = 0.3 * t + 0.9 * normal  # mostly across: u⊥ is kept, exactly orthogonal to t
+    u_par, u_perp = session.split(u)
+    np.testing.assert_allclose(u_perp, 0.9 * normal, atol=1e-12)
+    assert abs(u_perp @ t) < 1e-12
+    centers = runtime.preview_constraint.centers.copy()
+    s0 = session.s_hat
+    runtime.tick(0.8 * t + 0.5 * normal)
+    assert session.s_hat > s0  # slid along Γ...
+    np.testing.assert_array_equal(runtime.preview_constraint.centers, centers)  # ...unbent
+
+
+def test_s_hat_stays_in_unit_interval(runtime):
+    runtime.enter_correction()
+    session = runtime.correction
+    for sign in (1.0, -1.0):
+        for _ in range(800):  # 8 s at full speed: more than the whole directrix
+            runtime.tick(np.clip(sign * session.tangent(), -1, 1))
+            assert 0.0 <= session.s_hat <= 1.0
+        assert session.s_hat == (1.0 if sign > 0 else 0.0)
+
+
+def _push(runtime, u, ticks):
+    for _ in range(ticks):
+        runtime.tick(u)
+
+
+def test_push_up_raises_the_mean_and_keeps_covariance(runtime):
+    runtime.enter_correction()
+    session = runtime.correction
+    while session.s_hat < 0.85:  # slide to the level part of the approach (tangent ≈ +x)
+        runtime.tick(session.tangent())
+    before = runtime.state.constraint
+    _push(runtime, [0.0, 0.0, 1.0], 100)
+    after = runtime.correction.preview
+    dz = after.centers[:, 2] - before.centers[:, 2]
+    assert dz.max() > 5e-3 and dz.min() > -0.1 * dz.max()  # the mean went up (side lobes small)
+    # Actions never change the covariance (eq 3).
+    np.testing.assert_array_equal(after.covariances, before.covariances)
+    assert runtime.deformation_pct != 0.0
+    # Decorrelated (eq 5): the z parts of the same actions alone never move x or y.
+    z_only = [NullSpaceAction(a.s_hat, [0.0, 0.0, a.xi_hat[2]]) for a in session.actions]
+    bent = runtime.state.rebuild(extra=z_only)
+    np.testing.assert_allclose(bent.centers[:, :2], before.centers[:, :2], atol=1e-12, rtol=0)
+    assert np.abs(bent.centers[:, 2] - before.centers[:, 2]).max() > 5e-3
+
+
+def test_commit_equals_preview_then_undo_restores(runtime, tmp_path):
+    original = runtime.state.constraint.centers.copy()
+    runtime.enter_correction()
+    while runtime.correction.s_hat < 0.5:
+        runtime.tick(runtime.correction.tangent())
+    _push(runtime, [-1.0, 0.0, 0.0], 60)
+    preview = runtime.preview_constraint.centers.copy()
+    record = runtime.leave_correction()
+    assert record["modulation_time_s"] > 0 and record["n_commands"] > 0
+    np.testing.assert_array_equal(runtime.constraint.centers, preview)
+    assert runtime.constraint.contains(runtime.target, tol=1e-9)  # target re-projected
+    # The file keeps the actions: the loaded SCT rebuilds the same bent constraint.
+    path = runtime.sct.save(tmp_path / "adapted.json")
+    loaded = SharedControlTemplate.load(path)
+    np.testing.assert_array_equal(
+        loaded.states[0].constraint.centers, runtime.state.constraint.centers
+    )
+    assert len(loaded.states[0].corrections) == 1
+    assert runtime.undo_correction()
+    np.testing.assert_array_equal(runtime.state.constraint.centers, original)
+    assert not runtime.undo_correction()
+
+
+def test_discarded_correction_leaves_sct_unchanged(runtime):
+    before = runtime.sct.to_dict()
+    runtime.enter_correction()
+    _push(runtime, [0.0, 1.0, 0.0], 40)
+    assert runtime.leave_correction(commit=False) is None
+    assert runtime.sct.to_dict() == before
+    assert runtime.mode == "teleop"
+
+
+@pytest.mark.parametrize("gamma", [0.0, 0.5, 1.0])
+def test_eq4_gain(runtime, gamma):
+    """Eq (4) with the gain g / (p_max^(1−γ) p(ŝ)^γ): one command-second across the directrix
+    moves the mean at ŝ by g·p(ŝ)^(1−γ)/p_max^(1−γ) metres along that axis (P = 1)."""
+    state = runtime.state
+    settings = CorrectionSettings(gain=0.05, n_actions=1, stiffness_compensation=gamma)
+    s = state.inputs
+    p = state.fitted_kmp.projector(s, s)
+    diag = np.array([np.diag(p[i, i]) for i in range(len(s))])  # (Q, D), independent of p(s)
+    soft = diag.mean(axis=1)
+    np.testing.assert_allclose(projector_softness(state), soft, rtol=1e-12)
+    i = 60
+    session = CorrectionSession(state, s[i], settings)
+    t = session.tangent()
+    u = np.cross(t, [0.0, 1.0, 0.0])
+    u /= np.linalg.norm(u)  # unit, across the directrix
+    session.tick(u, 1.0)
+    moved = session.preview.centers[i] - state.constraint.centers[i]
+    scale = 0.05 / (soft.max() ** (1 - gamma) * soft[i] ** gamma)
+    # (rtol: the decorrelated mean and the dense projector take different solves of an
+    # ill-conditioned K + λΣ)
+    np.testing.assert_allclose(moved, scale * diag[i] * u, rtol=1e-4, atol=1e-12)
+    if gamma == 1.0:  # no variance scaling left: g metres (per the mean diagonal) at ŝ
+        assert np.linalg.norm(moved) == pytest.approx(0.05 * np.linalg.norm(diag[i] * u) / soft[i])
+
+
+def test_settings_validated():
+    from sct_sim.errors import InvalidInputError
+
+    with pytest.raises(InvalidInputError, match="n_actions"):
+        CorrectionSettings(n_actions=0)
+    with pytest.raises(InvalidInputError, match="gain"):
+        CorrectionSettings(gain=float("nan"))
