@@ -25,12 +25,15 @@ COMMANDS["render"] = ("sct_sim.sim.render", "render a scenario headless to a PNG
 COMMANDS["record"] = ("sct_sim.commands.record", "record scripted demonstrations to a file")
 COMMANDS["learn"] = ("sct_sim.commands.learn", "learn an SCT file from demonstrations")
 COMMANDS["playback"] = ("sct_sim.commands.playback", "replay recorded demonstrations headless")
+COMMANDS["trials"] = ("sct_sim.commands.trials", "headless pick trials with simulated users")
+COMMANDS["teleop"] = ("sct_sim.ui.cli", "browser teleop page: joystick, SCT, correction mode")
 
 # name -> (module, one-line help), run as ``sct-sim bench NAME``
 BENCHMARKS: dict[str, tuple[str, str]] = {}
 BENCHMARKS["gc"] = ("sct_sim.benchmarks.gc", "generalized cylinder: projection and rebuild times")
 BENCHMARKS["kmp"] = ("sct_sim.benchmarks.kmp", "KMP null-space actions vs via-point refits")
 BENCHMARKS["sim"] = ("sct_sim.benchmarks.sim", "real-time factor: physics vs physics + mink IK")
+BENCHMARKS["trials"] = ("sct_sim.benchmarks.trials", "pick trials/min; trial RTF over bare physics")
 
 
 def _add_module_command(subparsers, name: str, module: str, help_text: str) -> None:

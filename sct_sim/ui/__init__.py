@@ -1,0 +1,11 @@
+"""The browser teleop page (viser). Only :mod:`sct_sim.cli` and this package import it.
+
+:class:`TeleopApp` is the session logic (testable without a browser); :class:`TeleopPage` draws
+it with viser and mjviser; :func:`serve` starts both on a viser server.
+"""
+
+from sct_sim.ui.app import DEFAULT_SCT, Snapshot, TeleopApp
+from sct_sim.ui.cli import serve
+from sct_sim.ui.page import TeleopPage
+
+__all__ = ["DEFAULT_SCT", "Snapshot", "TeleopApp", "TeleopPage", "serve"]

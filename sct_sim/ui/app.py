@@ -1,0 +1,562 @@
+"""The browser teleop session without the browser: runtime, sim thread and handlers (DESIGN §7).
+
+:class:`TeleopApp` owns the simulation, the SCT runtime, the real-time sim thread and one
+method per control on the page. The page (:mod:`sct_sim.ui.page`) is a thin layer that calls
+these methods from viser callbacks and draws :meth:`TeleopApp.snapshot`; everything here can be
+driven and tested without a browser.
+
+Threads. The sim thread ticks every ``control_dt`` of wall-clock time; GUI callbacks run in
+viser's thread pool; the page redraws from its own thread. All of them take :attr:`lock`
+(re-entrant) before touching the sim or the runtime.
+
+Who steers. Clients are identified by viser's integer client ids. The first to connect is the
+pilot; every handler taking a ``client`` argument ignores (returns False for) the others until
+the pilot hands over or disconnects. Handlers report problems as a one-line :attr:`notice`
+and return False; they never raise at the GUI.
+"""
+
+from __future__ import annotations
+
+import sys
+import threading
+import time
+import traceback
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from sct_sim.constraints import GeneralizedCylinder
+from sct_sim.demos import Demo, DemoSet
+from sct_sim.errors import InvalidInputError, SctSimError
+from sct_sim.sct import DirectTeleop, Runtime, SharedControlTemplate, check_command
+from sct_sim.sct.correction import CorrectionSettings
+from sct_sim.sim import SCENARIOS, SCENES_DIR, SimUnstable, load_scenario
+from sct_sim.sim.recording import APPROACH, LIFT, DemoRecorder
+
+#: The shipped SCT learned from the shipped cup demonstrations.
+DEFAULT_SCT = SCENES_DIR.parent / "assets" / "sct" / "pick_cup.json"
+#: How long one hold-button callback (sent at 20 Hz while held) keeps its axis deflected, s.
+HOLD_LEASE_S = 0.15
+#: How long one hotkey press keeps its axis deflected, s (browser key repeat renews it).
+KEY_LEASE_S = 0.3
+#: If the sim thread falls this far behind the wall clock it stops trying to catch up, s.
+MAX_LAG_S = 0.25
+
+MODES = ("teleop", "correction", "done", "recording", "playback")
+
+
+@dataclass(frozen=True)
+class Snapshot:
+    """What the page shows, copied under the lock so drawing never reads a moving sim."""
+
+    mode: str
+    scenario: str
+    state: str
+    s_hat: float | None
+    deformation_pct: float
+    modulation_time_s: float | None
+    sim_time: float
+    tcp_pos: np.ndarray
+    target: np.ndarray
+    target_quat: np.ndarray
+    correction_point: np.ndarray | None
+    body_xpos: np.ndarray
+    body_xmat: np.ndarray
+    notice: str
+    pilot: int | None
+    geometry_version: int
+    scene_version: int
+    playback_index: int
+    playback_length: int
+    playing: bool
+    recorded_samples: int
+
+
+def _xyzw_to_wxyz(q: np.ndarray) -> np.ndarray:
+    return np.array([q[3], q[0], q[1], q[2]], dtype=float)
+
+
+class TeleopApp:
+    """One teleop session: a scenario's simulation driven by an SCT from browser commands.
+
+    Args:
+        scenario: Scenario name (see :data:`sct_sim.sim.SCENARIOS`).
+        sct_path: SCT file to load (default: the shipped pick SCT).
+        seed: Seed of every reset (the same start each time).
+        correction: Settings of correction mode.
+
+    Attributes:
+        lock: Re-entrant lock guarding the sim, the runtime and the session state.
+        sct: The template being executed and corrected.
+        sim: The current scenario's simulation.
+        runtime: The SCT runtime on :attr:`sim`.
+        clients: Connected client ids, in connection order.
+        pilot: The client that steers, or None when nobody is connected.
+        notice: The last one-line message for the page.
+        geometry_version: Incremented whenever the constraint to draw changes.
+        scene_version: Incremented whenever the scenario (the MuJoCo model) is reloaded.
+    """
+
+    def __init__(
+        self,
+        scenario: str = "cup-edge",
+        sct_path: str | Path = DEFAULT_SCT,
+        seed: int = 0,
+        correction: CorrectionSettings | None = None,
+    ) -> None:
+        self.lock = threading.RLock()
+        self.sct = SharedControlTemplate.load(sct_path)
+        self.seed = int(seed)
+        self.correction_settings = correction
+        self.clients: list[int] = []
+        self.pilot: int | None = None
+        self.notice = ""
+        self.geometry_version = 0
+        self.scene_version = 0
+        self._knob: Any = np.zeros(3)
+        self._leases: dict[int, tuple[float, float]] = {}  # axis -> (sign, expiry)
+        self._trigger = False
+        self._geom_key: tuple[Any, Any] = (None, None)
+        self._thread: threading.Thread | None = None
+        self._stop = threading.Event()
+        self._load(scenario)
+
+    # ------------------------------------------------------------------ scenario
+    def _load(self, scenario: str) -> None:
+        self.sim = load_scenario(scenario, control_dt=0.01)
+        self.sim.reset(seed=self.seed)
+        self.scenario = scenario
+        self.runtime = Runtime(self.sim, self.sct, correction=self.correction_settings)
+        self._direct: DirectTeleop | None = None
+        self._recorder: DemoRecorder | None = None
+        self._phase = APPROACH
+        self._unsaved: Demo | None = None
+        self._playback: Demo | None = None
+        self._playback_index = 0
+        self._playing = False
+        self._resume_state: np.ndarray | None = None
+        self.scene_version += 1
+        self._bump_geometry()
+
+    def _bump_geometry(self) -> None:
+        rt = self.runtime
+        self._geom_key = (rt.constraint, rt.correction.preview if rt.correction else None)
+        self.geometry_version += 1
+
+    def _check_geometry(self) -> None:
+        rt = self.runtime
+        key = (rt.constraint, rt.correction.preview if rt.correction else None)
+        if any(a is not b for a, b in zip(key, self._geom_key, strict=True)):
+            self._bump_geometry()
+
+    @property
+    def mode(self) -> str:
+        """One of :data:`MODES`."""
+        if self._playback is not None:
+            return "playback"
+        if self._recorder is not None:
+            return "recording"
+        return self.runtime.mode
+
+    # ------------------------------------------------------------------ clients
+    def connect(self, client: int) -> None:
+        """A browser connected; the first one becomes the pilot."""
+        with self.lock:
+            if client not in self.clients:
+                self.clients.append(client)
+            if self.pilot is None:
+                self.pilot = client
+
+    def disconnect(self, client: int) -> None:
+        """A browser left. A pilot leaving mid-correction discards that correction."""
+        with self.lock:
+            if client in self.clients:
+                self.clients.remove(client)
+            if client != self.pilot:
+                return
+            self._knob, self._leases = np.zeros(3), {}
+            if self.runtime.correction is not None:
+                self.runtime.leave_correction(commit=False)
+                self._check_geometry()
+                self.notice = "the pilot left during a correction: it was discarded"
+            self.pilot = self.clients[0] if self.clients else None
+
+    def is_pilot(self, client: int | None) -> bool:
+        """True if ``client`` steers."""
+        return client is not None and client == self.pilot
+
+    def hand_over(self, client: int) -> bool:
+        """The pilot gives control to the next connected client."""
+        with self.lock:
+            if not self.is_pilot(client):
+                return False
+            others = [c for c in self.clients if c != client]
+            if not others:
+                self.notice = "no other browser is connected"
+                return False
+            i = self.clients.index(client)
+            later = [c for c in self.clients[i + 1 :] if c != client]
+            self.pilot = (later or others)[0]
+            self._knob, self._leases = np.zeros(3), {}
+            self.notice = f"control handed over to client {self.pilot}"
+            return True
+
+    # ------------------------------------------------------------------ joystick
+    def set_command(self, client: int, u: Any) -> bool:
+        """The knob's command (three numbers in [−1, 1]); held until the next call.
+
+        Not validated here: the sim thread rejects bad values (NaN, wrong shape) with a notice
+        and sends zeros instead, so garbage from a browser can never stop it.
+        """
+        with self.lock:
+            if not self.is_pilot(client):
+                return False
+            self._knob = u
+            return True
+
+    def hold(self, client: int, axis: int, sign: float, lease_s: float = HOLD_LEASE_S) -> bool:
+        """Deflect one axis fully for ``lease_s`` seconds (called repeatedly while held)."""
+        with self.lock:
+            if not self.is_pilot(client) or axis not in (0, 1, 2):
+                return False
+            self._leases[axis] = (float(np.sign(sign)), time.monotonic() + lease_s)
+            return True
+
+    def _command(self) -> Any:
+        now = time.monotonic()
+        self._leases = {a: v for a, v in self._leases.items() if v[1] > now}
+        if not self._leases:
+            return self._knob
+        u = np.array(self._knob, dtype=float)
+        for axis, (sign, _) in self._leases.items():
+            u[axis] += sign
+        return u
+
+    def trigger(self, client: int) -> bool:
+        """Grasp / next state (SCT) or toggle the gripper (recording); used by the next tick."""
+        with self.lock:
+            if not self.is_pilot(client):
+                return False
+            if self.mode == "correction":
+                self.notice = "leave correction mode first"
+                return False
+            self._trigger = True
+            return True
+
+    # ------------------------------------------------------------------ sim thread
+    def step_once(self) -> bool:
+        """One control period of the current mode; False if the sim is paused (playback)."""
+        with self.lock:
+            if self._playback is not None:
+                if self._playing:  # one recorded sample per control period: real time
+                    k = min(self._playback_index + 1, len(self._playback) - 1)
+                    self.sim.set_state(self._playback.mj_state[k])
+                    self._playback_index = k
+                    self._playing = k < len(self._playback) - 1
+                return False
+            trigger, self._trigger = self._trigger, False
+            driver: Runtime | DirectTeleop = self._direct or self.runtime
+            try:
+                try:
+                    u = check_command(self._command())
+                except (InvalidInputError, ValueError, TypeError) as exc:
+                    self.notice = f"joystick input ignored: {str(exc).splitlines()[0]}"
+                    self._knob, u = np.zeros(3), np.zeros(3)
+                driver.tick(u, trigger)
+            except SimUnstable as exc:
+                self.notice = f"{exc}; the scene was reset"
+                self._reset_locked()
+                return True
+            if self._recorder is not None and self._direct is not None:
+                if self._direct.closed:
+                    self._phase = LIFT  # 0 before the first gripper close, 1 after
+                d = self._direct
+                self._recorder.record(d.target, d.target_quat, float(d.closed), u, self._phase)
+            self._check_geometry()
+            return True
+
+    def start(self) -> None:
+        """Run the sim in a background thread, paced by the wall clock."""
+        if self._thread is not None:
+            return
+        self._stop.clear()
+        self._thread = threading.Thread(target=self._loop, name="sct-sim", daemon=True)
+        self._thread.start()
+
+    def stop(self) -> None:
+        """Stop the sim thread (returns once it has ended)."""
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join(timeout=5.0)
+        self._thread = None
+
+    def _loop(self) -> None:
+        next_t = time.monotonic()
+        while not self._stop.is_set():
+            try:
+                self.step_once()
+            except Exception as exc:  # the session must survive anything a tick throws
+                traceback.print_exc(file=sys.stderr)
+                with self.lock:
+                    self.notice = f"simulation error: {exc}"
+            next_t += self.sim.control_dt
+            delay = next_t - time.monotonic()
+            if delay > 0:
+                self._stop.wait(delay)
+            elif delay < -MAX_LAG_S:  # slower than real time: run on, do not race
+                next_t = time.monotonic()
+
+    # ------------------------------------------------------------------ SCT controls
+    def _busy(self, *modes: str) -> bool:
+        if self.mode in modes:
+            self.notice = f"not possible in {self.mode} mode"
+            return True
+        return False
+
+    def toggle_correction(self, client: int) -> bool:
+        """Enter correction mode, or leave it committing the correction."""
+        with self.lock:
+            if not self.is_pilot(client) or self._busy("recording", "playback"):
+                return False
+            rt = self.runtime
+            if rt.correction is None:
+                rt.enter_correction()
+                self.notice = "correction mode: slide along the path, push across it to bend"
+            else:
+                record = rt.leave_correction(commit=True)
+                self.notice = (
+                    "correction left without changes" if record is None else
+                    f"correction committed: deformation {record['deformation_pct']:.1f} %, "
+                    f"{record['modulation_time_s']:.1f} s"
+                )
+            self._check_geometry()
+            return True
+
+    def undo(self, client: int) -> bool:
+        """Undo the active state's last committed correction."""
+        with self.lock:
+            if not self.is_pilot(client) or self._busy("recording", "playback"):
+                return False
+            done = self.runtime.undo_correction()
+            self.notice = "last correction undone" if done else "no correction to undo"
+            self._check_geometry()
+            return done
+
+    def _reset_locked(self) -> None:
+        self.sim.reset(seed=self.seed)
+        self.runtime.reset()
+        self._knob, self._leases, self._trigger = np.zeros(3), {}, False
+        self._check_geometry()
+
+    def reset(self, client: int) -> bool:
+        """Put the arm back at rest and restart the SCT at its first state."""
+        with self.lock:
+            if not self.is_pilot(client) or self._busy("recording", "playback"):
+                return False
+            self._reset_locked()
+            self.notice = "reset"
+            return True
+
+    def save(self, client: int, path: str | Path) -> bool:
+        """Write the SCT (with its committed corrections) atomically to ``path``."""
+        with self.lock:
+            if not self.is_pilot(client):
+                return False
+            if not str(path).strip():
+                self.notice = "could not save the SCT: no path given"
+                return False
+            target = Path(str(path).strip()).expanduser()
+            try:
+                self.sct.save(target)
+            except (OSError, SctSimError) as exc:
+                reason = getattr(exc, "strerror", None) or str(exc)
+                self.notice = f"could not save the SCT to {target}: {reason}"
+                return False
+            extra = " (the open correction is not included)" if self.mode == "correction" else ""
+            self.notice = f"saved the SCT to {target}{extra}"
+            return True
+
+    def set_scenario(self, client: int, name: str) -> bool:
+        """Load another scenario (ends recording and playback; keeps the SCT)."""
+        with self.lock:
+            if not self.is_pilot(client):
+                return False
+            if name not in SCENARIOS:
+                self.notice = f"unknown scenario {name!r}; valid: {', '.join(SCENARIOS)}"
+                return False
+            self._load(name)
+            self.notice = f"loaded scenario {name}"
+            return True
+
+    # ------------------------------------------------------------------ recording
+    def start_recording(self, client: int) -> bool:
+        """Reset the arm and record free teleoperation (no constraint) as a demonstration.
+
+        The TCP keeps the orientation the SCT's approach ends with; the trigger toggles the
+        gripper; the phase label is 0 before the first close and 1 after.
+        """
+        with self.lock:
+            if not self.is_pilot(client) or self._busy("recording", "playback", "correction"):
+                return False
+            self.sim.reset(seed=self.seed)
+            grasp = _xyzw_to_wxyz(self.sct.states[0].orientations[-1])
+            self._direct = DirectTeleop(self.sim, grasp, v_max=self.sct.v_max)
+            self._recorder = DemoRecorder(self.sim)
+            self._phase = APPROACH
+            self._knob, self._leases, self._trigger = np.zeros(3), {}, False
+            self.notice = "recording: drive freely, grasp toggles the gripper"
+            return True
+
+    def stop_recording(self, client: int, path: str | Path) -> bool:
+        """Stop recording (if recording) and save the demonstration to a ``.npz`` file.
+
+        An existing browser demonstration file of the same scene gets the demo appended; any
+        other existing file is left untouched and reported. A demo that could not be saved is
+        kept, so calling this again with another path retries.
+        """
+        with self.lock:
+            if not self.is_pilot(client):
+                return False
+            if self._recorder is not None:
+                recorder, self._recorder, self._direct = self._recorder, None, None
+                try:
+                    self._unsaved = recorder.finish()
+                except InvalidInputError as exc:
+                    self.notice = f"nothing recorded: {exc}"
+                    self._reset_locked()
+                    return False
+                self._reset_locked()
+            if self._unsaved is None:
+                self.notice = "no recorded demonstration to save"
+                return False
+            return self._save_demo(Path(str(path).strip()).expanduser())
+
+    def _save_demo(self, path: Path) -> bool:
+        assert self._unsaved is not None
+        demos = [self._unsaved]
+        try:
+            if path.exists():
+                old = DemoSet.load(path)
+                if old.scene != self.scenario or old.source != "browser":
+                    self.notice = (
+                        f"{path} holds {old.source} demos of {old.scene}; not overwritten, "
+                        "choose another path"
+                    )
+                    return False
+                demos = [*old.demos, self._unsaved]
+            DemoSet(demos=demos, scene=self.scenario, source="browser").save(path)
+        except (OSError, SctSimError) as exc:
+            reason = getattr(exc, "strerror", None) or str(exc)
+            self.notice = f"could not save the demonstration to {path}: {reason}"
+            return False
+        self._unsaved = None
+        self.notice = f"saved demonstration {len(demos)} to {path}"
+        return True
+
+    # ------------------------------------------------------------------ playback
+    def load_playback(self, client: int, path: str | Path, index: int = 0) -> bool:
+        """Pause the sim and show demonstration ``index`` of a file at its first sample.
+
+        A file recorded on another known scenario loads that scenario first.
+        """
+        with self.lock:
+            if not self.is_pilot(client) or self._busy("recording", "correction"):
+                return False
+            path = Path(str(path).strip()).expanduser()
+            try:
+                demos = DemoSet.load(path)
+            except SctSimError as exc:
+                self.notice = f"could not load the demonstrations: {exc}"
+                return False
+            if not 0 <= index < len(demos.demos):
+                self.notice = f"{path} has {len(demos.demos)} demos; index {index} is out of range"
+                return False
+            if demos.scene not in SCENARIOS:
+                self.notice = f"{path} was recorded on an unknown scene {demos.scene!r}"
+                return False
+            if self._playback is not None:
+                self.stop_playback(client)
+            if demos.scene != self.scenario:
+                self._load(demos.scene)
+            demo = demos.demos[index]
+            if demo.mj_state.shape[1] != self.sim.state_size:
+                self.notice = f"{path}: states do not fit the scenario {self.scenario}"
+                return False
+            self._resume_state = self.sim.state()
+            self._playback = demo
+            self.seek(client, 0)
+            self.notice = f"playback of demo {index} from {path}: {len(demo)} samples"
+            return True
+
+    def seek(self, client: int, index: int) -> bool:
+        """Show sample ``index`` (clipped) of the demonstration being played back."""
+        with self.lock:
+            if not self.is_pilot(client) or self._playback is None:
+                return False
+            k = int(np.clip(int(index), 0, len(self._playback) - 1))
+            self.sim.set_state(self._playback.mj_state[k])
+            self._playback_index = k
+            self._playing = False
+            return True
+
+    def play(self, client: int, on: bool = True) -> bool:
+        """Run the playback forward in real time from the current sample (or pause it)."""
+        with self.lock:
+            if not self.is_pilot(client) or self._playback is None:
+                return False
+            self._playing = bool(on) and self._playback_index < len(self._playback) - 1
+            return True
+
+    def stop_playback(self, client: int) -> bool:
+        """Leave playback: the sim resumes exactly where it was paused."""
+        with self.lock:
+            if not self.is_pilot(client) or self._playback is None:
+                return False
+            assert self._resume_state is not None
+            self.sim.set_state(self._resume_state)
+            self._playback, self._resume_state, self._playing = None, None, False
+            self.notice = "playback stopped"
+            return True
+
+    # ------------------------------------------------------------------ display
+    def snapshot(self) -> Snapshot:
+        """A consistent copy of everything the page shows."""
+        with self.lock:
+            rt, d = self.runtime, self.sim.data
+            corr = rt.correction
+            if corr is not None:
+                modulation: float | None = corr.duration
+            else:
+                log = rt.corrections_log
+                modulation = log[-1]["modulation_time_s"] if log else None
+            driver = self._direct or rt
+            return Snapshot(
+                mode=self.mode,
+                scenario=self.scenario,
+                state=self._direct.state_name if self._direct else rt.state.name,
+                s_hat=None if corr is None else corr.s_hat,
+                deformation_pct=float(rt.deformation_pct),
+                modulation_time_s=modulation,
+                sim_time=self.sim.time,
+                tcp_pos=self.sim.tcp_pose()[0],
+                target=np.array(driver.target, dtype=float),
+                target_quat=np.array(driver.target_quat, dtype=float),
+                correction_point=rt.correction_point,
+                body_xpos=d.xpos.copy(),
+                body_xmat=d.xmat.copy(),
+                notice=self.notice,
+                pilot=self.pilot,
+                geometry_version=self.geometry_version,
+                scene_version=self.scene_version,
+                playback_index=self._playback_index,
+                playback_length=0 if self._playback is None else len(self._playback),
+                playing=self._playing,
+                recorded_samples=0 if self._recorder is None else len(self._recorder),
+            )
+
+    def display_constraint(self) -> tuple[int, GeneralizedCylinder]:
+        """The constraint to draw (the live bent one while correcting) and its version."""
+        with self.lock:
+            return self.geometry_version, self.runtime.preview_constraint
