@@ -1,7 +1,8 @@
-"""Simulated users: a pilot that drives the pick with a 3D joystick like a person would.
+"""Simulated users (DESIGN §2): people scripted for headless runs.
 
-May import numpy only; a pilot sees the world through :func:`observe` (object and gripper
-poses), so it works with any controller that has the runtime's tick interface.
+The pilot drives the pick with a 3D joystick like a person would; it sees the world through
+:func:`observe` (object and gripper poses only), so it works with any controller that has the
+runtime's tick interface (the SCT runtime or the unconstrained baseline).
 """
 
 from sct_sim.users.pilot import PRESETS, Observation, Pilot, PilotParams, get_preset, observe
