@@ -229,10 +229,10 @@ class TeleopApp:
         self._leases = {a: v for a, v in self._leases.items() if v[1] > now}
         if not self._leases:
             return self._knob
-        u = np.array(self._knob, dtype=float)
+        held = np.zeros(3)
         for axis, (sign, _) in self._leases.items():
-            u[axis] += sign
-        return u
+            held[axis] = sign
+        return np.asarray(self._knob, dtype=float) + held  # garbage raises or stays NaN
 
     def trigger(self, client: int) -> bool:
         """Grasp / next state (SCT) or toggle the gripper (recording); used by the next tick."""

@@ -1,0 +1,283 @@
+"""The teleop session logic without a browser: pilots, corrections, bad input, files."""
+
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+from sct_sim.demos import DemoSet
+from sct_sim.sct import SharedControlTemplate
+from sct_sim.ui import DEFAULT_SCT, TeleopApp
+from sct_sim.ui.page import KNOB_ANCHOR, KNOB_RADIUS, knob_command
+
+PILOT, WATCHER = 7, 9
+SHIPPED_DEMOS = DEFAULT_SCT.parents[1] / "demos" / "pick_cup.npz"
+
+
+@pytest.fixture()
+def app():
+    a = TeleopApp()
+    a.connect(PILOT)
+    a.connect(WATCHER)
+    return a
+
+
+def run(app, u, n):
+    app.set_command(PILOT, np.asarray(u, dtype=float))
+    for _ in range(n):
+        app.step_once()
+
+
+def bend(app, n=350):
+    """Correction mode, +z held: ŝ slides up the vertical rise, then the mean bends up."""
+    assert app.toggle_correction(PILOT)
+    run(app, [0.0, 0.0, 1.0], n)
+    app.set_command(PILOT, np.zeros(3))
+
+
+def test_first_client_is_pilot_and_watchers_are_ignored(app):
+    assert app.pilot == PILOT
+    p0, t0 = app.runtime.target.copy(), app.sim.time
+    assert not app.set_command(WATCHER, [1.0, 0.0, 0.0])
+    assert not app.toggle_correction(WATCHER)
+    assert not app.trigger(WATCHER)
+    assert not app.reset(WATCHER)
+    assert not app.hold(WATCHER, 0, +1.0)
+    assert not app.hand_over(WATCHER)
+    for _ in range(50):
+        app.step_once()
+    assert app.mode == "teleop" and app.runtime.state.name == "approach"
+    np.testing.assert_array_equal(app.runtime.target, p0)  # u = 0 holds the target exactly
+    assert app.sim.time > t0
+
+
+def test_hand_over_and_pilot_disconnect(app):
+    app.connect(11)
+    assert app.hand_over(PILOT) and app.pilot == WATCHER
+    assert not app.set_command(PILOT, [1.0, 0.0, 0.0])
+    assert app.set_command(WATCHER, [1.0, 0.0, 0.0])
+    app.disconnect(WATCHER)  # the next connected client takes over, the knob is released
+    assert app.pilot == PILOT
+    p0 = app.runtime.target.copy()
+    app.step_once()
+    np.testing.assert_array_equal(app.runtime.target, p0)
+    app.disconnect(PILOT)
+    assert app.pilot == 11
+    assert not app.hand_over(11)  # nobody else to hand over to
+    app.disconnect(11)
+    assert app.pilot is None
+
+
+def test_hold_moves_the_target_along_the_axis(app):
+    z0 = app.runtime.target[2]
+    for _ in range(30):
+        assert app.hold(PILOT, 2, +1.0)  # the page renews the lease while the button is held
+        app.step_once()
+    assert app.runtime.target[2] - z0 > 0.02  # 30 ticks · 0.1 m/s · 0.01 s = 3 cm upward
+
+
+def test_pilot_disconnect_mid_correction_discards_it(app):
+    before = app.runtime.constraint.centers.copy()
+    n_corr = len(app.runtime.state.corrections)
+    bend(app)
+    assert app.runtime.deformation_pct > 1.0
+    assert not np.allclose(app.runtime.preview_constraint.centers, before)
+    app.disconnect(PILOT)
+    assert app.mode == "teleop" and app.pilot == WATCHER
+    assert len(app.runtime.state.corrections) == n_corr
+    fresh = SharedControlTemplate.load(DEFAULT_SCT).states[0].constraint.centers
+    np.testing.assert_allclose(app.runtime.state.constraint.centers, fresh)
+    np.testing.assert_allclose(app.runtime.constraint.centers, before)
+
+
+def test_commit_then_undo(app):
+    before = app.runtime.constraint.centers.copy()
+    v0 = app.geometry_version
+    bend(app)
+    assert app.geometry_version > v0  # the page redraws the live cylinder
+    assert app.toggle_correction(PILOT)  # leave: commit
+    assert len(app.runtime.state.corrections) == 1
+    bent = app.runtime.constraint.centers
+    assert np.abs(bent - before).max() > 0.01
+    assert bent[:, 2].max() > before[:, 2].max()  # pushed up
+    assert app.undo(PILOT)
+    np.testing.assert_allclose(app.runtime.constraint.centers, before)
+    assert not app.undo(PILOT)
+
+
+@pytest.mark.parametrize("bad", [[np.nan, 0.0, 0.0], [0.0, np.inf, 0.0], [1.0, 2.0], "up", None])
+def test_bad_joystick_input_never_stops_the_sim(app, bad):
+    p0, t0 = app.runtime.target.copy(), app.sim.time
+    assert app.set_command(PILOT, bad)
+    app.hold(PILOT, 0, +1.0)  # a held button on top of garbage must not hide it
+    assert app.step_once()
+    assert app.notice.startswith("joystick input ignored")
+    np.testing.assert_array_equal(app.runtime.target, p0)  # zeros were sent
+    assert app.sim.time > t0
+    app.step_once()  # the bad value was dropped: the next tick is clean
+    run(app, [0.0, 0.0, 1.0], 5)
+    assert app.runtime.target[2] > p0[2]
+
+
+def test_save_writes_a_loadable_sct(app, tmp_path):
+    bend(app)
+    app.toggle_correction(PILOT)
+    path = tmp_path / "corrected.json"
+    assert app.save(PILOT, str(path))
+    back = SharedControlTemplate.load(path)
+    assert len(back.states[0].corrections) == 1
+    np.testing.assert_allclose(back.states[0].constraint.centers,
+                               app.runtime.state.constraint.centers, atol=1e-12)
+    assert not app.save(WATCHER, str(tmp_path / "other.json"))
+    assert not (tmp_path / "other.json").exists()
+
+
+def test_save_errors_are_one_line_and_keep_the_old_file(app, tmp_path, monkeypatch):
+    blocker = tmp_path / "a_file"
+    blocker.write_text("x")
+    assert not app.save(PILOT, str(blocker / "sct.json"))  # parent is a file
+    assert app.notice.startswith("could not save the SCT") and "\n" not in app.notice
+    assert not app.save(PILOT, "  ")
+    old = tmp_path / "old.json"
+    old.write_text("old content")
+
+    def disk_full(fd):
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr("sct_sim.fileio.os.fsync", disk_full)
+    assert not app.save(PILOT, str(old))
+    assert "No space left on device" in app.notice
+    assert old.read_text() == "old content"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a_file", "old.json"]
+
+
+def test_recording_produces_a_valid_demo_set(app, tmp_path):
+    path = tmp_path / "demos.npz"
+    assert app.start_recording(PILOT) and app.mode == "recording"
+    run(app, [1.0, 0.0, 0.5], 40)
+    assert app.trigger(PILOT)
+    run(app, [0.0, 0.0, 0.0], 50)
+    run(app, [0.0, 0.0, 1.0], 30)
+    assert app.stop_recording(PILOT, str(path)), app.notice
+    assert app.mode == "teleop"
+    demos = DemoSet.load(path)
+    assert (demos.scene, demos.source, len(demos.demos)) == ("cup-edge", "browser", 1)
+    d = demos.demos[0]
+    assert len(d) == 1 + 40 + 50 + 30
+    # Phase 0 up to the tick that closed the gripper, 1 from there on; gripper likewise.
+    np.testing.assert_array_equal(d.phase, [0] * 41 + [1] * 80)
+    np.testing.assert_array_equal(d.gripper, [0.0] * 41 + [1.0] * 80)
+    np.testing.assert_allclose(d.command[1:41], np.tile([1.0, 0.0, 0.5], (40, 1)))
+    # Free teleop: target += v_max·u·dt with no constraint, at the fixed approach orientation.
+    v = app.sct.v_max * app.sim.control_dt
+    np.testing.assert_allclose(d.target_pos[40] - d.target_pos[0], 40 * v * np.array([1, 0, 0.5]))
+    q = app.sct.states[0].orientations[-1]
+    np.testing.assert_allclose(d.target_quat[1:], np.tile([q[3], q[0], q[1], q[2]], (120, 1)))
+    # A second recording is appended to the same browser file.
+    app.start_recording(PILOT)
+    run(app, [0.0, 1.0, 0.0], 10)
+    assert app.stop_recording(PILOT, str(path))
+    assert len(DemoSet.load(path).demos) == 2
+
+
+def test_recording_never_overwrites_another_file(app, tmp_path):
+    other = tmp_path / "notes.npz"
+    other.write_bytes(b"not a demo file")
+    app.start_recording(PILOT)
+    run(app, [1.0, 0.0, 0.0], 5)
+    assert not app.stop_recording(PILOT, str(other))
+    assert other.read_bytes() == b"not a demo file"
+    assert app.stop_recording(PILOT, str(tmp_path / "ok.npz"))  # the kept demo is retried
+    assert len(DemoSet.load(tmp_path / "ok.npz").demos[0]) == 6
+
+
+def test_playback_seek_restores_recorded_states_and_pauses(app):
+    run(app, [0.0, 0.0, 1.0], 20)
+    resume = app.sim.state()
+    assert app.load_playback(PILOT, str(SHIPPED_DEMOS), 1)
+    assert app.mode == "playback"
+    demo = DemoSet.load(SHIPPED_DEMOS).demos[1]
+    for k in (len(demo) // 2, 0, len(demo) - 1, 10**6):
+        assert app.seek(PILOT, k)
+        j = min(k, len(demo) - 1)
+        np.testing.assert_allclose(app.sim.data.qpos, demo.qpos[j], atol=1e-12)
+        np.testing.assert_allclose(app.sim.tcp_pose()[0], demo.tcp_pos[j], atol=1e-9)
+    t = app.sim.time
+    assert not app.step_once() and app.sim.time == t  # paused
+    assert not app.seek(WATCHER, 0)
+    assert app.seek(PILOT, 3) and app.play(PILOT)
+    app.step_once()
+    app.step_once()
+    assert app.snapshot().playback_index == 5
+    assert app.stop_playback(PILOT) and app.mode == "teleop"
+    np.testing.assert_array_equal(app.sim.state(), resume)
+
+
+def test_playback_errors_and_scenario_switch(app, tmp_path):
+    assert not app.load_playback(PILOT, str(tmp_path / "missing.npz"))
+    assert "no such demonstration file" in app.notice
+    assert not app.load_playback(PILOT, str(SHIPPED_DEMOS), 99)
+    assert app.set_scenario(PILOT, "thermos") and app.scenario == "thermos"
+    assert app.load_playback(PILOT, str(SHIPPED_DEMOS), 0)  # recorded on cup-edge: reloaded
+    assert app.scenario == "cup-edge"
+    assert not app.set_scenario(PILOT, "moon")
+
+
+def test_sim_thread_runs_paced_by_the_wall_clock():
+    app = TeleopApp()
+    app.connect(PILOT)
+    t_wall = time.monotonic()
+    app.start()
+    time.sleep(0.5)
+    app.stop()
+    elapsed = time.monotonic() - t_wall
+    assert 0.0 < app.sim.time <= elapsed + 2 * app.sim.control_dt
+
+
+def test_knob_command_is_clipped_offset_over_radius():
+    np.testing.assert_allclose(knob_command(KNOB_ANCHOR), 0.0)
+    np.testing.assert_allclose(
+        knob_command(KNOB_ANCHOR + [0.5 * KNOB_RADIUS, -2 * KNOB_RADIUS, 0.0]), [0.5, -1.0, 0.0]
+    )
+    assert np.isnan(knob_command([np.nan, 0.0, 0.0])[0])  # left for the sim thread to reject
+
+
+def test_cli_warns_for_a_non_default_host_and_prints_the_url():
+    env = dict(os.environ, MUJOCO_GL="egl")
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "sct_sim.cli", "teleop", "--host", "127.0.0.2", "--port", "0"],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env,
+    )
+    try:
+        line = ""
+        deadline = time.monotonic() + 60
+        while "open http://" not in line and time.monotonic() < deadline:
+            line = proc.stdout.readline()
+            if not line and proc.poll() is not None:
+                break
+        assert "open http://127.0.0.2:" in line
+    finally:
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=30)
+    assert "warning: listening on 127.0.0.2" in err
+    assert proc.returncode == 130
+
+
+def test_cli_defaults_bind_loopback_and_reject_a_bad_scenario():
+    from sct_sim.cli import build_parser, main
+
+    args = build_parser(["teleop"]).parse_args(["teleop"])
+    assert (args.host, args.port, args.scenario) == ("127.0.0.1", 8080, "cup-edge")
+    assert args.sct == str(DEFAULT_SCT)
+    assert main(["teleop", "--scenario", "moon"]) == 2
+
+
+def test_unknown_sct_file_is_a_one_line_error(tmp_path, capsys):
+    from sct_sim.cli import main
+
+    assert main(["teleop", "--sct", str(tmp_path / "none.json"), "--port", "0"]) == 2
+    assert "no such SCT file" in capsys.readouterr().err
