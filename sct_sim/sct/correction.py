@@ -16,9 +16,10 @@ Gain. The soft null-space projector P(ŝ, ŝ) scales ξ̂ by the local data vari
 the kernel's unit variance, which for positions in metres is of order 1e-5 (and some 50 times
 smaller near the grasp, where the demonstrations agree). Eq (4) is therefore multiplied by
 
-    g / (p_max^(1−γ) · p(ŝ)^γ),
+    g / (p_max^(1−γ) · p(ŝ_i)^γ)
 
-with p(s) = tr P(s, s) / D and p_max its largest value over the state's inputs. With γ = 0 the
+for every action i, with p(s) = tr P(s, s) / D and p_max its largest value over the state's
+inputs. With γ = 0 the
 paper's uncertainty-aware scaling is kept unchanged: where the demonstrations vary most one
 command-second moves the mean by g metres, elsewhere proportionally less. γ = 1 removes the
 scaling (every place moves g metres per command-second). The paper (§VI-B) proposes such a
@@ -38,6 +39,9 @@ from sct_sim.errors import InvalidInputError
 from sct_sim.learning import NullSpaceAction, spread_actions
 from sct_sim.sct.template import SctState
 
+#: Half-width, in reference spacings, of the chord that defines the directrix direction at ŝ.
+TANGENT_WINDOW = 3
+
 
 @dataclass(frozen=True)
 class CorrectionSettings:
@@ -49,14 +53,16 @@ class CorrectionSettings:
         s_speed: Speed of ŝ along the directrix at full tangential command, 1/s.
         n_actions: P, actions per push (eqs 6/7); 1 reproduces eq (3)/(5).
         decay: Exponential decay of the action magnitudes per step away from ŝ.
-        spacing: Distance between neighbouring actions in s; None: the reference spacing.
+        spacing: Distance between neighbouring actions in s; None: the reference spacing
+            1/(N − 1), the paper's "neighbouring reference inputs". Where the demonstrations
+            agree, one action bends only a point or two, so wider gaps would leave ripples.
     """
 
     gain: float = 0.05
     stiffness_compensation: float = 0.5
     s_speed: float = 0.25
-    n_actions: int = 9
-    decay: float = 0.3
+    n_actions: int = 15
+    decay: float = 0.15
     spacing: float | None = None
 
     def __post_init__(self) -> None:
@@ -64,6 +70,8 @@ class CorrectionSettings:
             v = getattr(self, name)
             if not (math.isfinite(v) and v >= 0):
                 raise InvalidInputError(f"correction {name} must be finite and >= 0, got {v!r}")
+        if self.spacing is not None and not (math.isfinite(self.spacing) and self.spacing > 0):
+            raise InvalidInputError(f"correction spacing must be > 0, got {self.spacing!r}")
         if not 0.0 <= self.stiffness_compensation <= 1.0:
             raise InvalidInputError(
                 f"stiffness_compensation must be in [0, 1], got {self.stiffness_compensation!r}"
@@ -75,7 +83,8 @@ class CorrectionSettings:
 @dataclass
 class _Push:
     s_hat: float
-    xi: np.ndarray  # accumulated g·∫u⊥dt / p_ref, object frame
+    xi: np.ndarray  # accumulated g·∫u⊥dt scaled by the stiffness compensation, object frame
+    settings: CorrectionSettings  # P, decay and spacing in force when the push was made
 
 
 def projector_softness(state: SctState) -> np.ndarray:
@@ -92,7 +101,8 @@ class CorrectionSession:
     Args:
         state: The state whose constraint is bent.
         s_hat: Starting modulation input ŝ ∈ [0, 1] (usually where the target is).
-        settings: Gains and action spreading.
+        settings: Gains and action spreading. They may be replaced during the session (the
+            viewer's P and decay controls); each push keeps the settings it was made with.
     """
 
     def __init__(self, state: SctState, s_hat: float, settings: CorrectionSettings) -> None:
@@ -103,18 +113,23 @@ class CorrectionSession:
         self.duration = 0.0
         self._pushes: list[_Push] = []
         self._softness = projector_softness(state)
-        self._spacing = settings.spacing or 1.0 / (state.n_points - 1)
         self.preview: GeneralizedCylinder = state.constraint
 
     # ------------------------------------------------------------------ inputs
     def tangent(self) -> np.ndarray:
-        """Unit directrix tangent of the preview at ŝ (object frame = world axes)."""
-        t = self.preview.tangents
-        x = self.s_hat * (len(t) - 1)
-        j = min(int(x), len(t) - 2)
-        w = x - j
-        v = (1.0 - w) * t[j] + w * t[j + 1]
-        return v / np.linalg.norm(v)
+        """Unit directrix direction at ŝ (object frame = world axes).
+
+        The chord over ±``TANGENT_WINDOW`` reference spacings rather than the local tangent:
+        the split of u must not flip with millimetre wiggles of a freshly bent directrix.
+        """
+        c = self.preview.centers
+        n = len(c)
+        i = self.s_hat * (n - 1)
+        lo = max(int(np.floor(i - TANGENT_WINDOW)), 0)
+        hi = min(int(np.ceil(i + TANGENT_WINDOW)), n - 1)
+        v = c[hi] - c[lo]
+        norm = np.linalg.norm(v)
+        return v / norm if norm > 0 else self.preview.tangents[int(round(i))]
 
     def split(self, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(u∥, u⊥) against the tangent at ŝ, with the nullify rule applied to u⊥."""
@@ -136,10 +151,10 @@ class CorrectionSession:
         if np.any(u_perp):
             xi = self.xi_per_command_second() * dt * u_perp
             last = self._pushes[-1] if self._pushes else None
-            if last is not None and last.s_hat == self.s_hat:
+            if last is not None and last.s_hat == self.s_hat and last.settings == self.settings:
                 last.xi = last.xi + xi
             else:
-                self._pushes.append(_Push(self.s_hat, xi))
+                self._pushes.append(_Push(self.s_hat, xi, self.settings))
             changed = True
         else:
             step = self.settings.s_speed * dt * float(u_par @ self.tangent())
@@ -149,20 +164,29 @@ class CorrectionSession:
         return changed
 
     def xi_per_command_second(self) -> float:
-        """g / (p_max^(1−γ) p(ŝ)^γ): the factor of eq (4) at the current ŝ."""
-        gamma = self.settings.stiffness_compensation
-        p_here = float(np.interp(self.s_hat, self.state.inputs, self._softness))
-        p_max = float(self._softness.max())
-        return self.settings.gain / (p_max ** (1.0 - gamma) * max(p_here, 1e-300) ** gamma)
+        """g / p_max: the factor of eq (4) before the per-action stiffness compensation."""
+        return self.settings.gain / float(self._softness.max())
+
+    def _compensation(self, s_hat: np.ndarray, gamma: float) -> np.ndarray:
+        """(p_max / p(ŝ_i))^γ for actions at ŝ_i."""
+        p_here = np.maximum(np.interp(s_hat, self.state.inputs, self._softness), 1e-300)
+        return (float(self._softness.max()) / p_here) ** gamma
 
     # ------------------------------------------------------------------ results
     @property
     def actions(self) -> tuple[NullSpaceAction, ...]:
         """The null-space actions of this session (P per push)."""
-        st = self.settings
         out: list[NullSpaceAction] = []
         for push in self._pushes:
-            out.extend(spread_actions(push.s_hat, push.xi, st.n_actions, st.decay, self._spacing))
+            st = push.settings
+            spacing = st.spacing or 1.0 / (self.state.n_points - 1)
+            spread = spread_actions(push.s_hat, push.xi, st.n_actions, st.decay, spacing)
+            scale = self._compensation(
+                np.array([a.s_hat for a in spread]), st.stiffness_compensation
+            )
+            out.extend(
+                NullSpaceAction(a.s_hat, k * a.xi_hat) for a, k in zip(spread, scale, strict=True)
+            )
         return tuple(out)
 
     def point(self) -> np.ndarray:
