@@ -222,6 +222,7 @@ class TrialRunner:
         """One trial; returns its record (see :func:`run_trials` for the fields)."""
         sim, cfg = self.sim, self.config
         sim.reset(seed=seed, object_xy=cfg.object_xy)
+        start_xy = sim.object_pose()[0][:2]
         if cfg.sct is None:
             ctl: Runtime | DirectTeleop = DirectTeleop(sim, self.grasp_quat, self.sct.v_max)
         else:
@@ -254,7 +255,7 @@ class TrialRunner:
             max_lift = max(max_lift, sample.lift_height)
             max_tilt = max(max_tilt, sample.tilt_deg)
             outcome = judge.update(sample)
-        obj = sim.object_pose()[0] if cfg.object_xy is None else np.asarray(cfg.object_xy)
+        moved = float(np.linalg.norm(sim.object_pose()[0][:2] - start_xy))
         return {
             "seed": int(seed),
             "success": outcome.success,
@@ -265,7 +266,8 @@ class TrialRunner:
             "trigger_time_s": self.pilot.trigger_time,
             "max_lift_m": round(max_lift, 6),
             "max_tilt_deg": round(max_tilt, 3),
-            "object_xy": [round(float(v), 6) for v in obj[:2]],
+            "object_xy": [round(float(v), 6) for v in start_xy],
+            "object_moved_m": round(moved, 6),
         }
 
 
@@ -313,7 +315,9 @@ def run_trials(
         trial record has ``seed``, ``success``, ``reason``, ``time_s`` (when it ended),
         ``path_length_m`` (TCP path), ``finger_table_contacts`` (ticks with one),
         ``trigger_time_s`` (when the pilot decided to grasp, or None), ``max_lift_m``,
-        ``max_tilt_deg`` and ``object_xy``, in seed order.
+        ``max_tilt_deg``, ``object_xy`` (where the object stood at the start) and
+        ``object_moved_m`` (how far it was pushed or carried on the table plane), in seed
+        order; ``config.sct`` is relative to the repository when the file is inside it.
     """
     if n <= 0:
         raise InvalidInputError(f"--n must be a number of trials > 0, got {n}")
@@ -352,7 +356,7 @@ def run_trials(
         "config": {
             "scenario": config.scenario,
             "user": config.user,
-            "sct": config.sct if config.sct is not None else "none",
+            "sct": _shown_path(config.sct) if config.sct is not None else "none",
             "n": n,
             "seed": seed,
             "time_limit_s": config.time_limit,
@@ -364,6 +368,14 @@ def run_trials(
 
 
 # ---------------------------------------------------------------------------- output
+def _shown_path(path: str) -> str:
+    """A path relative to the repository if it lies inside it (result files stay portable)."""
+    try:
+        return str(Path(path).resolve().relative_to(SCENES_DIR.parent))
+    except ValueError:
+        return str(path)
+
+
 def format_table(results: dict[str, Any]) -> str:
     """A few printed lines: configuration, success rate with CI, time, failures."""
     c, s = results["config"], results["summary"]
@@ -394,6 +406,7 @@ CSV_FIELDS = (
     "max_tilt_deg",
     "object_x",
     "object_y",
+    "object_moved_m",
 )
 
 
@@ -414,6 +427,17 @@ def write_csv(results: dict[str, Any], path: str | Path) -> Path:
     return atomic_write_text(path, buf.getvalue())
 
 
+#: One colour per outcome, the same in every figure.
+_COLORS = {
+    "success": "tab:blue",
+    "finger_table_contact": "tab:orange",
+    "knocked_over": "tab:red",
+    "dropped": "tab:purple",
+    "sim_unstable": "tab:brown",
+    "timeout": "tab:gray",
+}
+
+
 def plot_results(results: dict[str, Any], path: str | Path) -> Path:
     """Success rate with its Wilson 95 % interval, and the histogram of trial end times by
     outcome, as a PNG (matplotlib, Agg)."""
@@ -427,7 +451,7 @@ def plot_results(results: dict[str, Any], path: str | Path) -> Path:
         1, 2, figsize=(9, 3.6), gridspec_kw={"width_ratios": [1, 3]}
     )
     p, (lo, hi) = s["success_rate"], s["ci95"]
-    ax_rate.bar([0], [p], color="tab:green", width=0.6)
+    ax_rate.bar([0], [p], color="tab:blue", width=0.6)
     ax_rate.errorbar([0], [p], yerr=[[p - lo], [hi - p]], color="k", capsize=8)
     ax_rate.set(
         xticks=[],
@@ -439,7 +463,13 @@ def plot_results(results: dict[str, Any], path: str | Path) -> Path:
     times = [[t["time_s"] for t in results["trials"] if t["reason"] == r] for r in reasons]
     keep = [(r, ts) for r, ts in zip(reasons, times, strict=True) if ts]
     bins = np.linspace(0.0, c["time_limit_s"], 31)
-    ax_time.hist([ts for _, ts in keep], bins=bins, stacked=True, label=[r for r, _ in keep])
+    ax_time.hist(
+        [ts for _, ts in keep],
+        bins=bins,
+        stacked=True,
+        label=[r for r, _ in keep],
+        color=[_COLORS[r] for r, _ in keep],
+    )
     ax_time.set(xlabel="trial end time, s", ylabel="trials")
     ax_time.legend(fontsize=8)
     sct = "no SCT" if c["sct"] == "none" else Path(c["sct"]).name
