@@ -72,12 +72,21 @@ def test_hand_over_and_pilot_disconnect(app):
     assert app.pilot is None
 
 
-def test_hold_moves_the_target_along_the_axis(app):
+def test_hold_moves_the_target_until_released(app):
     z0 = app.runtime.target[2]
+    assert app.hold(PILOT, 2, +1.0)
     for _ in range(30):
-        assert app.hold(PILOT, 2, +1.0)  # the page renews the lease while the button is held
         app.step_once()
     assert app.runtime.target[2] - z0 > 0.02  # 30 ticks · 0.1 m/s · 0.01 s = 3 cm upward
+    assert not app.release(WATCHER, 2)
+    assert app.release(PILOT, 2)
+    p1 = app.runtime.target.copy()
+    for _ in range(10):
+        app.step_once()
+    np.testing.assert_array_equal(app.runtime.target, p1)
+    assert app.hold(PILOT, 2, -1.0, lease_s=0.0)  # an expired lease (lost release) moves nothing
+    app.step_once()
+    np.testing.assert_array_equal(app.runtime.target, p1)
 
 
 def test_pilot_disconnect_mid_correction_discards_it(app):

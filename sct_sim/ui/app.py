@@ -37,8 +37,10 @@ from sct_sim.sim.recording import APPROACH, LIFT, DemoRecorder
 
 #: The shipped SCT learned from the shipped cup demonstrations.
 DEFAULT_SCT = SCENES_DIR.parent / "assets" / "sct" / "pick_cup.json"
-#: How long one hold-button callback (sent at 20 Hz while held) keeps its axis deflected, s.
-HOLD_LEASE_S = 0.15
+#: How long one hold-button message keeps its axis deflected, s. The button's release ends it
+#: at once (:meth:`TeleopApp.release`); the lease only bounds a lost release, and it is long
+#: because a browser busy with software WebGL sends the 20 Hz hold messages up to ~1 s apart.
+HOLD_LEASE_S = 1.5
 #: How long one hotkey press keeps its axis deflected, s (browser key repeat renews it).
 KEY_LEASE_S = 0.3
 #: If the sim thread falls this far behind the wall clock it stops trying to catch up, s.
@@ -222,6 +224,14 @@ class TeleopApp:
             if not self.is_pilot(client) or axis not in (0, 1, 2):
                 return False
             self._leases[axis] = (float(np.sign(sign)), time.monotonic() + lease_s)
+            return True
+
+    def release(self, client: int, axis: int) -> bool:
+        """End a hold of ``axis`` (the button was released)."""
+        with self.lock:
+            if not self.is_pilot(client):
+                return False
+            self._leases.pop(axis, None)
             return True
 
     def _command(self) -> Any:

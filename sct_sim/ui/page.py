@@ -33,6 +33,10 @@ KNOB_ANCHOR = np.array([0.62, -0.98, 0.86])
 KNOB_RADIUS = 0.10
 #: Seconds between redraws of the pose stream (~30 Hz).
 FRAME_PERIOD_S = 1.0 / 30.0
+#: Body motions smaller than these are not sent: 0.1 mm, and 1e-3 in a rotation-matrix entry
+#: (0.06°; a cup resting on the table chatters by ~5e-5 per frame).
+POSE_TOLERANCE_M = 1e-4
+POSE_TOLERANCE_ROT = 1e-3
 #: Minimum seconds between two cylinder mesh uploads (correction ticks change it each tick).
 MESH_PERIOD_S = 0.1
 #: Seconds between status panel refreshes.
@@ -116,6 +120,7 @@ class TeleopPage:
         self._last_mesh = 0.0
         self._last_status = 0.0
         self._last_xpos: np.ndarray | None = None
+        self._last_xmat: np.ndarray | None = None
         self._knobs: dict[int, viser.TransformControlsHandle] = {}
         self._roles: dict[int, viser.GuiMarkdownHandle] = {}
         self._stop = threading.Event()
@@ -130,6 +135,11 @@ class TeleopPage:
         server.on_client_disconnect(self._on_disconnect)
         self._thread = threading.Thread(target=self._loop, name="sct-sim-page", daemon=True)
         self._thread.start()
+
+    @property
+    def drawn_geometry(self) -> int:
+        """The app's ``geometry_version`` the cylinder on the page was drawn from."""
+        return self._drawn["geometry"]
 
     def close(self) -> None:
         """Stop the redraw thread."""
@@ -194,10 +204,7 @@ class TeleopPage:
             self.status = gui.add_markdown("starting…")
         with gui.add_folder("Joystick (hold)"):
             for label, axis, sign, _key in AXES:
-                button = gui.add_button(label)
-                button.on_hold(
-                    lambda e, a=axis, s=sign: app.hold(e.client_id, a, s), callback_hz=20.0
-                )
+                self._bind_axis(gui.add_button(label), axis, sign)
         with gui.add_folder("Shared control"):
             self.grasp = gui.add_button("Grasp / next state", color="green")
             self.grasp.on_click(lambda e: app.trigger(e.client_id))
@@ -241,6 +248,23 @@ class TeleopPage:
         gui.add_command("Toggle correction mode", hotkey="C").on_trigger(
             lambda e: app.toggle_correction(e.client_id)
         )
+
+    def _bind_axis(self, button: viser.GuiButtonHandle, axis: int, sign: float) -> None:
+        """Pressing deflects the axis, releasing (the button's click) ends it.
+
+        Async callbacks run in order on viser's event loop, so a release is never overtaken
+        by a late hold message (thread-pool callbacks may run out of order).
+        """
+        app = self.app
+
+        async def pressed(event: Any) -> None:
+            app.hold(event.client_id, axis, sign)
+
+        async def released(event: Any) -> None:
+            app.release(event.client_id, axis)
+
+        button.on_hold(pressed, callback_hz=20.0)
+        button.on_click(released)
 
     # ------------------------------------------------------------------ clients
     def _on_connect(self, client: viser.ClientHandle) -> None:
@@ -287,17 +311,23 @@ class TeleopPage:
             self._drawn["scene"] = snap.scene_version
             force = True
         assert self._mj is not None
-        if force or self._last_xpos is None or not np.array_equal(snap.body_xpos, self._last_xpos):
+        # The browser renders on demand: sending nothing while the arm rests keeps it idle.
+        moved = self._last_xpos is None or not np.allclose(
+            snap.body_xpos, self._last_xpos, rtol=0.0, atol=POSE_TOLERANCE_M
+        ) or not np.allclose(snap.body_xmat, self._last_xmat, rtol=0.0, atol=POSE_TOLERANCE_ROT)
+        if force or moved:
             with self.server.atomic():
                 self._mj.update_from_arrays(
                     snap.body_xpos[None], snap.body_xmat.reshape(1, -1, 3, 3)
                 )
                 self.target.position = snap.target
                 self.target.wxyz = snap.target_quat
-            self._last_xpos = snap.body_xpos
-        if snap.correction_point is not None:
-            self.sphere.position = snap.correction_point
-        self.sphere.visible = snap.correction_point is not None
+            self._last_xpos, self._last_xmat = snap.body_xpos, snap.body_xmat
+        point = snap.correction_point
+        if point is not None and not np.array_equal(point, self.sphere.position):
+            self.sphere.position = point
+        if self.sphere.visible != (point is not None):
+            self.sphere.visible = point is not None
         if snap.geometry_version != self._drawn["geometry"] and (
             force or now - self._last_mesh >= MESH_PERIOD_S
         ):

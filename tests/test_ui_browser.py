@@ -1,0 +1,183 @@
+"""End-to-end tests of the teleop page in real headless Chromium (playwright, software WebGL).
+
+One server and one browser serve the whole module; every test starts from a reset scene.
+Button presses go through the page's DOM; the effects are checked on the server.
+"""
+
+import io
+import socket
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+CHROMIUM = "/usr/bin/chromium"
+ARGS = [
+    "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+    "--disable-background-networking", "--disable-component-update", "--disable-sync",
+]
+pytestmark = pytest.mark.skipif(
+    not Path(CHROMIUM).exists(), reason=f"{CHROMIUM} is missing (CI installs the chromium package)"
+)
+TIMEOUT_MS = 90_000
+
+
+def wait_until(cond, timeout=15.0, what="condition"):
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        if cond():
+            return
+        time.sleep(0.05)
+    raise AssertionError(f"timed out waiting for {what}")
+
+
+class Session:
+    def __init__(self, server, app, page, browser):
+        self.server, self.app, self.page, self.browser = server, app, page, browser
+        self.url = f"http://127.0.0.1:{server.get_port()}"
+
+    def open_tab(self):
+        ctx = self.browser.new_context(viewport={"width": 800, "height": 600})
+        tab = ctx.new_page()
+        n = len(self.app.clients)
+        tab.goto(self.url)
+        tab.get_by_role("button", name="Grasp / next state").wait_for(timeout=TIMEOUT_MS)
+        wait_until(lambda: len(self.app.clients) > n, what="the client to connect")
+        return ctx, tab, self.app.clients[-1]
+
+    def button(self, tab, name):
+        return tab.get_by_role("button", name=name, exact=True)
+
+    def hold(self, tab, name, until, timeout=40.0, what="the effect of holding"):
+        """Hold a button until ``until()`` holds: a loaded machine runs the sim slower."""
+        button = self.button(tab, name)
+        button.wait_for(timeout=TIMEOUT_MS)
+        box = button.bounding_box()  # no actionability wait: animation frames are slow here
+        tab.mouse.move(box["x"] + box["width"] / 2, box["y"] + box["height"] / 2)
+        tab.mouse.down()
+        try:
+            wait_until(until, timeout, what)
+        finally:
+            tab.mouse.up()
+        time.sleep(0.3)  # the last hold lease runs out
+
+    def reset(self):
+        assert self.app.reset(self.pilot), self.app.notice
+        wait_until(lambda: self.page.drawn_geometry == self.app.geometry_version, 5.0,
+                   "the page to draw the reset constraint")
+
+
+@pytest.fixture(scope="module")
+def s():
+    from playwright.sync_api import sync_playwright
+
+    from sct_sim.ui import serve
+
+    server, app, page = serve(port=0, environment_map=False)
+    pw = sync_playwright().start()
+    browser = pw.chromium.launch(executable_path=CHROMIUM, args=ARGS, headless=True)
+    session = Session(server, app, page, browser)
+    try:
+        session.ctx, session.tab, session.pilot = session.open_tab()
+        yield session
+    finally:
+        browser.close()
+        pw.stop()
+        page.close()
+        app.stop()
+        server.stop()
+
+
+def test_page_connects_and_the_scene_renders(s):
+    from PIL import Image
+
+    assert s.app.pilot == s.pilot
+    s.tab.get_by_text("You steer").wait_for(timeout=TIMEOUT_MS)
+    time.sleep(2.0)  # software WebGL: a few frames
+    png = s.tab.locator("canvas").first.screenshot(timeout=TIMEOUT_MS)
+    img = np.asarray(Image.open(io.BytesIO(png)).convert("RGB")).astype(float)
+    assert img.shape[0] > 300 and img.shape[1] > 300
+    assert img.std(axis=(0, 1)).max() > 15.0  # not a blank or uniform canvas
+    colors = {tuple(c) for c in img[::7, ::7].reshape(-1, 3).astype(int) // 8}
+    assert len(colors) > 50
+
+
+def test_holding_a_joystick_button_moves_the_tcp(s):
+    s.reset()
+    z0 = s.app.sim.tcp_pose()[0][2]
+    s.hold(s.tab, "+z up", lambda: s.app.sim.tcp_pose()[0][2] - z0 > 0.03)
+    assert s.app.runtime.state.name == "approach"
+
+
+def test_grasp_moves_the_state_machine(s):
+    s.reset()
+    assert s.app.runtime.state.name == "approach"
+    s.button(s.tab, "Grasp / next state").click()
+    wait_until(lambda: s.app.runtime.state.name == "lift", what="the lift state")
+
+
+def test_correction_bends_the_mean_updates_the_mesh_and_undo_restores(s):
+    s.reset()
+    app, page = s.app, s.page
+    before = app.runtime.constraint.centers.copy()
+    meshes, vertices = page.mesh_updates, np.array(page.cylinder.vertices)
+    s.button(s.tab, "Enter correction mode").click()
+    wait_until(lambda: app.mode == "correction", what="correction mode")
+    wait_until(lambda: page.sphere.visible, 5.0, "the red sphere")
+    # +z first slides ŝ up the vertical rise, then bends the mean up where the path turns.
+    s.hold(s.tab, "+z up", lambda: app.runtime.deformation_pct > 2.0)
+    bent = app.runtime.preview_constraint.centers
+    assert np.abs(bent - before).max() > 0.005
+    assert bent[:, 2].max() > before[:, 2].max()
+    wait_until(lambda: page.mesh_updates > meshes, 5.0, "a cylinder upload")
+    wait_until(lambda: not np.allclose(page.cylinder.vertices, vertices), 5.0, "new vertices")
+    s.button(s.tab, "Leave correction mode").click()
+    wait_until(lambda: app.mode == "teleop", what="teleop mode")
+    assert len(app.runtime.state.corrections) == 1
+    wait_until(lambda: not page.sphere.visible, 5.0, "the red sphere to hide")
+    s.button(s.tab, "Undo correction").click()
+    wait_until(lambda: not app.runtime.state.corrections, what="the undo")
+    np.testing.assert_allclose(app.runtime.constraint.centers, before, atol=1e-12)
+    wait_until(lambda: np.allclose(page.cylinder.vertices, vertices, atol=1e-6), 5.0,
+               "the cylinder to be redrawn as before")
+
+
+def test_second_page_watches_until_handed_over_and_its_disconnect_discards(s):
+    s.reset()
+    app = s.app
+    ctx2, tab2, watcher = s.open_tab()
+    try:
+        tab2.get_by_text("You are watching").wait_for(timeout=TIMEOUT_MS)
+        target = app.runtime.target.copy()
+        with pytest.raises(AssertionError):  # nothing moves, however long it is held
+            s.hold(tab2, "+z up", lambda: app.runtime.target[2] > target[2], 1.5)
+        s.button(tab2, "Enter correction mode").click()
+        s.button(tab2, "Grasp / next state").click()
+        time.sleep(0.5)
+        np.testing.assert_array_equal(app.runtime.target, target)
+        assert app.mode == "teleop" and app.runtime.state.name == "approach"
+
+        before = app.runtime.constraint.centers.copy()
+        s.button(s.tab, "Hand over control").click()
+        wait_until(lambda: app.pilot == watcher, what="the hand-over")
+        tab2.get_by_text("You steer").wait_for(timeout=TIMEOUT_MS)
+        s.button(tab2, "Enter correction mode").click()
+        wait_until(lambda: app.mode == "correction", what="correction mode")
+        s.hold(tab2, "+z up", lambda: app.runtime.deformation_pct > 1.0)
+    finally:
+        ctx2.close()  # the new pilot leaves in the middle of its correction
+    wait_until(lambda: app.pilot == s.pilot, what="the first page to steer again")
+    assert app.mode == "teleop"
+    assert not app.runtime.state.corrections
+    np.testing.assert_allclose(app.runtime.constraint.centers, before, atol=1e-12)
+
+
+def test_server_listens_on_loopback_only(s):
+    port = s.server.get_port()
+    assert s.server.get_host() == "127.0.0.1"
+    with socket.create_connection(("127.0.0.1", port), timeout=5):
+        pass
+    # 127.0.0.2 reaches this machine too, but the socket is bound to 127.0.0.1 only.
+    with pytest.raises(OSError):
+        socket.create_connection(("127.0.0.2", port), timeout=5).close()
