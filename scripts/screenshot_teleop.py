@@ -31,7 +31,7 @@ HIDE_TOASTS = ".mantine-Notification-root { display: none !important; }"
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", default="docs/teleop.png")
-    parser.add_argument("--push-s", type=float, default=5.0, help="seconds of '+z up' pushing")
+    parser.add_argument("--push-s", type=float, default=3.2, help="seconds of '+z up' pushing")
     args = parser.parse_args()
     from playwright.sync_api import sync_playwright
 

@@ -162,7 +162,7 @@ class TeleopPage:
             "/sct/target", axes_length=0.05, axes_radius=0.004, origin_radius=0.008
         )
         self.sphere = sc.add_icosphere(
-            "/sct/correction_point", radius=0.018, color=(230, 20, 20), visible=False
+            "/sct/correction_point", radius=0.022, color=(230, 20, 20), visible=False
         )
         sc.add_icosphere(
             "/joystick/range", radius=KNOB_RADIUS, color=(200, 200, 200), opacity=0.15,
