@@ -49,15 +49,43 @@ class Session:
     def button(self, tab, name):
         return tab.get_by_role("button", name=name, exact=True)
 
-    def hold(self, tab, name, until, timeout=40.0, what="the effect of holding"):
-        """Hold a button until ``until()`` holds: a loaded machine runs the sim slower."""
+    def point_at(self, tab, name):
+        """Move the mouse onto a button without playwright's actionability wait (which needs
+        animation frames, slow under software WebGL)."""
         button = self.button(tab, name)
         button.wait_for(timeout=TIMEOUT_MS)
-        box = button.bounding_box()  # no actionability wait: animation frames are slow here
-        tab.mouse.move(box["x"] + box["width"] / 2, box["y"] + box["height"] / 2)
+        for _ in range(50):  # until the button itself is under the pointer (no scroll running)
+            button.scroll_into_view_if_needed(timeout=TIMEOUT_MS)
+            box = button.bounding_box()
+            x, y = box["x"] + box["width"] / 2, box["y"] + box["height"] / 2
+            hit = tab.evaluate(
+                "([x, y]) => document.elementFromPoint(x, y)?.closest('button')?.textContent",
+                [x, y],
+            )
+            if hit is not None and hit.strip() == name:
+                break
+            time.sleep(0.2)
+        else:
+            raise AssertionError(f"button {name!r} stays covered or moving")
+        tab.mouse.move(x, y)
+
+    def click(self, tab, name):
+        self.point_at(tab, name)
+        tab.mouse.down()
+        tab.mouse.up()
+
+    def hold(self, tab, name, until, timeout=40.0, what="the effect of holding"):
+        """Hold a button until ``until()`` holds: a loaded machine runs the sim slower."""
+        self.point_at(tab, name)
         tab.mouse.down()
         try:
             wait_until(until, timeout, what)
+        except AssertionError as exc:
+            app = self.app
+            raise AssertionError(
+                f"{exc} (mode {app.mode}, pilot {app.pilot}, clients {app.clients}, "
+                f"notice {app.notice!r})"
+            ) from None
         finally:
             tab.mouse.up()
         time.sleep(0.3)  # the last hold lease runs out
@@ -113,7 +141,7 @@ def test_holding_a_joystick_button_moves_the_tcp(s):
 def test_grasp_moves_the_state_machine(s):
     s.reset()
     assert s.app.runtime.state.name == "approach"
-    s.button(s.tab, "Grasp / next state").click()
+    s.click(s.tab, "Grasp / next state")
     wait_until(lambda: s.app.runtime.state.name == "lift", what="the lift state")
 
 
@@ -122,23 +150,26 @@ def test_correction_bends_the_mean_updates_the_mesh_and_undo_restores(s):
     app, page = s.app, s.page
     before = app.runtime.constraint.centers.copy()
     meshes, vertices = page.mesh_updates, np.array(page.cylinder.vertices)
-    s.button(s.tab, "Enter correction mode").click()
+    s.click(s.tab, "Enter correction mode")
     wait_until(lambda: app.mode == "correction", what="correction mode")
     wait_until(lambda: page.sphere.visible, 5.0, "the red sphere")
     # +z first slides ŝ up the vertical rise, then bends the mean up where the path turns.
     s.hold(s.tab, "+z up", lambda: app.runtime.deformation_pct > 2.0)
-    bent = app.runtime.preview_constraint.centers
+    with app.lock:
+        bent = app.runtime.preview_constraint.centers
     assert np.abs(bent - before).max() > 0.005
     assert bent[:, 2].max() > before[:, 2].max()
     wait_until(lambda: page.mesh_updates > meshes, 5.0, "a cylinder upload")
     wait_until(lambda: not np.allclose(page.cylinder.vertices, vertices), 5.0, "new vertices")
-    s.button(s.tab, "Leave correction mode").click()
+    s.click(s.tab, "Leave correction mode")
     wait_until(lambda: app.mode == "teleop", what="teleop mode")
-    assert len(app.runtime.state.corrections) == 1
+    with app.lock:
+        assert len(app.runtime.state.corrections) == 1
     wait_until(lambda: not page.sphere.visible, 5.0, "the red sphere to hide")
-    s.button(s.tab, "Undo correction").click()
+    s.click(s.tab, "Undo correction")
     wait_until(lambda: not app.runtime.state.corrections, what="the undo")
-    np.testing.assert_allclose(app.runtime.constraint.centers, before, atol=1e-12)
+    with app.lock:  # the undo pops, then rebuilds under the lock: wait for all of it
+        np.testing.assert_allclose(app.runtime.constraint.centers, before, atol=1e-12)
     wait_until(lambda: np.allclose(page.cylinder.vertices, vertices, atol=1e-6), 5.0,
                "the cylinder to be redrawn as before")
 
@@ -152,25 +183,26 @@ def test_second_page_watches_until_handed_over_and_its_disconnect_discards(s):
         target = app.runtime.target.copy()
         with pytest.raises(AssertionError):  # nothing moves, however long it is held
             s.hold(tab2, "+z up", lambda: app.runtime.target[2] > target[2], 1.5)
-        s.button(tab2, "Enter correction mode").click()
-        s.button(tab2, "Grasp / next state").click()
+        s.click(tab2, "Enter correction mode")
+        s.click(tab2, "Grasp / next state")
         time.sleep(0.5)
         np.testing.assert_array_equal(app.runtime.target, target)
         assert app.mode == "teleop" and app.runtime.state.name == "approach"
 
         before = app.runtime.constraint.centers.copy()
-        s.button(s.tab, "Hand over control").click()
+        s.click(s.tab, "Hand over control")
         wait_until(lambda: app.pilot == watcher, what="the hand-over")
         tab2.get_by_text("You steer").wait_for(timeout=TIMEOUT_MS)
-        s.button(tab2, "Enter correction mode").click()
+        s.click(tab2, "Enter correction mode")
         wait_until(lambda: app.mode == "correction", what="correction mode")
         s.hold(tab2, "+z up", lambda: app.runtime.deformation_pct > 1.0)
     finally:
         ctx2.close()  # the new pilot leaves in the middle of its correction
     wait_until(lambda: app.pilot == s.pilot, what="the first page to steer again")
-    assert app.mode == "teleop"
-    assert not app.runtime.state.corrections
-    np.testing.assert_allclose(app.runtime.constraint.centers, before, atol=1e-12)
+    with app.lock:
+        assert app.mode == "teleop"
+        assert not app.runtime.state.corrections
+        np.testing.assert_allclose(app.runtime.constraint.centers, before, atol=1e-12)
 
 
 def test_server_listens_on_loopback_only(s):
@@ -181,3 +213,42 @@ def test_server_listens_on_loopback_only(s):
     # 127.0.0.2 reaches this machine too, but the socket is bound to 127.0.0.1 only.
     with pytest.raises(OSError):
         socket.create_connection(("127.0.0.2", port), timeout=5).close()
+
+
+def test_record_and_play_back_a_demo_from_the_page(s, tmp_path):
+    from sct_sim.demos import DemoSet
+
+    s.reset()
+    app = s.app
+    path = tmp_path / "browser.npz"
+    s.page.demo_path.value = str(path)
+    s.tab.get_by_text("Demonstrations", exact=True).click()
+    s.click(s.tab, "Record demo")
+    wait_until(lambda: app.mode == "recording", what="recording mode")
+    z0 = app.sim.tcp_pose()[0][2]
+    s.hold(s.tab, "+z up", lambda: app.sim.tcp_pose()[0][2] - z0 > 0.02)
+    s.click(s.tab, "Stop & save demo")
+    wait_until(path.exists, what="the demo file")
+    assert app.mode == "teleop"
+    (demo,) = DemoSet.load(path).demos
+    assert demo.tcp_pos[-1, 2] - demo.tcp_pos[0, 2] > 0.02
+    assert demo.command[:, 2].max() == 1.0
+
+    s.click(s.tab, "Play back file")
+    wait_until(lambda: app.mode == "playback", what="playback mode")
+    s.tab.get_by_role("slider").first.press("End")  # the timeline's last sample
+    wait_until(lambda: app.snapshot().playback_index == len(demo) - 1, what="the seek")
+    np.testing.assert_allclose(app.sim.data.qpos, demo.qpos[-1], atol=1e-12)
+    s.click(s.tab, "Stop playback")
+    wait_until(lambda: app.mode == "teleop", what="teleop mode")
+
+
+def test_scenario_reload_rebuilds_the_scene(s):
+    app, page = s.app, s.page
+    assert app.set_scenario(s.pilot, "thermos")
+    wait_until(lambda: page.drawn_scene == app.scene_version, what="the new scene")
+    wait_until(lambda: page.drawn_geometry == app.geometry_version, what="the new constraint")
+    assert s.server.scene.get_handle_by_name("/bodies/object") is not None
+    assert not app.notice.startswith("page error")
+    assert app.set_scenario(s.pilot, "cup-edge")
+    wait_until(lambda: page.drawn_scene == app.scene_version, what="the cup scene")

@@ -137,6 +137,11 @@ class TeleopPage:
         self._thread.start()
 
     @property
+    def drawn_scene(self) -> int:
+        """The app's ``scene_version`` the MuJoCo scene on the page was built from."""
+        return self._drawn["scene"]
+
+    @property
     def drawn_geometry(self) -> int:
         """The app's ``geometry_version`` the cylinder on the page was drawn from."""
         return self._drawn["geometry"]
