@@ -138,6 +138,40 @@ def test_holding_a_joystick_button_moves_the_tcp(s):
     assert s.app.runtime.state.name == "approach"
 
 
+def test_dragging_the_knob_drives_and_releasing_it_springs_back(s):
+    import viser.transforms as vtf
+
+    from sct_sim.ui.page import KNOB_ANCHOR
+
+    s.reset()
+    app = s.app
+    cam = s.server.get_clients()[s.pilot].camera
+    wait_until(lambda: cam.image_height > 0, what="the browser's camera")
+
+    def pixel(p):  # viser cameras: OpenCV convention, vertical field of view
+        pc = vtf.SO3(cam.wxyz).as_matrix().T @ (np.asarray(p) - cam.position)
+        f = cam.image_height / 2 / np.tan(cam.fov / 2)
+        return cam.image_width / 2 + f * pc[0] / pc[2], cam.image_height / 2 + f * pc[1] / pc[2]
+
+    x, y = pixel(KNOB_ANCHOR + [0.0, 0.0, 0.1])  # on the knob's z arrow
+    z0 = app.sim.tcp_pose()[0][2]
+    s.tab.mouse.move(x, y)
+    s.tab.mouse.down()
+    try:
+        for k in range(8):
+            s.tab.mouse.move(x, y - 8 * (k + 1))  # drag the arrow upward
+        wait_until(lambda: app.sim.tcp_pose()[0][2] - z0 > 0.01, 30.0, "the TCP to rise")
+    finally:
+        s.tab.mouse.up()
+    knob = s.page._knobs[s.pilot]
+    wait_until(lambda: np.allclose(knob.position, KNOB_ANCHOR), 10.0, "the knob to spring back")
+    time.sleep(0.3)
+    with app.lock:
+        target = app.runtime.target.copy()
+    time.sleep(0.5)
+    np.testing.assert_array_equal(app.runtime.target, target)  # released: u = 0 holds still
+
+
 def test_grasp_moves_the_state_machine(s):
     s.reset()
     assert s.app.runtime.state.name == "approach"
@@ -236,8 +270,13 @@ def test_record_and_play_back_a_demo_from_the_page(s, tmp_path):
 
     s.click(s.tab, "Play back file")
     wait_until(lambda: app.mode == "playback", what="playback mode")
-    s.tab.get_by_role("slider").first.press("End")  # the timeline's last sample
-    wait_until(lambda: app.snapshot().playback_index == len(demo) - 1, what="the seek")
+    slider = s.tab.get_by_role("slider").first
+
+    def at_the_end():  # retried: the slider is enabled and sized a moment after the mode change
+        slider.press("End")  # the timeline's last sample
+        return app.snapshot().playback_index == len(demo) - 1
+
+    wait_until(at_the_end, 30.0, "the seek to the last sample")
     np.testing.assert_allclose(app.sim.data.qpos, demo.qpos[-1], atol=1e-12)
     s.click(s.tab, "Stop playback")
     wait_until(lambda: app.mode == "teleop", what="teleop mode")

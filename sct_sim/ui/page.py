@@ -27,8 +27,9 @@ from mjviser import ViserMujocoScene
 from sct_sim.sim import SCENARIOS
 from sct_sim.ui.app import KEY_LEASE_S, Snapshot, TeleopApp
 
-#: Where the joystick knob rests (world, m): in front of the chair, right of the table edge.
-KNOB_ANCHOR = np.array([0.62, -0.98, 0.86])
+#: Where the joystick knob rests (world, m): right of the chair, in front of its wheel; from the
+#: initial camera it stays left of the GUI panel in 4:3 and 16:9 windows.
+KNOB_ANCHOR = np.array([0.30, -1.05, 0.70])
 #: Knob offset giving full deflection, m.
 KNOB_RADIUS = 0.10
 #: Seconds between redraws of the pose stream (~30 Hz).
@@ -280,7 +281,11 @@ class TeleopPage:
             "/joystick/knob", scale=0.15, disable_rotations=True, depth_test=False,
             position=KNOB_ANCHOR,
         )
-        knob.on_update(lambda e, c=cid: self._on_knob(c, e))
+
+        async def on_knob(event: Any) -> None:  # async: drag phases are handled in order
+            self._on_knob(cid, event)
+
+        knob.on_update(on_knob)
         self._knobs[cid] = knob
         self._drawn["pilot"] = "?"  # refresh every role line
 
