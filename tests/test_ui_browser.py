@@ -141,7 +141,7 @@ def test_holding_a_joystick_button_moves_the_tcp(s):
 def test_dragging_the_knob_drives_and_releasing_it_springs_back(s):
     import viser.transforms as vtf
 
-    from sct_sim.ui.page import KNOB_ANCHOR
+    from sct_sim.ui.page import KNOB_ANCHOR, KNOB_SCALE
 
     s.reset()
     app = s.app
@@ -153,7 +153,7 @@ def test_dragging_the_knob_drives_and_releasing_it_springs_back(s):
         f = cam.image_height / 2 / np.tan(cam.fov / 2)
         return cam.image_width / 2 + f * pc[0] / pc[2], cam.image_height / 2 + f * pc[1] / pc[2]
 
-    x, y = pixel(KNOB_ANCHOR + [0.0, 0.0, 0.1])  # on the knob's z arrow
+    x, y = pixel(KNOB_ANCHOR + [0.0, 0.0, 0.7 * KNOB_SCALE])  # on the knob's z arrow
     z0 = app.sim.tcp_pose()[0][2]
     s.tab.mouse.move(x, y)
     s.tab.mouse.down()

@@ -30,6 +30,8 @@ from sct_sim.ui.app import KEY_LEASE_S, Snapshot, TeleopApp
 #: Where the joystick knob rests (world, m): right of the chair, in front of its wheel; from the
 #: initial camera it stays left of the GUI panel in 4:3 and 16:9 windows.
 KNOB_ANCHOR = np.array([0.30, -1.05, 0.70])
+#: Size of the knob's gizmo (its arrows' length), m.
+KNOB_SCALE = 0.12
 #: Knob offset giving full deflection, m.
 KNOB_RADIUS = 0.10
 #: Seconds between redraws of the pose stream (~30 Hz).
@@ -278,7 +280,7 @@ class TeleopPage:
         self.app.connect(cid)
         self._roles[cid] = client.gui.add_markdown("", order=-100.0)
         knob = client.scene.add_transform_controls(
-            "/joystick/knob", scale=0.15, disable_rotations=True, depth_test=False,
+            "/joystick/knob", scale=KNOB_SCALE, disable_rotations=True, depth_test=False,
             position=KNOB_ANCHOR,
         )
 
