@@ -138,6 +138,18 @@ def test_holding_a_joystick_button_moves_the_tcp(s):
     assert s.app.runtime.state.name == "approach"
 
 
+def test_hotkeys_move_the_tcp(s):
+    s.reset()
+    z0 = s.app.sim.tcp_pose()[0][2]
+    s.tab.mouse.click(5, 300)  # focus the page, not a text field
+
+    def pressed():
+        s.tab.keyboard.press("U")  # "U": +z for a key lease; key repeat would renew it
+        return s.app.sim.tcp_pose()[0][2] - z0 > 0.02
+
+    wait_until(pressed, 30.0, "the TCP to rise on U")
+
+
 def test_dragging_the_knob_drives_and_releasing_it_springs_back(s):
     import viser.transforms as vtf
 
