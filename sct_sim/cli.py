@@ -83,6 +83,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     except SctSimError as exc:
         print(f"sct-sim: error: {exc}", file=sys.stderr)
         return 2
+    except OSError as exc:  # e.g. an output path that is a folder or is not writable
+        where = f": {exc.filename}" if exc.filename else ""
+        print(f"sct-sim: error: {exc.strerror or exc}{where}", file=sys.stderr)
+        return 2
     except KeyboardInterrupt:
         print("sct-sim: interrupted", file=sys.stderr)
         return 130

@@ -18,7 +18,8 @@ field           shape       meaning
 ``object_pose`` (T, 7)      object position and orientation (xyz, wxyz)
 ``command``     (T, 3)      user joystick command in [-1, 1]^3 (zeros for scripted demos)
 ``phase``       (T,)        index into ``meta["state_names"]`` (e.g. 0 approach, 1 lift)
-``mj_state``    (T, S)      full MuJoCo physics state (``mjSTATE_FULLPHYSICS``) for exact playback
+``mj_state``    (T, S)      ``Simulation.state()``: MuJoCo's ``mjSTATE_INTEGRATION`` state, the IK
+                            configuration (7) and the object's rest height, for exact playback
 =============== =========== ==========================================================
 
 ``meta`` holds ``format`` (``"sct_sim.demos"``), ``version``, ``scene``, ``created`` (ISO 8601),
@@ -102,6 +103,11 @@ class Demo:
                 raise InvalidInputError(f"{where}: '{name}' contains NaN or inf")
         if np.any(np.diff(self.time) <= 0):
             raise InvalidInputError(f"{where}: 'time' is not strictly increasing")
+        for name in ("tcp_quat", "target_quat"):
+            if np.any(np.linalg.norm(getattr(self, name), axis=1) < 1e-6):
+                raise InvalidInputError(f"{where}: '{name}' has a zero quaternion")
+        if np.any((self.gripper < 0) | (self.gripper > 1)):
+            raise InvalidInputError(f"{where}: 'gripper' must lie in [0, 1]")
 
     def segment(self, phase: int) -> slice:
         """The contiguous sample range of one phase (state) of the demonstration."""
@@ -208,5 +214,7 @@ class DemoSet:
             raise FileFormatError(f"{path}: missing entry {exc}") from exc
         except InvalidInputError as exc:
             raise FileFormatError(f"{path}: {exc}") from exc
+        except (ValueError, TypeError) as exc:
+            raise FileFormatError(f"{path}: malformed entry ({exc})") from exc
         return out
 

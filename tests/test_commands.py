@@ -29,12 +29,41 @@ def test_record_writes_labelled_demos(demo_file):
         assert start_z < 0.72  # the approach starts below the table top (DESIGN §5)
 
 
+def _inside_fractions(text):
+    rows = [line.split() for line in text.splitlines() if line.endswith("%")]
+    return {row[0]: float(row[-1].rstrip("%")) for row in rows}
+
+
 def test_learn_writes_a_loadable_sct(demo_file, tmp_path, capsys):
     out = tmp_path / "pick.json"
     assert cli.main(["learn", str(demo_file), "--out", str(out)]) == 0
     sct = SharedControlTemplate.load(out)
     assert [s.name for s in sct.states] == ["approach", "lift"]
-    assert "inside" in capsys.readouterr().out
+    inside = _inside_fractions(capsys.readouterr().out)
+    # three demos here; the >= 95 % acceptance on five is in test_sct.py
+    assert set(inside) == {"approach", "lift"} and min(inside.values()) >= 85.0
+
+
+def test_learn_follows_the_files_state_order(demo_file, tmp_path, capsys):
+    assert cli.main(["learn", str(demo_file), "--out", str(tmp_path / "n.json")]) == 0
+    normal = _inside_fractions(capsys.readouterr().out)
+    demos = DemoSet.load(demo_file)
+    for d in demos.demos:  # relabel: phase 0 is now "lift", 1 is "approach"
+        d.phase = 1 - d.phase
+    demos.state_names = ("lift", "approach")
+    # phases must stay contiguous; reversing the labels keeps each a single run
+    path = demos.save(tmp_path / "swapped.npz")
+    assert cli.main(["learn", str(path), "--out", str(tmp_path / "s.json")]) == 0
+    assert _inside_fractions(capsys.readouterr().out) == normal
+
+
+def test_output_path_errors_are_one_line(demo_file, tmp_path, capsys):
+    folder = tmp_path / "a_folder"
+    folder.mkdir()
+    assert cli.main(["learn", str(demo_file), "--out", str(folder)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "a_folder" in err[0]
+    assert list(folder.iterdir()) == []
 
 
 def test_states_playback_is_exact(demo_file):
@@ -63,6 +92,9 @@ def test_targets_playback_reexecutes(demo_file, tmp_path):
         (["record", "--scripted", "--scenario", "moon", "--out", "x.npz"], "cup-edge"),
         (["learn", "missing.npz", "--out", "x.json"], "no such demonstration file"),
         (["playback", "missing.npz"], "no such demonstration file"),
+        (["record", "--scripted", "--seed", "-1", "--out", "x.npz"], "--seed must be >= 0"),
+        (["trials", "--seed", "-3", "--n", "1"], "--seed must be >= 0"),
+        (["render", "--seed", "-3", "--out", "x.png"], "--seed must be >= 0"),
     ],
 )
 def test_bad_arguments_one_line(argv, message, capsys, tmp_path, monkeypatch):

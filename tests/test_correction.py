@@ -20,12 +20,46 @@ def runtime():
 
 
 def test_arm_holds_still_in_correction_mode(runtime):
+    sim = runtime.sim
+    for _ in range(100):  # let the arm settle on its first target
+        runtime.tick(np.zeros(3))
     runtime.enter_correction()
-    target = runtime.target.copy()
-    for _ in range(50):
+    tcp, t = sim.tcp_pose()[0], sim.time
+    for _ in range(100):
         runtime.tick([0.3, -1.0, 0.7], trigger=True)  # the trigger is ignored too
-    np.testing.assert_array_equal(runtime.target, target)
+    assert sim.time > t + 0.9  # physics ran...
+    assert np.linalg.norm(sim.tcp_pose()[0] - tcp) < 1e-3  # ...and the arm did not move
     assert runtime.state.name == "approach" and runtime.mode == "correction"
+
+
+def test_slide_and_bend_at_the_same_time(runtime):
+    """u∥ moves ŝ while u⊥ bends (paper §IV-B); only a dominant u∥ suppresses the bend."""
+    runtime.enter_correction()
+    session = runtime.correction
+    t = session.tangent()
+    normal = np.cross(t, [0.0, 1.0, 0.0])
+    normal /= np.linalg.norm(normal)
+    s0, before = session.s_hat, runtime.preview_constraint.centers.copy()
+    runtime.tick(0.4 * t + 0.9 * normal)
+    assert session.s_hat > s0
+    assert np.abs(runtime.preview_constraint.centers - before).max() > 0
+
+
+def test_undo_in_correction_mode_discards_only_the_open_bend(runtime):
+    runtime.enter_correction()
+    _push(runtime, [-1.0, 0.0, 0.0], 30)
+    runtime.leave_correction()
+    committed = runtime.constraint.centers.copy()  # world frame, like the preview
+    runtime.enter_correction()
+    _push(runtime, [0.0, 1.0, 0.0], 30)
+    assert runtime.undo_correction()  # drops the open bend...
+    assert runtime.mode == "correction" and not runtime.correction.actions
+    np.testing.assert_array_equal(runtime.preview_constraint.centers, committed)
+    assert len(runtime.state.corrections) == 1  # ...and keeps the committed correction
+    assert not runtime.undo_correction()  # nothing open to undo
+    runtime.leave_correction()
+    assert runtime.undo_correction() and not runtime.state.corrections
+    assert runtime.corrections_log == []
 
 
 def test_nullify_rule_and_split(runtime):

@@ -125,6 +125,27 @@ def test_nan_rejected_and_existing_file_kept(tmp_path, demo_set):
     assert not list(tmp_path.glob(".*.tmp"))
 
 
+def test_malformed_values_in_file(tmp_path, demo_set):
+    path = demo_set.save(tmp_path / "d.npz")
+    _rewrite(path, **{"demo0.time": np.array(["a"] * 20)})
+    with pytest.raises(FileFormatError, match="malformed entry"):
+        DemoSet.load(path)
+    path = demo_set.save(tmp_path / "e.npz")
+    _rewrite(path, meta={"n_demos": "abc"})
+    with pytest.raises(FileFormatError, match="malformed entry"):
+        DemoSet.load(path)
+
+
+def test_zero_quaternion_and_gripper_range(demo_set):
+    demo_set.demos[0].tcp_quat[2] = 0.0
+    with pytest.raises(InvalidInputError, match="'tcp_quat' has a zero quaternion"):
+        demo_set.validate()
+    demo_set.demos[0].tcp_quat[2] = [1.0, 0.0, 0.0, 0.0]
+    demo_set.demos[1].gripper[0] = 2.0
+    with pytest.raises(InvalidInputError, match="'gripper' must lie in"):
+        demo_set.validate()
+
+
 def test_time_must_increase(demo_set):
     demo_set.demos[0].time[5] = demo_set.demos[0].time[4]
     with pytest.raises(InvalidInputError, match="strictly increasing"):

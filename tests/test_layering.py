@@ -22,8 +22,13 @@ def _imports(path: Path) -> set[str]:
     for node in ast.walk(ast.parse(path.read_text(), filename=str(path))):
         if isinstance(node, ast.Import):
             names.update(alias.name for alias in node.names)
-        elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+        elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
             names.add(node.module)
+        elif isinstance(node, ast.ImportFrom):  # relative: resolve against the file's package
+            package = path.relative_to(PKG.parent).with_suffix("").parts[: -node.level]
+            base = ".".join(package)
+            names.add(f"{base}.{node.module}" if node.module else base)
+            names.update(f"{base}.{alias.name}" for alias in node.names if not node.module)
     return names
 
 

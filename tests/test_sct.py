@@ -178,6 +178,29 @@ def test_bad_files_give_one_clear_error(sct_file, tmp_path, mutate, message):
     assert str(bad) in str(info.value) and "\n" not in str(info.value)
 
 
+@pytest.mark.parametrize(
+    ("where", "value", "message"),
+    [
+        (("states", 1, "transition"), {"type": "lifted"}, "finite height > 0"),
+        (("states", 0, "orientation"), [], "malformed entry"),
+        (("input_mapping",), [], "malformed entry"),
+        (("states", 0, "kmp", "kernel"), [], "malformed entry"),
+        (("states", 0, "orientation", "quaternions", 3), [0, 0, 0, 0], "quaternion is zero"),
+    ],
+)
+def test_malformed_entries(sct_file, tmp_path, where, value, message):
+    data = json.loads(sct_file.read_text())
+    node = data
+    for key in where[:-1]:
+        node = node[key]
+    node[where[-1]] = value
+    bad = tmp_path / "bad.json"
+    bad.write_text(json.dumps(data))
+    with pytest.raises(FileFormatError, match=message) as info:
+        SharedControlTemplate.load(bad)
+    assert "bad.json" in str(info.value)
+
+
 def test_wrong_shapes_in_file(sct_file, tmp_path):
     data = json.loads(sct_file.read_text())
     data["states"][0]["reference"]["mu"] = data["states"][0]["reference"]["mu"][:-1]

@@ -29,7 +29,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def containment(demo_set: DemoSet, sct) -> list[tuple[str, float]]:
     """Fraction of each state's demonstration samples inside its learned cylinder."""
     out = []
-    for phase, state in enumerate(sct.states):
+    for state in sct.states:
+        phase = demo_set.state_names.index(state.name)
         inside = total = 0
         for demo in demo_set.demos:
             seg = demo.segment(phase)

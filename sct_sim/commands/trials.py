@@ -47,6 +47,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    if args.seed < 0:
+        raise InvalidInputError(f"--seed must be >= 0, got {args.seed}")
     if args.n <= 0:
         raise InvalidInputError(f"--n must be a number of trials > 0, got {args.n}")
     config = TrialConfig(

@@ -101,8 +101,9 @@ class CorrectionSession:
     Args:
         state: The state whose constraint is bent.
         s_hat: Starting modulation input ŝ ∈ [0, 1] (usually where the target is).
-        settings: Gains and action spreading. They may be replaced during the session (the
-            viewer's P and decay controls); each push keeps the settings it was made with.
+        settings: Gains and action spreading. The attribute may be replaced during the session
+            (e.g. by a script that uses wider pushes for long stretches); each push keeps the
+            settings it was made with.
     """
 
     def __init__(self, state: SctState, s_hat: float, settings: CorrectionSettings) -> None:
@@ -146,21 +147,26 @@ class CorrectionSession:
         if not np.any(u):
             return False
         self.n_commands += 1
+        # u∥ selects ŝ while u⊥ bends at it, at the same time (paper §IV-B).
         u_par, u_perp = self.split(u)
-        changed = False
-        if np.any(u_perp):
+        step = self.settings.s_speed * dt * float(u_par @ self.tangent())
+        changed = bool(np.any(u_perp))
+        if changed:
             xi = self.xi_per_command_second() * dt * u_perp
             last = self._pushes[-1] if self._pushes else None
-            if last is not None and last.s_hat == self.s_hat and last.settings == self.settings:
+            # Pushes within half a reference spacing of the last one merge into it: ŝ finer
+            # than the reference grid cannot be told apart, and merging keeps P·pushes small.
+            near = 0.5 / (self.state.n_points - 1)
+            if (
+                last is not None
+                and abs(last.s_hat - self.s_hat) < near
+                and last.settings == self.settings
+            ):
                 last.xi = last.xi + xi
             else:
                 self._pushes.append(_Push(self.s_hat, xi, self.settings))
-            changed = True
-        else:
-            step = self.settings.s_speed * dt * float(u_par @ self.tangent())
-            self.s_hat = float(np.clip(self.s_hat + step, 0.0, 1.0))
-        if changed:
             self.preview = self.state.rebuild(extra=self.actions)
+        self.s_hat = float(np.clip(self.s_hat + step, 0.0, 1.0))
         return changed
 
     def xi_per_command_second(self) -> float:

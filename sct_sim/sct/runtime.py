@@ -103,6 +103,7 @@ class Runtime:
     def _enter_state(self, index: int, start: np.ndarray) -> None:
         self.state_index = index
         self._entered_at = self.sim.time
+        self._held_since = None
         if self.state.anchor == "entry":
             self.frame_origin = np.asarray(start, dtype=float) - self.state.constraint.centers[0]
         else:
@@ -168,11 +169,26 @@ class Runtime:
         return record
 
     def undo_correction(self) -> bool:
-        """Remove the active state's last committed correction; False if it had none."""
+        """Undo: in correction mode, discard the open session's bend (the mode stays on);
+        otherwise remove the active state's last committed correction.
+
+        Returns:
+            False if there was nothing to undo.
+        """
         if self.correction is not None:
-            self.leave_correction(commit=False)
+            session = self.correction
+            if not session.actions:
+                return False
+            self.correction = CorrectionSession(
+                self.state, session.s_hat, self.correction_settings
+            )
+            return True
         if not self.state.undo():
             return False
+        for k in range(len(self.corrections_log) - 1, -1, -1):
+            if self.corrections_log[k]["state"] == self.state.name:
+                del self.corrections_log[k]
+                break
         self.reload()
         return True
 

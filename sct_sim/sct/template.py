@@ -118,11 +118,21 @@ class SctState:
                 f"state {self.name!r}: gripper must be one of {GRIPPER_MODES}, got "
                 f"{self.gripper!r}"
             )
+        if not isinstance(self.transition, dict):
+            raise InvalidInputError(f"state {self.name!r}: transition must be an object")
         kind = self.transition.get("type")
         if kind not in TRANSITIONS:
             raise InvalidInputError(
                 f"state {self.name!r}: transition type must be one of {TRANSITIONS}, got {kind!r}"
             )
+        if kind == "lifted":
+            h, hold = self.transition.get("height"), self.transition.get("hold_s")
+            ok = all(isinstance(v, int | float) and math.isfinite(v) for v in (h, hold))
+            if not (ok and h > 0 and hold >= 0):
+                raise InvalidInputError(
+                    f"state {self.name!r}: a 'lifted' transition needs a finite height > 0 and "
+                    f"hold_s >= 0, got height={h!r}, hold_s={hold!r}"
+                )
         self.orientations = np.asarray(self.orientations, dtype=float)
         if self.orientations.shape != (self.n_points, 4) or not np.all(
             np.isfinite(self.orientations)
@@ -131,6 +141,8 @@ class SctState:
                 f"state {self.name!r}: orientations must be finite with shape "
                 f"({self.n_points}, 4), got {self.orientations.shape}"
             )
+        if np.any(np.linalg.norm(self.orientations, axis=1) < 1e-6):
+            raise InvalidInputError(f"state {self.name!r}: an orientation quaternion is zero")
         self._fitted = KMP(self.kmp.kernel, self.kmp.lambda1, self.kmp.lambda2, self.kmp.alpha)
         self._fitted.fit(self.s, self.mu, self.sigma)
         self.s, self.mu, self.sigma = self._fitted.s_, self._fitted.mu_, self._fitted.sigma_
@@ -350,6 +362,8 @@ class SharedControlTemplate:
             raise FileFormatError(f"{path}: no such SCT file")
         try:
             data = json.loads(path.read_text(encoding="utf-8"))
+        except OSError as exc:
+            raise FileFormatError(f"{path}: cannot read ({exc.strerror})") from exc
         except UnicodeDecodeError as exc:
             raise FileFormatError(f"{path}: not a text file ({exc.reason})") from exc
         except json.JSONDecodeError as exc:
@@ -361,5 +375,5 @@ class SharedControlTemplate:
             return cls.from_dict(data)
         except KeyError as exc:
             raise FileFormatError(f"{path}: missing entry {exc}") from exc
-        except (TypeError, ValueError, SctSimError) as exc:
-            raise FileFormatError(f"{path}: {exc}") from exc
+        except (TypeError, ValueError, AttributeError, IndexError, SctSimError) as exc:
+            raise FileFormatError(f"{path}: malformed entry ({exc})") from exc

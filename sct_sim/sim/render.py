@@ -96,6 +96,8 @@ def _approach_to_grasp(sim: Simulation) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    if args.seed < 0:
+        raise InvalidInputError(f"--seed must be >= 0, got {args.seed}")
     sim = load_scenario(args.scenario)
     keyframe = "home" if args.at == "home" else "rest"
     sim.reset(seed=args.seed, keyframe=keyframe, start_jitter=False)
