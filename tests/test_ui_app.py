@@ -8,6 +8,7 @@ import time
 
 import numpy as np
 import pytest
+from scipy.spatial.transform import Rotation
 
 from sct_sim.demos import DemoSet
 from sct_sim.sct import SharedControlTemplate
@@ -152,7 +153,8 @@ def test_save_errors_are_one_line_and_keep_the_old_file(app, tmp_path, monkeypat
     assert app.notice.startswith("could not save the SCT") and "\n" not in app.notice
     assert not app.save(PILOT, "  ")
     old = tmp_path / "old.json"
-    old.write_text("old content")
+    app.sct.save(old)  # an SCT file may be replaced, so the write itself is what fails
+    old_text = old.read_text()
 
     def disk_full(fd):
         raise OSError(28, "No space left on device")
@@ -160,7 +162,7 @@ def test_save_errors_are_one_line_and_keep_the_old_file(app, tmp_path, monkeypat
     monkeypatch.setattr("sct_sim.fileio.os.fsync", disk_full)
     assert not app.save(PILOT, str(old))
     assert "No space left on device" in app.notice
-    assert old.read_text() == "old content"
+    assert old.read_text() == old_text
     assert sorted(p.name for p in tmp_path.iterdir()) == ["a_file", "old.json"]
 
 
@@ -184,8 +186,11 @@ def test_recording_produces_a_valid_demo_set(app, tmp_path):
     # Free teleop: target += v_max·u·dt with no constraint, at the fixed approach orientation.
     v = app.sct.v_max * app.sim.control_dt
     np.testing.assert_allclose(d.target_pos[40] - d.target_pos[0], 40 * v * np.array([1, 0, 0.5]))
-    q = app.sct.states[0].orientations[-1]
-    np.testing.assert_allclose(d.target_quat[1:], np.tile([q[3], q[0], q[1], q[2]], (120, 1)))
+    # The orientation is the SCT approach's last one (stored x, y, z, w): compare as rotations
+    # read by scipy in both conventions, not by re-ordering the numbers the way the code does.
+    grasp = Rotation.from_quat(app.sct.states[0].orientations[-1])
+    recorded = Rotation.from_quat(d.target_quat[1:], scalar_first=True)
+    assert np.max((recorded * grasp.inv()).magnitude()) < 1e-9
     # A second recording is appended to the same browser file.
     app.start_recording(PILOT)
     run(app, [0.0, 1.0, 0.0], 10)
@@ -290,3 +295,151 @@ def test_unknown_sct_file_is_a_one_line_error(tmp_path, capsys):
 
     assert main(["teleop", "--sct", str(tmp_path / "none.json"), "--port", "0"]) == 2
     assert "no such SCT file" in capsys.readouterr().err
+
+
+def test_a_grasp_pressed_around_playback_never_fires_after_it(app):
+    assert app.trigger(PILOT)  # pending for the next tick, but playback starts first
+    assert app.load_playback(PILOT, str(SHIPPED_DEMOS), 0)
+    assert not app.trigger(PILOT) and app.notice == "not possible in playback mode"
+    assert app.stop_playback(PILOT)
+    for _ in range(3):
+        app.step_once()
+    assert app.runtime.state.name == "approach" and app.runtime.events == []
+
+
+def test_sim_unstable_while_recording_drops_the_recording(app, tmp_path, monkeypatch):
+    from sct_sim.sim import SimUnstable
+
+    app.start_recording(PILOT)
+    run(app, [1.0, 0.0, 0.0], 5)
+
+    def blow_up(*args, **kwargs):
+        raise SimUnstable("physics diverged (test)")
+
+    monkeypatch.setattr(app.sim, "step", blow_up)
+    assert app.step_once()
+    assert app.notice == "physics diverged (test); the scene was reset; the recording was dropped"
+    snap = app.snapshot()
+    assert (snap.mode, snap.recorded_samples, snap.state) == ("teleop", 0, "approach")
+    monkeypatch.undo()
+    run(app, [0.0, 0.0, 1.0], 3)  # the SCT drives again: no exception every tick
+    assert app.notice.endswith("the recording was dropped")
+    assert not app.stop_recording(PILOT, str(tmp_path / "d.npz"))
+    assert app.notice == "no recorded demonstration to save"
+    assert not (tmp_path / "d.npz").exists()
+
+
+def test_scenario_switch_is_refused_while_recording(app):
+    app.start_recording(PILOT)
+    run(app, [1.0, 0.0, 0.0], 5)
+    assert not app.set_scenario(PILOT, "thermos")
+    assert app.notice == "not possible in recording mode"
+    assert (app.scenario, app.mode, app.snapshot().recorded_samples) == ("cup-edge", "recording", 6)
+
+
+def test_an_unsaved_demo_survives_a_reload_and_keeps_its_scene(app, tmp_path):
+    other = tmp_path / "notes.npz"
+    other.write_bytes(b"not a demo file")
+    app.start_recording(PILOT)
+    run(app, [1.0, 0.0, 0.0], 5)
+    assert not app.stop_recording(PILOT, str(other))  # kept unsaved
+    assert app.set_scenario(PILOT, "thermos")
+    assert app.load_playback(PILOT, str(SHIPPED_DEMOS), 0)  # a reload to cup-edge
+    assert app.stop_playback(PILOT) and app.set_scenario(PILOT, "thermos")
+    assert app.stop_recording(PILOT, str(tmp_path / "ok.npz")), app.notice
+    saved = DemoSet.load(tmp_path / "ok.npz")
+    assert saved.scene == "cup-edge" and len(saved.demos[0]) == 6
+
+
+def test_a_scenario_switch_says_it_discarded_the_open_correction(app):
+    bend(app)
+    assert app.set_scenario(PILOT, "thermos")
+    assert app.notice == "loaded scenario thermos; the open correction was discarded"
+    assert app.mode == "teleop" and app.sct.states[0].corrections == []
+    assert app.set_scenario(PILOT, "cup-edge") and app.notice == "loaded scenario cup-edge"
+
+
+def test_save_sct_never_replaces_a_file_that_is_not_an_sct(app, tmp_path):
+    notes = tmp_path / "notes.json"
+    notes.write_text('{"my": "notes"}')
+    assert not app.save(PILOT, str(notes))
+    assert app.notice == f"{notes} is not an SCT file; not overwritten"
+    assert notes.read_text() == '{"my": "notes"}'
+    assert not app.save(PILOT, str(tmp_path))  # a directory is no SCT either
+    bend(app)
+    app.toggle_correction(PILOT)
+    sct = tmp_path / "sct.json"
+    SharedControlTemplate.load(DEFAULT_SCT).save(sct)
+    assert app.save(PILOT, str(sct))  # an SCT is replaced: the corrected one is written
+    assert len(SharedControlTemplate.load(sct).states[0].corrections) == 1
+
+
+@pytest.mark.parametrize("bad", ["~no_such_user_sct_sim/x.npz", "a\0b.npz"])
+def test_unusable_paths_are_one_line_notices(app, tmp_path, monkeypatch, bad):
+    monkeypatch.chdir(tmp_path)
+    assert not app.save(PILOT, bad)
+    assert app.notice.startswith("could not save the SCT to ") and "\n" not in app.notice
+    assert not app.load_playback(PILOT, bad)
+    assert app.notice.startswith("could not load the demonstrations")
+    assert "\n" not in app.notice and app.mode == "teleop"
+    app.start_recording(PILOT)
+    run(app, [1.0, 0.0, 0.0], 5)
+    assert not app.stop_recording(PILOT, bad)
+    assert app.notice.startswith("could not save the demonstration to ")
+    assert "\n" not in app.notice
+    assert app.stop_recording(PILOT, "ok.npz")  # the demo was kept for a retry
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["ok.npz"]
+
+
+def test_undo_shows_the_modulation_time_of_the_correction_before(app):
+    bend(app)
+    assert app.toggle_correction(PILOT)
+    first = app.snapshot().modulation_time_s
+    assert app.toggle_correction(PILOT)
+    run(app, [0.0, 0.0, 0.0], 100)  # idle time in correction mode counts as modulation time
+    run(app, [0.0, 0.0, 1.0], 350)
+    assert app.toggle_correction(PILOT)
+    assert len(app.sct.states[0].corrections) == 2
+    assert app.snapshot().modulation_time_s == pytest.approx(first + 1.0)
+    assert app.set_scenario(PILOT, "cup-edge")  # a reload keeps the SCT and so its log
+    assert app.snapshot().modulation_time_s == pytest.approx(first + 1.0)
+    assert app.undo(PILOT)
+    assert app.snapshot().modulation_time_s == pytest.approx(first)
+    assert app.undo(PILOT)
+    assert app.snapshot().modulation_time_s is None
+
+
+def test_undo_in_correction_mode_discards_only_the_open_bend(app):
+    bend(app)
+    assert app.toggle_correction(PILOT)
+    committed = app.runtime.constraint.centers.copy()
+    bend(app)
+    assert np.abs(app.runtime.preview_constraint.centers - committed).max() > 0.01
+    v = app.geometry_version
+    assert app.undo(PILOT) and app.notice == "the open bend was discarded"
+    assert app.mode == "correction" and app.geometry_version > v
+    np.testing.assert_allclose(app.runtime.preview_constraint.centers, committed)
+    assert not app.undo(PILOT) and app.notice == "nothing bent yet"
+    assert app.toggle_correction(PILOT) and app.notice == "correction left without changes"
+    assert len(app.sct.states[0].corrections) == 1
+
+
+def test_a_watcher_changes_nothing(app, tmp_path):
+    bend(app)
+    app.toggle_correction(PILOT)
+    centers = app.runtime.constraint.centers.copy()
+    assert not app.undo(WATCHER)
+    assert not app.set_scenario(WATCHER, "thermos")
+    assert not app.start_recording(WATCHER)
+    assert not app.load_playback(WATCHER, str(SHIPPED_DEMOS), 0)
+    assert (app.mode, app.scenario, len(app.sct.states[0].corrections)) == ("teleop", "cup-edge", 1)
+    np.testing.assert_array_equal(app.runtime.constraint.centers, centers)
+    app.start_recording(PILOT)
+    run(app, [1.0, 0.0, 0.0], 5)
+    assert not app.stop_recording(WATCHER, str(tmp_path / "w.npz"))
+    assert app.mode == "recording" and not (tmp_path / "w.npz").exists()
+    assert app.stop_recording(PILOT, str(tmp_path / "p.npz"))
+    assert app.load_playback(PILOT, str(SHIPPED_DEMOS), 0)
+    assert not app.play(WATCHER) and not app.snapshot().playing
+    assert not app.stop_playback(WATCHER) and app.mode == "playback"
+    assert app.snapshot().playback_index == 0

@@ -80,6 +80,25 @@ def _xyzw_to_wxyz(q: np.ndarray) -> np.ndarray:
     return np.array([q[3], q[0], q[1], q[2]], dtype=float)
 
 
+#: What a path typed into the page can raise before any file is touched: ``~nosuchuser/x``
+#: (RuntimeError from expanduser), a NUL byte (ValueError), plus the usual file errors.
+PATH_ERRORS = (OSError, RuntimeError, ValueError, SctSimError)
+
+
+def _user_path(text: str | Path) -> Path:
+    """The path typed into the page, ``~`` expanded; ValueError if it is blank."""
+    text = str(text).strip()
+    if not text:
+        raise ValueError("no path given")
+    return Path(text).expanduser()
+
+
+def _reason(exc: BaseException) -> str:
+    """One line saying why a file operation failed."""
+    text = getattr(exc, "strerror", None) or str(exc) or type(exc).__name__
+    return text.splitlines()[0]
+
+
 class TeleopApp:
     """One teleop session: a scenario's simulation driven by an SCT from browser commands.
 
@@ -123,18 +142,26 @@ class TeleopApp:
         self._geom_key: tuple[Any, Any] = (None, None)
         self._thread: threading.Thread | None = None
         self._stop = threading.Event()
+        self._corrections_log: list[dict[str, Any]] = []
+        self._unsaved: tuple[Demo, str] | None = None  # (demo, the scene it was recorded on)
         self._load(scenario)
 
     # ------------------------------------------------------------------ scenario
     def _load(self, scenario: str) -> None:
+        """(Re)load a scenario. Callers refuse while recording; an open correction is dropped.
+
+        Kept across the reload: the SCT, the log of its committed corrections (they belong to
+        the SCT, not the scene) and an unsaved demonstration together with its own scene.
+        """
         self.sim = load_scenario(scenario, control_dt=0.01)
         self.sim.reset(seed=self.seed)
         self.scenario = scenario
         self.runtime = Runtime(self.sim, self.sct, correction=self.correction_settings)
+        self.runtime.corrections_log = self._corrections_log  # the runtime edits it in place
         self._direct: DirectTeleop | None = None
         self._recorder: DemoRecorder | None = None
         self._phase = APPROACH
-        self._unsaved: Demo | None = None
+        self._trigger = False
         self._playback: Demo | None = None
         self._playback_index = 0
         self._playing = False
@@ -252,6 +279,8 @@ class TeleopApp:
             if self.mode == "correction":
                 self.notice = "leave correction mode first"
                 return False
+            if self._busy("playback", "done"):  # a trigger kept for later would fire then
+                return False
             self._trigger = True
             return True
 
@@ -276,7 +305,13 @@ class TeleopApp:
                     self._knob, u = np.zeros(3), np.zeros(3)
                 driver.tick(u, trigger)
             except SimUnstable as exc:
-                self.notice = f"{exc}; the scene was reset"
+                dropped = ""
+                if self._recorder is not None:
+                    # A demonstration ending in a physics blow-up is not one to learn from:
+                    # drop it rather than keep a recording the user may save unawares.
+                    self._recorder, self._direct = None, None
+                    dropped = "; the recording was dropped"
+                self.notice = f"{str(exc).splitlines()[0]}; the scene was reset{dropped}"
                 self._reset_locked()
                 return True
             if self._recorder is not None and self._direct is not None:
@@ -333,6 +368,7 @@ class TeleopApp:
             rt = self.runtime
             if rt.correction is None:
                 rt.enter_correction()
+                self._trigger = False
                 self.notice = "correction mode: slide along the path, push across it to bend"
             else:
                 record = rt.leave_correction(commit=True)
@@ -345,12 +381,20 @@ class TeleopApp:
             return True
 
     def undo(self, client: int) -> bool:
-        """Undo the active state's last committed correction."""
+        """In correction mode discard the open bend; otherwise undo the last committed one.
+
+        The status panel then shows the modulation time of the correction before it (the
+        runtime drops the undone one from its log).
+        """
         with self.lock:
             if not self.is_pilot(client) or self._busy("recording", "playback"):
                 return False
+            correcting = self.runtime.correction is not None
             done = self.runtime.undo_correction()
-            self.notice = "last correction undone" if done else "no correction to undo"
+            if correcting:
+                self.notice = "the open bend was discarded" if done else "nothing bent yet"
+            else:
+                self.notice = "last correction undone" if done else "no correction to undo"
             self._check_geometry()
             return done
 
@@ -374,15 +418,18 @@ class TeleopApp:
         with self.lock:
             if not self.is_pilot(client):
                 return False
-            if not str(path).strip():
-                self.notice = "could not save the SCT: no path given"
-                return False
-            target = Path(str(path).strip()).expanduser()
+            target: Path | str = str(path).strip()
             try:
+                target = _user_path(path)
+                if target.exists():
+                    try:  # only an SCT file may be replaced (the same rule as the demo save)
+                        SharedControlTemplate.load(target)
+                    except SctSimError:
+                        self.notice = f"{target} is not an SCT file; not overwritten"
+                        return False
                 self.sct.save(target)
-            except (OSError, SctSimError) as exc:
-                reason = getattr(exc, "strerror", None) or str(exc)
-                self.notice = f"could not save the SCT to {target}: {reason}"
+            except PATH_ERRORS as exc:
+                self.notice = f"could not save the SCT to {target}: {_reason(exc)}"
                 return False
             extra = " (the open correction is not included)" if self.mode == "correction" else ""
             self.notice = f"saved the SCT to {target}{extra}"
@@ -393,11 +440,15 @@ class TeleopApp:
         with self.lock:
             if not self.is_pilot(client):
                 return False
+            if self._busy("recording"):
+                return False
             if name not in SCENARIOS:
                 self.notice = f"unknown scenario {name!r}; valid: {', '.join(SCENARIOS)}"
                 return False
+            dropped = self.runtime.correction is not None
             self._load(name)
-            self.notice = f"loaded scenario {name}"
+            self.notice = f"loaded scenario {name}" + (
+                "; the open correction was discarded" if dropped else "")
             return True
 
     # ------------------------------------------------------------------ recording
@@ -432,7 +483,7 @@ class TeleopApp:
             if self._recorder is not None:
                 recorder, self._recorder, self._direct = self._recorder, None, None
                 try:
-                    self._unsaved = recorder.finish()
+                    self._unsaved = (recorder.finish(), self.scenario)
                 except InvalidInputError as exc:
                     self.notice = f"nothing recorded: {exc}"
                     self._reset_locked()
@@ -441,25 +492,27 @@ class TeleopApp:
             if self._unsaved is None:
                 self.notice = "no recorded demonstration to save"
                 return False
-            return self._save_demo(Path(str(path).strip()).expanduser())
+            return self._save_demo(path)
 
-    def _save_demo(self, path: Path) -> bool:
+    def _save_demo(self, text: str | Path) -> bool:
         assert self._unsaved is not None
-        demos = [self._unsaved]
+        demo, scene = self._unsaved
+        demos = [demo]
+        path: Path | str = str(text).strip()
         try:
+            path = _user_path(text)
             if path.exists():
                 old = DemoSet.load(path)
-                if old.scene != self.scenario or old.source != "browser":
+                if old.scene != scene or old.source != "browser":
                     self.notice = (
                         f"{path} holds {old.source} demos of {old.scene}; not overwritten, "
                         "choose another path"
                     )
                     return False
-                demos = [*old.demos, self._unsaved]
-            DemoSet(demos=demos, scene=self.scenario, source="browser").save(path)
-        except (OSError, SctSimError) as exc:
-            reason = getattr(exc, "strerror", None) or str(exc)
-            self.notice = f"could not save the demonstration to {path}: {reason}"
+                demos = [*old.demos, demo]
+            DemoSet(demos=demos, scene=scene, source="browser").save(path)
+        except PATH_ERRORS as exc:
+            self.notice = f"could not save the demonstration to {path}: {_reason(exc)}"
             return False
         self._unsaved = None
         self.notice = f"saved demonstration {len(demos)} to {path}"
@@ -474,11 +527,11 @@ class TeleopApp:
         with self.lock:
             if not self.is_pilot(client) or self._busy("recording", "correction"):
                 return False
-            path = Path(str(path).strip()).expanduser()
             try:
+                path = _user_path(path)
                 demos = DemoSet.load(path)
-            except SctSimError as exc:
-                self.notice = f"could not load the demonstrations: {exc}"
+            except PATH_ERRORS as exc:
+                self.notice = f"could not load the demonstrations: {_reason(exc)}"
                 return False
             if not 0 <= index < len(demos.demos):
                 self.notice = f"{path} has {len(demos.demos)} demos; index {index} is out of range"
@@ -496,6 +549,7 @@ class TeleopApp:
                 return False
             self._resume_state = self.sim.state()
             self._playback = demo
+            self._trigger = False
             self.seek(client, 0)
             self.notice = f"playback of demo {index} from {path}: {len(demo)} samples"
             return True
@@ -527,6 +581,7 @@ class TeleopApp:
             assert self._resume_state is not None
             self.sim.set_state(self._resume_state)
             self._playback, self._resume_state, self._playing = None, None, False
+            self._trigger = False
             self.notice = "playback stopped"
             return True
 
