@@ -25,6 +25,7 @@ COMMANDS["render"] = ("sct_sim.sim.render", "render a scenario headless to a PNG
 COMMANDS["record"] = ("sct_sim.commands.record", "record scripted demonstrations to a file")
 COMMANDS["learn"] = ("sct_sim.commands.learn", "learn an SCT file from demonstrations")
 COMMANDS["playback"] = ("sct_sim.commands.playback", "replay recorded demonstrations headless")
+COMMANDS["adapt"] = ("sct_sim.commands.adapt", "adapt an SCT to a scene with a simulated corrector")
 COMMANDS["trials"] = ("sct_sim.commands.trials", "headless pick trials with simulated users")
 COMMANDS["teleop"] = ("sct_sim.ui.cli", "browser teleop page: joystick, SCT, correction mode")
 

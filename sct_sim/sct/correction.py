@@ -115,22 +115,25 @@ class CorrectionSession:
         self._pushes: list[_Push] = []
         self._softness = projector_softness(state)
         self.preview: GeneralizedCylinder = state.constraint
+        self._start = state.constraint
 
     # ------------------------------------------------------------------ inputs
     def tangent(self) -> np.ndarray:
         """Unit directrix direction at ŝ (object frame = world axes).
 
-        The chord over ±``TANGENT_WINDOW`` reference spacings rather than the local tangent:
-        the split of u must not flip with millimetre wiggles of a freshly bent directrix.
+        Taken on the directrix as it was when the session started, as the chord over
+        ±``TANGENT_WINDOW`` reference spacings: the user's sense of "along" and "across" must
+        not turn under their hand while they push (a push that bends a stiff, narrow place
+        would otherwise tilt the local direction until the push counts as sliding).
         """
-        c = self.preview.centers
+        c = self._start.centers
         n = len(c)
         i = self.s_hat * (n - 1)
         lo = max(int(np.floor(i - TANGENT_WINDOW)), 0)
         hi = min(int(np.ceil(i + TANGENT_WINDOW)), n - 1)
         v = c[hi] - c[lo]
         norm = np.linalg.norm(v)
-        return v / norm if norm > 0 else self.preview.tangents[int(round(i))]
+        return v / norm if norm > 0 else self._start.tangents[int(round(i))]
 
     def split(self, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(u∥, u⊥) against the tangent at ŝ, with the nullify rule applied to u⊥."""
