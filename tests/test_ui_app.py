@@ -4,6 +4,7 @@ import os
 import signal
 import subprocess
 import sys
+import threading
 import time
 
 import numpy as np
@@ -443,3 +444,41 @@ def test_a_watcher_changes_nothing(app, tmp_path):
     assert not app.play(WATCHER) and not app.snapshot().playing
     assert not app.stop_playback(WATCHER) and app.mode == "playback"
     assert app.snapshot().playback_index == 0
+
+
+def test_file_io_runs_without_holding_the_lock(app, tmp_path, monkeypatch):
+    """The sim thread must be able to tick while a save or a load waits for the disk."""
+    import sct_sim.fileio
+    import sct_sim.ui.app
+
+    seen = []
+
+    def lock_is_free():
+        def other_thread():  # as the sim thread would: take the lock, tick, let go
+            got = app.lock.acquire(timeout=2.0)
+            if got:
+                app.lock.release()
+            seen.append(got)
+
+        t = threading.Thread(target=other_thread)
+        t.start()
+        t.join()
+
+    real_fsync, real_load = sct_sim.fileio.os.fsync, DemoSet.load
+
+    def slow_fsync(fd):
+        lock_is_free()
+        real_fsync(fd)
+
+    def slow_load(path):
+        lock_is_free()
+        return real_load(path)
+
+    monkeypatch.setattr("sct_sim.fileio.os.fsync", slow_fsync)
+    assert app.save(PILOT, str(tmp_path / "sct.json"))
+    app.start_recording(PILOT)
+    run(app, [1.0, 0.0, 0.0], 5)
+    assert app.stop_recording(PILOT, str(tmp_path / "d.npz"))
+    monkeypatch.setattr(sct_sim.ui.app.DemoSet, "load", staticmethod(slow_load))
+    assert app.load_playback(PILOT, str(SHIPPED_DEMOS), 0)
+    assert seen and all(seen), seen

@@ -7,7 +7,8 @@ driven and tested without a browser.
 
 Threads. The sim thread ticks every ``control_dt`` of wall-clock time; GUI callbacks run in
 viser's thread pool; the page redraws from its own thread. All of them take :attr:`lock`
-(re-entrant) before touching the sim or the runtime.
+(re-entrant) before touching the sim or the runtime. File reads and writes run outside it, on
+data copied under it, so a slow disk never stalls the sim thread.
 
 Who steers. Clients are identified by viser's integer client ids. The first to connect is the
 pilot; every handler taking a ``client`` argument ignores (returns False for) the others until
@@ -17,6 +18,7 @@ and return False; they never raise at the GUI.
 
 from __future__ import annotations
 
+import copy
 import sys
 import threading
 import time
@@ -97,6 +99,37 @@ def _reason(exc: BaseException) -> str:
     """One line saying why a file operation failed."""
     text = getattr(exc, "strerror", None) or str(exc) or type(exc).__name__
     return text.splitlines()[0]
+
+
+def _is_sct(path: Path) -> bool:
+    """True if ``path`` loads as an SCT (only such a file may be replaced by Save SCT)."""
+    try:
+        SharedControlTemplate.load(path)
+    except SctSimError:
+        return False
+    return True
+
+
+def _write_demo(demo: Demo, scene: str, text: str | Path) -> tuple[bool, str]:
+    """Save ``demo`` to a browser demo file (appending to one of the same scene).
+
+    Returns:
+        Whether it was written, and the one-line notice to show.
+    """
+    path: Path | str = str(text).strip()
+    demos = [demo]
+    try:
+        path = _user_path(text)
+        if path.exists():
+            old = DemoSet.load(path)
+            if old.scene != scene or old.source != "browser":
+                return False, (f"{path} holds {old.source} demos of {old.scene}; "
+                               "not overwritten, choose another path")
+            demos = [*old.demos, demo]
+        DemoSet(demos=demos, scene=scene, source="browser").save(path)
+    except PATH_ERRORS as exc:
+        return False, f"could not save the demonstration to {path}: {_reason(exc)}"
+    return True, f"saved demonstration {len(demos)} to {path}"
 
 
 class TeleopApp:
@@ -414,26 +447,29 @@ class TeleopApp:
             return True
 
     def save(self, client: int, path: str | Path) -> bool:
-        """Write the SCT (with its committed corrections) atomically to ``path``."""
+        """Write the SCT (with its committed corrections) atomically to ``path``.
+
+        An existing file is replaced only if it is an SCT. The file work runs on a copy taken
+        under the lock, so a slow disk never stalls the sim thread.
+        """
         with self.lock:
             if not self.is_pilot(client):
                 return False
-            target: Path | str = str(path).strip()
-            try:
-                target = _user_path(path)
-                if target.exists():
-                    try:  # only an SCT file may be replaced (the same rule as the demo save)
-                        SharedControlTemplate.load(target)
-                    except SctSimError:
-                        self.notice = f"{target} is not an SCT file; not overwritten"
-                        return False
-                self.sct.save(target)
-            except PATH_ERRORS as exc:
-                self.notice = f"could not save the SCT to {target}: {_reason(exc)}"
-                return False
+            sct = copy.deepcopy(self.sct)
             extra = " (the open correction is not included)" if self.mode == "correction" else ""
-            self.notice = f"saved the SCT to {target}{extra}"
-            return True
+        target: Path | str = str(path).strip()
+        try:
+            target = _user_path(path)
+            if target.exists() and not _is_sct(target):  # the same rule as the demo save
+                notice, ok = f"{target} is not an SCT file; not overwritten", False
+            else:
+                sct.save(target)
+                notice, ok = f"saved the SCT to {target}{extra}", True
+        except PATH_ERRORS as exc:
+            notice, ok = f"could not save the SCT to {target}: {_reason(exc)}", False
+        with self.lock:
+            self.notice = notice
+        return ok
 
     def set_scenario(self, client: int, name: str) -> bool:
         """Load another scenario (ends recording and playback; keeps the SCT)."""
@@ -492,31 +528,15 @@ class TeleopApp:
             if self._unsaved is None:
                 self.notice = "no recorded demonstration to save"
                 return False
-            return self._save_demo(path)
-
-    def _save_demo(self, text: str | Path) -> bool:
-        assert self._unsaved is not None
-        demo, scene = self._unsaved
-        demos = [demo]
-        path: Path | str = str(text).strip()
-        try:
-            path = _user_path(text)
-            if path.exists():
-                old = DemoSet.load(path)
-                if old.scene != scene or old.source != "browser":
-                    self.notice = (
-                        f"{path} holds {old.source} demos of {old.scene}; not overwritten, "
-                        "choose another path"
-                    )
-                    return False
-                demos = [*old.demos, demo]
-            DemoSet(demos=demos, scene=scene, source="browser").save(path)
-        except PATH_ERRORS as exc:
-            self.notice = f"could not save the demonstration to {path}: {_reason(exc)}"
-            return False
-        self._unsaved = None
-        self.notice = f"saved demonstration {len(demos)} to {path}"
-        return True
+            # Taken out while the file is written (outside the lock), so a second click
+            # cannot append it twice; put back for a retry if the write fails.
+            unsaved, self._unsaved = self._unsaved, None
+        ok, notice = _write_demo(*unsaved, path)
+        with self.lock:
+            if not ok and self._unsaved is None:
+                self._unsaved = unsaved
+            self.notice = notice
+        return ok
 
     # ------------------------------------------------------------------ playback
     def load_playback(self, client: int, path: str | Path, index: int = 0) -> bool:
@@ -527,11 +547,16 @@ class TeleopApp:
         with self.lock:
             if not self.is_pilot(client) or self._busy("recording", "correction"):
                 return False
-            try:
-                path = _user_path(path)
-                demos = DemoSet.load(path)
-            except PATH_ERRORS as exc:
-                self.notice = f"could not load the demonstrations: {_reason(exc)}"
+        try:  # read outside the lock: a slow disk must not stall the sim thread
+            path = _user_path(path)
+            demos: DemoSet | None = DemoSet.load(path)
+        except PATH_ERRORS as exc:
+            demos, reason = None, _reason(exc)
+        with self.lock:  # the session may have changed meanwhile: check again
+            if not self.is_pilot(client) or self._busy("recording", "correction"):
+                return False
+            if demos is None:
+                self.notice = f"could not load the demonstrations: {reason}"
                 return False
             if not 0 <= index < len(demos.demos):
                 self.notice = f"{path} has {len(demos.demos)} demos; index {index} is out of range"
