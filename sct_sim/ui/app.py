@@ -116,7 +116,7 @@ def _write_demo(demo: Demo, scene: str, text: str | Path) -> tuple[bool, str]:
     Returns:
         Whether it was written, and the one-line notice to show.
     """
-    path: Path | str = str(text).strip()
+    path: Path | str = str(text).strip() or "(no path)"
     demos = [demo]
     try:
         path = _user_path(text)
@@ -457,7 +457,7 @@ class TeleopApp:
                 return False
             sct = copy.deepcopy(self.sct)
             extra = " (the open correction is not included)" if self.mode == "correction" else ""
-        target: Path | str = str(path).strip()
+        target: Path | str = str(path).strip() or "(no path)"
         try:
             target = _user_path(path)
             if target.exists() and not _is_sct(target):  # the same rule as the demo save
