@@ -20,10 +20,10 @@ from tqdm import tqdm
 
 from sct_sim.commands.adapt import adapt
 from sct_sim.fileio import atomic_write_text
-from sct_sim.sim.scenarios import SCENES_DIR
+from sct_sim.resources import DEFAULT_SCT
 from sct_sim.users import CORRECTOR_PRESETS
 
-SCT = SCENES_DIR.parent / "assets" / "sct" / "pick_cup.json"
+SCT = DEFAULT_SCT
 
 
 def covariance_change(sct) -> dict[str, float]:

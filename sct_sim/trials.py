@@ -36,12 +36,11 @@ from tqdm import tqdm
 
 from sct_sim.errors import InvalidInputError
 from sct_sim.fileio import atomic_write_bytes, atomic_write_text
+from sct_sim.resources import DEFAULT_SCT, shown_path
 from sct_sim.sct import DirectTeleop, Runtime, SharedControlTemplate
-from sct_sim.sim import SCENES_DIR, SimUnstable, get_scenario, load_scenario
+from sct_sim.sim import SimUnstable, get_scenario, load_scenario
 from sct_sim.users import Pilot, get_preset, observe
 
-#: The shipped pick SCT learned on cup-edge; also the source of the baseline's orientation.
-DEFAULT_SCT = SCENES_DIR.parent / "assets" / "sct" / "pick_cup.json"
 #: Failure reasons in the order they are checked and reported.
 FAILURE_REASONS = ("finger_table_contact", "knocked_over", "dropped", "sim_unstable", "timeout")
 #: Two-sided 95 % standard normal quantile.
@@ -356,7 +355,7 @@ def run_trials(
         "config": {
             "scenario": config.scenario,
             "user": config.user,
-            "sct": _shown_path(config.sct) if config.sct is not None else "none",
+            "sct": shown_path(config.sct) if config.sct is not None else "none",
             "n": n,
             "seed": seed,
             "time_limit_s": config.time_limit,
@@ -368,14 +367,6 @@ def run_trials(
 
 
 # ---------------------------------------------------------------------------- output
-def _shown_path(path: str) -> str:
-    """A path relative to the repository if it lies inside it (result files stay portable)."""
-    try:
-        return str(Path(path).resolve().relative_to(SCENES_DIR.parent))
-    except ValueError:
-        return str(path)
-
-
 def format_table(results: dict[str, Any]) -> str:
     """A few printed lines: configuration, success rate with CI, time, failures."""
     c, s = results["config"], results["summary"]

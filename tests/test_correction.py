@@ -5,12 +5,12 @@ import numpy as np
 import pytest
 
 from sct_sim.learning import NullSpaceAction
+from sct_sim.resources import SHIPPED_SCT_DIR
 from sct_sim.sct import Runtime, SharedControlTemplate
 from sct_sim.sct.correction import CorrectionSession, CorrectionSettings, projector_softness
 from sct_sim.sim import load_scenario
-from sct_sim.sim.scenarios import SCENES_DIR
 
-SCT_PATH = SCENES_DIR.parent / "assets" / "sct" / "pick_cup.json"
+SCT_PATH = SHIPPED_SCT_DIR / "pick_cup.json"
 
 
 @pytest.fixture

@@ -7,12 +7,12 @@ import numpy as np
 import pytest
 
 from sct_sim import cli
+from sct_sim.resources import SHIPPED_SCT_DIR
 from sct_sim.sct import Runtime, SharedControlTemplate
 from sct_sim.sim import load_scenario
-from sct_sim.sim.scenarios import SCENES_DIR
 from sct_sim.users import CORRECTION_SETTINGS, Corrector, TableView
 
-ASSETS = SCENES_DIR.parent / "assets" / "sct"
+ASSETS = SHIPPED_SCT_DIR
 
 
 def _setup(scenario, sct_file="pick_cup.json"):

@@ -2,6 +2,7 @@
 
 import os
 import signal
+import socket
 import subprocess
 import sys
 import threading
@@ -12,12 +13,12 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from sct_sim.demos import DemoSet
+from sct_sim.resources import SHIPPED_DEMOS
 from sct_sim.sct import SharedControlTemplate
 from sct_sim.ui import DEFAULT_SCT, TeleopApp
 from sct_sim.ui.page import KNOB_ANCHOR, KNOB_RADIUS, knob_command
 
 PILOT, WATCHER = 7, 9
-SHIPPED_DEMOS = DEFAULT_SCT.parents[1] / "demos" / "pick_cup.npz"
 
 
 @pytest.fixture()
@@ -277,9 +278,9 @@ def test_cli_warns_for_a_non_default_host_and_prints_the_url():
         assert "open http://127.0.0.2:" in line
     finally:
         proc.send_signal(signal.SIGINT)
-        _, err = proc.communicate(timeout=30)
+        out, err = proc.communicate(timeout=30)
     assert "warning: listening on 127.0.0.2" in err
-    assert proc.returncode == 130
+    assert proc.returncode == 0 and "stopped" in out
 
 
 def test_cli_defaults_bind_loopback_and_reject_a_bad_scenario():
@@ -289,6 +290,50 @@ def test_cli_defaults_bind_loopback_and_reject_a_bad_scenario():
     assert (args.host, args.port, args.scenario) == ("127.0.0.1", 8080, "cup-edge")
     assert args.sct == str(DEFAULT_SCT)
     assert main(["teleop", "--scenario", "moon"]) == 2
+
+
+def test_a_busy_port_is_a_one_line_error_naming_it(capsys):
+    from sct_sim.cli import main
+
+    with socket.socket() as busy:
+        busy.bind(("127.0.0.1", 0))
+        busy.listen()
+        port = busy.getsockname()[1]
+        assert main(["teleop", "--port", str(port)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1
+    assert f"port {port} on 127.0.0.1 is already in use" in err and "--port 0" in err
+
+
+@pytest.mark.parametrize(
+    ("host", "reason"),
+    [
+        ("127.0.0.999", "cannot listen on 127.0.0.999: "),  # does not resolve
+        ("192.0.2.1", "cannot listen on 192.0.2.1:8080: "),  # TEST-NET-1: not this machine's
+    ],
+)
+def test_an_address_that_cannot_be_bound_is_a_one_line_error(host, reason, capsys):
+    from sct_sim.cli import main
+
+    assert main(["teleop", "--host", host]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and reason in err
+    assert "warning" not in err  # nothing was served, so nothing is exposed
+
+
+def test_serve_refuses_the_port_viser_moved_on_to(monkeypatch):
+    from sct_sim.errors import InvalidInputError
+    from sct_sim.ui import cli as teleop_cli
+
+    # The port is taken between the check and viser's bind: viser then serves on the next
+    # port, which is not what the user asked for.
+    monkeypatch.setattr(teleop_cli, "check_address", lambda host, port: None)
+    with socket.socket() as busy:
+        busy.bind(("127.0.0.1", 0))
+        busy.listen()
+        port = busy.getsockname()[1]
+        with pytest.raises(InvalidInputError, match=f"port {port} on 127.0.0.1 was taken"):
+            teleop_cli.serve(port=port, environment_map=False)
 
 
 def test_unknown_sct_file_is_a_one_line_error(tmp_path, capsys):

@@ -24,7 +24,8 @@ from tqdm import tqdm
 
 from sct_sim.benchmarks.sim import run_benchmark as bench_sim
 from sct_sim.fileio import atomic_write_text
-from sct_sim.trials import DEFAULT_SCT, TrialConfig, TrialRunner, trial_seeds
+from sct_sim.resources import DEFAULT_SCT
+from sct_sim.trials import TrialConfig, TrialRunner, trial_seeds
 
 MODES = {"sct": str(DEFAULT_SCT), "no-sct": None}
 

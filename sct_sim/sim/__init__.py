@@ -11,7 +11,7 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 # ruff: noqa: E402
 
 from sct_sim.sim.controller import ARM_JOINTS, DiffIKController, arm_model
-from sct_sim.sim.scenarios import SCENARIOS, SCENES_DIR, Scenario, get_scenario
+from sct_sim.sim.scenarios import SCENARIOS, Scenario, get_scenario
 from sct_sim.sim.scripted import (
     PickLog,
     Waypoint,
@@ -27,7 +27,6 @@ from sct_sim.sim.simulation import Contacts, Simulation, SimUnstable, load_scena
 __all__ = [
     "ARM_JOINTS",
     "SCENARIOS",
-    "SCENES_DIR",
     "Contacts",
     "DiffIKController",
     "PickLog",

@@ -6,9 +6,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from sct_sim.errors import InvalidInputError
-
-#: Folder of the MJCF files (``scenes/`` at the repository root).
-SCENES_DIR = Path(__file__).resolve().parents[2] / "scenes"
+from sct_sim.resources import SCENES_DIR
 
 
 @dataclass(frozen=True)

@@ -4,7 +4,8 @@
 it with viser and mjviser; :func:`serve` starts both on a viser server.
 """
 
-from sct_sim.ui.app import DEFAULT_SCT, Snapshot, TeleopApp
+from sct_sim.resources import DEFAULT_SCT
+from sct_sim.ui.app import Snapshot, TeleopApp
 from sct_sim.ui.cli import serve
 from sct_sim.ui.page import TeleopPage
 

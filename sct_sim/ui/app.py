@@ -32,13 +32,12 @@ import numpy as np
 from sct_sim.constraints import GeneralizedCylinder
 from sct_sim.demos import Demo, DemoSet
 from sct_sim.errors import InvalidInputError, SctSimError
+from sct_sim.resources import DEFAULT_SCT
 from sct_sim.sct import DirectTeleop, Runtime, SharedControlTemplate, check_command
 from sct_sim.sct.correction import CorrectionSettings
-from sct_sim.sim import SCENARIOS, SCENES_DIR, SimUnstable, load_scenario
+from sct_sim.sim import SCENARIOS, SimUnstable, load_scenario
 from sct_sim.sim.recording import APPROACH, LIFT, DemoRecorder
 
-#: The shipped SCT learned from the shipped cup demonstrations.
-DEFAULT_SCT = SCENES_DIR.parent / "assets" / "sct" / "pick_cup.json"
 #: How long one hold-button message keeps its axis deflected, s. The button's release ends it
 #: at once (:meth:`TeleopApp.release`); the lease only bounds a lost release, and it is long
 #: because a browser busy with software WebGL sends the 20 Hz hold messages up to ~1 s apart.

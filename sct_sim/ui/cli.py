@@ -3,27 +3,84 @@
 Serves the page on http://127.0.0.1:8080 by default. viser itself would listen on every
 interface (0.0.0.0); this command binds to loopback unless ``--host`` asks otherwise, and then
 warns, because anyone who can reach the port can drive the session.
+
+viser moves on to the next port when its port is taken, and keeps retrying an address it cannot
+bind. A user who typed ``--port 8080`` must not find the page silently on 8081 (or a second
+session serving beside the first), so the address is checked here first and the port viser
+finally bound is checked after it starts. Only ``--port 0`` asks for any free port.
 """
 
 from __future__ import annotations
 
 import argparse
+import concurrent.futures
+import errno
+import signal
+import socket
 import sys
+import time
 from pathlib import Path
 
 from sct_sim.errors import InvalidInputError
 from sct_sim.sim import SCENARIOS
 
 LOOPBACK = ("127.0.0.1", "localhost", "::1")
+#: How long a host name may take to resolve before the command gives up, s.
+RESOLVE_TIMEOUT_S = 5.0
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    from sct_sim.ui.app import DEFAULT_SCT
+    from sct_sim.resources import DEFAULT_SCT
 
     parser.add_argument("--scenario", default="cup-edge", help=f"one of {', '.join(SCENARIOS)}")
     parser.add_argument("--sct", default=str(DEFAULT_SCT), help="SCT file to execute")
     parser.add_argument("--host", default="127.0.0.1", help="address to listen on")
     parser.add_argument("--port", type=int, default=8080, help="port (0: any free port)")
+
+
+def check_address(host: str, port: int) -> None:
+    """Check that a server could listen on ``host:port`` now.
+
+    Raises:
+        InvalidInputError: The port is out of range, the host does not resolve (in
+            :data:`RESOLVE_TIMEOUT_S`) or is not an address of this machine, or the port is in
+            use. The message is one line.
+    """
+    if not 0 <= port <= 65535:
+        raise InvalidInputError(f"port must be in 0..65535, got {port}")
+    pool = concurrent.futures.ThreadPoolExecutor(max_workers=1)
+    lookup = pool.submit(
+        socket.getaddrinfo, host, port, type=socket.SOCK_STREAM, flags=socket.AI_PASSIVE
+    )
+    pool.shutdown(wait=False)  # a hung resolver must not keep the command waiting
+    try:
+        infos = lookup.result(timeout=RESOLVE_TIMEOUT_S)
+    except concurrent.futures.TimeoutError:
+        raise InvalidInputError(
+            f"cannot listen on {host}: the name did not resolve in {RESOLVE_TIMEOUT_S:g} s"
+        ) from None
+    except (socket.gaierror, UnicodeError) as exc:
+        raise InvalidInputError(f"cannot listen on {host}: {_reason(exc)}") from None
+    for family, kind, proto, _, address in infos:
+        with socket.socket(family, kind, proto) as sock:
+            # The server sets SO_REUSEADDR too (asyncio on POSIX): a port held by a listener
+            # still fails here, one in TIME_WAIT from a session just stopped does not.
+            sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+            try:
+                sock.bind(address)
+            except OSError as exc:
+                if exc.errno == errno.EADDRINUSE:
+                    raise InvalidInputError(
+                        f"port {port} on {host} is already in use (another sct-sim teleop?); "
+                        "choose another with --port, or --port 0 for any free port"
+                    ) from None
+                raise InvalidInputError(
+                    f"cannot listen on {host}:{port}: {_reason(exc)}"
+                ) from None
+
+
+def _reason(exc: BaseException) -> str:
+    return (getattr(exc, "strerror", None) or str(exc)).rstrip(".")
 
 
 def serve(
@@ -35,21 +92,31 @@ def serve(
 ):
     """Start the sim thread and the page; returns ``(server, app, page)``, all running.
 
-    Stop with ``page.close(); app.stop(); server.stop()``.
+    ``port=0`` picks a free port (``server.get_port()`` tells which). Stop with
+    ``page.close(); app.stop(); server.stop()``.
+
+    Raises:
+        InvalidInputError: Unknown scenario, or an address that cannot be listened on
+            (:func:`check_address`).
     """
-    import viser
-
-    from sct_sim.ui.app import DEFAULT_SCT, TeleopApp
-    from sct_sim.ui.page import TeleopPage
-
-    if not 0 <= port <= 65535:
-        raise InvalidInputError(f"--port must be in 0..65535, got {port}")
     if scenario not in SCENARIOS:
         raise InvalidInputError(
             f"unknown scenario {scenario!r}; valid scenarios: {', '.join(SCENARIOS)}"
         )
+    check_address(host, port)
+    import viser
+
+    from sct_sim.resources import DEFAULT_SCT
+    from sct_sim.ui.app import TeleopApp
+
     app = TeleopApp(scenario, DEFAULT_SCT if sct_path is None else sct_path)
     server = viser.ViserServer(host=host, port=port, verbose=False)
+    if port != 0 and server.get_port() != port:
+        # Taken between the check and viser's bind: viser moved on to another port.
+        server.stop()
+        raise InvalidInputError(f"port {port} on {host} was taken while starting; try again")
+    from sct_sim.ui.page import TeleopPage
+
     try:
         page = TeleopPage(server, app, environment_map=environment_map)
     except BaseException:
@@ -59,21 +126,27 @@ def serve(
     return server, app, page
 
 
-def run(args: argparse.Namespace) -> int:
-    import time
+def _interrupt(signum, frame) -> None:
+    raise KeyboardInterrupt
 
+
+def run(args: argparse.Namespace) -> int:
+    server, app, page = serve(args.scenario, args.sct, args.host, args.port)
+    signal.signal(signal.SIGTERM, _interrupt)  # `kill` stops it like Ctrl+C does
     if args.host not in LOOPBACK:
         print(
             f"sct-sim teleop: warning: listening on {args.host}: anyone who can reach this "
             "address can drive the session",
             file=sys.stderr,
         )
-    server, app, page = serve(args.scenario, args.sct, args.host, args.port)
     host = f"[{args.host}]" if ":" in args.host else args.host
     print(f"sct-sim teleop: open http://{host}:{server.get_port()} (Ctrl+C to stop)", flush=True)
     try:
         while True:
             time.sleep(1.0)
+    except KeyboardInterrupt:  # Ctrl+C is how a server is stopped: not an error
+        print("sct-sim teleop: stopped", flush=True)
+        return 0
     finally:
         page.close()
         app.stop()

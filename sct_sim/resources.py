@@ -1,0 +1,64 @@
+"""Where the shipped data lives: the MJCF scenes, demonstrations and learned SCT files.
+
+This module is the one home of these paths. In the repository the data sits beside the package
+(``scenes/`` and ``assets/`` at the top level, the layout users know); a wheel maps both folders
+into the package (``sct_sim/scenes``, ``sct_sim/assets``, see ``pyproject.toml``), so a
+non-editable install works from any working directory. Both are found through
+:func:`importlib.resources.files`, inside the package first.
+"""
+
+from __future__ import annotations
+
+from importlib.resources import files
+from pathlib import Path
+
+from sct_sim.errors import SctSimError
+
+
+class MissingResourceError(SctSimError):
+    """The installation lacks a data folder it should ship (a broken or partial install)."""
+
+
+def _data_dir(name: str) -> Path:
+    package = files("sct_sim")
+    if not isinstance(package, Path):
+        # MuJoCo opens scene files (and their <include>s) by path, so a zipped install cannot work.
+        raise MissingResourceError(
+            f"sct_sim is installed as {package!r}, not as a folder; install it with pip"
+        )
+    package = package.resolve()
+    for candidate in (package / name, package.parent / name):  # wheel, then source checkout
+        if candidate.is_dir():
+            return candidate
+    raise MissingResourceError(
+        f"the {name}/ data folder is missing from the installation at {package}; reinstall sct_sim"
+    )
+
+
+#: MJCF files: robot, wheelchair, table, objects and the scenario scenes.
+SCENES_DIR: Path = _data_dir("scenes")
+#: Shipped demonstrations and learned SCT files.
+ASSETS_DIR: Path = _data_dir("assets")
+#: Folder of the shipped learned SCT files.
+SHIPPED_SCT_DIR: Path = ASSETS_DIR / "sct"
+#: The SCT learned on ``cup-edge`` from the shipped demonstrations: the default everywhere.
+DEFAULT_SCT: Path = SHIPPED_SCT_DIR / "pick_cup.json"
+#: The scripted demonstrations that :data:`DEFAULT_SCT` was learned from.
+SHIPPED_DEMOS: Path = ASSETS_DIR / "demos" / "pick_cup.npz"
+
+
+def shipped_sct(name: str) -> Path:
+    """Path of a shipped SCT file by its stem, e.g. ``shipped_sct("pick_thermos")``."""
+    return SHIPPED_SCT_DIR / f"{name}.json"
+
+
+def shown_path(path: str | Path) -> str:
+    """``path`` relative to the data root if it is shipped data, else as given.
+
+    Result files name the SCT they ran with; a shipped SCT is then written as
+    ``assets/sct/pick_cup.json`` whatever the install location, so results stay comparable.
+    """
+    try:
+        return Path(path).resolve().relative_to(ASSETS_DIR.parent).as_posix()
+    except ValueError:
+        return str(path)
