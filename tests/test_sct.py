@@ -236,3 +236,32 @@ def test_direct_teleop_moves_the_target_without_constraint(sim):
     assert tele.closed and tele.state_name == "closed"
     with pytest.raises(InvalidInputError):
         tele.tick([np.nan, 0, 0])
+
+
+def test_following_the_travel_direction_reaches_the_end_where_pushing_moves_nothing(sct, sim):
+    rt = Runtime(sim, sct)
+    assert not rt.at_end and rt.progress < 0.5
+    cyl = rt.constraint
+    progress = [rt.progress]
+    for _ in range(3000):
+        if rt.at_end:
+            break
+        direction = rt.travel_direction
+        assert abs(np.linalg.norm(direction) - 1.0) < 1e-9
+        # It is the directrix's own direction there: along the chord of the nearby sections.
+        _, i, _ = cyl.closest(rt.target)
+        chord = cyl.centers[min(i + 2, len(cyl.centers) - 1)] - cyl.centers[max(i - 2, 0)]
+        assert direction @ chord / np.linalg.norm(chord) > np.cos(np.radians(20))
+        rt.tick(direction)
+        progress.append(rt.progress)
+    assert rt.at_end, f"stopped at s = {rt.progress:.3f}"
+    assert np.all(np.diff(progress) > -1e-9)  # never back along the path
+    for _ in range(5):  # on along the path: the last few millimetres to the end plane
+        rt.tick(rt.travel_direction)
+        assert rt.at_end
+    before = rt.target.copy()
+    rt.tick(rt.travel_direction)  # the end plane now holds the target
+    assert np.linalg.norm(rt.target - before) < 1e-4  # a free tick moves 1 mm
+    for _ in range(5):  # 5 mm back along the path leaves the end
+        rt.tick(-rt.travel_direction)
+    assert not rt.at_end

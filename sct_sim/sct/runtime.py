@@ -44,6 +44,11 @@ def _xyzw_to_wxyz(q: np.ndarray) -> np.ndarray:
     return np.array([q[3], q[0], q[1], q[2]])
 
 
+#: The target has reached the end of its constraint within this arc length of the last
+#: section, m: three control ticks at the default 0.1 m/s, less than a person can see.
+END_REACHED_M = 0.003
+
+
 class Runtime:
     """Runs an SCT on a simulation.
 
@@ -124,6 +129,26 @@ class Runtime:
 
     def _gripper_closed(self) -> bool:
         return self.state.gripper == "closed"
+
+    @property
+    def progress(self) -> float:
+        """Where the target is along the active directrix: s ∈ [0, 1] (1 at its end)."""
+        return float(self.constraint.closest(self.target)[0])
+
+    @property
+    def at_end(self) -> bool:
+        """True once the target is at the end of the active constraint (within
+        :data:`END_REACHED_M`): the end plane stops it, so pushing on along the path moves
+        nothing. At the end of the approach this is the grasp pose."""
+        remaining = (1.0 - self.progress) * self.constraint.length
+        return remaining <= END_REACHED_M
+
+    @property
+    def travel_direction(self) -> np.ndarray:
+        """Unit direction of the directrix at the target, toward its end: the way the
+        constraint lets the user move on from where they are."""
+        _, index, _ = self.constraint.closest(self.target)
+        return self.constraint.tangents[index].copy()
 
     @property
     def mode(self) -> str:
