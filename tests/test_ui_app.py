@@ -433,6 +433,7 @@ def test_unusable_paths_are_one_line_notices(app, tmp_path, monkeypatch, bad):
     assert not app.stop_recording(PILOT, bad)
     assert app.notice.startswith("could not save the demonstration to ")
     assert "\n" not in app.notice
+    assert app.notice.endswith("the demonstration is kept: give another path and save again")
     assert app.stop_recording(PILOT, "ok.npz")  # the demo was kept for a retry
     assert sorted(p.name for p in tmp_path.iterdir()) == ["ok.npz"]
 
@@ -527,3 +528,58 @@ def test_file_io_runs_without_holding_the_lock(app, tmp_path, monkeypatch):
     monkeypatch.setattr(sct_sim.ui.app.DemoSet, "load", staticmethod(slow_load))
     assert app.load_playback(PILOT, str(SHIPPED_DEMOS), 0)
     assert seen and all(seen), seen
+
+
+def follow_the_constraint(app, until, ticks=3000):
+    """A user who pushes the way the page's arrow points, until ``until(snapshot)``."""
+    for _ in range(ticks):
+        snap = app.snapshot()
+        if until(snap):
+            return snap
+        u = np.zeros(3) if snap.travel_direction is None else snap.travel_direction
+        app.set_command(PILOT, u)
+        app.step_once()
+    raise AssertionError(f"not reached in {ticks} ticks (notice {app.notice!r})")
+
+
+def test_the_page_guides_to_the_grasp_and_reports_the_pick_with_its_time(app):
+    snap = app.snapshot()
+    assert snap.hint is None and snap.outcome is None
+    assert snap.travel_direction is not None and snap.travel_direction[2] > 0.5  # rise first
+    snap = follow_the_constraint(app, lambda s: s.hint is not None)
+    assert snap.hint == "at the grasp pose: press Grasp" and snap.travel_direction is None
+    assert app.trigger(PILOT)
+    follow_the_constraint(app, lambda s: s.state == "lift" and s.travel_direction is not None)
+    snap = follow_the_constraint(app, lambda s: s.outcome is not None)
+    assert app.notice == snap.outcome
+    assert snap.outcome == f"picked: the object is lifted and held, {app.outcome.time:.1f} s " \
+        "after the reset"
+    assert app.sim.lift_height() >= 0.10 and app.sim.grasped()
+    assert "gripper closed on nothing" not in app.notice
+    app.reset(PILOT)
+    assert app.snapshot().outcome is None  # a new attempt is judged afresh
+
+
+def test_a_grasp_on_nothing_is_reported_once_the_gripper_has_closed(app):
+    assert app.trigger(PILOT)  # at rest, far from the cup
+    app.step_once()
+    assert app.runtime.state.name == "lift" and "nothing" not in app.notice
+    for _ in range(int(app.runtime.close_time / app.sim.control_dt) + 1):
+        app.step_once()
+    assert app.notice.startswith("the gripper closed on nothing")
+
+
+def test_the_trials_judge_names_a_finger_on_the_table():
+    app = TeleopApp("cup-center")  # the unadapted SCT drives the fingers into the table
+    app.connect(PILOT)
+    snap = follow_the_constraint(app, lambda s: s.outcome is not None or s.hint is not None)
+    assert snap.outcome is not None and snap.outcome.startswith("a finger touched the table")
+
+
+def test_browsers_have_names_in_order_of_arrival_never_reused(app):
+    assert (app.name(PILOT), app.name(WATCHER)) == ("browser 1", "browser 2")
+    assert app.hand_over(PILOT) and app.notice == "control handed over to browser 2"
+    app.disconnect(PILOT)
+    app.connect(PILOT)  # the same tab reconnecting is a new arrival
+    assert app.name(PILOT) == "browser 3" and app.snapshot().names == {
+        WATCHER: "browser 2", PILOT: "browser 3"}

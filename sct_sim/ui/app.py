@@ -37,6 +37,7 @@ from sct_sim.sct import DirectTeleop, Runtime, SharedControlTemplate, check_comm
 from sct_sim.sct.correction import CorrectionSettings
 from sct_sim.sim import SCENARIOS, SimUnstable, load_scenario
 from sct_sim.sim.recording import APPROACH, LIFT, DemoRecorder
+from sct_sim.trials import Outcome, OutcomeJudge, Sample
 
 #: How long one hold-button message keeps its axis deflected, s. The button's release ends it
 #: at once (:meth:`TeleopApp.release`); the lease only bounds a lost release, and it is long
@@ -48,6 +49,15 @@ KEY_LEASE_S = 0.3
 MAX_LAG_S = 0.25
 
 MODES = ("teleop", "correction", "done", "recording", "playback")
+#: A teleop session has no time limit; the trials' judge needs a finite one.
+NO_TIME_LIMIT_S = 1e12
+#: What the page says when the trials' judge decides how the pick went ({t}: sim seconds).
+OUTCOME_NOTICES = {
+    "success": "picked: the object is lifted and held, {t:.1f} s after the reset",
+    "finger_table_contact": "a finger touched the table at {t:.1f} s; press Reset to try again",
+    "knocked_over": "the object was knocked over at {t:.1f} s; press Reset to try again",
+    "dropped": "the object was dropped at {t:.1f} s; press Reset to try again",
+}
 
 
 @dataclass(frozen=True)
@@ -75,6 +85,10 @@ class Snapshot:
     playback_length: int
     playing: bool
     recorded_samples: int
+    outcome: str | None = None
+    hint: str | None = None
+    travel_direction: np.ndarray | None = None
+    names: dict[int, str] | None = None
 
 
 def _xyzw_to_wxyz(q: np.ndarray) -> np.ndarray:
@@ -175,6 +189,8 @@ class TeleopApp:
         self._thread: threading.Thread | None = None
         self._stop = threading.Event()
         self._corrections_log: list[dict[str, Any]] = []
+        self.names: dict[int, str] = {}  # client id -> "browser k", k in order of arrival
+        self._arrivals = 0
         self._unsaved: tuple[Demo, str] | None = None  # (demo, the scene it was recorded on)
         self._load(scenario)
 
@@ -199,7 +215,15 @@ class TeleopApp:
         self._playing = False
         self._resume_state: np.ndarray | None = None
         self.scene_version += 1
+        self._new_attempt()
         self._bump_geometry()
+
+    def _new_attempt(self) -> None:
+        """Start judging a new pick (after a load or a reset) as the trials do."""
+        self._judge = OutcomeJudge(time_limit=NO_TIME_LIMIT_S)
+        self.outcome: Outcome | None = None
+        self._events_seen = 0
+        self._grasp_check_at: float | None = None  # sim time to check that the grasp holds
 
     def _bump_geometry(self) -> None:
         rt = self.runtime
@@ -227,6 +251,9 @@ class TeleopApp:
         with self.lock:
             if client not in self.clients:
                 self.clients.append(client)
+            if client not in self.names:
+                self._arrivals += 1
+                self.names[client] = f"browser {self._arrivals}"
             if self.pilot is None:
                 self.pilot = client
 
@@ -235,6 +262,7 @@ class TeleopApp:
         with self.lock:
             if client in self.clients:
                 self.clients.remove(client)
+            self.names.pop(client, None)
             if client != self.pilot:
                 return
             self._knob, self._leases = np.zeros(3), {}
@@ -243,6 +271,10 @@ class TeleopApp:
                 self._check_geometry()
                 self.notice = "the pilot left during a correction: it was discarded"
             self.pilot = self.clients[0] if self.clients else None
+
+    def name(self, client: int | None) -> str:
+        """The human name of a client: ``browser k`` for the k-th browser to connect."""
+        return self.names.get(client, "nobody") if client is not None else "nobody"
 
     def is_pilot(self, client: int | None) -> bool:
         """True if ``client`` steers."""
@@ -261,7 +293,7 @@ class TeleopApp:
             later = [c for c in self.clients[i + 1 :] if c != client]
             self.pilot = (later or others)[0]
             self._knob, self._leases = np.zeros(3), {}
-            self.notice = f"control handed over to client {self.pilot}"
+            self.notice = f"control handed over to {self.name(self.pilot)}"
             return True
 
     # ------------------------------------------------------------------ joystick
@@ -346,6 +378,8 @@ class TeleopApp:
                 self.notice = f"{str(exc).splitlines()[0]}; the scene was reset{dropped}"
                 self._reset_locked()
                 return True
+            if self._direct is None:
+                self._judge_pick()
             if self._recorder is not None and self._direct is not None:
                 if self._direct.closed:
                     self._phase = LIFT  # 0 before the first gripper close, 1 after
@@ -353,6 +387,27 @@ class TeleopApp:
                 self._recorder.record(d.target, d.target_quat, float(d.closed), u, self._phase)
             self._check_geometry()
             return True
+
+    def _judge_pick(self) -> None:
+        """Tell the user how the pick goes, with the trials' judgement (one notice each)."""
+        rt, sim = self.runtime, self.sim
+        if len(rt.events) > self._events_seen:  # a transition: does the new state grip?
+            self._events_seen = len(rt.events)
+            if not rt.done and rt.state.gripper == "closed":
+                self._grasp_check_at = rt.events[-1][0] + rt.close_time
+        if self._grasp_check_at is not None and sim.time >= self._grasp_check_at - 1e-9:
+            self._grasp_check_at = None  # the fingers have had the runtime's close time
+            if not sim.grasped():
+                self.notice = ("the gripper closed on nothing: press Reset, and bring the "
+                               "object between the fingers before Grasp")
+        if self.outcome is not None:
+            return
+        sample = Sample(sim.time, sim.lift_height(), sim.grasped(), sim.tilt_deg(),
+                        sim.contacts().finger_table)
+        outcome = self._judge.update(sample)
+        if outcome is not None and outcome.reason in OUTCOME_NOTICES:
+            self.outcome = outcome
+            self.notice = OUTCOME_NOTICES[outcome.reason].format(t=outcome.time)
 
     def start(self) -> None:
         """Run the sim in a background thread, paced by the wall clock."""
@@ -433,6 +488,7 @@ class TeleopApp:
     def _reset_locked(self) -> None:
         self.sim.reset(seed=self.seed)
         self.runtime.reset()
+        self._new_attempt()
         self._knob, self._leases, self._trigger = np.zeros(3), {}, False
         self._check_geometry()
 
@@ -534,6 +590,7 @@ class TeleopApp:
         with self.lock:
             if not ok and self._unsaved is None:
                 self._unsaved = unsaved
+                notice += "; the demonstration is kept: give another path and save again"
             self.notice = notice
         return ok
 
@@ -558,7 +615,9 @@ class TeleopApp:
                 self.notice = f"could not load the demonstrations: {reason}"
                 return False
             if not 0 <= index < len(demos.demos):
-                self.notice = f"{path} has {len(demos.demos)} demos; index {index} is out of range"
+                count = len(demos.demos)
+                self.notice = (f"{path} has {count} demo{'s' if count != 1 else ''}; "
+                               f"index {index} is out of range")
                 return False
             if demos.scene not in SCENARIOS:
                 self.notice = f"{path} was recorded on an unknown scene {demos.scene!r}"
@@ -643,7 +702,34 @@ class TeleopApp:
                 playback_length=0 if self._playback is None else len(self._playback),
                 playing=self._playing,
                 recorded_samples=0 if self._recorder is None else len(self._recorder),
+                outcome=None if self.outcome is None else OUTCOME_NOTICES[
+                    self.outcome.reason].format(t=self.outcome.time),
+                hint=self._hint(),
+                travel_direction=self._travel_direction(),
+                names=dict(self.names),
             )
+
+    def _shared_control(self) -> bool:
+        """True while the SCT drives the arm (not correcting, recording, playing or done)."""
+        return self.mode == "teleop" and self._direct is None
+
+    def _hint(self) -> str | None:
+        """What to do next, when the constraint alone does not show it (caller holds the lock)."""
+        rt = self.runtime
+        if not self._shared_control() or rt.state.transition["type"] != "user_trigger":
+            return None
+        if not rt.at_end:
+            return None
+        following = rt.sct.states[rt.state_index + 1 :]
+        if following and rt.state.gripper == "open" and following[0].gripper == "closed":
+            return "at the grasp pose: press Grasp"
+        return f"at the end of the {rt.state.name} constraint: press Grasp / next state"
+
+    def _travel_direction(self) -> np.ndarray | None:
+        """The way along the constraint from the target (the page's arrow), if it goes on."""
+        if not self._shared_control() or self.runtime.at_end:
+            return None
+        return self.runtime.travel_direction
 
     def display_constraint(self) -> tuple[int, GeneralizedCylinder]:
         """The constraint to draw (the live bent one while correcting) and its version."""
