@@ -38,7 +38,10 @@ BENCHMARKS["trials"] = ("sct_sim.benchmarks.trials", "pick trials/min; trial RTF
 
 
 def _add_module_command(subparsers, name: str, module: str, help_text: str) -> None:
-    parser = subparsers.add_parser(name, help=help_text, description=help_text)
+    parser = subparsers.add_parser(
+        name, help=help_text, description=help_text,
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter,  # "(default: …)" on each flag
+    )
     mod = importlib.import_module(module)
     mod.add_arguments(parser)
     parser.set_defaults(_run=mod.run)
