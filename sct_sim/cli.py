@@ -37,10 +37,21 @@ BENCHMARKS["sim"] = ("sct_sim.benchmarks.sim", "real-time factor: physics vs phy
 BENCHMARKS["trials"] = ("sct_sim.benchmarks.trials", "pick trials/min; trial RTF over bare physics")
 
 
+class _DefaultsFormatter(argparse.ArgumentDefaultsHelpFormatter):
+    """``--help`` ends each flag's text with its default, unless it has none to show (None,
+    an off switch) or the text already says it."""
+
+    def _get_help_string(self, action: argparse.Action) -> str | None:
+        text = action.help or ""
+        if action.default in (None, False, argparse.SUPPRESS) or "default" in text:
+            return text
+        return super()._get_help_string(action)
+
+
 def _add_module_command(subparsers, name: str, module: str, help_text: str) -> None:
     parser = subparsers.add_parser(
         name, help=help_text, description=help_text,
-        formatter_class=argparse.ArgumentDefaultsHelpFormatter,  # "(default: …)" on each flag
+        formatter_class=_DefaultsFormatter,
     )
     mod = importlib.import_module(module)
     mod.add_arguments(parser)
