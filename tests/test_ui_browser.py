@@ -11,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import PAGE_LOAD_S
 
 CHROMIUM = "/usr/bin/chromium"
 ARGS = [
@@ -32,19 +33,49 @@ def wait_until(cond, timeout=15.0, what="condition"):
     raise AssertionError(f"timed out waiting for {what}")
 
 
+LARGEST_CANVAS = """() => {
+  const boxes = [...document.querySelectorAll("canvas")].map(c => c.getBoundingClientRect());
+  const box = boxes.sort((a, b) => b.width * b.height - a.width * a.height)[0];
+  return box ? {x: box.x, y: box.y, width: box.width, height: box.height} : null;
+}"""
+
+
+def canvas_drawn(tab):
+    """True once the 3-D view shows a rendered scene, not a blank or uniform canvas."""
+    from PIL import Image
+
+    box = tab.evaluate(LARGEST_CANVAS)  # the 3-D view (viser has other, empty canvases)
+    if box is None or min(box["width"], box["height"]) < 100:
+        return False
+    # A page screenshot clipped to the canvas: an element screenshot would first wait for the
+    # canvas to be "stable", which a loaded machine may not grant for a long time.
+    png = tab.screenshot(clip=box, timeout=TIMEOUT_MS)
+    img = np.asarray(Image.open(io.BytesIO(png)).convert("RGB")).astype(float)
+    colors = {tuple(c) for c in img[::7, ::7].reshape(-1, 3).astype(int) // 8}
+    return img.std(axis=(0, 1)).max() > 15.0 and len(colors) > 50
+
+
 class Session:
     def __init__(self, server, app, page, browser):
         self.server, self.app, self.page, self.browser = server, app, page, browser
         self.url = f"http://127.0.0.1:{server.get_port()}"
 
-    def open_tab(self):
-        ctx = self.browser.new_context(viewport={"width": 800, "height": 600})
+    def open_tab(self, width=800, height=600):
+        """A new browser on the page, once it is usable: connected, its panel and the
+        scene's bodies drawn (the time it takes goes into the test summary)."""
+        ctx = self.browser.new_context(viewport={"width": width, "height": height})
         tab = ctx.new_page()
         n = len(self.app.clients)
+        start = time.monotonic()
         tab.goto(self.url)
         tab.get_by_role("button", name="Grasp / next state").wait_for(timeout=TIMEOUT_MS)
         wait_until(lambda: len(self.app.clients) > n, what="the client to connect")
+        wait_until(lambda: canvas_drawn(tab), TIMEOUT_MS / 1000, "the scene to be drawn")
+        PAGE_LOAD_S.append(time.monotonic() - start)
         return ctx, tab, self.app.clients[-1]
+
+    def open_tab_of(self, tab, name):
+        tab.get_by_role("tab", name=name).click(timeout=TIMEOUT_MS)
 
     def button(self, tab, name):
         return tab.get_by_role("button", name=name, exact=True)
@@ -118,17 +149,11 @@ def s():
 
 
 def test_page_connects_and_the_scene_renders(s):
-    from PIL import Image
-
     assert s.app.pilot == s.pilot
-    s.tab.get_by_text("You steer").wait_for(timeout=TIMEOUT_MS)
-    time.sleep(2.0)  # software WebGL: a few frames
-    png = s.tab.locator("canvas").first.screenshot(timeout=TIMEOUT_MS)
-    img = np.asarray(Image.open(io.BytesIO(png)).convert("RGB")).astype(float)
-    assert img.shape[0] > 300 and img.shape[1] > 300
-    assert img.std(axis=(0, 1)).max() > 15.0  # not a blank or uniform canvas
-    colors = {tuple(c) for c in img[::7, ::7].reshape(-1, 3).astype(int) // 8}
-    assert len(colors) > 50
+    s.tab.get_by_text("You steer (browser 1)").wait_for(timeout=TIMEOUT_MS)
+    box = s.tab.evaluate(LARGEST_CANVAS)
+    assert box["width"] > 300 and box["height"] > 300
+    assert canvas_drawn(s.tab)  # open_tab waited for it: a rendered scene, not a blank canvas
 
 
 def test_holding_a_joystick_button_moves_the_tcp(s):
@@ -267,12 +292,20 @@ def test_record_and_play_back_a_demo_from_the_page(s, tmp_path):
     s.reset()
     app = s.app
     path = tmp_path / "browser.npz"
-    s.page.demo_path.value = str(path)
-    s.tab.get_by_text("Demonstrations", exact=True).click()
+    panel = s.page.panels[s.pilot]
+    s.open_tab_of(s.tab, "Files")
     s.click(s.tab, "Record demo")
     wait_until(lambda: app.mode == "recording", what="recording mode")
+    wait_until(lambda: not s.page.cylinder.visible and not s.page.mean.visible, 5.0,
+               "the constraint to be hidden while recording")
     z0 = app.sim.tcp_pose()[0][2]
+    s.open_tab_of(s.tab, "Drive")
     s.hold(s.tab, "+z up", lambda: app.sim.tcp_pose()[0][2] - z0 > 0.02)
+    s.open_tab_of(s.tab, "Files")
+    panel.demo_path.value = str(tmp_path)  # a folder: the save fails, the demo is kept
+    s.click(s.tab, "Stop & save demo")
+    s.tab.get_by_text("the demonstration is kept").wait_for(timeout=TIMEOUT_MS)
+    panel.demo_path.value = str(path)
     s.click(s.tab, "Stop & save demo")
     wait_until(path.exists, what="the demo file")
     assert app.mode == "teleop"
@@ -292,6 +325,8 @@ def test_record_and_play_back_a_demo_from_the_page(s, tmp_path):
     np.testing.assert_allclose(app.sim.data.qpos, demo.qpos[-1], atol=1e-12)
     s.click(s.tab, "Stop playback")
     wait_until(lambda: app.mode == "teleop", what="teleop mode")
+    wait_until(lambda: s.page.cylinder.visible, 5.0, "the constraint to be drawn again")
+    s.open_tab_of(s.tab, "Drive")
 
 
 def test_scenario_reload_rebuilds_the_scene(s):
@@ -303,3 +338,85 @@ def test_scenario_reload_rebuilds_the_scene(s):
     assert not app.notice.startswith("page error")
     assert app.set_scenario(s.pilot, "cup-edge")
     wait_until(lambda: page.drawn_scene == app.scene_version, what="the cup scene")
+
+
+def drive_along_the_arrow(app, until, ticks=4000):
+    """Steer as a person following the page's arrow would (through the app, for speed)."""
+    for _ in range(ticks):
+        snap = app.snapshot()
+        if until(snap):
+            return snap
+        u = np.zeros(3) if snap.travel_direction is None else snap.travel_direction
+        app.set_command(app.pilot, u)
+        time.sleep(0.01)
+    raise AssertionError(f"not reached (notice {app.notice!r})")
+
+
+def test_the_page_shows_the_way_the_grasp_pose_and_the_pick(s):
+    s.reset()
+    app, page = s.app, s.page
+    wait_until(lambda: page.arrow.visible, 5.0, "the guidance arrow")
+    with app.lock:
+        target, direction = app.runtime.target.copy(), app.runtime.travel_direction
+    start, tip = np.asarray(page.arrow.points[0], dtype=float)
+    np.testing.assert_allclose(start, target, atol=2e-3)
+    np.testing.assert_allclose((tip - start) / np.linalg.norm(tip - start), direction, atol=0.05)
+    assert direction[2] > 0.5  # from rest the path rises first: the arrow says "up"
+    drive_along_the_arrow(app, lambda snap: snap.hint is not None)
+    s.tab.get_by_text("at the grasp pose: press Grasp").wait_for(timeout=TIMEOUT_MS)
+    wait_until(lambda: not page.arrow.visible, 5.0, "the arrow to hide at the end")
+    s.click(s.tab, "Grasp / next state")
+    wait_until(lambda: app.runtime.state.name == "lift", what="the lift state")
+    drive_along_the_arrow(app, lambda snap: snap.outcome is not None)
+    app.set_command(app.pilot, np.zeros(3))
+    assert app.outcome.success
+    s.tab.get_by_text("picked: the object is lifted and held").first.wait_for(timeout=TIMEOUT_MS)
+
+
+def test_each_browser_has_its_own_fields_and_a_watcher_cannot_act(s, tmp_path):
+    s.reset()
+    app = s.app
+    ctx2, tab2, watcher = s.open_tab()
+    try:
+        mine, theirs = tmp_path / "pilot.json", tmp_path / "watcher.json"
+        watcher_name = app.name(watcher)
+        tab2.get_by_text(f"You are watching ({watcher_name})").wait_for(timeout=TIMEOUT_MS)
+        s.open_tab_of(tab2, "Files")
+        tab2.get_by_label("SCT path").fill(str(theirs))
+        tab2.get_by_label("SCT path").press("Enter")
+        panel2 = s.page.panels[watcher]
+        wait_until(lambda: panel2.sct_path.value == str(theirs), what="the watcher's text")
+        assert tab2.get_by_role("button", name="Save SCT").is_disabled()
+        s.open_tab_of(tab2, "Drive")
+        assert tab2.get_by_role("button", name="Reset").is_disabled()
+
+        s.page.panels[s.pilot].sct_path.value = str(mine)
+        s.open_tab_of(s.tab, "Files")
+        s.click(s.tab, "Save SCT")
+        wait_until(mine.exists, what="the pilot's save")
+        assert not theirs.exists()  # the watcher's typing changed nothing for the pilot
+        s.open_tab_of(s.tab, "Drive")
+
+        s.click(s.tab, "Hand over control")
+        wait_until(lambda: app.pilot == watcher, what="the hand-over")
+        s.tab.get_by_text(f"control handed over to {watcher_name}").wait_for(timeout=TIMEOUT_MS)
+        tab2.get_by_text(f"You steer ({watcher_name})").wait_for(timeout=TIMEOUT_MS)
+        s.open_tab_of(tab2, "Files")
+        s.click(tab2, "Save SCT")
+        wait_until(theirs.exists, what="the new pilot's save to its own path")
+        s.click(tab2, "Hand over control")
+        wait_until(lambda: app.pilot == s.pilot, what="the hand-back")
+    finally:
+        ctx2.close()
+
+
+def test_the_status_stays_in_view_whichever_tab_is_open(s):
+    ctx, tab, _ = s.open_tab(width=1280, height=800)
+    try:
+        status = tab.get_by_text("sim time").first
+        for name in ("Files", "Drive"):
+            s.open_tab_of(tab, name)
+            box = status.bounding_box()
+            assert box is not None and 0 <= box["y"] and box["y"] + box["height"] <= 800, name
+    finally:
+        ctx.close()

@@ -2,9 +2,16 @@
 
 What is drawn (DESIGN §7): the MuJoCo scene (mjviser's :class:`ViserMujocoScene`), the active
 constraint's directrix (the KMP mean) as a line and its generalized cylinder as a translucent
-mesh, the TCP target as a small frame, and in correction mode the red sphere at μ(ŝ) with the
-live bent mean and cylinder. Body poses are sent at ~30 Hz; the cylinder only when the app's
-``geometry_version`` changes, at most every :data:`MESH_PERIOD_S`.
+mesh, the TCP target as a small frame with a green arrow along the directrix (the way the
+constraint lets the user move on), and in correction mode the red sphere at μ(ŝ) with the live
+bent mean and cylinder. Recording mode draws no constraint: it is off then. Body poses are sent
+at ~30 Hz; the cylinder only when the app's ``geometry_version`` changes, at most every
+:data:`MESH_PERIOD_S`.
+
+Every browser gets its own panel (:class:`BrowserPanel`, built with viser's per-client GUI):
+its status, its buttons and its own text fields, so what a watcher types never changes what
+the pilot's buttons do, and a watcher's buttons are disabled. The status sits above the tabs,
+so it stays in view whichever tab is open.
 
 The joystick: every browser gets its own transform-controls knob (translation only). Its offset
 from the anchor divided by :data:`KNOB_RADIUS` (clipped to [−1, 1]) is the command; on release
@@ -12,6 +19,11 @@ it springs back and the command is zero. Hold-to-move buttons (viser ``on_hold``
 command-palette hotkeys deflect one axis each; viser has no key-up events, so a key press
 deflects its axis for :data:`~sct_sim.ui.app.KEY_LEASE_S` and the browser's key repeat
 renews it.
+
+Programmatic widget updates: assigning ``handle.value`` from Python runs that widget's update
+callbacks synchronously with ``client_id=None`` (viser's design). The panel's callbacks act only
+on events from a browser, so the redraw thread can set a watcher's timeline or scenario without
+acting on the session.
 """
 
 from __future__ import annotations
@@ -51,6 +63,10 @@ CAMERA_LOOK_AT = (0.66, -0.58, 0.68)
 MEAN_COLOR = (255, 110, 0)
 CYLINDER_COLOR = (30, 120, 255)
 CYLINDER_OPACITY = 0.35
+ARROW_COLOR = (20, 170, 60)
+#: Length of the guidance arrow, m, and how far its direction must turn to be resent.
+ARROW_LENGTH = 0.08
+ARROW_TOLERANCE = 0.02
 
 #: (label, axis, sign, hotkey) of the hold buttons and hotkeys; +x is forward, +y left.
 AXES = (
@@ -86,6 +102,10 @@ def status_markdown(s: Snapshot) -> str:
         f"**modulation time** {_fmt(s.modulation_time_s, ' s', 1)}",
         f"**sim time** {s.sim_time:.1f} s · **TCP** ({tcp}) m",
     ]
+    if s.outcome:
+        lines.append(f"**result** {s.outcome}")
+    if s.hint:
+        lines.append(f"**next** {s.hint}")
     if s.mode == "recording":
         lines.append(f"**recorded** {s.recorded_samples} samples")
     if s.mode == "playback":
@@ -93,6 +113,131 @@ def status_markdown(s: Snapshot) -> str:
     if s.notice:
         lines.append(f"_{s.notice}_")
     return "  \n".join(lines)
+
+
+
+
+def role_markdown(client: int, s: Snapshot) -> str:
+    """The line on top of a browser's panel: who it is and who steers."""
+    names = s.names or {}
+    me = names.get(client, "this browser")
+    if client == s.pilot:
+        return f"**You steer** ({me})."
+    pilot = names.get(s.pilot, "nobody") if s.pilot is not None else "nobody"
+    return f"**You are watching** ({me}): {pilot} steers; your controls are off."
+
+
+class BrowserPanel:
+    """One browser's panel: role line, status, and the controls in two tabs.
+
+    The text fields, the demo index and the dropdown belong to this browser, and only its own
+    events act; watchers' controls are disabled (:meth:`show`).
+
+    Attributes:
+        client: The browser's client id.
+        sct_path, demo_path, demo_index, scenario, timeline, playing: This browser's fields.
+        status, role, grasp, correct: Handles the redraw thread updates.
+    """
+
+    def __init__(self, client: viser.ClientHandle, page: TeleopPage) -> None:
+        self.client = client.client_id
+        app, gui = page.app, client.gui
+        self._shown: dict[str, Any] = {}
+        self.role = gui.add_markdown("")
+        self.status = gui.add_markdown("starting…")
+        self.controls: list[Any] = []  # enabled only for the pilot
+        tabs = gui.add_tab_group()
+        with tabs.add_tab("Drive"):
+            for label, axis, sign, _key in AXES:
+                self._control(page.bind_axis(gui.add_button(label), axis, sign))
+            # Not in `controls`: enabled for the pilot only where grasping is possible (show).
+            self.grasp = self._button(
+                gui, "Grasp / next state", app.trigger, control=False, color="green"
+            )
+            self.correct = self._button(
+                gui, "Enter correction mode", app.toggle_correction, color="red"
+            )
+            self._button(gui, "Undo correction", app.undo)
+            self._button(gui, "Reset", app.reset)
+            self.scenario = self._control(
+                gui.add_dropdown("Scenario", tuple(SCENARIOS), initial_value=app.scenario)
+            )
+            self._from_browser(self.scenario, lambda v: app.set_scenario(self.client, v))
+            self._button(gui, "Hand over control", app.hand_over)
+        with tabs.add_tab("Files"):
+            self.sct_path = gui.add_text("SCT path", "pick_cup_corrected.json")
+            self._button(gui, "Save SCT", lambda c: app.save(c, self.sct_path.value))
+            gui.add_divider()
+            self.demo_path = gui.add_text("Demo file", "browser_demos.npz")
+            self._button(gui, "Record demo", app.start_recording)
+            self._button(
+                gui, "Stop & save demo", lambda c: app.stop_recording(c, self.demo_path.value)
+            )
+            self.demo_index = gui.add_number("Demo index", 0, min=0, step=1)
+            self._button(
+                gui, "Play back file",
+                lambda c: app.load_playback(c, self.demo_path.value, int(self.demo_index.value)),
+            )
+            self.timeline = gui.add_slider("Timeline", 0, 1, 1, 0, disabled=True)
+            self._from_browser(self.timeline, lambda v: app.seek(self.client, int(v)))
+            self.playing = self._control(gui.add_checkbox("Play", False))
+            self._from_browser(self.playing, lambda v: app.play(self.client, bool(v)))
+            self._button(gui, "Stop playback", app.stop_playback)
+
+    def _control(self, handle: Any) -> Any:
+        self.controls.append(handle)
+        return handle
+
+    def _button(
+        self, gui: Any, label: str, action: Any, control: bool = True, **kwargs: Any
+    ) -> Any:
+        button = gui.add_button(label, **kwargs)
+        if control:
+            self._control(button)
+        button.on_click(lambda event: action(event.client_id))
+        return button
+
+    def _from_browser(self, handle: Any, act: Any) -> None:
+        """Act on the value only when this browser changed it, not when the page set it."""
+
+        def on_update(event: Any) -> None:
+            if event.client_id is not None:
+                act(event.target.value)
+
+        handle.on_update(on_update)
+
+    def _set(self, key: str, value: Any, apply: Any) -> None:
+        if self._shown.get(key, object()) != value:
+            apply(value)
+            self._shown[key] = value
+
+    def show(self, s: Snapshot) -> None:
+        """Bring the panel up to date with a snapshot (sends only what changed)."""
+        steering = s.pilot == self.client
+        self._set("role", role_markdown(self.client, s), lambda v: setattr(self.role, "content", v))
+        self._set("status", status_markdown(s), lambda v: setattr(self.status, "content", v))
+        self._set("steering", steering, self._enable)
+        correcting = s.mode == "correction"
+        label = "Leave correction mode" if correcting else "Enter correction mode"
+        self._set("correct", label, lambda v: setattr(self.correct, "label", v))
+        no_grasp = not steering or s.mode in ("correction", "playback", "done")
+        self._set("grasp", no_grasp, lambda v: setattr(self.grasp, "disabled", v))
+        if self.scenario.value != s.scenario:
+            self.scenario.value = s.scenario  # follow a reload; undo a pick that was refused
+        playback = s.mode == "playback"
+        self._set("timeline", steering and playback,
+                  lambda v: setattr(self.timeline, "disabled", not v))
+        if playback:
+            if self.timeline.max != max(1, s.playback_length - 1):
+                self.timeline.max = max(1, s.playback_length - 1)
+            if self.timeline.value != s.playback_index:
+                self.timeline.value = s.playback_index
+        if self.playing.value != s.playing:
+            self.playing.value = s.playing
+
+    def _enable(self, steering: bool) -> None:
+        for handle in self.controls:
+            handle.disabled = not steering
 
 
 class TeleopPage:
@@ -108,6 +253,8 @@ class TeleopPage:
         mesh_updates: How many times the cylinder mesh was uploaded (tests read it).
         cylinder: The cylinder's mesh handle.
         mean: The directrix line handle.
+        arrow: The guidance arrow's handle.
+        panels: Each connected browser's :class:`BrowserPanel`, by client id.
     """
 
     def __init__(
@@ -119,20 +266,25 @@ class TeleopPage:
         self.cylinder: viser.MeshHandle | None = None
         self.mean: viser.LineSegmentsHandle | None = None
         self._mj: ViserMujocoScene | None = None
-        self._drawn: dict[str, Any] = {"scene": -1, "geometry": -1, "pilot": "?"}
+        self._drawn: dict[str, Any] = {"scene": -1, "geometry": -1, "constraint_visible": True}
         self._last_mesh = 0.0
         self._last_status = 0.0
         self._last_xpos: np.ndarray | None = None
         self._last_xmat: np.ndarray | None = None
+        self._arrow_from: np.ndarray | None = None
+        # viser runs connect/disconnect callbacks in its thread pool while the redraw thread
+        # reads the panels and knobs: both go through this lock.
+        self._clients_lock = threading.Lock()
         self._knobs: dict[int, viser.TransformControlsHandle] = {}
-        self._roles: dict[int, viser.GuiMarkdownHandle] = {}
+        self.panels: dict[int, BrowserPanel] = {}
         self._stop = threading.Event()
 
         cam = server.initial_camera
         cam.position, cam.look_at, cam.up = CAMERA_POSITION, CAMERA_LOOK_AT, (0.0, 0.0, 1.0)
         server.scene.set_up_direction("+z")
+        server.gui.configure_theme(control_width="large", show_share_button=False)
         self._build_overlays()
-        self._build_gui()
+        self._build_commands()
         self._sync(force=True)
         server.on_client_connect(self._on_connect)
         server.on_client_disconnect(self._on_disconnect)
@@ -169,6 +321,10 @@ class TeleopPage:
         self.target = sc.add_frame(
             "/sct/target", axes_length=0.05, axes_radius=0.004, origin_radius=0.008
         )
+        self.arrow = sc.add_arrows(
+            "/sct/direction", np.zeros((1, 2, 3)), ARROW_COLOR, shaft_radius=0.005,
+            head_radius=0.012, head_length=0.025, visible=False,
+        )
         self.sphere = sc.add_icosphere(
             "/sct/correction_point", radius=0.022, color=(230, 20, 20), visible=False
         )
@@ -186,17 +342,19 @@ class TeleopPage:
         faces = np.asarray(mesh.faces, dtype=np.uint32)
         points = np.stack([cyl.centers[:-1], cyl.centers[1:]], axis=1).astype(np.float32)
         sc = self.server.scene
+        visible = self._drawn["constraint_visible"]
         with self.server.atomic():
             if self.cylinder is None or self.cylinder.faces.shape != faces.shape:
                 self.cylinder = sc.add_mesh_simple(
                     "/sct/cylinder", vertices, faces, color=CYLINDER_COLOR,
                     opacity=CYLINDER_OPACITY, cast_shadow=False, receive_shadow=False,
+                    visible=visible,
                 )
             else:
                 self.cylinder.vertices = vertices
             if self.mean is None or self.mean.points.shape != points.shape:
                 self.mean = sc.add_line_segments(
-                    "/sct/mean", points, MEAN_COLOR, thickness=0.008
+                    "/sct/mean", points, MEAN_COLOR, thickness=0.008, visible=visible
                 )
             else:
                 self.mean.points = points
@@ -204,48 +362,36 @@ class TeleopPage:
         self.mesh_updates += 1
         self._last_mesh = time.monotonic()
 
-    # ------------------------------------------------------------------ GUI
-    def _build_gui(self) -> None:
+    def _show_constraint(self, visible: bool) -> None:
+        """Recording mode turns the constraint off, so the page does not draw it then."""
+        if visible == self._drawn["constraint_visible"]:
+            return
+        self._drawn["constraint_visible"] = visible
+        for handle in (self.cylinder, self.mean):
+            if handle is not None:
+                handle.visible = visible
+
+    def _draw_arrow(self, s: Snapshot) -> None:
+        """The green arrow: from the target along the directrix, while it goes on."""
+        if s.travel_direction is None:
+            if self.arrow.visible:
+                self.arrow.visible = False
+            self._arrow_from = None
+            return
+        tip = s.target + ARROW_LENGTH * s.travel_direction
+        shown = self._arrow_from
+        if shown is None or np.abs(np.concatenate([s.target, tip]) - shown).max() > (
+            ARROW_TOLERANCE * ARROW_LENGTH
+        ):
+            self.arrow.points = np.stack([s.target, tip])[None].astype(np.float32)
+            self._arrow_from = np.concatenate([s.target, tip])
+        if not self.arrow.visible:
+            self.arrow.visible = True
+
+    # ------------------------------------------------------------------ controls
+    def _build_commands(self) -> None:
+        """Hotkeys (and viser's command palette); they act for the pilot only."""
         gui, app = self.server.gui, self.app
-        gui.configure_theme(control_width="large", show_share_button=False)
-        with gui.add_folder("Status"):
-            self.status = gui.add_markdown("starting…")
-        with gui.add_folder("Joystick (hold)"):
-            for label, axis, sign, _key in AXES:
-                self._bind_axis(gui.add_button(label), axis, sign)
-        with gui.add_folder("Shared control"):
-            self.grasp = gui.add_button("Grasp / next state", color="green")
-            self.grasp.on_click(lambda e: app.trigger(e.client_id))
-            self.correct = gui.add_button("Enter correction mode", color="red")
-            self.correct.on_click(lambda e: app.toggle_correction(e.client_id))
-            gui.add_button("Undo correction").on_click(lambda e: app.undo(e.client_id))
-            gui.add_button("Reset").on_click(lambda e: app.reset(e.client_id))
-            self.sct_path = gui.add_text("SCT path", "pick_cup_corrected.json")
-            gui.add_button("Save SCT").on_click(
-                lambda e: app.save(e.client_id, self.sct_path.value)
-            )
-            self.scenario = gui.add_dropdown(
-                "Scenario", tuple(SCENARIOS), initial_value=app.scenario
-            )
-            self.scenario.on_update(lambda e: app.set_scenario(e.client_id, e.target.value))
-            gui.add_button("Hand over control").on_click(lambda e: app.hand_over(e.client_id))
-        with gui.add_folder("Demonstrations", expand_by_default=False):
-            self.demo_path = gui.add_text("Demo file", "browser_demos.npz")
-            gui.add_button("Record demo").on_click(lambda e: app.start_recording(e.client_id))
-            gui.add_button("Stop & save demo").on_click(
-                lambda e: app.stop_recording(e.client_id, self.demo_path.value)
-            )
-            self.demo_index = gui.add_number("Demo index", 0, min=0, step=1)
-            gui.add_button("Play back file").on_click(
-                lambda e: app.load_playback(
-                    e.client_id, self.demo_path.value, int(self.demo_index.value)
-                )
-            )
-            self.timeline = gui.add_slider("Timeline", 0, 1, 1, 0, disabled=True)
-            self.timeline.on_update(lambda e: app.seek(e.client_id, int(e.target.value)))
-            self.playing = gui.add_checkbox("Play", False)
-            self.playing.on_update(lambda e: app.play(e.client_id, bool(e.target.value)))
-            gui.add_button("Stop playback").on_click(lambda e: app.stop_playback(e.client_id))
         for label, axis, sign, key in AXES:
             gui.add_command(f"Move {label}", hotkey=key).on_trigger(
                 lambda e, a=axis, s=sign: app.hold(e.client_id, a, s, KEY_LEASE_S)
@@ -257,7 +403,7 @@ class TeleopPage:
             lambda e: app.toggle_correction(e.client_id)
         )
 
-    def _bind_axis(self, button: viser.GuiButtonHandle, axis: int, sign: float) -> None:
+    def bind_axis(self, button: viser.GuiButtonHandle, axis: int, sign: float) -> Any:
         """Pressing deflects the axis, releasing (the button's click) ends it.
 
         Async callbacks run in order on viser's event loop, so a release is never overtaken
@@ -273,12 +419,13 @@ class TeleopPage:
 
         button.on_hold(pressed, callback_hz=20.0)
         button.on_click(released)
+        return button
 
     # ------------------------------------------------------------------ clients
     def _on_connect(self, client: viser.ClientHandle) -> None:
         cid = client.client_id
         self.app.connect(cid)
-        self._roles[cid] = client.gui.add_markdown("", order=-100.0)
+        panel = BrowserPanel(client, self)
         knob = client.scene.add_transform_controls(
             "/joystick/knob", scale=KNOB_SCALE, disable_rotations=True, depth_test=False,
             position=KNOB_ANCHOR,
@@ -288,15 +435,17 @@ class TeleopPage:
             self._on_knob(cid, event)
 
         knob.on_update(on_knob)
-        self._knobs[cid] = knob
-        self._drawn["pilot"] = "?"  # refresh every role line
+        panel.show(self.app.snapshot())
+        with self._clients_lock:
+            self.panels[cid] = panel
+            self._knobs[cid] = knob
 
     def _on_disconnect(self, client: viser.ClientHandle) -> None:
         cid = client.client_id
-        self._roles.pop(cid, None)
-        self._knobs.pop(cid, None)
+        with self._clients_lock:
+            self.panels.pop(cid, None)
+            self._knobs.pop(cid, None)
         self.app.disconnect(cid)
-        self._drawn["pilot"] = "?"
 
     def _on_knob(self, cid: int, event: Any) -> None:
         knob = event.target
@@ -335,39 +484,20 @@ class TeleopPage:
                 self.target.position = snap.target
                 self.target.wxyz = snap.target_quat
             self._last_xpos, self._last_xmat = snap.body_xpos, snap.body_xmat
+        self._draw_arrow(snap)
         point = snap.correction_point
         if point is not None and not np.array_equal(point, self.sphere.position):
             self.sphere.position = point
         if self.sphere.visible != (point is not None):
             self.sphere.visible = point is not None
+        self._show_constraint(snap.mode != "recording")
         if snap.geometry_version != self._drawn["geometry"] and (
             force or now - self._last_mesh >= MESH_PERIOD_S
         ):
             self._draw_constraint()
         if force or now - self._last_status >= STATUS_PERIOD_S:
-            self._update_panel(snap)
+            with self._clients_lock:
+                panels = list(self.panels.values())
+            for panel in panels:
+                panel.show(snap)
             self._last_status = now
-
-    def _update_panel(self, snap: Snapshot) -> None:
-        self.status.content = status_markdown(snap)
-        correcting = snap.mode == "correction"
-        self.correct.label = "Leave correction mode" if correcting else "Enter correction mode"
-        self.grasp.disabled = snap.mode in ("correction", "playback", "done")
-        if self.scenario.value != snap.scenario:
-            self.scenario.value = snap.scenario  # undo a watcher's choice; follow a reload
-        playback = snap.mode == "playback"
-        self.timeline.disabled = not playback
-        if playback:
-            if self.timeline.max != snap.playback_length - 1:
-                self.timeline.max = max(1, snap.playback_length - 1)
-            if self.timeline.value != snap.playback_index:
-                self.timeline.value = snap.playback_index
-        if self.playing.value != snap.playing:
-            self.playing.value = snap.playing
-        if snap.pilot != self._drawn["pilot"]:
-            for cid, role in list(self._roles.items()):
-                role.content = (
-                    "**You steer** (pilot)." if cid == snap.pilot else
-                    "**You are watching**: the controls act only for the pilot."
-                )
-            self._drawn["pilot"] = snap.pilot
