@@ -19,3 +19,7 @@ class NotFittedError(SctSimError, RuntimeError):
 
 class FileFormatError(SctSimError, ValueError):
     """A file is missing, malformed, truncated, or of an unsupported format version."""
+
+
+class MissingExtraError(SctSimError, ImportError):
+    """An optional feature was asked for but its extra is not installed (the message says how)."""

@@ -3,18 +3,14 @@
 from __future__ import annotations
 
 import argparse
+import math
+import sys
 
 from sct_sim.errors import InvalidInputError
 from sct_sim.sim import SCENARIOS
-from sct_sim.trials import (
-    DEFAULT_SCT,
-    TrialConfig,
-    format_table,
-    plot_results,
-    run_trials,
-    write_csv,
-    write_json,
-)
+from sct_sim.trials import DEFAULT_SCT, MAX_TRIALS, TrialConfig, format_table, run_trials
+from sct_sim.trials.executors import available_cpus
+from sct_sim.trials.output import check_outputs, write_outputs
 from sct_sim.users import PRESETS
 
 
@@ -29,9 +25,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         action="store_true",
         help="baseline: the pilot drives the gripper directly, without the SCT's constraint",
     )
-    parser.add_argument("--n", type=int, default=50, help="number of trials")
+    parser.add_argument("--n", type=int, default=50, help=f"number of trials (1..{MAX_TRIALS})")
     parser.add_argument("--seed", type=int, default=0, help="seed of the run (per-trial seeds)")
-    parser.add_argument("--workers", type=int, default=1, help="worker processes")
+    parser.add_argument(
+        "--workers", type=int, default=1, help="worker processes (at most the CPU count)"
+    )
     parser.add_argument("--user", default="expert", help=f"one of {', '.join(PRESETS)}")
     parser.add_argument(
         "--object-pos",
@@ -46,11 +44,31 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--plot", metavar="PNG", help="write a success-rate / time figure")
 
 
-def run(args: argparse.Namespace) -> int:
+def check_common(args: argparse.Namespace, command: str) -> int:
+    """Check ``--seed``, ``--n`` and ``--workers``; returns the workers to use (capped at the
+    CPU count, with a warning)."""
     if args.seed < 0:
         raise InvalidInputError(f"--seed must be >= 0, got {args.seed}")
-    if args.n <= 0:
-        raise InvalidInputError(f"--n must be a number of trials > 0, got {args.n}")
+    if not 1 <= args.n <= MAX_TRIALS:
+        raise InvalidInputError(f"--n must be a number of trials in 1..{MAX_TRIALS}, got {args.n}")
+    if args.workers < 1:
+        raise InvalidInputError(f"--workers must be >= 1, got {args.workers}")
+    cpus = available_cpus()
+    if args.workers > cpus and not getattr(args, "ray_address", None):
+        print(
+            f"sct-sim {command}: warning: --workers {args.workers} is more than the {cpus} "
+            f"CPUs here; using {cpus}",
+            file=sys.stderr,
+        )
+        return cpus
+    return args.workers
+
+
+def run(args: argparse.Namespace) -> int:
+    workers = check_common(args, "trials")
+    if not (math.isfinite(args.time_limit) and args.time_limit > 0):
+        raise InvalidInputError(f"--time-limit must be > 0 s, got {args.time_limit}")
+    outputs = check_outputs({"json": args.out, "csv": args.csv, "png": args.plot})
     config = TrialConfig(
         scenario=args.scenario,
         user=args.user,
@@ -58,9 +76,8 @@ def run(args: argparse.Namespace) -> int:
         time_limit=args.time_limit,
         object_xy=tuple(args.object_pos) if args.object_pos else None,
     )
-    results = run_trials(config, n=args.n, seed=args.seed, workers=args.workers)
+    results = run_trials(config, n=args.n, seed=args.seed, workers=workers)
     print(format_table(results))
-    for path, write in ((args.out, write_json), (args.csv, write_csv), (args.plot, plot_results)):
-        if path:
-            print(f"wrote {write(results, path)}")
+    for path in write_outputs(results, outputs):
+        print(f"wrote {path}")
     return 0

@@ -1,0 +1,165 @@
+"""One pick trial, run headless: reset, a simulated pilot drives, the judge decides (DESIGN §5).
+
+A trial resets the scenario (object and start-pose jitter from the trial's seed), lets a
+:class:`~sct_sim.users.Pilot` drive either the SCT runtime or the unconstrained baseline
+(:class:`~sct_sim.sct.DirectTeleop`), and classifies the outcome with
+:class:`~sct_sim.trials.judge.OutcomeJudge`. Seeding: see :mod:`sct_sim.trials.stats`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+from functools import lru_cache
+from typing import Any
+
+import mujoco
+import numpy as np
+
+from sct_sim.errors import InvalidInputError
+from sct_sim.sct import DirectTeleop, Runtime, SharedControlTemplate
+from sct_sim.sim import SCENES_DIR, SimUnstable, get_scenario, load_scenario
+from sct_sim.sim.placement import PlacementChecker
+from sct_sim.trials.judge import OutcomeJudge, Sample
+from sct_sim.users import Pilot, get_preset, observe
+
+#: The shipped pick SCT learned on cup-edge; also the source of the baseline's orientation.
+DEFAULT_SCT = SCENES_DIR.parent / "assets" / "sct" / "pick_cup.json"
+#: The SCT state whose last orientation the baseline holds (the demonstrations' grasp).
+GRASP_STATE = "approach"
+
+
+def grasp_quat(sct: SharedControlTemplate, path: object = None) -> np.ndarray:
+    """The demonstrations' grasp orientation (w, x, y, z): the last orientation of the SCT's
+    ``approach`` state, stored scalar-last (xyzw) in the file.
+
+    Raises:
+        InvalidInputError: If the SCT has no ``approach`` state (the pilot and the baseline
+            both rely on it).
+    """
+    names = [s.name for s in sct.states]
+    if GRASP_STATE not in names:
+        where = f"{path}: " if path is not None else ""
+        raise InvalidInputError(
+            f"{where}trials need an SCT state named {GRASP_STATE!r} (the approach to the grasp), "
+            f"this one has {names}"
+        )
+    x, y, z, w = sct.state(GRASP_STATE).orientations[-1]
+    return np.array([w, x, y, z])
+
+
+@lru_cache(maxsize=8)
+def placement_checker(scenario: str) -> PlacementChecker:
+    """The placement checker of a scenario's model (compiled once per process)."""
+    sc = get_scenario(scenario)
+    return PlacementChecker(mujoco.MjModel.from_xml_path(str(sc.path)), sc.grasp_height)
+
+
+@dataclass(frozen=True)
+class TrialConfig:
+    """What a run of trials does.
+
+    Attributes:
+        scenario: Scenario name.
+        user: Pilot preset name.
+        sct: SCT file to drive through, or None for the baseline (direct teleoperation with the
+            orientation and speed of :data:`DEFAULT_SCT`).
+        time_limit: Trial length, s.
+        object_xy: Fixed object (x, y), or None for the scenario's placement with jitter.
+    """
+
+    scenario: str = "cup-edge"
+    user: str = "expert"
+    sct: str | None = str(DEFAULT_SCT)
+    time_limit: float = 30.0
+    object_xy: tuple[float, float] | None = None
+
+    def validate(self) -> None:
+        """Raise a one-line :class:`~sct_sim.errors.SctSimError` on anything wrong, before any
+        worker starts: scenario, user, time limit, SCT file and states, object placement."""
+        get_scenario(self.scenario)
+        get_preset(self.user)
+        if not (math.isfinite(self.time_limit) and self.time_limit > 0):
+            raise InvalidInputError(
+                f"time limit must be a finite number > 0 s, got {self.time_limit}"
+            )
+        path = self.sct if self.sct is not None else DEFAULT_SCT
+        grasp_quat(SharedControlTemplate.load(path), path)
+        if self.object_xy is not None:
+            placement_checker(self.scenario).check(self.object_xy)
+
+    def runner_key(self) -> TrialConfig:
+        """The configuration without the placement: one runner serves every placement."""
+        return replace(self, object_xy=None)
+
+
+class TrialRunner:
+    """Loads a scenario, SCT and pilot once and runs trials on them.
+
+    Args:
+        config: The run's configuration.
+    """
+
+    def __init__(self, config: TrialConfig) -> None:
+        self.config = config
+        self.sim = load_scenario(config.scenario)
+        path = config.sct if config.sct else DEFAULT_SCT
+        self.sct = SharedControlTemplate.load(path)
+        self.grasp_quat = grasp_quat(self.sct, path)
+        self.pilot = Pilot.from_preset(config.user, self.sim.scenario.grasp_height)
+
+    def run(self, seed: int, object_xy: tuple[float, float] | None = None) -> dict[str, Any]:
+        """One trial; returns its record (see :func:`~sct_sim.trials.run_trials` for the
+        fields). ``object_xy`` overrides the configuration's placement."""
+        sim, cfg = self.sim, self.config
+        sim.reset(seed=seed, object_xy=object_xy if object_xy is not None else cfg.object_xy)
+        start_xy = sim.object_pose()[0][:2]
+        if cfg.sct is None:
+            ctl: Runtime | DirectTeleop = DirectTeleop(sim, self.grasp_quat, self.sct.v_max)
+        else:
+            ctl = Runtime(sim, self.sct)
+        self.pilot.reset([seed, 1])
+        judge = OutcomeJudge(time_limit=cfg.time_limit)
+        prev = sim.tcp_pose()[0]
+        path = max_lift = max_tilt = 0.0
+        contacts = 0
+        outcome = None
+        while outcome is None:
+            u, press = self.pilot(observe(sim))
+            try:
+                ctl.tick(u, press)
+            except SimUnstable:
+                outcome = judge.unstable(sim.time)
+                break
+            c = sim.contacts()
+            tcp = sim.tcp_pose()[0]
+            path += float(np.linalg.norm(tcp - prev))
+            prev = tcp
+            sample = Sample(
+                sim.time,
+                sim.lift_height(),
+                c.left_finger_object and c.right_finger_object,
+                sim.tilt_deg(),
+                c.finger_table,
+            )
+            contacts += sample.finger_table
+            max_lift = max(max_lift, sample.lift_height)
+            max_tilt = max(max_tilt, sample.tilt_deg)
+            outcome = judge.update(sample)
+        moved = float(np.linalg.norm(sim.object_pose()[0][:2] - start_xy))
+        return {
+            "seed": int(seed),
+            "success": outcome.success,
+            "reason": outcome.reason,
+            "time_s": round(outcome.time, 6),
+            "path_length_m": round(path, 6),
+            "finger_table_contacts": contacts,
+            "trigger_time_s": self.pilot.trigger_time,
+            "max_lift_m": round(max_lift, 6),
+            "max_tilt_deg": round(max_tilt, 3),
+            "object_xy": [round(float(v), 6) for v in start_xy],
+            "object_moved_m": round(moved, 6),
+        }
+
+
+__all__ = ["DEFAULT_SCT", "TrialConfig", "TrialRunner", "grasp_quat", "placement_checker"]
