@@ -27,6 +27,10 @@ COMMANDS["learn"] = ("sct_sim.commands.learn", "learn an SCT file from demonstra
 COMMANDS["playback"] = ("sct_sim.commands.playback", "replay recorded demonstrations headless")
 COMMANDS["adapt"] = ("sct_sim.commands.adapt", "adapt an SCT to a scene with a simulated corrector")
 COMMANDS["trials"] = ("sct_sim.commands.trials", "headless pick trials with simulated users")
+COMMANDS["sweep"] = (
+    "sct_sim.commands.sweep",
+    "success maps: trials over placements x users x SCTs",
+)
 COMMANDS["teleop"] = ("sct_sim.ui.cli", "browser teleop page: joystick, SCT, correction mode")
 
 # name -> (module, one-line help), run as ``sct-sim bench NAME``

@@ -194,6 +194,15 @@ __all__ = [
     "PlacementError",
     "TableTop",
     "arm_reach",
+    "default_object_xy",
     "footprint_radius",
     "table_top",
 ]
+
+
+def default_object_xy(model: mujoco.MjModel) -> tuple[float, float]:
+    """Where the scene puts its object (the ``rest`` keyframe's object position), m."""
+    obj = model.body("object").id
+    a = model.jnt_qposadr[model.body_jntadr[obj]]
+    x, y = model.key_qpos[model.key("rest").id][a : a + 2]
+    return float(x), float(y)

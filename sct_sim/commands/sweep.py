@@ -1,0 +1,83 @@
+"""``sct-sim sweep``: success maps over object placements x pilots x SCTs (issue #13)."""
+
+from __future__ import annotations
+
+import argparse
+import math
+
+from sct_sim.errors import InvalidInputError
+from sct_sim.sim import SCENARIOS
+from sct_sim.trials import MAX_TRIALS
+from sct_sim.trials.executors import EXECUTORS, make_executor
+from sct_sim.trials.sweep import SweepSpec, format_summary, grid_points, run_sweep
+from sct_sim.users import PRESETS
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--sct", metavar="PATH", action="append", default=[], help="SCT file (repeatable)"
+    )
+    parser.add_argument(
+        "--no-sct-baseline",
+        action="store_true",
+        help="do not run the no-SCT baseline (direct teleop) beside each SCT",
+    )
+    parser.add_argument(
+        "--user", action="append", required=True, help=f"pilot, repeatable: {', '.join(PRESETS)}"
+    )
+    for axis in ("x", "y"):
+        parser.add_argument(
+            f"--{axis}",
+            nargs=2,
+            type=float,
+            required=True,
+            metavar=(f"{axis.upper()}0", f"{axis.upper()}1"),
+            help=f"object {axis} range, both ends included (world frame, m)",
+        )
+    parser.add_argument("--step", type=float, required=True, help="grid step (at most), m")
+    parser.add_argument("--n", type=int, required=True, help=f"trials per cell (1..{MAX_TRIALS})")
+    parser.add_argument("--seed", type=int, default=0, help="seed of the per-trial seeds")
+    parser.add_argument("--out", metavar="DIR", required=True, help="output folder (resumable)")
+    parser.add_argument("--executor", choices=EXECUTORS, default="pool", help="where trials run")
+    parser.add_argument(
+        "--ray-address", metavar="ADDR", help="an existing Ray cluster (default: a local Ray)"
+    )
+    parser.add_argument("--workers", type=int, default=1, help="worker processes / Ray CPUs")
+    parser.add_argument(
+        "--scenario", default="cup-edge", help=f"scene of the trials: {', '.join(SCENARIOS)}"
+    )
+    parser.add_argument("--time-limit", type=float, default=30.0, help="seconds per trial")
+
+
+def run(args: argparse.Namespace) -> int:
+    from sct_sim.commands.trials import check_common
+
+    workers = check_common(args, "sweep")
+    if not (math.isfinite(args.time_limit) and args.time_limit > 0):
+        raise InvalidInputError(f"--time-limit must be > 0 s, got {args.time_limit}")
+    if args.ray_address and args.executor != "ray":
+        raise InvalidInputError("--ray-address needs --executor ray")
+    try:
+        xs = grid_points(*args.x, args.step)
+        ys = grid_points(*args.y, args.step)
+    except InvalidInputError as exc:
+        raise InvalidInputError(f"--x/--y/--step: {exc}") from None
+    spec = SweepSpec(
+        scenario=args.scenario,
+        scts=tuple(args.sct),
+        baseline=not args.no_sct_baseline,
+        users=tuple(args.user),
+        xs=tuple(xs),
+        ys=tuple(ys),
+        n=args.n,
+        seed=args.seed,
+        time_limit=args.time_limit,
+    )
+    spec.validate()  # everything the user typed is checked before a worker or Ray starts
+    executor = make_executor(args.executor, workers, args.ray_address)
+    try:
+        summary = run_sweep(spec, args.out, executor)
+    finally:
+        executor.close()
+    print(format_summary(summary))
+    return 0
