@@ -15,6 +15,7 @@ from typing import Any
 
 import mujoco
 import numpy as np
+from threadpoolctl import threadpool_limits
 
 from sct_sim.errors import InvalidInputError
 from sct_sim.sct import DirectTeleop, Runtime, SharedControlTemplate
@@ -110,7 +111,17 @@ class TrialRunner:
 
     def run(self, seed: int, object_xy: tuple[float, float] | None = None) -> dict[str, Any]:
         """One trial; returns its record (see :func:`~sct_sim.trials.run_trials` for the
-        fields). ``object_xy`` overrides the configuration's placement."""
+        fields). ``object_xy`` overrides the configuration's placement.
+
+        BLAS runs single-threaded during the trial: the thread count changes the order of the
+        floating-point sums in the SCT's linear algebra and Ray's workers have one thread, so
+        this keeps records bit-identical whichever executor runs them (and one trial per
+        worker already keeps the cores busy).
+        """
+        with threadpool_limits(limits=1, user_api="blas"):
+            return self._run(seed, object_xy)
+
+    def _run(self, seed: int, object_xy: tuple[float, float] | None) -> dict[str, Any]:
         sim, cfg = self.sim, self.config
         sim.reset(seed=seed, object_xy=object_xy if object_xy is not None else cfg.object_xy)
         start_xy = sim.object_pose()[0][:2]
