@@ -102,6 +102,10 @@ class TrialRunner:
     """
 
     def __init__(self, config: TrialConfig) -> None:
+        with threadpool_limits(limits=1):  # see run()
+            self._load(config)
+
+    def _load(self, config: TrialConfig) -> None:
         self.config = config
         self.sim = load_scenario(config.scenario)
         path = config.sct if config.sct else DEFAULT_SCT
@@ -113,12 +117,12 @@ class TrialRunner:
         """One trial; returns its record (see :func:`~sct_sim.trials.run_trials` for the
         fields). ``object_xy`` overrides the configuration's placement.
 
-        BLAS runs single-threaded during the trial: the thread count changes the order of the
-        floating-point sums in the SCT's linear algebra and Ray's workers have one thread, so
-        this keeps records bit-identical whichever executor runs them (and one trial per
-        worker already keeps the cores busy).
+        BLAS and OpenMP run single-threaded here and while the runner loads: the thread count
+        changes the order of the floating-point sums in the SCT's linear algebra and Ray's
+        workers have one thread, so this keeps records bit-identical whichever executor runs
+        them (and one trial per worker already keeps the cores busy).
         """
-        with threadpool_limits(limits=1, user_api="blas"):
+        with threadpool_limits(limits=1):
             return self._run(seed, object_xy)
 
     def _run(self, seed: int, object_xy: tuple[float, float] | None) -> dict[str, Any]:
