@@ -51,8 +51,7 @@ def _figure(summary, values: np.ndarray, title: str, diff: bool, training) -> by
 
     cfg = summary["config"]
     xs, ys = cfg["xs"], cfg["ys"]
-    cmap = plt.get_cmap(DIFF_CMAP if diff else RATE_CMAP).copy()
-    cmap.set_bad("0.85")
+    cmap = plt.get_cmap(DIFF_CMAP if diff else RATE_CMAP).with_extremes(bad="0.85")
     fig, ax = plt.subplots(figsize=(5.2, 4.6))
     # Horizontal axis: y (left is +y, so the axis is inverted); vertical axis: x.
     mesh = ax.pcolormesh(
