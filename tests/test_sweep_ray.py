@@ -1,0 +1,50 @@
+"""The Ray executor (issue #13): the same records as the process pool, and a tiny sweep
+through a local Ray with 2 CPUs. Skipped when Ray is not installed (``pip install '.[ray]'``).
+
+One local Ray is started for the module (its startup costs several seconds)."""
+
+import json
+
+import pytest
+
+ray = pytest.importorskip("ray")
+
+from sct_sim.cli import main  # noqa: E402
+from sct_sim.trials import DEFAULT_SCT, TrialConfig  # noqa: E402
+from sct_sim.trials.executors import RayExecutor, SerialExecutor, Task  # noqa: E402
+
+SCT = str(DEFAULT_SCT)
+
+
+@pytest.fixture(scope="module")
+def local_ray():
+    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
+    yield
+    ray.shutdown()
+
+
+def test_ray_gives_the_same_records_as_this_process(local_ray):
+    tasks = [Task((sct, i), TrialConfig("cup-edge", "novice", sct, 2.0), seed, (0.68, -0.6))
+             for sct in (SCT, None) for i, seed in enumerate((11, 12))]  # fmt: skip
+    ex = RayExecutor(2)
+    assert ex.workers == 2
+    on_ray = dict(ex.run(tasks))
+    ex.close()  # an already running Ray is left running
+    assert ray.is_initialized()
+    assert on_ray == dict(SerialExecutor().run(tasks)) and len(on_ray) == 4
+
+
+def test_tiny_sweep_through_local_ray(local_ray, tmp_path, capsys):
+    out = tmp_path / "ray"
+    argv = ["sweep", "--sct", SCT, "--user", "novice", "--x", "0.62", "0.68", "--y", "-0.6",
+            "-0.6", "--step", "0.06", "--n", "1", "--time-limit", "3", "--executor", "ray",
+            "--workers", "2", "--out", str(out)]  # fmt: skip
+    assert main(argv) == 0
+    lines = [json.loads(s) for s in (out / "results.jsonl").read_text().splitlines()]
+    shipped = "assets/sct/pick_cup.json"
+    assert sorted((r["sct"] or "", r["x"]) for r in lines) == [
+        ("", 0.62), ("", 0.68), (shipped, 0.62), (shipped, 0.68)
+    ]  # fmt: skip
+    cells = json.loads((out / "summary.json").read_text())["cells"]
+    assert len(cells) == 4 and all(c["n"] == 1 for c in cells)
+    assert "none (baseline)" in capsys.readouterr().out
