@@ -295,3 +295,12 @@ def test_sct_with_unexpected_state_names_fails_before_workers_start(tmp_path, ca
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "state named 'approach'" in err[0] and str(bad) in err[0]
     assert time.perf_counter() - t0 < 10  # before any worker process is spawned
+
+
+def test_bench_sweep_smoke():
+    from sct_sim.benchmarks.sweep import format_table, run_benchmark
+
+    result = run_benchmark(trials=1, progress=False, phases=(("pool", 1),))
+    (row,) = result["rows"]
+    assert row["executor"] == "pool" and row["workers"] == 1 and row["overhead_vs_pool"] == 0
+    assert "trials/min" in format_table(result) and "load average" in format_table(result)
