@@ -97,7 +97,7 @@ def test_intersection_with_the_chair_is_found_by_geometry():
 def test_trials_refuse_impossible_placements_in_one_line(pos, capsys):
     assert main(["trials", "--n", "1", "--object-pos", *pos]) == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and "impossible" in err[0] and "table top" in err[0]
+    assert len(err) == 1 and "--object-pos: object position" in err[0] and "table top" in err[0]
 
 
 # ---------------------------------------------------------------------- results log
@@ -234,6 +234,15 @@ def test_sweep_bad_input_one_line_before_any_work(extra, message, tmp_path, caps
     assert len(err) == 1 and message in err[0]
     assert not (tmp_path / "o").exists()
     assert time.perf_counter() - t0 < 30  # no trial ran (a trial here takes longer)
+
+
+def test_ray_executor_without_ray_says_how_to_install_it(tmp_path, capsys, monkeypatch):
+    import sys
+
+    monkeypatch.setitem(sys.modules, "ray", None)  # `import ray` raises ImportError
+    assert main([*SWEEP, "--executor", "ray", "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "pip install 'sct_sim[ray]'" in err[0]
 
 
 def test_sweep_out_refuses_files_and_foreign_folders(tmp_path, capsys):

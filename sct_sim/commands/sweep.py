@@ -9,7 +9,13 @@ from sct_sim.errors import InvalidInputError
 from sct_sim.sim import SCENARIOS
 from sct_sim.trials import MAX_TRIALS
 from sct_sim.trials.executors import EXECUTORS, make_executor
-from sct_sim.trials.sweep import SweepSpec, format_summary, grid_points, run_sweep
+from sct_sim.trials.sweep import (
+    SweepSpec,
+    check_out_dir,
+    format_summary,
+    grid_points,
+    run_sweep,
+)
 from sct_sim.users import PRESETS
 
 
@@ -74,6 +80,7 @@ def run(args: argparse.Namespace) -> int:
         time_limit=args.time_limit,
     )
     spec.validate()  # everything the user typed is checked before a worker or Ray starts
+    check_out_dir(args.out, spec)
     executor = make_executor(args.executor, workers, args.ray_address)
     try:
         summary = run_sweep(spec, args.out, executor)

@@ -8,9 +8,11 @@ import sys
 
 from sct_sim.errors import InvalidInputError
 from sct_sim.sim import SCENARIOS
+from sct_sim.sim.placement import PlacementError
 from sct_sim.trials import DEFAULT_SCT, MAX_TRIALS, TrialConfig, format_table, run_trials
 from sct_sim.trials.executors import available_cpus
 from sct_sim.trials.output import check_outputs, write_outputs
+from sct_sim.trials.runner import placement_checker
 from sct_sim.users import PRESETS
 
 
@@ -69,6 +71,11 @@ def run(args: argparse.Namespace) -> int:
     if not (math.isfinite(args.time_limit) and args.time_limit > 0):
         raise InvalidInputError(f"--time-limit must be > 0 s, got {args.time_limit}")
     outputs = check_outputs({"json": args.out, "csv": args.csv, "png": args.plot})
+    if args.object_pos:
+        try:
+            placement_checker(args.scenario).check(args.object_pos)
+        except PlacementError as exc:
+            raise InvalidInputError(f"--object-pos: {exc}") from None
     config = TrialConfig(
         scenario=args.scenario,
         user=args.user,
