@@ -34,7 +34,9 @@ def run(args: argparse.Namespace) -> int:
         raise InvalidInputError(f"--n must be at least 2 demonstrations, got {args.n}")
     sim = load_scenario(args.scenario)
     with tqdm(total=args.n, desc="recording", unit="demo") as bar:
-        demos = record_scripted_demos(sim, args.n, seed=args.seed, progress=lambda k: bar.update(1))
+        demos = record_scripted_demos(
+            sim, args.n, seed=args.seed, progress=lambda k: bar.update(1)
+        )
     path = demos.save(args.out)
     lengths = [f"{d.time[-1]:.1f}" for d in demos.demos]
     print(f"wrote {len(demos.demos)} demonstrations ({', '.join(lengths)} s) to {path}")
