@@ -27,6 +27,10 @@ COMMANDS["learn"] = ("sct_sim.commands.learn", "learn an SCT file from demonstra
 COMMANDS["playback"] = ("sct_sim.commands.playback", "replay recorded demonstrations headless")
 COMMANDS["adapt"] = ("sct_sim.commands.adapt", "adapt an SCT to a scene with a simulated corrector")
 COMMANDS["trials"] = ("sct_sim.commands.trials", "headless pick trials with simulated users")
+COMMANDS["sweep"] = (
+    "sct_sim.commands.sweep",
+    "success maps: trials over placements x users x SCTs",
+)
 COMMANDS["teleop"] = ("sct_sim.ui.cli", "browser teleop page: joystick, SCT, correction mode")
 
 # name -> (module, one-line help), run as ``sct-sim bench NAME``
@@ -35,6 +39,10 @@ BENCHMARKS["gc"] = ("sct_sim.benchmarks.gc", "generalized cylinder: projection a
 BENCHMARKS["kmp"] = ("sct_sim.benchmarks.kmp", "KMP null-space actions vs via-point refits")
 BENCHMARKS["sim"] = ("sct_sim.benchmarks.sim", "real-time factor: physics vs physics + mink IK")
 BENCHMARKS["trials"] = ("sct_sim.benchmarks.trials", "pick trials/min; trial RTF over bare physics")
+BENCHMARKS["sweep"] = (
+    "sct_sim.benchmarks.sweep",
+    "sweep trials/min: process pool vs Ray, 1-2 workers",
+)
 
 
 class _DefaultsFormatter(argparse.ArgumentDefaultsHelpFormatter):
