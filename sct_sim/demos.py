@@ -31,6 +31,7 @@ from __future__ import annotations
 import datetime as _dt
 import json
 import zipfile
+import zlib
 from dataclasses import dataclass, field, fields
 from pathlib import Path
 
@@ -42,6 +43,12 @@ from sct_sim.fileio import atomic_savez
 FORMAT = "sct_sim.demos"
 VERSION = 1
 SOURCES = ("scripted", "browser")
+#: Bound on every recorded value except the MuJoCo state: the quantities are metres, seconds,
+#: unit quaternions and commands in [-1, 1], so anything beyond 1e6 is corruption, and the
+#: learning code's squares and products of such values stay finite.
+MAX_ABS = 1e6
+#: Most demonstrations one file may claim to hold (a corrupt count must not loop for hours).
+MAX_DEMOS = 100_000
 
 # field -> trailing shape (None: any width, fixed within a demo)
 _FIELDS: dict[str, tuple[int | None, ...]] = {
@@ -87,6 +94,8 @@ class Demo:
 
     def validate(self, where: str = "demo") -> None:
         """Check shapes and values; raise :class:`InvalidInputError` naming the problem."""
+        if self.time.ndim != 1:
+            raise InvalidInputError(f"{where}: 'time' has shape {self.time.shape}, expected (T,)")
         n = len(self)
         if n < 2:
             raise InvalidInputError(f"{where}: needs at least 2 samples, got {n}")
@@ -101,6 +110,8 @@ class Demo:
                 )
             if not np.all(np.isfinite(arr)):
                 raise InvalidInputError(f"{where}: '{name}' contains NaN or inf")
+            if name != "mj_state" and np.abs(arr).max() > MAX_ABS:
+                raise InvalidInputError(f"{where}: '{name}' has a value beyond ±{MAX_ABS:g}")
         if np.any(np.diff(self.time) <= 0):
             raise InvalidInputError(f"{where}: 'time' is not strictly increasing")
         for name in ("tcp_quat", "target_quat"):
@@ -177,18 +188,17 @@ class DemoSet:
                 version, or its arrays are inconsistent. The message names the file.
         """
         path = Path(path)
+        if path.is_dir():
+            raise FileFormatError(f"{path}: is a directory, not a demonstration file")
         if not path.is_file():
             raise FileFormatError(f"{path}: no such demonstration file")
+        data = _read_npz(path)
+        meta_arr = data.get("meta")
+        if meta_arr is None or meta_arr.ndim != 0 or meta_arr.dtype.kind != "U":
+            raise FileFormatError(f"{path}: missing or unreadable 'meta' record")
         try:
-            with np.load(path, allow_pickle=False) as npz:
-                data = {k: npz[k] for k in npz.files}
-        except (OSError, ValueError, zipfile.BadZipFile, EOFError) as exc:
-            raise FileFormatError(
-                f"{path}: not a readable .npz demonstration file ({exc})"
-            ) from exc
-        try:
-            meta = json.loads(str(data["meta"][()]))
-        except (KeyError, json.JSONDecodeError, TypeError) as exc:
+            meta = json.loads(str(meta_arr[()]))
+        except (json.JSONDecodeError, RecursionError) as exc:
             raise FileFormatError(f"{path}: missing or unreadable 'meta' record") from exc
         if not isinstance(meta, dict) or meta.get("format") != FORMAT:
             raise FileFormatError(f"{path}: not an sct_sim demonstration file")
@@ -198,23 +208,74 @@ class DemoSet:
                 f"(this sct_sim reads version {VERSION})"
             )
         try:
-            n = int(meta["n_demos"])
-            demos = [
-                Demo(**{name: data[f"demo{i}.{name}"] for name in _FIELDS}) for i in range(n)
-            ]
+            n = meta["n_demos"]
+            if isinstance(n, bool) or not isinstance(n, int) or not 1 <= n <= MAX_DEMOS:
+                raise InvalidInputError(
+                    f"meta 'n_demos' must be an integer in [1, {MAX_DEMOS}], got {n!r}"
+                )
+            text = {k: meta[k] for k in ("scene", "source", "created")}
+            names = meta["state_names"]
+            for key, value in [*text.items(), *(("state_names", v) for v in
+                                                  (names if isinstance(names, list) else [0]))]:
+                if not isinstance(value, str):
+                    raise InvalidInputError(f"meta {key!r} must hold text, got {value!r:.40}")
+            demos = []
+            for i in range(n):
+                arrays = {}
+                for name in _FIELDS:
+                    arr = data[f"demo{i}.{name}"]
+                    kinds = "iu" if name == "phase" else "iuf"
+                    if arr.dtype.kind not in kinds:
+                        what = "integers" if name == "phase" else "numbers"
+                        raise InvalidInputError(
+                            f"demo {i}: '{name}' must hold {what}, got dtype {arr.dtype}"
+                        )
+                    arrays[name] = arr
+                demos.append(Demo(**arrays))
             out = cls(
                 demos=demos,
-                scene=str(meta["scene"]),
-                source=str(meta["source"]),
-                state_names=tuple(meta["state_names"]),
-                created=str(meta["created"]),
+                scene=text["scene"],
+                source=text["source"],
+                state_names=tuple(names),
+                created=text["created"],
             )
             out.validate()
         except KeyError as exc:
             raise FileFormatError(f"{path}: missing entry {exc}") from exc
         except InvalidInputError as exc:
             raise FileFormatError(f"{path}: {exc}") from exc
-        except (ValueError, TypeError) as exc:
-            raise FileFormatError(f"{path}: malformed entry ({exc})") from exc
         return out
 
+
+def _read_npz(path: Path) -> dict[str, np.ndarray]:
+    """Every array of an ``.npz`` file, read without ever unpickling anything."""
+    # np.load reads a non-zip file as .npy or as a pickle, and its error then suggests
+    # allow_pickle=True; a demo file is always a zip archive, so say so instead.
+    try:
+        with path.open("rb") as f:
+            magic = f.read(4)
+    except OSError as exc:
+        raise FileFormatError(f"{path}: cannot read ({exc.strerror})") from exc
+    if magic != b"PK\x03\x04" or not zipfile.is_zipfile(path):  # np.load's test, and the end
+        raise FileFormatError(
+            f"{path}: not an .npz demonstration file (not a zip archive; truncated?)"
+        )
+    data = {}
+    try:
+        with np.load(path, allow_pickle=False) as npz:
+            for key in npz.files:
+                try:
+                    data[key] = npz[key]
+                except ValueError as exc:
+                    if "allow_pickle" not in str(exc):
+                        raise
+                    raise FileFormatError(
+                        f"{path}: array {key!r} holds Python objects, which sct_sim never "
+                        "loads (they could run code); not a demonstration file"
+                    ) from None
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile, zlib.error) as exc:
+        reason = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        raise FileFormatError(
+            f"{path}: not a readable .npz demonstration file ({reason})"
+        ) from exc
+    return data

@@ -23,3 +23,22 @@ class FileFormatError(SctSimError, ValueError):
 
 class MissingExtraError(SctSimError, ImportError):
     """An optional feature was asked for but its extra is not installed (the message says how)."""
+
+
+class WriteError(SctSimError, OSError):
+    """A file could not be written; the message names the user's path, never a temporary file.
+
+    Attributes:
+        path: The path the caller asked for.
+        strerror: The operating system's reason ("Permission denied", "is a directory").
+    """
+
+    def __init__(self, path: object, reason: str) -> None:
+        super().__init__(f"{path}: cannot write ({reason})")
+        self.path = path
+        self.strerror = reason
+
+
+class DemoWarning(UserWarning):
+    """Demonstrations that can be learned from but probably should not be (``sct-sim learn``
+    prints these as one line each)."""

@@ -10,15 +10,27 @@ from pathlib import Path
 
 import numpy as np
 
-from sct_sim.errors import InvalidInputError
+from sct_sim.errors import InvalidInputError, WriteError
 
 
 def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> Path:
     """Write ``data`` to ``path`` through a temporary file in the same folder and a rename.
 
     The rename is atomic on POSIX, so readers see either the old file or the whole new one.
+
+    Raises:
+        WriteError: naming ``path`` (not the temporary file) and the system's reason.
     """
     path = Path(path)
+    if path.is_dir():
+        raise WriteError(path, "is a directory")
+    try:
+        return _write(path, data)
+    except OSError as exc:
+        raise WriteError(path, exc.strerror or type(exc).__name__) from exc
+
+
+def _write(path: Path, data: bytes) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     try:

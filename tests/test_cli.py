@@ -1,5 +1,6 @@
 """The command line turns sct_sim errors into one line and an exit code."""
 
+import argparse
 import sys
 import types
 
@@ -47,3 +48,31 @@ def test_bench_subcommand(fake_command, capsys):
 def test_no_command_prints_help(capsys):
     assert cli.main([]) == 0
     assert "usage: sct-sim" in capsys.readouterr().out
+
+
+def _every_parser():
+    from sct_sim.cli import BENCHMARKS, COMMANDS, build_parser
+
+    for name in COMMANDS:
+        parser = build_parser([name])
+        yield name, parser._subparsers._group_actions[0].choices[name]
+    for name in BENCHMARKS:
+        parser = build_parser(["bench", name])
+        bench = parser._subparsers._group_actions[0].choices["bench"]
+        yield f"bench {name}", bench._subparsers._group_actions[0].choices[name]
+
+
+def test_every_flag_and_argument_of_every_command_has_help_text():
+    missing = [
+        f"{name} {action.option_strings or action.dest}"
+        for name, parser in _every_parser()
+        for action in parser._actions
+        if not isinstance(action, argparse._HelpAction) and not (action.help or "").strip()
+    ]
+    assert not missing, f"no help text: {missing}"
+
+
+def test_help_shows_the_defaults():
+    parsers = dict(_every_parser())
+    text = parsers["trials"].format_help()
+    assert "(default: 50)" in text and "(default: None)" not in text

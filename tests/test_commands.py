@@ -1,5 +1,6 @@
 """record → learn → playback from the command line, and one-line errors for bad arguments."""
 
+import copy
 import json
 
 import numpy as np
@@ -72,16 +73,54 @@ def test_states_playback_is_exact(demo_file):
     assert playback_states(sim, demo).max_deviation == 0.0
 
 
-def test_targets_playback_reexecutes(demo_file, tmp_path):
+def test_targets_playback_of_a_fresh_recording_is_bit_exact(demo_file, tmp_path, capsys):
+    """Same targets, same physics: deterministic MuJoCo and IK give the same states."""
     demo = DemoSet.load(demo_file).demos[0]
     report = playback_targets(load_scenario("cup-edge"), demo)
-    assert report.max_deviation < 1e-3  # deterministic physics: same targets, same path
+    assert report.max_deviation == 0.0
+    assert report.lift_replayed == pytest.approx(report.lift_recorded, abs=1e-12)
     out = tmp_path / "r.json"
     plot = tmp_path / "r.png"
     assert cli.main(["playback", str(demo_file), "--demo", "0", "--json", str(out),
                      "--plot", str(plot)]) == 0
+    assert "bit-exact" in capsys.readouterr().out
     assert json.loads(out.read_text())["mode"] == "targets"
     assert plot.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_targets_playback_drifts_by_a_perturbation_of_the_targets(demo_file):
+    """Targets raised 5 mm from sample 100 on: the replayed TCP follows them, the recorded one
+    did not, so the drift settles near 5 mm (an independent expectation, not 0)."""
+    demo = copy.deepcopy(DemoSet.load(demo_file).demos[1])
+    demo.target_pos[100:, 2] += 0.005
+    report = playback_targets(load_scenario("cup-edge"), demo)
+    assert report.deviation[:100].max() == 0.0  # untouched targets: no drift yet
+    settled = report.deviation[150:300]  # before the grasp, in free space
+    assert 0.004 < np.median(settled) < 0.006
+    assert report.max_deviation > 0.004
+
+
+def test_targets_playback_with_another_timestep_drifts_a_little(demo_file, capsys):
+    demo = DemoSet.load(demo_file).demos[2]
+    report = playback_targets(load_scenario("cup-edge", timestep=0.001), demo)
+    assert 0.0 < report.max_deviation < 1e-3  # sub-millimetre: the recording is robust
+    assert report.lift_replayed > 0.10  # and the cup is still lifted
+    assert cli.main(["playback", str(demo_file), "--demo", "2", "--timestep", "0.001"]) == 0
+    out = capsys.readouterr().out
+    assert "physics timestep 0.001 s" in out and "bit-exact" not in out
+
+
+@pytest.mark.parametrize(
+    ("extra", "message"),
+    [
+        (["--timestep", "0.003"], "--timestep 0.003 must divide the 0.01 s control period"),
+        (["--mode", "states", "--timestep", "0.001"], "--timestep applies to --mode targets"),
+    ],
+)
+def test_playback_timestep_errors_are_one_line(demo_file, capsys, extra, message):
+    assert cli.main(["playback", str(demo_file), *extra]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and message in err[0]
 
 
 @pytest.mark.parametrize(
@@ -108,3 +147,48 @@ def test_bad_arguments_one_line(argv, message, capsys, tmp_path, monkeypatch):
 def test_playback_demo_index_checked(demo_file, capsys):
     assert cli.main(["playback", str(demo_file), "--demo", "7"]) == 2
     assert "--demo must be in [0, 2]" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    ("flag", "value", "message"),
+    [
+        ("--n-std", "1e300", "argument --n-std: expected a number in (0, 1000], got 1e300"),
+        ("--n-std", "nan", "argument --n-std: expected a number in (0, 1000], got nan"),
+        ("--n-points", "1", "argument --n-points: expected an integer in [2, 1000], got 1"),
+        ("--components", "0", "argument --components: expected an integer in [1, 1000]"),
+        ("--v-max", "inf", "argument --v-max"),
+    ],
+)
+def test_learn_flags_are_named_in_their_errors(flag, value, message, capsys, tmp_path):
+    with pytest.raises(SystemExit) as info:
+        cli.main(["learn", "x.npz", "--out", str(tmp_path / "x.json"), flag, value])
+    assert info.value.code == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert message in err[-1] and "Traceback" not in "".join(err)
+
+
+def test_learn_components_beyond_the_samples_names_the_flags(demo_file, tmp_path, capsys):
+    argv = ["learn", str(demo_file), "--out", str(tmp_path / "x.json"), "--components", "301"]
+    assert cli.main(argv) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--components 301 exceeds the 300 aligned samples" in err[0]
+    assert "--n-points 100" in err[0] and "n_components" not in err[0]
+
+
+def test_write_errors_name_the_users_path_not_the_temporary_file(demo_file, tmp_path, capsys):
+    blocker = tmp_path / "a_file"
+    blocker.write_text("x")
+    out = blocker / "sct.json"  # its folder is a file: mkdir fails
+    assert cli.main(["learn", str(demo_file), "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and f"{out}: cannot write" in err[0] and ".tmp" not in err[0]
+    folder = tmp_path / "a_folder"
+    folder.mkdir()
+    assert cli.main(["learn", str(demo_file), "--out", str(folder)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err == f"sct-sim: error: {folder}: cannot write (is a directory)"
+
+
+def test_a_directory_given_as_demos_is_said_to_be_one(tmp_path, capsys):
+    assert cli.main(["learn", str(tmp_path), "--out", str(tmp_path / "x.json")]) == 2
+    assert "is a directory" in capsys.readouterr().err

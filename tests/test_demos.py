@@ -68,8 +68,9 @@ def test_truncated_file(tmp_path, demo_set):
 def test_not_an_npz(tmp_path):
     path = tmp_path / "d.npz"
     path.write_text("hello")
-    with pytest.raises(FileFormatError, match="not a readable"):
+    with pytest.raises(FileFormatError, match="not an .npz demonstration file") as err:
         DemoSet.load(path)
+    assert "allow_pickle" not in str(err.value)  # never nudge toward unpickling
 
 
 def _rewrite(path, **changes):
@@ -128,11 +129,11 @@ def test_nan_rejected_and_existing_file_kept(tmp_path, demo_set):
 def test_malformed_values_in_file(tmp_path, demo_set):
     path = demo_set.save(tmp_path / "d.npz")
     _rewrite(path, **{"demo0.time": np.array(["a"] * 20)})
-    with pytest.raises(FileFormatError, match="malformed entry"):
+    with pytest.raises(FileFormatError, match="demo 0: 'time' must hold numbers, got dtype <U1"):
         DemoSet.load(path)
     path = demo_set.save(tmp_path / "e.npz")
     _rewrite(path, meta={"n_demos": "abc"})
-    with pytest.raises(FileFormatError, match="malformed entry"):
+    with pytest.raises(FileFormatError, match="'n_demos' must be an integer in"):
         DemoSet.load(path)
 
 

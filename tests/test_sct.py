@@ -167,7 +167,7 @@ def test_commit_and_undo_are_exact(sct):
         (lambda t: "\x00\xff" + t, "not"),
         (lambda t: t.replace('"version": 1', '"version": 7'), "version 7 is not supported"),
         (lambda t: t.replace('"sct_sim.sct"', '"other"'), "not an sct_sim SCT file"),
-        (lambda t: t.replace('"n_std"', '"n_sd"'), "missing entry 'n_std'"),
+        (lambda t: t.replace('"n_std"', '"n_sd"'), r"missing entry 'states\[0\]\.cylinder\.n_std'"),
     ],
 )
 def test_bad_files_give_one_clear_error(sct_file, tmp_path, mutate, message):
@@ -181,11 +181,13 @@ def test_bad_files_give_one_clear_error(sct_file, tmp_path, mutate, message):
 @pytest.mark.parametrize(
     ("where", "value", "message"),
     [
-        (("states", 1, "transition"), {"type": "lifted"}, "finite height > 0"),
-        (("states", 0, "orientation"), [], "malformed entry"),
-        (("input_mapping",), [], "malformed entry"),
-        (("states", 0, "kmp", "kernel"), [], "malformed entry"),
-        (("states", 0, "orientation", "quaternions", 3), [0, 0, 0, 0], "quaternion is zero"),
+        (("states", 1, "transition"), {"type": "lifted"},
+         r"missing entry 'states\[1\]\.transition\.height'"),
+        (("states", 0, "orientation"), [],
+         r"states\[0\]\.orientation: expected an object, got a list"),
+        (("input_mapping",), [], "input_mapping: expected an object, got a list"),
+        (("states", 0, "kmp", "kernel"), [], r"states\[0\]\.kmp\.kernel: expected an object"),
+        (("states", 0, "orientation", "quaternions", 3), [0, 0, 0, 0], "quaternion 3 is zero"),
     ],
 )
 def test_malformed_entries(sct_file, tmp_path, where, value, message):

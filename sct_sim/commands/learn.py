@@ -3,22 +3,35 @@
 from __future__ import annotations
 
 import argparse
+import sys
+import warnings
 
 import numpy as np
 
+from sct_sim.commands.argtypes import float_in, int_in
 from sct_sim.demos import DemoSet
+from sct_sim.errors import DemoWarning, InvalidInputError
 from sct_sim.learning import KMP
 from sct_sim.sct import learn_pick_sct
+from sct_sim.sct.template import MAX_ABS, MAX_N_POINTS, MAX_N_STD
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("demos", help="demonstration .npz file (from sct-sim record)")
     parser.add_argument("--out", required=True, help="output SCT .json file")
     parser.add_argument("--object", default="cup", help="object the skill is for")
-    parser.add_argument("--components", type=int, default=8, help="GMM components (paper: 2)")
-    parser.add_argument("--n-points", type=int, default=100, help="reference points N")
-    parser.add_argument("--n-std", type=float, default=5.0, help="cylinder size in std devs")
-    parser.add_argument("--v-max", type=float, default=0.10, help="TCP speed at full command, m/s")
+    parser.add_argument(
+        "--components", type=int_in(1, MAX_N_POINTS), default=8, help="GMM components (paper: 2)"
+    )
+    parser.add_argument(
+        "--n-points", type=int_in(2, MAX_N_POINTS), default=100, help="reference points N"
+    )
+    parser.add_argument(
+        "--n-std", type=float_in(0.0, MAX_N_STD), default=5.0, help="cylinder size in std devs"
+    )
+    parser.add_argument(
+        "--v-max", type=float_in(0.0, MAX_ABS), default=0.10, help="TCP speed at full command, m/s"
+    )
     parser.add_argument(
         "--paper-alpha",
         action="store_true",
@@ -43,17 +56,30 @@ def containment(demo_set: DemoSet, sct) -> list[tuple[str, float]]:
 
 def run(args: argparse.Namespace) -> int:
     demo_set = DemoSet.load(args.demos)
-    sct = learn_pick_sct(
-        demo_set,
-        object_kind=args.object,
-        v_max=args.v_max,
-        source=str(args.demos),
-        n_points=args.n_points,
-        n_components=args.components,
-        n_std=args.n_std,
-        kmp=KMP(),
-        calibrate_alpha=not args.paper_alpha,
-    )
+    samples = len(demo_set.demos) * args.n_points  # the GMM is fitted on the aligned samples
+    if args.components > samples:
+        raise InvalidInputError(
+            f"--components {args.components} exceeds the {samples} aligned samples "
+            f"({len(demo_set.demos)} demos x --n-points {args.n_points})"
+        )
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", DemoWarning)
+        sct = learn_pick_sct(
+            demo_set,
+            object_kind=args.object,
+            v_max=args.v_max,
+            source=str(args.demos),
+            n_points=args.n_points,
+            n_components=args.components,
+            n_std=args.n_std,
+            kmp=KMP(),
+            calibrate_alpha=not args.paper_alpha,
+        )
+    for w in caught:
+        if issubclass(w.category, DemoWarning):
+            print(f"sct-sim learn: warning: {args.demos}: {w.message}", file=sys.stderr)
+        else:
+            warnings.showwarning(w.message, w.category, w.filename, w.lineno)
     path = sct.save(args.out)
     print(f"learned SCT '{sct.name}' from {len(demo_set.demos)} demonstrations -> {path}")
     print(f"{'state':<10} {'alpha':>7} {'length m':>9} {'semi-axes m (start/end)':>24} inside")

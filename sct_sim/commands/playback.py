@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 
+from sct_sim.commands.argtypes import float_in
 from sct_sim.demos import DemoSet
 from sct_sim.errors import InvalidInputError
 from sct_sim.fileio import atomic_write_text
@@ -22,6 +23,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="states: restore the recorded MuJoCo states (exact); targets: re-execute the "
         "recorded TCP targets through the controller and physics",
     )
+    parser.add_argument(
+        "--timestep",
+        type=float_in(0.0, 0.01),
+        default=None,
+        help="targets mode: physics timestep in s instead of the scene's 0.002 (a divisor of "
+        "the 0.01 s control period), to see how much the recording depends on it",
+    )
     parser.add_argument("--plot", help="PNG of the TCP deviation over time")
     parser.add_argument("--json", help="write the deviations as JSON")
 
@@ -37,13 +45,27 @@ def run(args: argparse.Namespace) -> int:
     if args.demo is not None and not 0 <= args.demo < n:
         raise InvalidInputError(f"--demo must be in [0, {n - 1}], got {args.demo}")
     indices = range(n) if args.demo is None else [args.demo]
-    sim = load_scenario(demo_set.scene)
+    if args.timestep is not None and args.mode != "targets":
+        raise InvalidInputError("--timestep applies to --mode targets only (states are restored)")
+    try:
+        sim = load_scenario(demo_set.scene, control_dt=0.01, timestep=args.timestep)
+    except InvalidInputError:
+        raise InvalidInputError(
+            f"--timestep {args.timestep} must divide the 0.01 s control period"
+        ) from None
     replay = playback_states if args.mode == "states" else playback_targets
     reports = {i: replay(sim, demo_set.demos[i]) for i in indices}
-    print(f"{args.mode} playback of {args.demos} on {demo_set.scene}")
-    print(f"{'demo':>4} {'duration s':>10} {'max TCP deviation mm':>21}")
+    physics = f", physics timestep {sim.model.opt.timestep:g} s" if args.mode == "targets" else ""
+    print(f"{args.mode} playback of {args.demos} on {demo_set.scene}{physics}")
+    print(f"{'demo':>4} {'duration s':>10} {'max drift mm':>12} {'final drift mm':>14} "
+          f"{'lift rec/replay m':>18}")
     for i, rep in reports.items():
-        print(f"{i:>4} {rep.time[-1]:10.2f} {1e3 * rep.max_deviation:21.4f}")
+        lift = f"{rep.lift_recorded:.3f}/{rep.lift_replayed:.3f}"
+        print(f"{i:>4} {rep.time[-1]:10.2f} {1e3 * rep.max_deviation:12.4f} "
+              f"{1e3 * rep.final_deviation:14.4f} {lift:>18}")
+    if all(rep.max_deviation == 0.0 for rep in reports.values()):
+        print("the replay is bit-exact: the same targets on the same physics give the same "
+              "states (deterministic MuJoCo and controller)")
     if args.json:
         atomic_write_text(
             args.json,
@@ -51,18 +73,22 @@ def run(args: argparse.Namespace) -> int:
                 {
                     "mode": args.mode,
                     "file": str(args.demos),
+                    "timestep_s": sim.model.opt.timestep,
                     "max_deviation_m": {str(i): r.max_deviation for i, r in reports.items()},
+                    "final_deviation_m": {str(i): r.final_deviation for i, r in reports.items()},
+                    "lift_recorded_m": {str(i): r.lift_recorded for i, r in reports.items()},
+                    "lift_replayed_m": {str(i): r.lift_replayed for i, r in reports.items()},
                 },
                 indent=1,
             ),
         )
     if args.plot:
-        _plot(reports, args.mode, args.plot)
+        _plot(reports, f"{args.mode} playback{physics}", args.plot)
         print(f"wrote {args.plot}")
     return 0
 
 
-def _plot(reports, mode: str, path: str) -> None:
+def _plot(reports, title: str, path: str) -> None:
     import io
 
     import matplotlib
@@ -76,8 +102,9 @@ def _plot(reports, mode: str, path: str) -> None:
     for i, rep in reports.items():
         ax.plot(rep.time, 1e3 * rep.deviation, label=f"demo {i}")
     ax.set_xlabel("time (s)")
-    ax.set_ylabel("TCP deviation (mm)")
-    ax.set_title(f"replay error, {mode} playback")
+    ax.set_ylabel("TCP drift from the recording (mm)")
+    exact = all(rep.max_deviation == 0.0 for rep in reports.values())
+    ax.set_title(f"{title}" + (": bit-exact (0 at every sample)" if exact else ""), fontsize=9)
     ax.legend(fontsize=8)
     ax.grid(alpha=0.3)
     fig.tight_layout()

@@ -4,15 +4,23 @@ Per state: cut each demonstration to the state's samples, express the TCP path i
 frame (the object's position when the state starts), align the demos with DTW, fit a GMM on
 (s, ξ) and condition it at N inputs (GMR), fit the KMP and derive the cylinder. The TCP
 orientation of each reference point is the mean of the aligned demo orientations there.
+
+Degenerate demonstrations are refused or warned about before anything is fitted
+(:func:`check_demonstrations`): a state shorter than :data:`MIN_STATE_SAMPLES`, demos whose
+aligned paths spread less than :data:`MIN_SPREAD_M` (copies of one demo), a demo whose state
+lasts more than :data:`MAX_LENGTH_RATIO` times longer or shorter than the median, exact
+duplicates.
 """
 
 from __future__ import annotations
+
+import warnings
 
 import numpy as np
 from scipy.spatial.transform import Rotation
 
 from sct_sim.demos import DemoSet
-from sct_sim.errors import InvalidInputError
+from sct_sim.errors import DemoWarning, InvalidInputError
 from sct_sim.learning import KMP, align_demos, reference_distribution
 from sct_sim.sct.template import SctState, SharedControlTemplate
 
@@ -21,6 +29,72 @@ PICK_STATES: dict[str, tuple[str, dict, str]] = {
     "approach": ("open", {"type": "user_trigger"}, "object"),
     "lift": ("closed", {"type": "lifted", "height": 0.10, "hold_s": 1.0}, "entry"),
 }
+
+
+#: Fewest samples one state of a demonstration may have. Demos are recorded at the 100 Hz
+#: control rate, so 10 samples are 0.1 s: shorter than a person's reaction time (~0.2 s), so
+#: no human movement, and too few to carry the shape an N-point reference is cut from.
+MIN_STATE_SAMPLES = 10
+#: A demo whose state has more than this factor more or fewer samples than the median demo
+#: draws a warning. People's pace varies by about 2× between repetitions (the scripted teacher
+#: varies its speed 1.8×); 5× is another movement, or a recording cut short, which DTW would
+#: stretch onto the others without complaint.
+MAX_LENGTH_RATIO = 5.0
+#: Smallest cross-demo spread a state may have, m: the largest (over the path) standard
+#: deviation of the aligned demos. A person's repetitions differ by centimetres; below 1 mm
+#: the demos are copies of one, and the cylinder would only be the covariance floor wide
+#: (5 std of 1 mm, i.e. a tube a pilot can hardly stay inside).
+MIN_SPREAD_M = 1e-3
+
+
+def check_demonstrations(demo_set: DemoSet, states: tuple[str, ...] | None = None) -> None:
+    """Refuse demonstrations too short to learn from; warn about suspicious ones.
+
+    Raises:
+        InvalidInputError: a state of some demo has fewer than :data:`MIN_STATE_SAMPLES`.
+
+    Warns:
+        DemoWarning: a demo's state is :data:`MAX_LENGTH_RATIO` times longer or shorter than
+            the median's; two demos are exact duplicates.
+    """
+    states = tuple(PICK_STATES) if states is None else states
+    for state in states:
+        if state not in demo_set.state_names:
+            continue  # learn_state names the missing state
+        phase = demo_set.state_names.index(state)
+        counts = []
+        for i, demo in enumerate(demo_set.demos):
+            try:
+                seg = demo.segment(phase)
+            except InvalidInputError as exc:
+                raise InvalidInputError(f"demo {i}: {exc}") from None
+            n = seg.stop - seg.start
+            if n < MIN_STATE_SAMPLES:
+                raise InvalidInputError(
+                    f"demo {i}: state {state!r} has {n} samples, fewer than "
+                    f"{MIN_STATE_SAMPLES} (0.1 s at 100 Hz): too short to learn from"
+                )
+            counts.append(n)
+        median = float(np.median(counts))
+        for i, n in enumerate(counts):
+            ratio = max(n / median, median / n)
+            if ratio > MAX_LENGTH_RATIO:
+                warnings.warn(
+                    f"demo {i}: state {state!r} has {n} samples, {ratio:.0f}x "
+                    f"{'fewer' if n < median else 'more'} than the median {median:.0f} "
+                    f"(warning above {MAX_LENGTH_RATIO:g}x): is it the same movement?",
+                    DemoWarning, stacklevel=2,
+                )
+    demos = demo_set.demos
+    for i in range(len(demos)):
+        for j in range(i + 1, len(demos)):
+            a, b = demos[i], demos[j]
+            if len(a) == len(b) and np.array_equal(a.tcp_pos, b.tcp_pos):
+                warnings.warn(
+                    f"demos {i} and {j} are identical (a file appended twice?); duplicates "
+                    "weigh one demonstration double",
+                    DemoWarning, stacklevel=2,
+                )
 
 
 def _wxyz_to_xyzw(q: np.ndarray) -> np.ndarray:
@@ -86,12 +160,23 @@ def learn_state(
             seg = demo.segment(phase)
         except InvalidInputError as exc:
             raise InvalidInputError(f"demo {i}: {exc}") from None
-        if seg.stop - seg.start < 2:
-            raise InvalidInputError(f"demo {i}: state {state!r} has fewer than 2 samples")
+        if seg.stop - seg.start < MIN_STATE_SAMPLES:
+            raise InvalidInputError(
+                f"demo {i}: state {state!r} has {seg.stop - seg.start} samples, fewer than "
+                f"{MIN_STATE_SAMPLES} (0.1 s at 100 Hz): too short to learn from"
+            )
         origin = demo.object_pose[seg.start, :3]
         paths.append(demo.tcp_pos[seg] - origin)
         quats.append(_wxyz_to_xyzw(demo.tcp_quat[seg]))
     aligned = align_demos(paths, n_samples=n_points)
+    spread = float(np.linalg.norm(aligned.positions.std(axis=0), axis=-1).max())
+    if spread < MIN_SPREAD_M:
+        raise InvalidInputError(
+            f"the {len(paths)} demonstrations of state {state!r} are copies of one another "
+            f"(largest spread across them {1e3 * spread:.2f} mm, below {1e3 * MIN_SPREAD_M:g} "
+            "mm): the cylinder would be only the covariance floor wide; record demonstrations "
+            "that vary the way a person's do"
+        )
     s, mu, sigma = reference_distribution(
         aligned.s, aligned.positions, n_points=n_points, n_components=n_components,
         cov_floor=cov_floor,
@@ -137,6 +222,7 @@ def learn_pick_sct(
         **kwargs: Passed to :func:`learn_state`.
     """
     demo_set.validate()
+    check_demonstrations(demo_set)
     states = [learn_state(demo_set, name, **kwargs) for name in PICK_STATES]
     return SharedControlTemplate(
         name="pick",

@@ -52,6 +52,16 @@ VERSION = 1
 GRIPPER_MODES = ("open", "closed")
 ANCHORS = ("object", "entry")
 TRANSITIONS = ("user_trigger", "lifted")
+#: Directrix points N allowed. The paper uses 100; the KMP solves a 3N × 3N system, so 1000
+#: points (sub-millimetre spacing on a 0.5 m path, a 72 MB matrix, ~1 s) is the useful limit.
+MAX_N_POINTS = 1000
+#: Cylinder size c allowed, standard deviations. The paper uses 5; at 1000 the tube is metres
+#: wide for any demonstration spread and constrains nothing, and c² must stay finite.
+MAX_N_STD = 1000.0
+#: Bound on every number stored in an SCT file. Its quantities are metres, m², seconds and
+#: dimensionless gains of order 1e-6…1e2; 1e6 is far outside any real one, and keeps every
+#: product and square the learning code forms finite (a corrupted 1e300 would overflow).
+MAX_ABS = 1e6
 
 
 def _kernel_to_dict(kernel: Matern | RBF) -> dict[str, Any]:
@@ -62,13 +72,115 @@ def _kernel_to_dict(kernel: Matern | RBF) -> dict[str, Any]:
     raise InvalidInputError(f"kernel: expected Matern or RBF, got {type(kernel).__name__}")
 
 
-def _kernel_from_dict(d: dict[str, Any]) -> Matern | RBF:
-    kind = d.get("type")
+# ---------------------------------------------------------------------- reading a file
+# Every reader names the entry by its place in the file (``states[0].cylinder.n_std``), so a
+# message says which value is wrong and why, whatever the corruption.
+
+
+def _entry(d: Any, key: str, where: str) -> Any:
+    """``d[key]``; ``d`` must be a JSON object holding ``key``."""
+    if not isinstance(d, dict):
+        raise InvalidInputError(f"{where or 'the file'}: expected an object, got "
+                                f"{_kind(d)}")
+    if key not in d:
+        raise InvalidInputError(f"missing entry '{_join(where, key)}'")
+    return d[key]
+
+
+def _join(where: str, key: str | int) -> str:
+    if isinstance(key, int):
+        return f"{where}[{key}]"
+    return f"{where}.{key}" if where else key
+
+
+def _kind(v: Any) -> str:
+    names = {dict: "an object", list: "a list", str: "a string", bool: "a boolean",
+             type(None): "null"}
+    return names.get(type(v), "a number")
+
+
+def _number(d: Any, key: str, where: str, lo: float = -MAX_ABS, hi: float = MAX_ABS,
+            *, integer: bool = False, lo_open: bool = False) -> float:
+    """A finite number (an integer if asked) in [lo, hi] (or (lo, hi])."""
+    v, name = _entry(d, key, where), _join(where, key)
+    want = "an integer" if integer else "a number"
+    interval = f"{'(' if lo_open else '['}{lo:g}, {hi:g}]"
+    if isinstance(v, bool) or not isinstance(v, int | float):
+        raise InvalidInputError(f"{name}: expected {want} in {interval}, got {_kind(v)}")
+    if isinstance(v, float) and not math.isfinite(v):
+        raise InvalidInputError(f"{name}: expected {want} in {interval}, got {v}")
+    if integer and not (isinstance(v, int) or v.is_integer()):
+        raise InvalidInputError(f"{name}: expected an integer, got {v!r}")
+    too_low = v <= lo if lo_open else v < lo
+    if too_low or v > hi:  # compared exactly: a 400-digit integer must not be cast to float
+        shown = f"{v:.3g}" if isinstance(v, float) else (str(v) if len(str(v)) < 20 else
+                                                          f"an integer of {len(str(v))} digits")
+        raise InvalidInputError(f"{name}: expected {want} in {interval}, got {shown}")
+    return float(v)
+
+
+def _string(d: Any, key: str, where: str) -> str:
+    v = _entry(d, key, where)
+    if not isinstance(v, str):
+        raise InvalidInputError(f"{_join(where, key)}: expected a string, got {_kind(v)}")
+    return v
+
+
+def _array(d: Any, key: str, where: str, shape: tuple[int | None, ...]) -> np.ndarray:
+    """A nested list of numbers with ``shape`` (None: any length), every |x| ≤ MAX_ABS."""
+    v, name = _entry(d, key, where), _join(where, key)
+    want = "(" + ", ".join("N" if n is None else str(n) for n in shape) + ")"
+    try:
+        arr = np.array(v, dtype=float)
+    except (ValueError, TypeError, OverflowError, RecursionError):
+        raise InvalidInputError(
+            f"{name}: expected a {want} table of numbers, got ragged or non-numeric data"
+        ) from None
+    if isinstance(v, list) and not _all_numbers(v, len(shape)):
+        # np.array turns "1.5" or True into numbers; a file holding them is corrupt.
+        raise InvalidInputError(f"{name}: expected a {want} table of numbers, got other values")
+    if arr.ndim != len(shape) or any(n is not None and n != w for n, w in zip(shape, arr.shape)):
+        raise InvalidInputError(f"{name}: expected shape {want}, got shape {arr.shape}")
+    if np.isnan(arr).any():
+        raise InvalidInputError(f"{name}: contains NaN")
+    if not np.all(np.abs(arr) <= MAX_ABS):
+        raise InvalidInputError(f"{name}: contains a value beyond ±{MAX_ABS:g} (or infinite)")
+    return arr
+
+
+def _all_numbers(v: list, depth: int) -> bool:
+    if depth == 1:
+        return all(isinstance(x, int | float) and not isinstance(x, bool) for x in v)
+    return all(isinstance(x, list) and _all_numbers(x, depth - 1) for x in v)
+
+
+def _list(d: Any, key: str, where: str) -> list:
+    v = _entry(d, key, where)
+    if not isinstance(v, list):
+        raise InvalidInputError(f"{_join(where, key)}: expected a list, got {_kind(v)}")
+    return v
+
+
+def _kernel_from_dict(d: Any, where: str) -> Matern | RBF:
+    kind = _entry(d, "type", where)
+    length_scale = _number(d, "length_scale", where, 0.0, MAX_ABS, lo_open=True)
     if kind == "matern":
-        return Matern(nu=float(d["nu"]), length_scale=float(d["length_scale"]))
+        return Matern(nu=_number(d, "nu", where), length_scale=length_scale)
     if kind == "rbf":
-        return RBF(length_scale=float(d["length_scale"]))
-    raise InvalidInputError(f"kernel type must be 'matern' or 'rbf', got {kind!r}")
+        return RBF(length_scale=length_scale)
+    raise InvalidInputError(f"{where}.type: must be 'matern' or 'rbf', got {kind!r}")
+
+
+def _transition_from_dict(d: Any, where: str) -> dict[str, Any]:
+    kind = _entry(d, "type", where)
+    if kind == "lifted":
+        return {"type": kind, "height": _number(d, "height", where, 0.0, lo_open=True),
+                "hold_s": _number(d, "hold_s", where, 0.0)}
+    if kind == "user_trigger":
+        return {"type": kind}
+    raise InvalidInputError(f"{where}.type: must be one of {TRANSITIONS}, got {kind!r}")
+
+
 
 
 @dataclass
@@ -109,6 +221,17 @@ class SctState:
     anchor: str = "object"
 
     def __post_init__(self) -> None:
+        if isinstance(self.n_points, bool) or not isinstance(self.n_points, int | np.integer) or \
+                not 2 <= self.n_points <= MAX_N_POINTS:
+            raise InvalidInputError(
+                f"state {self.name!r}: n_points must be an integer in [2, {MAX_N_POINTS}], "
+                f"got {self.n_points!r}"
+            )
+        if not (math.isfinite(self.n_std) and 0.0 < self.n_std <= MAX_N_STD):
+            raise InvalidInputError(
+                f"state {self.name!r}: n_std must be a number in (0, {MAX_N_STD:g}], "
+                f"got {self.n_std!r}"
+            )
         if self.anchor not in ANCHORS:
             raise InvalidInputError(
                 f"state {self.name!r}: anchor must be one of {ANCHORS}, got {self.anchor!r}"
@@ -134,15 +257,23 @@ class SctState:
                     f"hold_s >= 0, got height={h!r}, hold_s={hold!r}"
                 )
         self.orientations = np.asarray(self.orientations, dtype=float)
-        if self.orientations.shape != (self.n_points, 4) or not np.all(
-            np.isfinite(self.orientations)
-        ):
+        if self.orientations.shape != (self.n_points, 4):
             raise InvalidInputError(
-                f"state {self.name!r}: orientations must be finite with shape "
-                f"({self.n_points}, 4), got {self.orientations.shape}"
+                f"state {self.name!r}: orientations must have shape ({self.n_points}, 4) "
+                f"(one quaternion per directrix point), got {self.orientations.shape}"
             )
-        if np.any(np.linalg.norm(self.orientations, axis=1) < 1e-6):
-            raise InvalidInputError(f"state {self.name!r}: an orientation quaternion is zero")
+        bad = np.flatnonzero(~np.all(np.isfinite(self.orientations), axis=1))
+        if bad.size:
+            raise InvalidInputError(
+                f"state {self.name!r}: orientation quaternion {bad[0]} contains NaN or inf"
+            )
+        norms = np.linalg.norm(self.orientations, axis=1)
+        if np.any(norms < 1e-6) or np.any(norms > MAX_ABS):
+            raise InvalidInputError(
+                f"state {self.name!r}: orientation quaternion "
+                f"{int(np.flatnonzero((norms < 1e-6) | (norms > MAX_ABS))[0])} is zero or "
+                "out of range"
+            )
         self._fitted = KMP(self.kmp.kernel, self.kmp.lambda1, self.kmp.lambda2, self.kmp.alpha)
         self._fitted.fit(self.s, self.mu, self.sigma)
         self.s, self.mu, self.sigma = self._fitted.s_, self._fitted.mu_, self._fitted.sigma_
@@ -238,35 +369,52 @@ class SctState:
         }
 
     @classmethod
-    def from_dict(cls, d: dict[str, Any]) -> SctState:
-        k = d["kmp"]
-        orientation = d["orientation"]
-        if orientation.get("convention") != "xyzw":
+    def from_dict(cls, d: Any, where: str = "state") -> SctState:
+        """Read one state; every value is checked, and errors name it by ``where``."""
+        k, ref = _entry(d, "kmp", where), _entry(d, "reference", where)
+        kw, rw, cw = f"{where}.kmp", f"{where}.reference", f"{where}.cylinder"
+        ow = f"{where}.orientation"
+        orientation = _entry(d, "orientation", where)
+        if _entry(orientation, "convention", ow) != "xyzw":
             raise InvalidInputError(
-                f"orientation convention must be 'xyzw', got {orientation.get('convention')!r}"
+                f"{ow}.convention must be 'xyzw', got {orientation['convention']!r}"
             )
+        cylinder = _entry(d, "cylinder", where)
+        n_points = int(_number(cylinder, "n_points", cw, 2, MAX_N_POINTS, integer=True))
+        s = _array(ref, "s", rw, (None,))
+        decorrelate = _entry(d, "decorrelate", where)
+        if not isinstance(decorrelate, bool):
+            raise InvalidInputError(f"{where}.decorrelate: expected true or false, got "
+                                    f"{_kind(decorrelate)}")
+        corrections = []
+        for i, c in enumerate(_list(d, "corrections", where)):
+            cw_i = f"{where}.corrections[{i}]"
+            if not isinstance(c, list):
+                raise InvalidInputError(f"{cw_i}: expected a list of actions, got {_kind(c)}")
+            corrections.append(tuple(
+                NullSpaceAction(_number(a, "s_hat", f"{cw_i}[{j}]", 0.0, 1.0),
+                                _array(a, "xi_hat", f"{cw_i}[{j}]", (3,)))
+                for j, a in enumerate(c)
+            ))
         return cls(
-            name=str(d["name"]),
-            gripper=str(d["gripper"]),
-            transition=dict(d["transition"]),
-            s=np.asarray(d["reference"]["s"], dtype=float),
-            mu=np.asarray(d["reference"]["mu"], dtype=float),
-            sigma=np.asarray(d["reference"]["sigma"], dtype=float),
-            orientations=np.asarray(orientation["quaternions"], dtype=float),
+            name=_string(d, "name", where),
+            gripper=_string(d, "gripper", where),
+            transition=_transition_from_dict(_entry(d, "transition", where), f"{where}.transition"),
+            s=s,
+            mu=_array(ref, "mu", rw, (len(s), 3)),
+            sigma=_array(ref, "sigma", rw, (len(s), 3, 3)),
+            orientations=_array(orientation, "quaternions", ow, (n_points, 4)),
             kmp=KMP(
-                _kernel_from_dict(k["kernel"]),
-                float(k["lambda1"]),
-                float(k["lambda2"]),
-                float(k["alpha"]),
+                _kernel_from_dict(_entry(k, "kernel", kw), f"{kw}.kernel"),
+                _number(k, "lambda1", kw, 0.0, lo_open=True),
+                _number(k, "lambda2", kw, 0.0, lo_open=True),
+                _number(k, "alpha", kw, 0.0, lo_open=True),
             ),
-            n_points=int(d["cylinder"]["n_points"]),
-            n_std=float(d["cylinder"]["n_std"]),
-            decorrelate=bool(d["decorrelate"]),
-            anchor=str(d["anchor"]),
-            corrections=[
-                tuple(NullSpaceAction(a["s_hat"], a["xi_hat"]) for a in c)
-                for c in d["corrections"]
-            ],
+            n_points=n_points,
+            n_std=_number(cylinder, "n_std", cw, 0.0, MAX_N_STD, lo_open=True),
+            decorrelate=decorrelate,
+            anchor=_string(d, "anchor", where),
+            corrections=corrections,
         )
 
 
@@ -324,7 +472,8 @@ class SharedControlTemplate:
         }
 
     @classmethod
-    def from_dict(cls, d: dict[str, Any]) -> SharedControlTemplate:
+    def from_dict(cls, d: Any) -> SharedControlTemplate:
+        """Read a whole SCT; unknown extra entries are ignored (they carry no meaning here)."""
         if not isinstance(d, dict) or d.get("format") != FORMAT:
             raise InvalidInputError("not an sct_sim SCT file (no 'format': 'sct_sim.sct')")
         if d.get("version") != VERSION:
@@ -332,17 +481,18 @@ class SharedControlTemplate:
                 f"format version {d.get('version')!r} is not supported "
                 f"(this sct_sim reads version {VERSION})"
             )
-        mapping = d["input_mapping"]
-        if mapping.get("type") != "translation":
-            raise InvalidInputError(f"input mapping {mapping.get('type')!r} is not supported")
+        mapping = _entry(d, "input_mapping", "")
+        if _entry(mapping, "type", "input_mapping") != "translation":
+            raise InvalidInputError(f"input mapping {mapping['type']!r} is not supported")
+        states = _list(d, "states", "")
         return cls(
-            name=str(d["name"]),
-            object_kind=str(d["object"]),
-            states=[SctState.from_dict(s) for s in d["states"]],
-            v_max=float(mapping["v_max"]),
-            scene=str(d["scene"]),
-            source=str(d["source"]),
-            created=str(d["created"]),
+            name=_string(d, "name", ""),
+            object_kind=_string(d, "object", ""),
+            states=[SctState.from_dict(s, f"states[{i}]") for i, s in enumerate(states)],
+            v_max=_number(mapping, "v_max", "input_mapping", 0.0, lo_open=True),
+            scene=_string(d, "scene", ""),
+            source=_string(d, "source", ""),
+            created=_string(d, "created", ""),
         )
 
     def save(self, path: str | Path) -> Path:
@@ -358,6 +508,8 @@ class SharedControlTemplate:
                 truncated, wrong format or version, missing entries, bad values).
         """
         path = Path(path)
+        if path.is_dir():
+            raise FileFormatError(f"{path}: is a directory, not an SCT file")
         if not path.is_file():
             raise FileFormatError(f"{path}: no such SCT file")
         try:
@@ -371,9 +523,18 @@ class SharedControlTemplate:
                 f"{path}: not valid JSON (line {exc.lineno}, column {exc.colno}: {exc.msg}); "
                 "is the file truncated?"
             ) from exc
+        except RecursionError:
+            raise FileFormatError(f"{path}: JSON nested too deeply to be an SCT file") from None
         try:
             return cls.from_dict(data)
-        except KeyError as exc:
-            raise FileFormatError(f"{path}: missing entry {exc}") from exc
-        except (TypeError, ValueError, AttributeError, IndexError, SctSimError) as exc:
-            raise FileFormatError(f"{path}: malformed entry ({exc})") from exc
+        except SctSimError as exc:
+            raise FileFormatError(f"{path}: {_one_line(exc)}") from exc
+        except (ArithmeticError, np.linalg.LinAlgError) as exc:
+            # Values that pass every range check but make the KMP singular or overflow.
+            raise FileFormatError(
+                f"{path}: its reference distribution cannot be fitted ({_one_line(exc)})"
+            ) from exc
+
+
+def _one_line(exc: BaseException) -> str:
+    return (str(exc) or type(exc).__name__).splitlines()[0]

@@ -17,7 +17,7 @@ import numpy as np
 from sct_sim.demos import Demo, DemoSet
 from sct_sim.errors import InvalidInputError
 from sct_sim.sim.scripted import Waypoint, densify, nominal_approach
-from sct_sim.sim.simulation import Simulation
+from sct_sim.sim.simulation import Simulation, SimUnstable
 
 APPROACH, LIFT = 0, 1
 
@@ -157,15 +157,29 @@ def record_scripted_demos(
 
 @dataclass(frozen=True)
 class PlaybackReport:
-    """Result of a playback: the TCP deviation from the recording at every sample."""
+    """Result of a playback: the TCP deviation from the recording at every sample.
+
+    Attributes:
+        mode: ``"states"`` or ``"targets"``.
+        time: Recorded sample times, s.
+        deviation: |replayed TCP − recorded TCP| at every sample, m.
+        lift_recorded, lift_replayed: How far the object ended above where it started, m, in
+            the recording and in the replay (a targets replay that drifts may drop it).
+    """
 
     mode: str
     time: np.ndarray
     deviation: np.ndarray
+    lift_recorded: float = 0.0
+    lift_replayed: float = 0.0
 
     @property
     def max_deviation(self) -> float:
         return float(self.deviation.max())
+
+    @property
+    def final_deviation(self) -> float:
+        return float(self.deviation[-1])
 
 
 def _check_scene(sim: Simulation, demo: Demo) -> None:
@@ -187,26 +201,49 @@ def playback_states(
         dev[k] = np.linalg.norm(sim.tcp_pose()[0] - demo.tcp_pos[k])
         if on_step is not None:
             on_step(k)
-    return PlaybackReport("states", demo.time.copy(), dev)
+    lift = float(demo.object_pose[-1, 2] - demo.object_pose[0, 2])
+    return PlaybackReport("states", demo.time.copy(), dev, lift, float(
+        sim.object_pose()[0][2] - demo.object_pose[0, 2]))
 
 
 def playback_targets(
-    sim: Simulation, demo: Demo, on_step: Callable[[int], None] | None = None
+    sim: Simulation,
+    demo: Demo,
+    on_step: Callable[[int], None] | None = None,
 ) -> PlaybackReport:
-    """Start from the recorded first state and re-execute the recorded targets.
+    """Re-execute the recorded targets through the controller and physics; measure the drift.
 
-    The physics and the controller run again, so the deviation measures how far today's
-    simulation drifts from the recording (robosuite-style divergence).
+    Args:
+        sim: The scenario to replay on; a different physics ``timestep`` than the recording's
+            shows how much the recording depends on it.
+        demo: The recording.
+        on_step: Called with the sample index after every control period.
+
+    The replay starts from the recorded first state (time, velocities, solver warm start, IK
+    configuration), so on the recording's own physics it is bit-exact and the drift is 0 at
+    every sample: MuJoCo and the controller are deterministic. A drift shows that the
+    targets or the physics differ from the recording's (another timestep, another MuJoCo,
+    edited targets). The deviation at sample k is |TCP(replay) − TCP(recorded)| after the k-th
+    target: the drift a user sees (robosuite-style divergence), not the tracking error.
     """
     _check_scene(sim, demo)
     sim.set_state(demo.mj_state[0])
     dev = np.zeros(len(demo))
-    for k in range(1, len(demo)):
-        sim.step(demo.target_pos[k], demo.target_quat[k], float(1.0 - demo.gripper[k]))
-        dev[k] = np.linalg.norm(sim.tcp_pose()[0] - demo.tcp_pos[k])
-        if on_step is not None:
-            on_step(k)
-    return PlaybackReport("targets", demo.time.copy(), dev)
+    dev[0] = np.linalg.norm(sim.tcp_pose()[0] - demo.tcp_pos[0])
+    z0 = sim.object_pose()[0][2]
+    try:
+        for k in range(1, len(demo)):
+            sim.step(demo.target_pos[k], demo.target_quat[k], float(1.0 - demo.gripper[k]))
+            dev[k] = np.linalg.norm(sim.tcp_pose()[0] - demo.tcp_pos[k])
+            if on_step is not None:
+                on_step(k)
+    except SimUnstable as exc:
+        raise SimUnstable(f"the replay diverged at sample {k} of {len(demo)}: {exc}") from exc
+    return PlaybackReport(
+        "targets", demo.time.copy(), dev,
+        lift_recorded=float(demo.object_pose[-1, 2] - demo.object_pose[0, 2]),
+        lift_replayed=float(sim.object_pose()[0][2] - z0),
+    )
 
 
 __all__ = [

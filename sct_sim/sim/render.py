@@ -71,8 +71,8 @@ def save_png(image: np.ndarray, path: str | Path) -> None:
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--scenario", default="cup-edge", help=f"one of {', '.join(SCENARIOS)}")
     parser.add_argument("--out", required=True, help="PNG file to write")
-    parser.add_argument("--width", type=int, default=640)
-    parser.add_argument("--height", type=int, default=480)
+    parser.add_argument("--width", type=int, default=640, help="image width, pixels")
+    parser.add_argument("--height", type=int, default=480, help="image height, pixels")
     parser.add_argument("--camera", default="overview", help="named camera (overview, side)")
     parser.add_argument(
         "--at",
@@ -80,7 +80,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         choices=("rest", "home", "grasp"),
         help="arm at a keyframe, or at the grasp after the scripted approach (default rest)",
     )
-    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument(
+        "--seed", type=int, default=0, help="seed of the reset (object and arm jitter)"
+    )
 
 
 def _approach_to_grasp(sim: Simulation) -> None:

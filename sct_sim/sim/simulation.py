@@ -76,6 +76,8 @@ class Simulation:
         control_dt: Control period, seconds (the IK runs once per period).
         object_jitter: Half-width of the uniform jitter of the object's (x, y) at reset, m.
         start_jitter_rad: Half-width of the uniform jitter of the arm joints at reset, rad.
+        timestep: Physics timestep, seconds, instead of the scene's (2 ms); ``control_dt`` must
+            be a multiple of it. Playback uses it to see how a recording depends on it.
     """
 
     def __init__(
@@ -85,12 +87,20 @@ class Simulation:
         control_dt: float = 0.01,
         object_jitter: float = 0.01,
         start_jitter_rad: float = 0.03,
+        timestep: float | None = None,
     ) -> None:
         self.scenario = scenario
         spec = mujoco.MjSpec.from_file(str(scenario.path))
         self.model: mujoco.MjModel = spec.compile()
         self.data = mujoco.MjData(self.model)
         m = self.model
+        if timestep is not None:
+            if not (np.isfinite(timestep) and 0.0 < timestep <= control_dt):
+                raise InvalidInputError(
+                    f"timestep must be a finite number in (0, control_dt = {control_dt}], "
+                    f"got {timestep!r}"
+                )
+            m.opt.timestep = float(timestep)
         n_sub = round(control_dt / m.opt.timestep)
         if n_sub < 1 or abs(n_sub * m.opt.timestep - control_dt) > 1e-9:
             raise InvalidInputError(

@@ -19,10 +19,11 @@ and return False; they never raise at the GUI.
 from __future__ import annotations
 
 import copy
-import sys
+import logging
 import threading
 import time
 import traceback
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -58,6 +59,53 @@ OUTCOME_NOTICES = {
     "knocked_over": "the object was knocked over at {t:.1f} s; press Reset to try again",
     "dropped": "the object was dropped at {t:.1f} s; press Reset to try again",
 }
+#: A repeating error is summarised in one line at most this often, s (its traceback is logged
+#: once): a persistent tick error must not print a traceback 100 times a second.
+ERROR_PERIOD_S = 10.0
+
+log = logging.getLogger("sct_sim.ui")
+
+
+class ErrorLog:
+    """Log the first traceback of each kind of error, then one line per period while it repeats.
+
+    A kind is the exception type and the line it was raised at. Safe to call from any thread.
+
+    Args:
+        what: What failed, the start of every line ("simulation error", "page error").
+        period_s: Least time between two lines about the same kind.
+        clock: Monotonic time source (tests pass their own).
+    """
+
+    def __init__(self, what: str, period_s: float = ERROR_PERIOD_S,
+                 clock: Callable[[], float] = time.monotonic) -> None:
+        self.what, self.period_s, self.clock = what, period_s, clock
+        self._lock = threading.Lock()
+        self._seen: dict[tuple[str, str, int], list[float]] = {}  # kind -> [last line, repeats]
+        self.count = 0  # errors reported in all
+
+    def report(self, exc: BaseException) -> None:
+        frames = traceback.extract_tb(exc.__traceback__)
+        where = (frames[-1].filename, frames[-1].lineno or 0) if frames else ("", 0)
+        key = (type(exc).__name__, *where)
+        now = self.clock()
+        text = f"{type(exc).__name__}: {_reason(exc)}"
+        with self._lock:
+            self.count += 1
+            entry = self._seen.get(key)
+            if entry is None:
+                self._seen[key] = [now, 0]
+                repeats = -1
+            else:
+                entry[1] += 1
+                if now - entry[0] < self.period_s:
+                    return
+                repeats, entry[0], entry[1] = int(entry[1]), now, 0
+        if repeats < 0:
+            log.error("%s: %s", self.what, text, exc_info=exc)
+        else:
+            log.error("%s: %s (again, %d times in the last %.0f s; traceback logged once)",
+                      self.what, text, repeats, self.period_s)
 
 
 @dataclass(frozen=True)
@@ -192,6 +240,7 @@ class TeleopApp:
         self.names: dict[int, str] = {}  # client id -> "browser k", k in order of arrival
         self._arrivals = 0
         self._unsaved: tuple[Demo, str] | None = None  # (demo, the scene it was recorded on)
+        self.tick_errors = ErrorLog("simulation error")
         self._load(scenario)
 
     # ------------------------------------------------------------------ scenario
@@ -430,9 +479,9 @@ class TeleopApp:
             try:
                 self.step_once()
             except Exception as exc:  # the session must survive anything a tick throws
-                traceback.print_exc(file=sys.stderr)
+                self.tick_errors.report(exc)
                 with self.lock:
-                    self.notice = f"simulation error: {exc}"
+                    self.notice = f"simulation error: {_reason(exc)}"
             next_t += self.sim.control_dt
             delay = next_t - time.monotonic()
             if delay > 0:
@@ -711,7 +760,10 @@ class TeleopApp:
 
     def _shared_control(self) -> bool:
         """True while the SCT drives the arm (not correcting, recording, playing or done)."""
-        return self.mode == "teleop" and self._direct is None
+        # A target that is not finite (never made by a tick, but a snapshot must not raise
+        # on one) has no place along the constraint.
+        finite = bool(np.all(np.isfinite(self.runtime.target)))
+        return self.mode == "teleop" and self._direct is None and finite
 
     def _hint(self) -> str | None:
         """What to do next, when the constraint alone does not show it (caller holds the lock)."""

@@ -20,10 +20,15 @@ command-palette hotkeys deflect one axis each; viser has no key-up events, so a 
 deflects its axis for :data:`~sct_sim.ui.app.KEY_LEASE_S` and the browser's key repeat
 renews it.
 
-Programmatic widget updates: assigning ``handle.value`` from Python runs that widget's update
-callbacks synchronously with ``client_id=None`` (viser's design). The panel's callbacks act only
-on events from a browser, so the redraw thread can set a watcher's timeline or scenario without
-acting on the session.
+Threads. viser runs connect/disconnect and most widget callbacks in its thread pool, async
+ones on its event loop, and calls ``on_update`` callbacks *synchronously* in whichever thread
+sets a widget's value. The redraw thread (:meth:`TeleopPage._loop`) sets values to follow the
+app (the scenario dropdown, the timeline, the Play checkbox), which makes viser call those
+callbacks with ``client_id=None``: the panel drops such events (and counts them), so only a
+browser's input reaches the app. The panels and knobs are shared between the pool and the
+redraw thread and guarded by ``TeleopPage._clients_lock``, never held while calling the app or
+viser. What a panel shows is remembered by the panel itself, written only by the thread that
+shows it, so a browser connecting during a redraw cannot lose its role line.
 """
 
 from __future__ import annotations
@@ -37,7 +42,7 @@ import viser
 from mjviser import ViserMujocoScene
 
 from sct_sim.sim import SCENARIOS
-from sct_sim.ui.app import KEY_LEASE_S, Snapshot, TeleopApp
+from sct_sim.ui.app import KEY_LEASE_S, ErrorLog, Snapshot, TeleopApp
 
 #: Where the joystick knob rests (world, m): right of the chair, in front of its wheel; from the
 #: initial camera it stays left of the GUI panel in 4:3 and 16:9 windows.
@@ -141,6 +146,7 @@ class BrowserPanel:
 
     def __init__(self, client: viser.ClientHandle, page: TeleopPage) -> None:
         self.client = client.client_id
+        self._page = page
         app, gui = page.app, client.gui
         self._shown: dict[str, Any] = {}
         self.role = gui.add_markdown("")
@@ -201,8 +207,10 @@ class BrowserPanel:
         """Act on the value only when this browser changed it, not when the page set it."""
 
         def on_update(event: Any) -> None:
-            if event.client_id is not None:
-                act(event.target.value)
+            if event.client_id is None:  # the page set it (following the app): not an input
+                self._page.programmatic_updates += 1
+                return
+            act(event.target.value)
 
         handle.on_update(on_update)
 
@@ -251,6 +259,9 @@ class TeleopPage:
 
     Attributes:
         mesh_updates: How many times the cylinder mesh was uploaded (tests read it).
+        programmatic_updates: Widget callbacks dropped because the server itself set the
+            value (``client_id=None``).
+        redraw_errors: The redraw loop's errors (first traceback of a kind, then rate-limited).
         cylinder: The cylinder's mesh handle.
         mean: The directrix line handle.
         arrow: The guidance arrow's handle.
@@ -263,6 +274,8 @@ class TeleopPage:
         self.server, self.app = server, app
         self.environment_map = environment_map
         self.mesh_updates = 0
+        self.programmatic_updates = 0
+        self.redraw_errors = ErrorLog("page error")
         self.cylinder: viser.MeshHandle | None = None
         self.mean: viser.LineSegmentsHandle | None = None
         self._mj: ViserMujocoScene | None = None
@@ -458,11 +471,17 @@ class TeleopPage:
     # ------------------------------------------------------------------ redraw
     def _loop(self) -> None:
         while not self._stop.wait(FRAME_PERIOD_S):
-            try:
-                self._sync()
-            except Exception as exc:  # a drawing error must not end the page
-                with self.app.lock:
-                    self.app.notice = f"page error: {exc}"
+            self._sync_safely()
+
+    def _sync_safely(self) -> None:
+        """One redraw; an error is logged (its first traceback, then rate-limited) and shown."""
+        try:
+            self._sync()
+        except Exception as exc:  # a drawing error must not end the page
+            self.redraw_errors.report(exc)
+            reason = (str(exc) or type(exc).__name__).splitlines()[0]
+            with self.app.lock:
+                self.app.notice = f"page error: {reason}"
 
     def _sync(self, force: bool = False) -> None:
         snap = self.app.snapshot()
