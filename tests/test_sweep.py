@@ -309,7 +309,7 @@ def test_sct_with_unexpected_state_names_fails_before_workers_start(tmp_path, ca
 def test_bench_sweep_smoke():
     from sct_sim.benchmarks.sweep import format_table, run_benchmark
 
-    result = run_benchmark(trials=1, progress=False, phases=(("pool", 1),))
+    result = run_benchmark(trials=1, progress=False, phases=(("pool", 1),), rounds=1)
     (row,) = result["rows"]
     assert row["executor"] == "pool" and row["workers"] == 1 and row["overhead_vs_pool"] == 0
     assert "trials/min" in format_table(result) and "load average" in format_table(result)

@@ -19,6 +19,7 @@ import argparse
 import importlib.util
 import json
 import os
+import statistics
 import time
 from typing import Any
 
@@ -46,9 +47,14 @@ def _phase(kind: str, workers: int, config: TrialConfig, seeds: list[int], warm:
 
 
 def run_benchmark(
-    trials: int = 8, progress: bool = True, phases: tuple[tuple[str, int], ...] = PHASES
+    trials: int = 8,
+    progress: bool = True,
+    phases: tuple[tuple[str, int], ...] = PHASES,
+    rounds: int = 2,
 ) -> dict[str, Any]:
-    """Time every phase (``(executor, workers)``; Ray phases are left out without Ray)."""
+    """Time every phase (``(executor, workers)``; Ray phases are left out without Ray) in
+    ``rounds`` rounds, forward and backward in turn so that a drift of the machine's load
+    weighs on every phase alike; the medians over rounds are reported."""
     config = TrialConfig("cup-edge", "expert", str(DEFAULT_SCT))
     config.validate()
     seeds = trial_seeds(0, trials + 2)
@@ -56,9 +62,16 @@ def run_benchmark(
     have_ray = importlib.util.find_spec("ray") is not None
     phases = tuple(p for p in phases if have_ray or p[0] != "ray")
     load_before = os.getloadavg()[0]
-    rows = []
-    for kind, workers in tqdm(phases, desc="bench sweep", disable=not progress):
-        rows.append(_phase(kind, workers, config, measured, warm))
+    runs: dict[tuple[str, int], list[dict[str, float]]] = {p: [] for p in phases}
+    order = [p for r in range(rounds) for p in (phases if r % 2 == 0 else phases[::-1])]
+    for kind, workers in tqdm(order, desc="bench sweep", disable=not progress):
+        runs[(kind, workers)].append(_phase(kind, workers, config, measured, warm))
+    rows = [
+        {"executor": k, "workers": w,
+         "startup_s": statistics.median(r["startup_s"] for r in runs[(k, w)]),
+         "trials_per_min": statistics.median(r["trials_per_min"] for r in runs[(k, w)])}
+        for k, w in phases
+    ]  # fmt: skip
     pool = {r["workers"]: r["trials_per_min"] for r in rows if r["executor"] == "pool"}
     for r in rows:
         r["per_core"] = r["trials_per_min"] / r["workers"]
@@ -66,6 +79,7 @@ def run_benchmark(
         r["overhead_vs_pool"] = None if base is None else base / r["trials_per_min"] - 1.0
     return {
         "trials": trials,
+        "rounds": rounds,
         "scenario": "cup-edge",
         "user": "expert",
         "cpus": len(os.sched_getaffinity(0)),
@@ -88,7 +102,7 @@ def format_table(result: dict[str, Any]) -> str:
             f"{r['per_core']:>9.1f} {over(r['overhead_vs_pool']):>8} {r['startup_s']:>8.1f}s"
         )
     lines.append(
-        f"({result['trials']} trials per phase, cup-edge, expert, shipped SCT; {result['cpus']} "
+        f"(median of {result['rounds']} rounds of {result['trials']} trials per phase, cup-edge, expert, shipped SCT; {result['cpus']} "
         f"CPUs; load average {result['load_before']:.1f} before, {result['load_after']:.1f} after)"
     )
     if not result["ray"]:
@@ -99,7 +113,8 @@ def format_table(result: dict[str, Any]) -> str:
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--trials", type=int, default=8, help="measured trials per phase")
     parser.add_argument("--json", metavar="PATH", help="write the measurements as JSON")
-    parser.add_argument("--quick", action="store_true", help="2 trials per phase (a smoke run)")
+    parser.add_argument("--rounds", type=int, default=2, help="rounds over the phases")
+    parser.add_argument("--quick", action="store_true", help="2 trials, 1 round (a smoke run)")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -110,7 +125,12 @@ def run(args: argparse.Namespace) -> int:
         raise InvalidInputError(f"--trials must be in 1..1000, got {args.trials}")
     if args.json:
         check_writable(args.json)
-    result = run_benchmark(trials=2 if args.quick else args.trials)
+    if not 1 <= args.rounds <= 100:
+        raise InvalidInputError(f"--rounds must be in 1..100, got {args.rounds}")
+    if args.quick:
+        result = run_benchmark(trials=2, rounds=1)
+    else:
+        result = run_benchmark(trials=args.trials, rounds=args.rounds)
     print(format_table(result))
     if args.json:
         atomic_write_text(args.json, json.dumps(result, indent=2) + "\n")

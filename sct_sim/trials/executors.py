@@ -11,6 +11,7 @@ Ray is optional (``pip install 'sct_sim[ray]'``) and imported only by :class:`Ra
 
 from __future__ import annotations
 
+import logging
 import os
 from collections import OrderedDict
 from collections.abc import Hashable, Iterable, Iterator
@@ -157,7 +158,11 @@ class RayExecutor:
         ray = self._ray = _import_ray()
         self._owned = not ray.is_initialized()
         if self._owned:
-            kwargs: dict[str, Any] = {"include_dashboard": False, "log_to_driver": False}
+            kwargs: dict[str, Any] = {
+                "include_dashboard": False,
+                "log_to_driver": False,  # workers print nothing a user needs
+                "logging_level": logging.WARNING,  # not Ray's start-up notices
+            }
             if address:
                 ray.init(address=address, **kwargs)
             else:
