@@ -102,8 +102,9 @@ def format_table(result: dict[str, Any]) -> str:
             f"{r['per_core']:>9.1f} {over(r['overhead_vs_pool']):>8} {r['startup_s']:>8.1f}s"
         )
     lines.append(
-        f"(median of {result['rounds']} rounds of {result['trials']} trials per phase, cup-edge, expert, shipped SCT; {result['cpus']} "
-        f"CPUs; load average {result['load_before']:.1f} before, {result['load_after']:.1f} after)"
+        f"(median of {result['rounds']} rounds of {result['trials']} trials per phase; cup-edge, "
+        f"expert, shipped SCT; {result['cpus']} CPUs; load average "
+        f"{result['load_before']:.1f} before, {result['load_after']:.1f} after)"
     )
     if not result["ray"]:
         lines.append("(Ray is not installed: pip install 'sct_sim[ray]' for its rows)")
