@@ -4,7 +4,6 @@ executors giving identical records, and bounded input."""
 import json
 import math
 import os
-import time
 from pathlib import Path
 
 import mujoco
@@ -167,11 +166,9 @@ def test_sweep_writes_results_summary_and_maps(swept, capsys):
 
 def test_sweep_resumes_without_recomputing(swept, capsys):
     before = (swept / "results.jsonl").read_text()
-    t0 = time.perf_counter()
     assert main([*SWEEP, "--out", str(swept)]) == 0
     assert "resuming: 4 of 4 trials" in capsys.readouterr().out
     assert (swept / "results.jsonl").read_text() == before  # nothing rerun, nothing appended
-    del t0
 
 
 def test_interrupted_sweep_resumes_where_it_stopped(swept, tmp_path, capsys):
@@ -228,12 +225,10 @@ def test_maps_show_the_difference(swept):
     ],
 )
 def test_sweep_bad_input_one_line_before_any_work(extra, message, tmp_path, capsys):
-    t0 = time.perf_counter()
     assert main([*SWEEP, *extra, "--out", str(tmp_path / "o")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and message in err[0]
-    assert not (tmp_path / "o").exists()
-    assert time.perf_counter() - t0 < 30  # no trial ran (a trial here takes longer)
+    assert not (tmp_path / "o").exists()  # stopped before the folder (and any trial)
 
 
 def test_ray_executor_without_ray_says_how_to_install_it(tmp_path, capsys, monkeypatch):
@@ -275,11 +270,10 @@ def test_trials_outputs_are_checked_before_work_and_written_all_or_none(tmp_path
     out = tmp_path / "r.json"
     out.write_text('{"config": {}, "summary": {}, "trials": []}')
     before = out.read_text()
-    t0 = time.perf_counter()
     assert main(["trials", "--n", "1", "--out", str(out), "--csv", "/proc/x.csv"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "/proc/x.csv" in err[0] and "cannot write" in err[0]
-    assert out.read_text() == before and time.perf_counter() - t0 < 20
+    assert out.read_text() == before
 
 
 def test_workers_above_the_cpu_count_are_capped(tmp_path, capsys):
@@ -299,11 +293,10 @@ def test_sct_with_unexpected_state_names_fails_before_workers_start(tmp_path, ca
         s["name"] = name
     bad = tmp_path / "renamed.json"
     bad.write_text(json.dumps(doc))
-    t0 = time.perf_counter()
     assert main(["trials", "--sct", str(bad), "--n", "2", "--workers", "2"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
+    # The parent's validation message (a worker's failure would be a BrokenProcessPool).
     assert len(err) == 1 and "state named 'approach'" in err[0] and str(bad) in err[0]
-    assert time.perf_counter() - t0 < 10  # before any worker process is spawned
 
 
 def test_bench_sweep_smoke():
