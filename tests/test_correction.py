@@ -58,8 +58,9 @@ def test_undo_in_correction_mode_discards_only_the_open_bend(runtime):
     assert len(runtime.state.corrections) == 1  # ...and keeps the committed correction
     assert not runtime.undo_correction()  # nothing open to undo
     runtime.leave_correction()
+    assert runtime.last_correction is not None
     assert runtime.undo_correction() and not runtime.state.corrections
-    assert runtime.corrections_log == []
+    assert runtime.last_correction is None and runtime.state.correction_records == []
 
 
 def test_nullify_rule_and_split(runtime):
@@ -150,30 +151,56 @@ def test_discarded_correction_leaves_sct_unchanged(runtime):
     assert runtime.mode == "teleop"
 
 
-@pytest.mark.parametrize("gamma", [0.0, 0.5, 1.0])
-def test_eq4_gain(runtime, gamma):
-    """Eq (4) with the gain g / (p_max^(1−γ) p(ŝ)^γ): one command-second across the directrix
-    moves the mean at ŝ by g·p(ŝ)^(1−γ)/p_max^(1−γ) metres along that axis (P = 1)."""
-    state = runtime.state
-    settings = CorrectionSettings(gain=0.05, n_actions=1, stiffness_compensation=gamma)
+def _dense_softness(state):
+    """p_a(s) = P_aa(s, s) from the dense projector, (Q, D), and its per-axis maximum."""
     s = state.inputs
     p = state.fitted_kmp.projector(s, s)
-    diag = np.array([np.diag(p[i, i]) for i in range(len(s))])  # (Q, D), independent of p(s)
-    soft = diag.mean(axis=1)
-    np.testing.assert_allclose(projector_softness(state), soft, rtol=1e-12)
-    i = 60
-    session = CorrectionSession(state, s[i], settings)
-    t = session.tangent()
-    u = np.cross(t, [0.0, 1.0, 0.0])
-    u /= np.linalg.norm(u)  # unit, across the directrix
-    session.tick(u, 1.0)
-    moved = session.preview.centers[i] - state.constraint.centers[i]
-    scale = 0.05 / (soft.max() ** (1 - gamma) * soft[i] ** gamma)
-    # (rtol: the decorrelated mean and the dense projector take different solves of an
-    # ill-conditioned K + λΣ)
-    np.testing.assert_allclose(moved, scale * diag[i] * u, rtol=1e-4, atol=1e-12)
-    if gamma == 1.0:  # no variance scaling left: g metres (per the mean diagonal) at ŝ
-        assert np.linalg.norm(moved) == pytest.approx(0.05 * np.linalg.norm(diag[i] * u) / soft[i])
+    diag = np.array([np.diag(p[i, i]) for i in range(len(s))])
+    return diag, diag.max(axis=0)
+
+
+@pytest.mark.parametrize("gamma", [0.0, 0.5, 1.0])
+@pytest.mark.parametrize("n_actions", [1, 5, None])
+@pytest.mark.parametrize("i", [0, 30, 60, 95])
+def test_stroke_gain_per_axis(runtime, gamma, n_actions, i):
+    """One command-second on axis a moves the mean at ŝ by g (p_a(ŝ)/p_a,max)^(1−γ) metres,
+    on every axis, for any P and ŝ (also where actions clip onto s = 0): the softest place of
+    each axis moves g. Measured on the rebuilt directrix against the dense projector."""
+    state = runtime.state
+    g = 0.05
+    settings = CorrectionSettings(gain=g, n_actions=n_actions, stiffness_compensation=gamma)
+    diag, p_max = _dense_softness(state)
+    np.testing.assert_allclose(projector_softness(state), diag, rtol=1e-12)
+    want = g * (diag[i] / p_max) ** (1.0 - gamma)
+    for axis in range(3):
+        session = CorrectionSession(state, state.inputs[i], settings)
+        command = np.zeros(3)
+        command[axis] = 0.01  # small, so that no push folds the path (eq 3 is linear in ξ̂)
+        assert session._bend(command)
+        moved = (session.preview.centers[i] - state.constraint.centers[i]) / 0.01
+        # (rtol: the decorrelated mean and the dense projector take different solves of an
+        # ill-conditioned K + λΣ)
+        assert moved[axis] == pytest.approx(want[axis], rel=2e-3)
+        others = np.delete(moved, axis)
+        np.testing.assert_allclose(others, 0.0, atol=1e-12)  # decorrelated (eq 5)
+
+
+def test_stroke_bends_a_stretch_not_a_point(runtime):
+    """With the default spread one push moves the whole of ŝ ± l/2 (l the kernel length scale),
+    smoothly, by the decay profile; the old single-point reach of the projector is gone."""
+    state = runtime.state
+    settings = CorrectionSettings(gain=0.05, stiffness_compensation=1.0)
+    i = 40
+    session = CorrectionSession(state, state.inputs[i], settings)
+    assert session._bend(np.array([-0.2, 0.0, 0.0]))
+    dx = (state.constraint.centers[:, 0] - session.preview.centers[:, 0]) / 0.2
+    half = int(round(0.5 * state.kmp.kernel.length_scale * (state.n_points - 1)))
+    assert dx[i] == pytest.approx(0.05, rel=2e-3)
+    # At the ends of the reach the decay (1 e-fold) leaves a fifth to a half of the push (the
+    # centre also gets its neighbours' overlap); in between it falls off without ripples.
+    assert 0.2 * 0.05 < dx[i - half] < 0.5 * 0.05 and 0.2 * 0.05 < dx[i + half] < 0.5 * 0.05
+    assert np.all(np.diff(dx[i - half : i + 1]) > 0) and np.all(np.diff(dx[i : i + half + 1]) < 0)
+    assert np.abs(dx[: i - 2 * half]).max() < 0.01 * 0.05  # nothing far away moves
 
 
 def test_settings_validated():
@@ -181,5 +208,7 @@ def test_settings_validated():
 
     with pytest.raises(InvalidInputError, match="n_actions"):
         CorrectionSettings(n_actions=0)
+    with pytest.raises(InvalidInputError, match="reach"):
+        CorrectionSettings(reach=0.0)
     with pytest.raises(InvalidInputError, match="gain"):
         CorrectionSettings(gain=float("nan"))

@@ -4,27 +4,42 @@ While correcting, the arm holds still and the 3D command is split against the di
 tangent t at the modulation input ŝ:
 
 * u∥ = (u·t) t slides ŝ along the directrix (the red sphere at μ(ŝ) in the viewer);
-* u⊥ = u − u∥ accumulates the modulation ξ̂ = g ∫ u⊥ dt of eq (4), applied at ŝ;
+* u⊥ = u − u∥ accumulates the command c = ∫ u⊥ dt of eq (4), applied at ŝ;
 * if ‖u∥‖ > ‖u⊥‖ the user mainly means to slide, so u⊥ is treated as zero (§V-B).
 
-Each push (ξ̂ accumulated at one ŝ) becomes P null-space actions spread around ŝ with
+Each push (c accumulated at one ŝ) becomes P null-space actions spread over ŝ ± r with
 exponential decay (eqs 6/7, :func:`~sct_sim.learning.spread_actions`), decorrelated (eq 5)
-unless the state says otherwise. The preview cylinder is rebuilt from the state's committed
-corrections plus these actions on every change; the covariance is never modified.
+unless the state says otherwise. The covariance is never modified.
 
-Gain. The soft null-space projector P(ŝ, ŝ) scales ξ̂ by the local data variance relative to
-the kernel's unit variance, which for positions in metres is of order 1e-5 (and some 50 times
-smaller near the grasp, where the demonstrations agree). Eq (4) is therefore multiplied by
+Stroke gain (the one place where the command is scaled; :func:`stroke_shape`). The decorrelated
+action moves axis a of the mean at s* by P_aa(s*, ŝ_i) ξ̂_ia (eq 5): the projector's diagonal
+is the local data variance of that axis relative to the kernel's unit variance, of order 1e-5
+for positions in metres and up to 60 times smaller, per axis, where the demonstrations agree.
+With p_a(s) = P_aa(s, s) and p_a,max its largest value over the state's inputs, a push with
+command c (command-seconds per axis) makes the actions
 
-    g / (p_max^(1−γ) · p(ŝ_i)^γ)
+    ξ̂_ia = c_a · v_ia · g (p_a(ŝ)/p_a,max)^(1−γ) / E_a,
+    v_ia = w_i (p_a(ŝ_i)/p_a,max)^(−γ),      E_a = Σ_i P_aa(ŝ, ŝ_i) v_ia,
 
-for every action i, with p(s) = tr P(s, s) / D and p_max its largest value over the state's
-inputs. With γ = 0 the
-paper's uncertainty-aware scaling is kept unchanged: where the demonstrations vary most one
-command-second moves the mean by g metres, elsewhere proportionally less. γ = 1 removes the
-scaling (every place moves g metres per command-second). The paper (§VI-B) proposes such a
-hyper-parameter as an outlook; the default γ = 0.5 keeps stiff places stiffer, but by the
-square root of the ratio, so raising the grasp takes tens of seconds rather than minutes.
+with w_i the decay weights of eq (6)/(7). By construction the mean at ŝ moves by exactly
+g (p_a(ŝ)/p_a,max)^(1−γ) metres per command-second on every axis a, for any P and spread
+(also where actions clip onto s = 0 or 1): the softest place of each axis moves g.
+γ = 0 keeps the paper's uncertainty-aware scaling (stiff places move proportionally less);
+γ = 1 removes it (every place moves g). The paper (§VI-B) proposes such a hyper-parameter as an
+outlook. The factor (p_a(ŝ_i)/p_a,max)^(−γ) compensates every action for its own stiffness, so
+that a stroke bends its stretch by the decay profile instead of kinking where the stiffness
+changes. Eqs (3)–(7) themselves are untouched.
+
+Reach. Where the demonstrations agree the projector P(s*, ŝ) reaches only one or two reference
+spacings (the KMP nearly interpolates μn there), much less than the kernel's length scale l.
+A person means "this part of the path", so one push is spread over ŝ ± r with r = l/2 by
+default (:data:`REACH_PER_LENGTH_SCALE`), one action per reference input in that window, with
+the magnitudes decaying by ``decay`` e-folds from ŝ to ŝ ± r.
+
+No folds. A bend is accepted only if no segment of the bent directrix turns more than
+:data:`MAX_TURN_DEG` from the learned direction of travel there (:func:`fold_segments`): a
+push (tick) that would fold the path back against the way the pilot travels is refused, and the
+preview stays at the last accepted bend (the constraint resists, like a wall).
 """
 
 from __future__ import annotations
@@ -41,6 +56,11 @@ from sct_sim.sct.template import SctState
 
 #: Half-width, in reference spacings, of the chord that defines the directrix direction at ŝ.
 TANGENT_WINDOW = 3
+#: Default reach r of one push, as a fraction of the kernel length scale l (r = l/2: one push
+#: bends a fifth of the path of a Matérn l = 0.2 kernel, where the kernel is still above 0.8).
+REACH_PER_LENGTH_SCALE = 0.5
+#: A directrix segment turned more than this from the learned direction of travel is a fold.
+MAX_TURN_DEG = 90.0
 
 
 @dataclass(frozen=True)
@@ -48,51 +68,116 @@ class CorrectionSettings:
     """Parameters of correction mode.
 
     Attributes:
-        gain: g, metres per command-second at the least constrained place (eq 4's gain).
+        gain: g, metres per command-second at the least constrained place of each axis.
         stiffness_compensation: γ ∈ [0, 1], see the module docstring (0: the paper's scaling).
         s_speed: Speed of ŝ along the directrix at full tangential command, 1/s.
-        n_actions: P, actions per push (eqs 6/7); 1 reproduces eq (3)/(5).
-        decay: Exponential decay of the action magnitudes per step away from ŝ.
-        spacing: Distance between neighbouring actions in s; None: the reference spacing
-            1/(N − 1), the paper's "neighbouring reference inputs". Where the demonstrations
-            agree, one action bends only a point or two, so wider gaps would leave ripples.
+        reach: r, half-width in s of the actions of one push; None: REACH_PER_LENGTH_SCALE
+            times the kernel length scale.
+        n_actions: P, actions per push (eqs 6/7); 1 reproduces eq (3)/(5); None: one action
+            per reference input within ŝ ± r (fewer leave ripples where the projector is
+            narrow).
+        decay: e-folds of the action magnitudes from ŝ to ŝ ± r (eq 6/7's exponential decay).
     """
 
     gain: float = 0.05
     stiffness_compensation: float = 0.5
     s_speed: float = 0.25
-    n_actions: int = 15
-    decay: float = 0.15
-    spacing: float | None = None
+    reach: float | None = None
+    n_actions: int | None = None
+    decay: float = 1.0
 
     def __post_init__(self) -> None:
         for name in ("gain", "s_speed", "decay"):
             v = getattr(self, name)
             if not (math.isfinite(v) and v >= 0):
                 raise InvalidInputError(f"correction {name} must be finite and >= 0, got {v!r}")
-        if self.spacing is not None and not (math.isfinite(self.spacing) and self.spacing > 0):
-            raise InvalidInputError(f"correction spacing must be > 0, got {self.spacing!r}")
+        if self.reach is not None and not (math.isfinite(self.reach) and self.reach > 0):
+            raise InvalidInputError(f"correction reach must be > 0, got {self.reach!r}")
         if not 0.0 <= self.stiffness_compensation <= 1.0:
             raise InvalidInputError(
                 f"stiffness_compensation must be in [0, 1], got {self.stiffness_compensation!r}"
             )
-        if self.n_actions < 1:
+        if self.n_actions is not None and self.n_actions < 1:
             raise InvalidInputError(f"correction n_actions must be >= 1, got {self.n_actions}")
+
+    def spread_for(self, state: SctState) -> tuple[int, float, float]:
+        """(P, spacing, decay per action step) of one push on ``state``."""
+        reach = self.reach
+        if reach is None:
+            reach = REACH_PER_LENGTH_SCALE * float(state.kmp.kernel.length_scale)
+        n = self.n_actions
+        if n is None:
+            n = 2 * max(int(round(reach * (state.n_points - 1))), 0) + 1
+        if n == 1:
+            return 1, 1.0, 0.0
+        spacing = 2.0 * reach / (n - 1)
+        return n, spacing, self.decay * spacing / reach
+
+
+def projector_softness(state: SctState) -> np.ndarray:
+    """p_a(s) = P_aa(s, s) at the state's inputs, (Q, D): how far a unit action on axis a at s
+    moves the mean there (eq 5)."""
+    s = state.inputs
+    p = state.fitted_kmp.projector(s, s)  # (Q, Q, D, D)
+    idx = np.arange(len(s))
+    return np.diagonal(p[idx, idx], axis1=1, axis2=2).copy()
+
+
+def stroke_shape(
+    state: SctState, s_hat: float, settings: CorrectionSettings, p_max: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """The actions of one push per unit command: inputs ŝ_i (P,) and ξ̂_i per command-second
+    (P, D), so that the mean at ŝ moves g (p_a(ŝ)/p_a,max)^(1−γ) per command-second on axis a
+    (module docstring, "Stroke gain"). ``p_max`` is p_a,max, (D,)."""
+    n, spacing, step_decay = settings.spread_for(state)
+    d = state.mu.shape[1]
+    spread = spread_actions(s_hat, np.ones(d), n, step_decay, spacing)
+    s_i = np.array([a.s_hat for a in spread])
+    w = np.array([a.xi_hat for a in spread])  # (P, D), equal columns
+    kmp, gamma = state.fitted_kmp, settings.stiffness_compensation
+    p_i = np.diagonal(kmp.projector(s_i, s_i)[np.arange(n), np.arange(n)], axis1=1, axis2=2)
+    reach = np.diagonal(kmp.projector(np.array([s_hat]), s_i)[0], axis1=1, axis2=2)  # (P, D)
+    p_here = np.diagonal(kmp.projector(np.array([s_hat]), s_hat)[0])  # (D,)
+    v = w * (np.maximum(p_i, 1e-300) / p_max) ** (-gamma)
+    effect = np.sum(reach * v, axis=0)  # E_a: the mean at ŝ per unit v
+    want = settings.gain * (np.maximum(p_here, 0.0) / p_max) ** (1.0 - gamma)
+    # An axis whose spread would not move ŝ forward (E_a ≤ 0 cannot happen with a positive
+    # centre action, but guard it) is left unbent rather than bent the wrong way.
+    scale = np.where(effect > 0.0, want / np.where(effect > 0.0, effect, 1.0), 0.0)
+    return s_i, v * scale
+
+
+def travel_directions(centers: np.ndarray) -> np.ndarray:
+    """Unit direction of travel per directrix segment (N − 1, D): the chord over
+    ±TANGENT_WINDOW points around it, so that wiggles of single points do not count."""
+    n = len(centers)
+    i = np.arange(n - 1)
+    hi, lo = np.minimum(i + 1 + TANGENT_WINDOW, n - 1), np.maximum(i - TANGENT_WINDOW, 0)
+    v = centers[hi] - centers[lo]
+    norm = np.linalg.norm(v, axis=1, keepdims=True)
+    return v / np.where(norm > 0, norm, 1.0)
+
+
+def fold_segments(centers: np.ndarray, travel: np.ndarray) -> np.ndarray:
+    """Boolean (N − 1,): segments of ``centers`` turned more than MAX_TURN_DEG from ``travel``."""
+    seg = np.diff(centers, axis=0)
+    length = np.linalg.norm(seg, axis=1)
+    along = np.sum(seg * travel, axis=1)
+    return along < math.cos(math.radians(MAX_TURN_DEG)) * length - 1e-12
 
 
 @dataclass
 class _Push:
     s_hat: float
-    xi: np.ndarray  # accumulated g·∫u⊥dt scaled by the stiffness compensation, object frame
-    settings: CorrectionSettings  # P, decay and spacing in force when the push was made
+    s_i: np.ndarray  # inputs of its P actions
+    shape: np.ndarray  # ξ̂_i per command-second, (P, D), see stroke_shape
+    command: np.ndarray  # c = ∫u⊥dt, command-seconds per axis, object frame
+    settings: CorrectionSettings  # in force when the push was made
 
-
-def projector_softness(state: SctState) -> np.ndarray:
-    """p(s) = tr P(s, s) / D at the state's inputs: how far a unit action at s moves the mean."""
-    s = state.inputs
-    p = state.fitted_kmp.projector(s, s)  # (Q, Q, D, D)
-    idx = np.arange(len(s))
-    return np.trace(p[idx, idx], axis1=1, axis2=2) / p.shape[-1]
+    def actions(self) -> list[NullSpaceAction]:
+        xi = self.shape * self.command
+        xi.flags.writeable = False
+        return [NullSpaceAction._trusted(float(s), x) for s, x in zip(self.s_i, xi, strict=True)]
 
 
 class CorrectionSession:
@@ -101,9 +186,17 @@ class CorrectionSession:
     Args:
         state: The state whose constraint is bent.
         s_hat: Starting modulation input ŝ ∈ [0, 1] (usually where the target is).
-        settings: Gains and action spreading. The attribute may be replaced during the session
-            (e.g. by a script that uses wider pushes for long stretches); each push keeps the
-            settings it was made with.
+        settings: Gains and action spreading. The attribute may be replaced during the session;
+            each push keeps the spread it was made with.
+
+    Attributes:
+        n_commands: Ticks with a non-zero command.
+        n_strokes: Strokes: runs of consecutive ticks with a non-zero command (a slide or a
+            push; the stick released in between).
+        duration: Time in correction mode, s.
+        modulation_time: Time spent modulating: the ticks with a non-zero command (sliding ŝ
+            or bending), s. Time with the stick released (looking, thinking) is not counted.
+        n_refused: Ticks whose bend was refused because it would fold the directrix.
     """
 
     def __init__(self, state: SctState, s_hat: float, settings: CorrectionSettings) -> None:
@@ -111,11 +204,19 @@ class CorrectionSession:
         self.settings = settings
         self.s_hat = float(np.clip(s_hat, 0.0, 1.0))
         self.n_commands = 0
+        self.n_strokes = 0
+        self.n_refused = 0
         self.duration = 0.0
+        self.modulation_time = 0.0
+        self._pressed = False
         self._pushes: list[_Push] = []
-        self._softness = projector_softness(state)
-        self.preview: GeneralizedCylinder = state.constraint
+        self._p_max = projector_softness(state).max(axis=0)
         self._start = state.constraint
+        self._mean = state.constraint.centers.copy()
+        learned = state.fitted_kmp.predict_mean(state.inputs)
+        self._travel = travel_directions(learned)
+        self._folded = fold_segments(self._mean, self._travel)  # folds it started with
+        self._preview: GeneralizedCylinder | None = state.constraint
 
     # ------------------------------------------------------------------ inputs
     def tangent(self) -> np.ndarray:
@@ -148,59 +249,76 @@ class CorrectionSession:
         """Apply one command for ``dt`` seconds; True if the preview changed."""
         self.duration += dt
         if not np.any(u):
+            self._pressed = False
             return False
         self.n_commands += 1
+        self.modulation_time += dt
+        if not self._pressed:
+            self.n_strokes += 1
+            self._pressed = True
         # u∥ selects ŝ while u⊥ bends at it, at the same time (paper §IV-B).
         u_par, u_perp = self.split(u)
         step = self.settings.s_speed * dt * float(u_par @ self.tangent())
-        changed = bool(np.any(u_perp))
-        if changed:
-            xi = self.xi_per_command_second() * dt * u_perp
-            last = self._pushes[-1] if self._pushes else None
-            # Pushes within half a reference spacing of the last one merge into it: ŝ finer
-            # than the reference grid cannot be told apart, and merging keeps P·pushes small.
-            near = 0.5 / (self.state.n_points - 1)
-            if (
-                last is not None
-                and abs(last.s_hat - self.s_hat) < near
-                and last.settings == self.settings
-            ):
-                last.xi = last.xi + xi
-            else:
-                self._pushes.append(_Push(self.s_hat, xi, self.settings))
-            self.preview = self.state.rebuild(extra=self.actions)
+        changed = bool(np.any(u_perp)) and self._bend(dt * u_perp)
         self.s_hat = float(np.clip(self.s_hat + step, 0.0, 1.0))
         return changed
 
-    def xi_per_command_second(self) -> float:
-        """g / p_max: the factor of eq (4) before the per-action stiffness compensation."""
-        return self.settings.gain / float(self._softness.max())
-
-    def _compensation(self, s_hat: np.ndarray, gamma: float) -> np.ndarray:
-        """(p_max / p(ŝ_i))^γ for actions at ŝ_i."""
-        p_here = np.maximum(np.interp(s_hat, self.state.inputs, self._softness), 1e-300)
-        return (float(self._softness.max()) / p_here) ** gamma
+    def _bend(self, command: np.ndarray) -> bool:
+        """Add ``command`` (command-seconds) at ŝ unless the bent directrix would fold."""
+        last = self._pushes[-1] if self._pushes else None
+        # Pushes within half a reference spacing of the last one merge into it: ŝ finer than
+        # the reference grid cannot be told apart, and merging keeps P·pushes small.
+        near = 0.5 / (self.state.n_points - 1)
+        merge = (
+            last is not None
+            and abs(last.s_hat - self.s_hat) < near
+            and last.settings == self.settings
+        )
+        if merge:
+            last.command = last.command + command
+        else:
+            s_i, shape = stroke_shape(self.state, self.s_hat, self.settings, self._p_max)
+            self._pushes.append(_Push(self.s_hat, s_i, shape, command, self.settings))
+        mean = self.state.fitted_kmp.predict_mean(
+            self.state.inputs, (*self.state.actions, *self.actions), self.state.decorrelate
+        )
+        if np.any(fold_segments(mean, self._travel) & ~self._folded):
+            if merge:
+                last.command = last.command - command
+            else:
+                self._pushes.pop()
+            self.n_refused += 1
+            return False
+        self._mean = mean
+        self._preview = None  # rebuilt when someone looks (the page, a simulated person)
+        return True
 
     # ------------------------------------------------------------------ results
     @property
     def actions(self) -> tuple[NullSpaceAction, ...]:
         """The null-space actions of this session (P per push)."""
-        out: list[NullSpaceAction] = []
-        for push in self._pushes:
-            st = push.settings
-            spacing = st.spacing or 1.0 / (self.state.n_points - 1)
-            spread = spread_actions(push.s_hat, push.xi, st.n_actions, st.decay, spacing)
-            scale = self._compensation(
-                np.array([a.s_hat for a in spread]), st.stiffness_compensation
-            )
-            out.extend(
-                NullSpaceAction(a.s_hat, k * a.xi_hat) for a, k in zip(spread, scale, strict=True)
-            )
-        return tuple(out)
+        return tuple(a for push in self._pushes for a in push.actions())
+
+    @property
+    def preview(self) -> GeneralizedCylinder:
+        """The bent constraint (object frame): the committed corrections plus this session's."""
+        if self._preview is None:
+            self._preview = self.state.rebuild(extra=self.actions)
+        return self._preview
+
+    @property
+    def mean(self) -> np.ndarray:
+        """The bent directrix (object frame), (N, D), without building the cylinder."""
+        return self._mean
+
+    @property
+    def length(self) -> float:
+        """Length of the bent directrix polyline, m."""
+        return float(np.linalg.norm(np.diff(self._mean, axis=0), axis=1).sum())
 
     def point(self) -> np.ndarray:
-        """μ(ŝ) on the preview directrix, object frame (where the red sphere is drawn)."""
-        c = self.preview.centers
+        """μ(ŝ) on the bent directrix, object frame (where the red sphere is drawn)."""
+        c = self._mean
         x = self.s_hat * (len(c) - 1)
         j = min(int(x), len(c) - 2)
         w = x - j

@@ -66,8 +66,10 @@ class Runtime:
         done: True once the last state's transition condition held.
         events: Transitions so far as (sim time, from state, to state or "done").
         correction: The open correction session, or None outside correction mode.
-        corrections_log: One record per committed correction: state, modulation time (sim
-            seconds in correction mode), number of commands, deformation % after it.
+
+    The record of every committed correction (state, modulation time, time in the mode,
+    commands, strokes, actions, deformation % after it) is kept by the state beside the
+    correction itself (:attr:`SctState.correction_records`), so undo drops both together.
     """
 
     def __init__(
@@ -82,7 +84,6 @@ class Runtime:
         self.close_time = float(close_time)
         self.correction_settings = correction or CorrectionSettings()
         self.correction: CorrectionSession | None = None
-        self.corrections_log: list[dict[str, Any]] = []
         self.reset()
 
     # ------------------------------------------------------------------ state machine
@@ -156,16 +157,19 @@ class Runtime:
         session, self.correction = self.correction, None
         if session is None or not commit or not session.actions:
             return None
-        self.state.commit(session.actions)
-        self.reload()
+        actions = session.actions
         record = {
             "state": self.state.name,
-            "modulation_time_s": session.duration,
+            "modulation_time_s": session.modulation_time,
+            "mode_time_s": session.duration,
             "n_commands": session.n_commands,
-            "n_actions": len(session.actions),
-            "deformation_pct": deformation_pct(self.state),
+            "n_strokes": session.n_strokes,
+            "n_refused": session.n_refused,
+            "n_actions": len(actions),
         }
-        self.corrections_log.append(record)
+        self.state.commit(actions, record)
+        record["deformation_pct"] = deformation_pct(self.state)
+        self.reload()
         return record
 
     def undo_correction(self) -> bool:
@@ -185,12 +189,14 @@ class Runtime:
             return True
         if not self.state.undo():
             return False
-        for k in range(len(self.corrections_log) - 1, -1, -1):
-            if self.corrections_log[k]["state"] == self.state.name:
-                del self.corrections_log[k]
-                break
         self.reload()
         return True
+
+    @property
+    def last_correction(self) -> dict[str, Any] | None:
+        """The record of the active state's last committed correction, None if none."""
+        records = self.state.correction_records
+        return records[-1] if records else None
 
     @property
     def preview_constraint(self) -> GeneralizedCylinder:
@@ -211,7 +217,7 @@ class Runtime:
         """Deformation of the active state's (preview) constraint, percent."""
         if self.correction is None:
             return deformation_pct(self.state)
-        return deformation_pct(self.state, self.correction.preview)
+        return 100.0 * (self.correction.length / self.state.original_length - 1.0)
 
     # ------------------------------------------------------------------ the tick
     def tick(self, u: Any, trigger: bool = False) -> None:

@@ -87,6 +87,8 @@ class SctState:
             object frame (= world axes).
         decorrelate: Apply the corrections with eq (5)/(7) (True) or (3)/(6).
         corrections: Committed corrections, each a tuple of null-space actions.
+        correction_records: One record per correction (same order; what the correction took:
+            modulation time, strokes, ...; ``{}`` if unknown), saved with it.
         anchor: Where the object frame's origin is put when the state is entered:
             ``"object"``, the object's position (approach), or ``"entry"``, so that the
             directrix starts at the TCP target the previous state ended with (lift: the
@@ -107,6 +109,7 @@ class SctState:
     decorrelate: bool = True
     corrections: list[tuple[NullSpaceAction, ...]] = field(default_factory=list)
     anchor: str = "object"
+    correction_records: list[dict[str, Any]] = field(default_factory=list)
 
     def __post_init__(self) -> None:
         if self.anchor not in ANCHORS:
@@ -147,6 +150,13 @@ class SctState:
         self._fitted.fit(self.s, self.mu, self.sigma)
         self.s, self.mu, self.sigma = self._fitted.s_, self._fitted.mu_, self._fitted.sigma_
         self.corrections = [tuple(c) for c in self.corrections]
+        self.correction_records = [dict(r) for r in self.correction_records]
+        self.correction_records += [{}] * (len(self.corrections) - len(self.correction_records))
+        if len(self.correction_records) != len(self.corrections):
+            raise InvalidInputError(
+                f"state {self.name!r}: {len(self.correction_records)} correction records for "
+                f"{len(self.corrections)} corrections"
+            )
         self.rebuild()
 
     # ------------------------------------------------------------------ the model
@@ -192,10 +202,14 @@ class SctState:
             ).length
         return self._original_length
 
-    def commit(self, actions: Sequence[NullSpaceAction]) -> None:
-        """Add one correction (the actions of one correction-mode visit) and rebuild."""
+    def commit(
+        self, actions: Sequence[NullSpaceAction], record: dict[str, Any] | None = None
+    ) -> None:
+        """Add one correction (the actions of one correction-mode visit) with its record
+        (kept by reference, so the caller may complete it) and rebuild."""
         if actions:
             self.corrections.append(tuple(actions))
+            self.correction_records.append({} if record is None else record)
             self.rebuild()
 
     def undo(self) -> bool:
@@ -203,6 +217,7 @@ class SctState:
         if not self.corrections:
             return False
         self.corrections.pop()
+        self.correction_records.pop()
         self.rebuild()
         return True
 
@@ -235,6 +250,7 @@ class SctState:
                 [{"s_hat": a.s_hat, "xi_hat": a.xi_hat.tolist()} for a in c]
                 for c in self.corrections
             ],
+            "correction_records": [dict(r) for r in self.correction_records],
         }
 
     @classmethod
@@ -267,6 +283,7 @@ class SctState:
                 tuple(NullSpaceAction(a["s_hat"], a["xi_hat"]) for a in c)
                 for c in d["corrections"]
             ],
+            correction_records=list(d.get("correction_records", [])),
         )
 
 

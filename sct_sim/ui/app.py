@@ -174,7 +174,6 @@ class TeleopApp:
         self._geom_key: tuple[Any, Any] = (None, None)
         self._thread: threading.Thread | None = None
         self._stop = threading.Event()
-        self._corrections_log: list[dict[str, Any]] = []
         self._unsaved: tuple[Demo, str] | None = None  # (demo, the scene it was recorded on)
         self._load(scenario)
 
@@ -182,14 +181,13 @@ class TeleopApp:
     def _load(self, scenario: str) -> None:
         """(Re)load a scenario. Callers refuse while recording; an open correction is dropped.
 
-        Kept across the reload: the SCT, the log of its committed corrections (they belong to
-        the SCT, not the scene) and an unsaved demonstration together with its own scene.
+        Kept across the reload: the SCT with its committed corrections and their records (they
+        belong to the SCT, not the scene) and an unsaved demonstration with its own scene.
         """
         self.sim = load_scenario(scenario, control_dt=0.01)
         self.sim.reset(seed=self.seed)
         self.scenario = scenario
         self.runtime = Runtime(self.sim, self.sct, correction=self.correction_settings)
-        self.runtime.corrections_log = self._corrections_log  # the runtime edits it in place
         self._direct: DirectTeleop | None = None
         self._recorder: DemoRecorder | None = None
         self._phase = APPROACH
@@ -416,7 +414,7 @@ class TeleopApp:
         """In correction mode discard the open bend; otherwise undo the last committed one.
 
         The status panel then shows the modulation time of the correction before it (the
-        runtime drops the undone one from its log).
+        state drops the undone one with its record).
         """
         with self.lock:
             if not self.is_pilot(client) or self._busy("recording", "playback"):
@@ -616,10 +614,10 @@ class TeleopApp:
             rt, d = self.runtime, self.sim.data
             corr = rt.correction
             if corr is not None:
-                modulation: float | None = corr.duration
+                modulation: float | None = corr.modulation_time
             else:
-                log = rt.corrections_log
-                modulation = log[-1]["modulation_time_s"] if log else None
+                last = rt.last_correction
+                modulation = last.get("modulation_time_s") if last else None
             driver = self._direct or rt
             return Snapshot(
                 mode=self.mode,
