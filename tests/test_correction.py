@@ -164,7 +164,7 @@ def _dense_softness(state):
 @pytest.mark.parametrize("i", [0, 30, 60, 95])
 def test_stroke_gain_per_axis(runtime, gamma, n_actions, i):
     """One command-second on axis a moves the mean at ŝ by g (p_a(ŝ)/p_a,max)^(1−γ) metres,
-    on every axis, for any P and ŝ (also where actions clip onto s = 0): the softest place of
+    on every axis, for any P and ŝ (also where the spread is cut at s = 0): the softest place of
     each axis moves g. Measured on the rebuilt directrix against the dense projector."""
     state = runtime.state
     g = 0.05

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 
 from sct_sim.errors import InvalidInputError
 from sct_sim.fileio import atomic_write_text
@@ -27,15 +28,28 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument("--seed", type=int, default=0, help="seed of the scene and the user")
     parser.add_argument(
+        "--object-pos",
+        nargs=2,
+        type=float,
+        metavar=("X", "Y"),
+        help="object position on the table (world frame, m); default: the scenario's, jittered",
+    )
+    parser.add_argument(
         "--max-time", type=float, default=300.0, help="sim seconds the user may spend correcting"
     )
     parser.add_argument("--report", metavar="JSON", help="write the correction report as JSON")
 
 
 def adapt(
-    scenario: str, sct_path: str, user: str = "expert", seed: int = 0, max_time_s: float = 300.0
+    scenario: str,
+    sct_path: str,
+    user: str = "expert",
+    seed: int = 0,
+    max_time_s: float = 300.0,
+    object_xy: tuple[float, float] | None = None,
 ) -> tuple[SharedControlTemplate, dict]:
-    """Run the simulated corrector on ``scenario``; returns the adapted SCT and the report."""
+    """Run the simulated corrector on ``scenario`` (with the object at ``object_xy`` if given);
+    returns the adapted SCT and the report."""
     if user not in CORRECTOR_PRESETS:
         raise InvalidInputError(
             f"unknown corrector {user!r}; valid: {', '.join(CORRECTOR_PRESETS)}"
@@ -46,7 +60,9 @@ def adapt(
         raise InvalidInputError(f"--seed must be >= 0, got {seed}")
     sct = SharedControlTemplate.load(sct_path)
     sim = load_scenario(scenario)
-    sim.reset(seed=seed)
+    if object_xy is not None and not all(math.isfinite(v) for v in object_xy):
+        raise InvalidInputError(f"--object-pos must be 2 finite numbers, got {object_xy}")
+    sim.reset(seed=seed, object_xy=object_xy)
     runtime = Runtime(sim, sct, correction=CORRECTION_SETTINGS)
     corrector = Corrector(
         TableView.from_sim(sim),
@@ -56,20 +72,29 @@ def adapt(
         seed=seed,
     )
     report = run_correction(runtime, corrector, max_time_s=max_time_s)
-    sct.source = f"{sct_path} adapted on {scenario} by the simulated {user} corrector"
+    where = "" if object_xy is None else f" with the object at {tuple(object_xy)}"
+    sct.source = f"{sct_path} adapted on {scenario}{where} by the simulated {user} corrector"
     sct.scene = scenario
-    report = {"scenario": scenario, "user": user, "seed": seed, **report}
+    report = {
+        "scenario": scenario,
+        "object_xy": sim.object_pose()[0][:2].tolist(),
+        "user": user,
+        "seed": seed,
+        **report,
+    }
     return sct, report
 
 
 def run(args: argparse.Namespace) -> int:
-    sct, report = adapt(args.scenario, args.sct, args.user, args.seed, args.max_time)
+    xy = tuple(args.object_pos) if args.object_pos else None
+    sct, report = adapt(args.scenario, args.sct, args.user, args.seed, args.max_time, xy)
     path = sct.save(args.out)
     state = "satisfied" if report["satisfied"] else "NOT satisfied (time limit)"
     print(
         f"{args.user} corrector on {args.scenario}: {state}; modulation time "
-        f"{report['modulation_time_s']:.1f} s, deformation {report['deformation_pct']:.1f} %, "
-        f"{report['n_commands']} commands -> {path}"
+        f"{report['modulation_time_s']:.1f} s (in the mode {report['mode_time_s']:.1f} s), "
+        f"{report['n_strokes']} strokes, {report['n_commands']} commands, deformation "
+        f"{report['deformation_pct']:.1f} % -> {path}"
     )
     if args.report:
         atomic_write_text(args.report, json.dumps(report, indent=1) + "\n")

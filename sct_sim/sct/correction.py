@@ -19,16 +19,16 @@ With p_a(s) = P_aa(s, s) and p_a,max its largest value over the state's inputs, 
 command c (command-seconds per axis) makes the actions
 
     ξ̂_ia = c_a · v_ia · g (p_a(ŝ)/p_a,max)^(1−γ) / E_a,
-    v_ia = w_i (p_a(ŝ_i)/p_a,max)^(−γ),      E_a = Σ_i P_aa(ŝ, ŝ_i) v_ia,
+    v_ia = w_i p_a,max / p_a(ŝ_i),      E_a = Σ_i P_aa(ŝ, ŝ_i) v_ia,
 
 with w_i the decay weights of eq (6)/(7). By construction the mean at ŝ moves by exactly
 g (p_a(ŝ)/p_a,max)^(1−γ) metres per command-second on every axis a, for any P and spread
-(also where actions clip onto s = 0 or 1): the softest place of each axis moves g.
-γ = 0 keeps the paper's uncertainty-aware scaling (stiff places move proportionally less);
-γ = 1 removes it (every place moves g). The paper (§VI-B) proposes such a hyper-parameter as an
-outlook. The factor (p_a(ŝ_i)/p_a,max)^(−γ) compensates every action for its own stiffness, so
-that a stroke bends its stretch by the decay profile instead of kinking where the stiffness
-changes. Eqs (3)–(7) themselves are untouched.
+(also near the ends): the softest place of each axis moves g. γ = 0 keeps the paper's
+uncertainty-aware scaling of the speed (a stroke at a stiff place moves proportionally
+less); γ = 1 removes it (every place moves g). The paper (§VI-B) proposes such a
+hyper-parameter as an outlook. The factor p_a,max/p_a(ŝ_i) compensates every action for its
+own stiffness, so that a stroke bends its stretch by the decay profile w_i instead of kinking
+where the stiffness changes within it. Eqs (3)–(7) themselves are untouched.
 
 Reach. Where the demonstrations agree the projector P(s*, ŝ) reaches only one or two reference
 spacings (the KMP nearly interpolates μn there), much less than the kernel's length scale l.
@@ -134,11 +134,21 @@ def stroke_shape(
     spread = spread_actions(s_hat, np.ones(d), n, step_decay, spacing)
     s_i = np.array([a.s_hat for a in spread])
     w = np.array([a.xi_hat for a in spread])  # (P, D), equal columns
+    # Near an end the stretch ends there: of the actions clipped onto s = 0 (or 1) only the
+    # one nearest ŝ is kept, so the end moves like its neighbours instead of by their sum.
+    keep = np.ones(len(s_i), dtype=bool)
+    for end in (0.0, 1.0):
+        at = np.flatnonzero(s_i == end)
+        if len(at) > 1:
+            keep[at] = False
+            keep[at[np.argmax(w[at, 0])]] = True
+    s_i, w = s_i[keep], w[keep]
+    n = len(s_i)
     kmp, gamma = state.fitted_kmp, settings.stiffness_compensation
     p_i = np.diagonal(kmp.projector(s_i, s_i)[np.arange(n), np.arange(n)], axis1=1, axis2=2)
     reach = np.diagonal(kmp.projector(np.array([s_hat]), s_i)[0], axis1=1, axis2=2)  # (P, D)
     p_here = np.diagonal(kmp.projector(np.array([s_hat]), s_hat)[0])  # (D,)
-    v = w * (np.maximum(p_i, 1e-300) / p_max) ** (-gamma)
+    v = w * p_max / np.maximum(p_i, 1e-300)
     effect = np.sum(reach * v, axis=0)  # E_a: the mean at ŝ per unit v
     want = settings.gain * (np.maximum(p_here, 0.0) / p_max) ** (1.0 - gamma)
     # An axis whose spread would not move ŝ forward (E_a ≤ 0 cannot happen with a positive

@@ -1,27 +1,28 @@
 """A simulated corrector: a person who adapts the SCT in correction mode (paper §V-B, §V-D).
 
-Like a person looking at the viewer, the corrector sees the table (its top height and near
-edge), the object, and the live bent constraint (the directrix and the translucent tube); it
-knows where it wants to grab the object (the scenario's grasp height). It finds the worst of two
-problems a person would spot:
+Like a person looking at the page, the corrector sees the table (its top height and near edge,
+read from the simulation), the object (where it stands, read from the simulation) and the live
+bent constraint (the directrix line drawn inside the tube); it knows where it wants to grab the
+object (the scenario's grasp height). Nothing depends on a scenario's name, so it works at any
+placement. It spots two kinds of problem:
 
-* *table*: the path (the mean line) rises through or under the table instead of in front of its
-  near edge, or runs over the table lower than ``clearance`` above its top. The fix is a push
-  across the directrix: back toward the user (−x) where the path rises, up (+z) where it runs
-  level (the person remembers which part rises; a push along the directrix only slides ŝ);
+* *table*: the path rises through or under the table instead of in front of its near edge
+  (by ``back_margin``), or runs over the table lower than ``clearance`` above its top. The fix is
+  a push across the directrix: back toward the user (−x) where the path rises, up (+z) where it
+  runs level (the person remembers which part rises);
 * *grasp*: the level end of the approach (s ≥ ``grasp_from``) is more than ``grasp_tol`` below
-  (or above) the grasp height (the gripper would close on the thermos' foot). The fix is a push
-  up (or down).
+  the grasp height (the gripper would close on the thermos' foot). The fix is a push up.
 
-It then does what a person does with the joystick (paper Fig. 4): slide ŝ to a problem (the red
-sphere), push until that place is fixed (or for at most ``burst_s``), move on to the next
-problem further along the path (back to the first after the last), and leave when none is
-left. Sweeping along the path bends a long stretch evenly instead of kinking it at one place,
-which matters because one null-space action bends only a few reference points where the
-demonstrations agree. :data:`CORRECTION_SETTINGS` are the correction-mode settings it works
-with (small P, so each push stays local). Decisions
-are taken at ``rate_hz`` and held in between, so a slower person overshoots more; a push is a
-full deflection scaled by ``push``, with ``noise_std`` of Gaussian noise per axis.
+It works the joystick in *strokes*, as a person does (paper Fig. 4): a stroke holds one
+deflection for at least :data:`MIN_STROKE_S`, at most :data:`MAX_STROKES_PER_S` strokes start per
+second, and between strokes the stick is released for the person's ``reaction_s`` while they look
+at the result. A stroke either slides the red sphere (ŝ) to the worst problem or, once there,
+pushes across the path for as long as the person judges the problem needs: the amount seen
+divided by the speed at which their pushes have moved the path so far (first guess: the gain).
+Durations are whole multiples of the person's timing resolution ``1/rate_hz``; deflections
+carry ``noise_std`` Gaussian noise per axis (drawn per stroke: a hand holds its error), and
+EMG-like interfaces (``quantize``) give only {−1, 0, 1} per axis. The person leaves when no
+problem is left.
 """
 
 from __future__ import annotations
@@ -31,16 +32,17 @@ from typing import Any
 
 import numpy as np
 
-from sct_sim.constraints import GeneralizedCylinder
 from sct_sim.errors import InvalidInputError
 from sct_sim.sct.correction import CorrectionSettings
 
 _EPS = 1e-9
-#: Correction-mode settings the simulated corrector uses: local pushes (P = 5) with a gain of
-#: 0.1 m per command-second at the least constrained place.
-CORRECTION_SETTINGS = CorrectionSettings(gain=0.1, n_actions=5, decay=0.3)
-#: Distance along the path (in s) between two places the person pushes in turn.
-GAP = 0.02
+#: Correction-mode settings the simulated corrector uses: 0.1 m per command-second at the
+#: softest place, the default spread (ŝ ± l/2) and stiffness compensation.
+CORRECTION_SETTINGS = CorrectionSettings(gain=0.1)
+#: Shortest stroke a person makes, s.
+MIN_STROKE_S = 0.3
+#: Most strokes a person starts per second.
+MAX_STROKES_PER_S = 2.0
 
 
 @dataclass(frozen=True)
@@ -48,33 +50,46 @@ class CorrectorParams:
     """How a simulated person uses correction mode.
 
     Attributes:
-        rate_hz: Decisions per second (the command is held in between).
+        rate_hz: Timing resolution: stroke durations are whole multiples of 1/rate_hz.
+        reaction_s: Pause between strokes (looking at the result, reacting), s.
         push: Deflection of a push, (0, 1].
-        noise_std: Gaussian noise per axis of every command.
-        s_tol: The red sphere counts as "there" within this distance in s.
+        noise_std: Gaussian noise per axis of a stroke's deflection.
+        s_tol: The red sphere counts as "there" within this distance in s (a person never
+            aims finer than one stroke of their timing resolution can place it).
         clearance: Wanted height of the path above the table top where it crosses it, m.
         back_margin: Wanted distance of the rising part of the path in front of the edge, m.
         grasp_tol: Accepted shortfall of the end of the approach below the grasp height, m.
-        burst_s: Longest push at one place before the person moves on, s.
+        max_stroke_s: Longest single stroke, s.
         quantize: Commands reduced to {−1, 0, 1} per axis (EMG-like interfaces).
     """
 
     rate_hz: float = 10.0
+    reaction_s: float = 0.25
     push: float = 1.0
     noise_std: float = 0.02
     s_tol: float = 0.015
     clearance: float = 0.03
     back_margin: float = 0.03
     grasp_tol: float = 0.01
-    burst_s: float = 1.5
+    max_stroke_s: float = 2.0
     quantize: bool = False
+
+    def __post_init__(self) -> None:
+        for name in ("rate_hz", "push", "s_tol", "max_stroke_s"):
+            v = getattr(self, name)
+            if not (np.isfinite(v) and v > 0):
+                raise InvalidInputError(f"corrector {name} must be a finite number > 0, got {v!r}")
+        if not self.push <= 1.0:
+            raise InvalidInputError(f"corrector push must be in (0, 1], got {self.push!r}")
 
 
 CORRECTOR_PRESETS: dict[str, CorrectorParams] = {
     "expert": CorrectorParams(),
-    "novice": CorrectorParams(rate_hz=3.0, push=0.7, noise_std=0.15, s_tol=0.03, burst_s=1.0),
+    "novice": CorrectorParams(
+        rate_hz=4.0, reaction_s=0.6, push=0.7, noise_std=0.15, s_tol=0.03, max_stroke_s=1.5
+    ),
     "low-bandwidth": CorrectorParams(
-        rate_hz=2.0, push=1.0, noise_std=0.0, s_tol=0.03, burst_s=1.0, quantize=True
+        rate_hz=2.0, reaction_s=0.5, push=1.0, noise_std=0.0, s_tol=0.03, quantize=True
     ),
 }
 
@@ -101,17 +116,6 @@ class TableView:
         )
 
 
-def tube_rings(cyl: GeneralizedCylinder, n_around: int = 16) -> np.ndarray:
-    """Boundary points of every section ellipse, (N, n_around, 3)."""
-    phi = np.linspace(0.0, 2.0 * np.pi, n_around, endpoint=False)
-    a, b = cyl.semi_axes[:, 0, None, None], cyl.semi_axes[:, 1, None, None]
-    return (
-        cyl.centers[:, None, :]
-        + a * np.cos(phi)[None, :, None] * cyl.axes[:, None, 0, :]
-        + b * np.sin(phi)[None, :, None] * cyl.axes[:, None, 1, :]
-    )
-
-
 @dataclass(frozen=True)
 class Problem:
     """The worst problem the person sees: where (s), how much (m), and the fix direction."""
@@ -132,6 +136,9 @@ class Corrector:
         params: Skill parameters (see :data:`CORRECTOR_PRESETS`).
         seed: Seed of the noise.
         grasp_from: The part of the approach (s ≥ this) that should run at grasp height.
+
+    Attributes:
+        done: True once the person looked and saw no problem left.
     """
 
     def __init__(
@@ -149,27 +156,30 @@ class Corrector:
         self.params = params or CorrectorParams()
         self.grasp_from = float(grasp_from)
         self.rng = np.random.default_rng(seed)
+        self.done = False
         self._held = np.zeros(3)
-        self._next_decision = -np.inf
-        self._goal: Problem | None = None
-        self._burst_end = -np.inf
-        self._cursor = -1.0
+        self._stroke_end = -np.inf
+        self._next_start = -np.inf
+        self._push: tuple[Problem, float, float] | None = None  # problem, amount, duration
+        self._speed: float | None = None  # m per push-second seen so far
+        self._rises: np.ndarray | None = None
 
     # ------------------------------------------------------------------ seeing
-    def remember(self, cyl: GeneralizedCylinder) -> None:
-        """Note the path's overall direction per section before any bending (see problems)."""
-        n = len(cyl.centers)
+    def remember(self, centers: np.ndarray) -> None:
+        """Note which parts of the path rise before any bending (see problems)."""
+        n = len(centers)
         idx = np.arange(n)
-        chord = cyl.centers[np.minimum(idx + 5, n - 1)] - cyl.centers[np.maximum(idx - 5, 0)]
+        chord = centers[np.minimum(idx + 5, n - 1)] - centers[np.maximum(idx - 5, 0)]
         self._rises = np.abs(chord[:, 2]) > np.abs(chord[:, 0])
 
-    def problems(self, cyl: GeneralizedCylinder) -> list[Problem]:
-        """Every section with a problem, in the world frame."""
+    def problems(self, centers: np.ndarray) -> list[Problem]:
+        """Every section of the directrix ``centers`` (world, (N, 3)) with a problem."""
         out = []
         p = self.params
-        if getattr(self, "_rises", None) is None:
-            self.remember(cyl)
-        c = cyl.centers
+        if self._rises is None:
+            self.remember(centers)
+        c = centers
+        inputs = np.linspace(0.0, 1.0, len(c))
         # The person watches the path (the mean line): where it rises it must do so in front
         # of the edge, by ``back_margin`` (the tube's width); where it runs over the table it
         # must stay ``clearance`` above the top.
@@ -179,88 +189,121 @@ class Corrector:
         back, up = np.array([-1.0, 0.0, 0.0]), np.array([0.0, 0.0, 1.0])
         for i in np.flatnonzero(bad):
             if self._rises[i]:
-                out.append(Problem("table", float(cyl.inputs[i]), float(c[i, 0] - edge[i]), back))
+                out.append(Problem("table", float(inputs[i]), float(c[i, 0] - edge[i]), back))
             else:
                 gap = self.table.top_z + p.clearance - c[i, 2]
-                out.append(Problem("table", float(cyl.inputs[i]), float(gap), up))
+                out.append(Problem("table", float(inputs[i]), float(gap), up))
         want = self.object_pos[2] + self.grasp_height - p.grasp_tol
-        for i in np.flatnonzero(cyl.inputs >= self.grasp_from):
-            gap = want - cyl.centers[i, 2]
+        for i in np.flatnonzero(inputs >= self.grasp_from):
+            gap = want - c[i, 2]
             if gap > 0.0:
-                out.append(
-                    Problem("grasp", float(cyl.inputs[i]), float(gap), np.array([0, 0, 1.0]))
-                )
+                out.append(Problem("grasp", float(inputs[i]), float(gap), up))
         return out
 
-    def next_problem(self, cyl: GeneralizedCylinder, after: float = -1.0) -> Problem | None:
-        """The first problem along the path beyond ``after`` (or the first of all)."""
-        found = sorted(self.problems(cyl), key=lambda pr: pr.s)
-        if not found:
-            return None
-        return next((pr for pr in found if pr.s > after), found[0])
+    def worst_problem(self, centers: np.ndarray) -> Problem | None:
+        """The largest problem in view (ties: the first along the path), None if none."""
+        found = self.problems(centers)
+        return max(found, key=lambda pr: (pr.amount, -pr.s)) if found else None
 
     # ------------------------------------------------------------------ acting
     def satisfied(self, runtime: Any) -> bool:
         """No problem left in the live constraint."""
-        return self.next_problem(runtime.preview_constraint) is None
+        return self.worst_problem(_directrix(runtime)) is None
 
     def command(self, runtime: Any) -> np.ndarray:
-        """The joystick command for this tick (held between decisions)."""
+        """The joystick command for this tick: a held stroke, or the stick released."""
         if runtime.correction is None:
             raise InvalidInputError("the corrector needs the runtime in correction mode")
         now = runtime.sim.time
-        if now + _EPS < self._next_decision:
+        if now + _EPS < self._stroke_end:
             return self._held
-        self._next_decision = now + 1.0 / self.params.rate_hz
-        self._held = self._decide(runtime)
+        if np.any(self._held):  # a stroke just ended: release the stick and look
+            self._held = np.zeros(3)
+            self._next_start = max(self._next_start, now + self.params.reaction_s)
+            return self._held
+        if now + _EPS < self._next_start:
+            return self._held
+        u, duration = self._decide(runtime)
+        if duration > 0:
+            self._held = u
+            self._stroke_end = now + duration
+            self._next_start = now + max(1.0 / MAX_STROKES_PER_S, duration)
         return self._held
 
-    def _decide(self, runtime: Any) -> np.ndarray:
+    def _quantum(self, seconds: float) -> float:
+        """A stroke duration as the person can time it: ≥ MIN_STROKE_S, in 1/rate_hz steps."""
+        q = 1.0 / self.params.rate_hz
+        steps = max(round(seconds / q), int(np.ceil(MIN_STROKE_S / q - _EPS)))
+        return min(steps * q, max(self.params.max_stroke_s, MIN_STROKE_S))
+
+    def _decide(self, runtime: Any) -> tuple[np.ndarray, float]:
+        """The next stroke (deflection, duration), or (0, 0) if none is needed."""
         p = self.params
-        cyl = runtime.preview_constraint
         session = runtime.correction
-        now = runtime.sim.time
-        found = self.problems(cyl)
-        if not found:
-            return np.zeros(3)
-        # Push at one place until it is fixed (or the burst is over), then move on.
-        fixed = self._goal is not None and not any(
-            abs(pr.s - self._goal.s) < 1e-6 for pr in found
-        )
-        if self._goal is None or fixed or now >= self._burst_end - _EPS:
-            if self._goal is not None:
-                self._cursor = self._goal.s + GAP
-            self._goal = self.next_problem(cyl, after=self._cursor)
-            self._burst_end = np.inf
-        goal = self._goal
+        centers = _directrix(runtime)
+        goal = self.worst_problem(centers)
+        if self._push is not None:  # learn how fast a push moved the path
+            last, amount, duration = self._push
+            now_amount = max(
+                (pr.amount for pr in self.problems(centers)
+                 if pr.kind == last.kind and abs(pr.s - last.s) < 1e-6), default=0.0
+            )
+            moved = amount - now_amount
+            if moved > 0:
+                speed = moved / duration
+                self._speed = speed if self._speed is None else 0.5 * (self._speed + speed)
+            self._push = None
+        if goal is None:
+            self.done = True
+            return np.zeros(3), 0.0
+        settings = session.settings
         ds = goal.s - session.s_hat
-        if abs(ds) > p.s_tol:
-            u = np.sign(ds) * session.tangent()  # slide the red sphere along the directrix
+        # Finer than one stroke of the person's timing can place the sphere, they do not aim.
+        s_tol = max(p.s_tol, 0.5 * settings.s_speed * self._quantum(0.0))
+        if abs(ds) > s_tol:
+            # Slide: full deflection for long ways, a partial one for short ones (so that the
+            # shortest stroke does not overshoot), unless the interface has only full steps.
+            duration = self._quantum(abs(ds) / settings.s_speed)
+            level = 1.0 if p.quantize else min(1.0, abs(ds) / (settings.s_speed * duration))
+            u = np.sign(ds) * level * session.tangent()
         else:
-            if not np.isfinite(self._burst_end):
-                self._burst_end = now + p.burst_s
+            speed = self._speed or settings.gain * p.push
+            duration = self._quantum(goal.amount / speed)
             u = p.push * goal.direction
+            self._push = (goal, goal.amount, duration)
         u = u + self.rng.normal(0.0, p.noise_std, 3)
         if p.quantize:
             u = np.where(np.abs(u) >= 0.5, np.sign(u), 0.0)
-        return np.clip(u, -1.0, 1.0)
+        return np.clip(u, -1.0, 1.0), duration
+
+
+def _directrix(runtime: Any) -> np.ndarray:
+    """The live directrix as drawn on the page (world frame), without building the tube."""
+    if runtime.correction is None:
+        return runtime.constraint.centers
+    return runtime.correction.mean + runtime.frame_origin
 
 
 def run_correction(runtime: Any, corrector: Corrector, max_time_s: float = 300.0) -> dict[str, Any]:
     """Enter correction mode, let the corrector work until satisfied (or out of time), commit.
 
     Returns:
-        ``{"satisfied", "modulation_time_s", "n_commands", "deformation_pct", "n_actions"}``.
+        ``{"satisfied", "modulation_time_s", "mode_time_s", "n_commands", "n_strokes",
+        "n_refused", "n_actions", "deformation_pct"}`` (see :class:`Runtime.leave_correction`).
     """
     runtime.enter_correction()
     start = runtime.sim.time
     satisfied = corrector.satisfied(runtime)
     while not satisfied and runtime.sim.time - start < max_time_s:
         runtime.tick(corrector.command(runtime))
-        satisfied = corrector.satisfied(runtime)
+        satisfied = corrector.done
+    session = runtime.correction
     record = runtime.leave_correction(commit=True) or {
-        "modulation_time_s": runtime.sim.time - start,
-        "n_commands": 0,
+        "modulation_time_s": session.modulation_time,
+        "mode_time_s": session.duration,
+        "n_commands": session.n_commands,
+        "n_strokes": session.n_strokes,
+        "n_refused": session.n_refused,
         "n_actions": 0,
         "deformation_pct": runtime.deformation_pct,
     }
