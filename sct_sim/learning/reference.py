@@ -8,7 +8,13 @@ moment-matched mixture covariance Σn:
     m_k(s) = m_k,ξ + S_k,ξs (s − m_k,s) / S_k,ss,     C_k = S_k,ξξ − S_k,ξs S_k,sξ / S_k,ss,
     μ(s) = Σ_k h_k m_k(s),    Σ(s) = Σ_k h_k (C_k + m_k mₖᵀ) − μ μᵀ + floor · I.
 
-The diagonal floor keeps Σn positive definite when the demos coincide.
+Two regularisers enter Σn, both named parameters: ``reg_covar`` (added by scikit-learn to the
+diagonal of every component's joint covariance while fitting, so that a component on nearly
+collinear samples stays invertible) and ``cov_floor`` (added to every Σn, so that Σn stays
+positive definite where the demos coincide; the KMP solves (K + λΣ) with it). Both are in
+units of ξ² (m²). Where the demos agree closely — the shipped ones have a sd of 0.2 mm at the
+grasp — the defaults of 1e-6 m² each ((1 mm)²) dominate Σn there: the reference sd at s = 1 is
+then set by them, not by the demonstrations. Smaller values let the data speak.
 """
 
 from __future__ import annotations
@@ -30,6 +36,7 @@ def reference_distribution(
     n_components: int = 2,
     cov_floor: float = 1e-6,
     random_state: int = 0,
+    reg_covar: float = 1e-6,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Fit a GMM on joint (s, ξ) samples and condition it at N equally spaced inputs.
 
@@ -44,6 +51,8 @@ def reference_distribution(
         n_components: number of GMM components (full covariances), ≤ number of samples.
         cov_floor: ≥ 0, added to the diagonal of every Σn (units of ξ²).
         random_state: seed of the GMM initialization, so the result is reproducible.
+        reg_covar: > 0, the GMM fit's diagonal regulariser (units of ξ² and of s²; see the
+            module docstring).
 
     Returns:
         s_n (N,), μn (N, D), Σn (N, D, D).
@@ -70,9 +79,14 @@ def reference_distribution(
         )
     if not (math.isfinite(cov_floor) and cov_floor >= 0.0):
         raise InvalidInputError(f"cov_floor: expected a finite value >= 0, got {cov_floor!r}")
+    if not (math.isfinite(reg_covar) and reg_covar > 0.0):
+        raise InvalidInputError(f"reg_covar: expected a finite value > 0, got {reg_covar!r}")
 
     gmm = GaussianMixture(
-        n_components=n_components, covariance_type="full", random_state=random_state
+        n_components=n_components,
+        covariance_type="full",
+        random_state=random_state,
+        reg_covar=reg_covar,
     ).fit(data)
     s_n = np.linspace(0.0, 1.0, n_points)
     mu, sigma = gmr(gmm.weights_, gmm.means_, gmm.covariances_, s_n)

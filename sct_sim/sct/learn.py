@@ -30,11 +30,13 @@ def _wxyz_to_xyzw(q: np.ndarray) -> np.ndarray:
 def calibrated_alpha(kmp: KMP, s: np.ndarray, mu: np.ndarray, sigma: np.ndarray) -> float:
     """The covariance scale α of eq (2) that makes the KMP reproduce the reference spread.
 
-    Eq (2)'s bracket shrinks like λ2·Σn over the number of reference points within a length
-    scale, so with N = 100 the paper's α = 0.75 predicts a spread several times narrower than
-    the demonstrations (the original KMP uses α = N/λ2, which overshoots). We pick α so that the
-    predicted covariance matches Σn at the reference inputs, in the median over n of
-    tr(D1(s_n)⁻¹ Σn) / D, with D1 the bracket of eq (2) (α = 1).
+    At a reference input the bracket D1 of eq (2) (α = 1) is never larger than λ2·Σn, so the
+    paper's α = 0.75 predicts a sd at least 1/√(0.75·0.25) ≈ 2.3 times narrower than the
+    demonstrations, for any N. How much narrower depends on Σn against the kernel's unit
+    variance, i.e. on the units of ξ (the calibrated α of the shipped demos is 4.0 in km, 8.3 in
+    m, 187 in mm). We pick α so that the predicted covariance matches Σn at the reference
+    inputs, in the median over n of tr(D1(s_n)⁻¹ Σn) / D. α enters only the covariance (the
+    cylinder), so this is the same tube as the paper's α = 0.75 with n_std·√(α/0.75).
     """
     unit = KMP(kmp.kernel, kmp.lambda1, kmp.lambda2, alpha=1.0).fit(s, mu, sigma)
     d1 = unit.predict(s)[1]
@@ -52,6 +54,7 @@ def learn_state(
     kmp: KMP | None = None,
     calibrate_alpha: bool = True,
     cov_floor: float = 1e-6,
+    reg_covar: float = 1e-6,
 ) -> SctState:
     """Learn one state's reference distribution, KMP, cylinder and orientation table.
 
@@ -68,6 +71,8 @@ def learn_state(
         calibrate_alpha: Replace the KMP's α by :func:`calibrated_alpha`, so that the
             cylinder's n_std is measured in standard deviations of the demonstrations.
         cov_floor: Diagonal floor added to every Σn, m².
+        reg_covar: The GMM fit's diagonal regulariser, m² (see
+            :func:`~sct_sim.learning.reference_distribution` for both and why they exist).
     """
     if state not in PICK_STATES:
         raise InvalidInputError(f"unknown state {state!r}; known: {list(PICK_STATES)}")
@@ -94,7 +99,7 @@ def learn_state(
     aligned = align_demos(paths, n_samples=n_points)
     s, mu, sigma = reference_distribution(
         aligned.s, aligned.positions, n_points=n_points, n_components=n_components,
-        cov_floor=cov_floor,
+        cov_floor=cov_floor, reg_covar=reg_covar,
     )
     warped = np.stack([aligned.warp(h, q, interpolate=False) for h, q in enumerate(quats)])
     orientations = np.stack(
