@@ -31,12 +31,12 @@ def test_table_view_reads_the_scene():
 
 def test_sees_the_problems_of_each_scene():
     runtime, corrector = _setup("cup-edge")
-    assert corrector.problems(runtime.constraint) == []  # the learned SCT fits its scene
+    assert corrector.problems(runtime.constraint.centers) == []  # the learned SCT fits its scene
     runtime, corrector = _setup("cup-center")
-    kinds = {p.kind for p in corrector.problems(runtime.constraint)}
+    kinds = {p.kind for p in corrector.problems(runtime.constraint.centers)}
     assert kinds == {"table"}
     runtime, corrector = _setup("thermos")
-    found = corrector.problems(runtime.constraint)
+    found = corrector.problems(runtime.constraint.centers)
     assert {p.kind for p in found} == {"grasp"} and all(p.direction[2] == 1 for p in found)
     assert min(p.s for p in found) >= 0.8
 
@@ -58,11 +58,11 @@ def test_slides_to_the_problem_then_pushes_across():
 
 def test_correcting_reduces_the_problem():
     runtime, corrector = _setup("thermos")
-    before = sum(p.amount for p in corrector.problems(runtime.constraint))
+    before = sum(p.amount for p in corrector.problems(runtime.constraint.centers))
     runtime.enter_correction()
     for _ in range(800):
         runtime.tick(corrector.command(runtime))
-    after = sum(p.amount for p in corrector.problems(runtime.preview_constraint))
+    after = sum(p.amount for p in corrector.problems(runtime.preview_constraint.centers))
     assert after < 0.9 * before  # 8 s of a ~50 s correction
 
 
@@ -73,7 +73,7 @@ def test_correcting_reduces_the_problem():
 def test_shipped_adapted_scts_are_adapted(scenario, sct_file):
     runtime, corrector = _setup(scenario, sct_file)
     assert runtime.sct.states[0].corrections  # the actions are kept in the file
-    assert corrector.problems(runtime.constraint) == []
+    assert corrector.problems(runtime.constraint.centers) == []
 
 
 def test_adapt_command(tmp_path, capsys):
@@ -82,11 +82,59 @@ def test_adapt_command(tmp_path, capsys):
             "--out", str(out), "--max-time", "3", "--report", str(report)]
     assert cli.main(argv) == 0
     rep = json.loads(report.read_text())
-    assert rep["modulation_time_s"] == pytest.approx(3.0, abs=0.02)
-    assert rep["n_commands"] > 0 and rep["satisfied"] is False
+    assert rep["mode_time_s"] == pytest.approx(3.0, abs=0.02)
+    assert 0.3 <= rep["modulation_time_s"] < rep["mode_time_s"]  # released between strokes
+    assert rep["n_commands"] > 0 and 1 <= rep["n_strokes"] <= 6 and rep["satisfied"] is False
     adapted = SharedControlTemplate.load(out)
     assert len(adapted.states[0].corrections) == 1
     assert "NOT satisfied" in capsys.readouterr().out
+
+
+def test_strokes_are_human(tmp_path):
+    """Every stroke lasts >= 0.3 s, at most 2 start per second, and the stick is released
+    between them; the session counts them as the person made them."""
+    runtime, corrector = _setup("cup-center")
+    runtime.enter_correction()
+    pressed, starts, lengths = False, [], []
+    for _ in range(1500):
+        u = corrector.command(runtime)
+        runtime.tick(u)
+        if np.any(u) and not pressed:
+            starts.append(runtime.sim.time)
+            lengths.append(0.0)
+        if np.any(u):
+            lengths[-1] += runtime.sim.control_dt
+        pressed = bool(np.any(u))
+    assert len(starts) >= 5 and runtime.correction.n_strokes == len(starts)
+    assert min(lengths[:-1]) >= 0.3 - 1e-6  # (the last may be cut by the loop's end)
+    assert np.min(np.diff(starts)) >= 0.5 - 1e-6
+    assert runtime.correction.modulation_time == pytest.approx(sum(lengths), abs=1e-6)
+
+
+def test_corrector_sees_any_placement():
+    """The corrector reads the object and table from the simulation: a cup moved onto the
+    table where no scenario puts it shows a table problem, and one at the edge shows none."""
+    sim = load_scenario("cup-edge")
+    sct = SharedControlTemplate.load(ASSETS / "pick_cup.json")
+    for xy, want in (((0.80, 0.05), {"table"}), ((0.65, -0.05), set())):
+        sim.reset(seed=1, object_xy=xy)
+        runtime = Runtime(sim, sct, correction=CORRECTION_SETTINGS)
+        corrector = Corrector(TableView.from_sim(sim), sim.object_pose()[0],
+                              sim.scenario.grasp_height)
+        assert {p.kind for p in corrector.problems(runtime.constraint.centers)} == want
+
+
+def test_adapt_object_pos(tmp_path):
+    out, report = tmp_path / "a.json", tmp_path / "r.json"
+    argv = ["adapt", "--scenario", "cup-edge", "--sct", str(ASSETS / "pick_cup.json"),
+            "--out", str(out), "--max-time", "2", "--report", str(report),
+            "--object-pos", "0.8", "0.05"]
+    assert cli.main(argv) == 0
+    rep = json.loads(report.read_text())
+    assert rep["object_xy"] == pytest.approx([0.8, 0.05]) and rep["n_strokes"] >= 1
+    bad = ["adapt", "--scenario", "cup-edge", "--sct", str(ASSETS / "pick_cup.json"),
+           "--out", str(out), "--object-pos", "nan", "0"]
+    assert cli.main(bad) == 2
 
 
 def test_adapt_bad_user(tmp_path, capsys):

@@ -442,12 +442,12 @@ def test_undo_shows_the_modulation_time_of_the_correction_before(app):
     assert app.toggle_correction(PILOT)
     first = app.snapshot().modulation_time_s
     assert app.toggle_correction(PILOT)
-    run(app, [0.0, 0.0, 0.0], 100)  # idle time in correction mode counts as modulation time
-    run(app, [0.0, 0.0, 1.0], 350)
+    run(app, [0.0, 0.0, 0.0], 100)  # idle time in correction mode is not modulation time
+    run(app, [0.0, 0.0, 1.0], 450)
     assert app.toggle_correction(PILOT)
     assert len(app.sct.states[0].corrections) == 2
     assert app.snapshot().modulation_time_s == pytest.approx(first + 1.0)
-    assert app.set_scenario(PILOT, "cup-edge")  # a reload keeps the SCT and so its log
+    assert app.set_scenario(PILOT, "cup-edge")  # a reload keeps the SCT and its records
     assert app.snapshot().modulation_time_s == pytest.approx(first + 1.0)
     assert app.undo(PILOT)
     assert app.snapshot().modulation_time_s == pytest.approx(first)

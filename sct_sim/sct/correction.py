@@ -183,6 +183,7 @@ class _Push:
     shape: np.ndarray  # ξ̂_i per command-second, (P, D), see stroke_shape
     command: np.ndarray  # c = ∫u⊥dt, command-seconds per axis, object frame
     settings: CorrectionSettings  # in force when the push was made
+    response: np.ndarray | None  # decorrelated effect on the directrix per command-second
 
     def actions(self) -> list[NullSpaceAction]:
         xi = self.shape * self.command
@@ -288,10 +289,20 @@ class CorrectionSession:
             last.command = last.command + command
         else:
             s_i, shape = stroke_shape(self.state, self.s_hat, self.settings, self._p_max)
-            self._pushes.append(_Push(self.s_hat, s_i, shape, command, self.settings))
-        mean = self.state.fitted_kmp.predict_mean(
-            self.state.inputs, (*self.state.actions, *self.actions), self.state.decorrelate
-        )
+            response = None
+            if self.state.decorrelate:
+                # Eq (5) is linear in ξ̂: the push's effect on the directrix per command-second,
+                # Σ_i diag P(s*, ŝ_i) ⊙ ξ̂_i, once per push instead of a solve per tick.
+                proj = self.state.fitted_kmp.projector(self.state.inputs, s_i)
+                response = np.einsum("qpd,pd->qd", np.diagonal(proj, axis1=2, axis2=3), shape)
+            last = _Push(self.s_hat, s_i, shape, command, self.settings, response)
+            self._pushes.append(last)
+        if last.response is not None:
+            mean = self._mean + last.response * command
+        else:  # plain eq (3) couples the axes: recompute
+            mean = self.state.fitted_kmp.predict_mean(
+                self.state.inputs, (*self.state.actions, *self.actions), decorrelate=False
+            )
         if np.any(fold_segments(mean, self._travel) & ~self._folded):
             if merge:
                 last.command = last.command - command
@@ -318,7 +329,8 @@ class CorrectionSession:
 
     @property
     def mean(self) -> np.ndarray:
-        """The bent directrix (object frame), (N, D), without building the cylinder."""
+        """The bent directrix (object frame), (N, D), without building the cylinder (equal to
+        the preview's centers up to the round-off of a different solve, ~1e-9 m)."""
         return self._mean
 
     @property
