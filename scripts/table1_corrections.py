@@ -1,8 +1,10 @@
 """Paper Table I, simulated: simulated correctors of different skill adapt the learned SCT.
 
 For each scenario (cup-center, thermos) and corrector preset, runs ``sct-sim adapt``'s
-correction on the shipped cup-edge SCT and reports the modulation time (sim seconds in
-correction mode) and the deformation (deformed directrix length / original − 1). Beside it,
+correction on the shipped cup-edge SCT and reports the modulation time (sim seconds with the
+stick deflected: sliding or bending; the pauses between strokes are not counted), the time in
+correction mode, the strokes and the deformation (deformed directrix length / original − 1,
+in percent). Beside it,
 the same deformation made with via-points (the bent mean at every 10th input, replacing the
 nearest reference points, Σ̄ = 1e-6 I): the predicted covariance shrinks there, while the
 null-space route leaves it unchanged (eq 3).
@@ -56,11 +58,12 @@ def main() -> None:
     for scenario, user in tqdm(jobs, desc="correctors"):
         sct, report = adapt(scenario, str(SCT), user, seed=0, max_time_s=args.max_time)
         rows.append({**report, **covariance_change(sct)})
-    print(f"{'scenario':<11} {'corrector':<14} {'done':<5} {'time s':>7} {'deform %':>9} "
-          f"{'std ratio null':>15} {'std ratio via':>14}")
+    print(f"{'scenario':<11} {'corrector':<14} {'done':<5} {'mod. s':>7} {'mode s':>7} "
+          f"{'strokes':>7} {'deform %':>9} {'std ratio null':>15} {'std ratio via':>14}")
     for r in rows:
         print(f"{r['scenario']:<11} {r['user']:<14} {str(r['satisfied']):<5} "
-              f"{r['modulation_time_s']:7.1f} {r['deformation_pct']:9.1f} "
+              f"{r['modulation_time_s']:7.1f} {r['mode_time_s']:7.1f} {r['n_strokes']:7d} "
+              f"{r['deformation_pct']:9.1f} "
               f"{r['null_space_std_ratio']:15.3f} {r['via_point_std_ratio']:14.3f}")
     atomic_write_text(args.out, json.dumps(rows, indent=1) + "\n")
     print(f"wrote {args.out}")
