@@ -87,7 +87,10 @@ def test_adapt_command(tmp_path, capsys):
     assert rep["n_commands"] > 0 and 1 <= rep["n_strokes"] <= 6 and rep["satisfied"] is False
     adapted = SharedControlTemplate.load(out)
     assert len(adapted.states[0].corrections) == 1
-    assert "NOT satisfied" in capsys.readouterr().out
+    captured = capsys.readouterr()
+    assert "NOT satisfied" in captured.out
+    assert "correcting" in captured.err and "strokes=" in captured.err  # the progress bar
+    assert "sim s" in captured.err
 
 
 def test_strokes_are_human(tmp_path):

@@ -47,6 +47,7 @@ def adapt(
     seed: int = 0,
     max_time_s: float = 300.0,
     object_xy: tuple[float, float] | None = None,
+    progress: bool = False,
 ) -> tuple[SharedControlTemplate, dict]:
     """Run the simulated corrector on ``scenario`` (with the object at ``object_xy`` if given);
     returns the adapted SCT and the report."""
@@ -71,7 +72,7 @@ def adapt(
         CORRECTOR_PRESETS[user],
         seed=seed,
     )
-    report = run_correction(runtime, corrector, max_time_s=max_time_s)
+    report = run_correction(runtime, corrector, max_time_s=max_time_s, progress=progress)
     where = "" if object_xy is None else f" with the object at {tuple(object_xy)}"
     sct.source = f"{sct_path} adapted on {scenario}{where} by the simulated {user} corrector"
     sct.scene = scenario
@@ -87,7 +88,9 @@ def adapt(
 
 def run(args: argparse.Namespace) -> int:
     xy = tuple(args.object_pos) if args.object_pos else None
-    sct, report = adapt(args.scenario, args.sct, args.user, args.seed, args.max_time, xy)
+    sct, report = adapt(
+        args.scenario, args.sct, args.user, args.seed, args.max_time, xy, progress=True
+    )
     path = sct.save(args.out)
     state = "satisfied" if report["satisfied"] else "NOT satisfied (time limit)"
     print(

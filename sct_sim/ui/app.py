@@ -46,6 +46,10 @@ from sct_sim.trials import Outcome, OutcomeJudge, Sample
 HOLD_LEASE_S = 1.5
 #: How long one hotkey press keeps its axis deflected, s (browser key repeat renews it).
 KEY_LEASE_S = 0.3
+#: How long stopping waits for the sim (or redraw) thread to finish its tick, s. Generous: on
+#: a loaded machine a tick can take a second, and exiting while a thread is still inside
+#: MuJoCo or numpy can crash the interpreter at shutdown.
+STOP_TIMEOUT_S = 30.0
 #: If the sim thread falls this far behind the wall clock it stops trying to catch up, s.
 MAX_LAG_S = 0.25
 
@@ -468,7 +472,7 @@ class TeleopApp:
         """Stop the sim thread (returns once it has ended)."""
         self._stop.set()
         if self._thread is not None:
-            self._thread.join(timeout=5.0)
+            self._thread.join(timeout=STOP_TIMEOUT_S)
         self._thread = None
 
     def _loop(self) -> None:

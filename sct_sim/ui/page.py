@@ -42,7 +42,7 @@ import viser
 from mjviser import ViserMujocoScene
 
 from sct_sim.sim import SCENARIOS
-from sct_sim.ui.app import KEY_LEASE_S, ErrorLog, Snapshot, TeleopApp
+from sct_sim.ui.app import KEY_LEASE_S, STOP_TIMEOUT_S, ErrorLog, Snapshot, TeleopApp
 
 #: Where the joystick knob rests (world, m): right of the chair, in front of its wheel; from the
 #: initial camera it stays left of the GUI panel in 4:3 and 16:9 windows.
@@ -317,7 +317,7 @@ class TeleopPage:
     def close(self) -> None:
         """Stop the redraw thread."""
         self._stop.set()
-        self._thread.join(timeout=5.0)
+        self._thread.join(timeout=STOP_TIMEOUT_S)
 
     # ------------------------------------------------------------------ scene
     def _build_scene(self) -> None:

@@ -31,6 +31,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+from tqdm import tqdm
 
 from sct_sim.errors import InvalidInputError
 from sct_sim.sct.correction import CorrectionSettings
@@ -284,8 +285,12 @@ def _directrix(runtime: Any) -> np.ndarray:
     return runtime.correction.mean + runtime.frame_origin
 
 
-def run_correction(runtime: Any, corrector: Corrector, max_time_s: float = 300.0) -> dict[str, Any]:
+def run_correction(
+    runtime: Any, corrector: Corrector, max_time_s: float = 300.0, progress: bool = False
+) -> dict[str, Any]:
     """Enter correction mode, let the corrector work until satisfied (or out of time), commit.
+
+    With ``progress`` a bar (on stderr) shows the simulated seconds spent and the strokes so far.
 
     Returns:
         ``{"satisfied", "modulation_time_s", "mode_time_s", "n_commands", "n_strokes",
@@ -294,9 +299,15 @@ def run_correction(runtime: Any, corrector: Corrector, max_time_s: float = 300.0
     runtime.enter_correction()
     start = runtime.sim.time
     satisfied = corrector.satisfied(runtime)
+    bar = tqdm(total=round(max_time_s), unit="sim s", disable=not progress,
+               desc="correcting", leave=False)
     while not satisfied and runtime.sim.time - start < max_time_s:
         runtime.tick(corrector.command(runtime))
         satisfied = corrector.done
+        if progress and (elapsed := int(runtime.sim.time - start)) > bar.n:
+            bar.set_postfix(strokes=runtime.correction.n_strokes, refresh=False)
+            bar.update(elapsed - bar.n)
+    bar.close()
     session = runtime.correction
     record = runtime.leave_correction(commit=True) or {
         "modulation_time_s": session.modulation_time,
