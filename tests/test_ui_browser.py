@@ -382,8 +382,9 @@ def test_each_browser_has_its_own_fields_and_a_watcher_cannot_act(s, tmp_path):
         watcher_name = app.name(watcher)
         tab2.get_by_text(f"You are watching ({watcher_name})").wait_for(timeout=TIMEOUT_MS)
         s.open_tab_of(tab2, "Files")
-        tab2.get_by_label("SCT path").fill(str(theirs))
-        tab2.get_by_label("SCT path").press("Enter")
+        field = tab2.get_by_role("textbox").first  # the Files tab's first field: SCT path
+        field.fill(str(theirs), timeout=TIMEOUT_MS)
+        field.press("Enter")
         panel2 = s.page.panels[watcher]
         wait_until(lambda: panel2.sct_path.value == str(theirs), what="the watcher's text")
         assert tab2.get_by_role("button", name="Save SCT").is_disabled()
@@ -395,19 +396,17 @@ def test_each_browser_has_its_own_fields_and_a_watcher_cannot_act(s, tmp_path):
         s.click(s.tab, "Save SCT")
         wait_until(mine.exists, what="the pilot's save")
         assert not theirs.exists()  # the watcher's typing changed nothing for the pilot
-        s.open_tab_of(s.tab, "Drive")
-
-        s.click(s.tab, "Hand over control")
-        wait_until(lambda: app.pilot == watcher, what="the hand-over")
+        # (The hand-over button itself is clicked in test_second_page_watches_...)
+        assert app.hand_over(s.pilot) and app.pilot == watcher
         s.tab.get_by_text(f"control handed over to {watcher_name}").wait_for(timeout=TIMEOUT_MS)
         tab2.get_by_text(f"You steer ({watcher_name})").wait_for(timeout=TIMEOUT_MS)
         s.open_tab_of(tab2, "Files")
         s.click(tab2, "Save SCT")
         wait_until(theirs.exists, what="the new pilot's save to its own path")
-        s.click(tab2, "Hand over control")
-        wait_until(lambda: app.pilot == s.pilot, what="the hand-back")
+        assert app.hand_over(watcher) and app.pilot == s.pilot
     finally:
         ctx2.close()
+        s.open_tab_of(s.tab, "Drive")
 
 
 def test_the_status_stays_in_view_whichever_tab_is_open(s):
