@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import datetime as _dt
 import json
+import tokenize
 import zipfile
 import zlib
 from dataclasses import dataclass, field, fields
@@ -273,7 +274,10 @@ def _read_npz(path: Path) -> dict[str, np.ndarray]:
                         f"{path}: array {key!r} holds Python objects, which sct_sim never "
                         "loads (they could run code); not a demonstration file"
                     ) from None
-    except (OSError, ValueError, EOFError, zipfile.BadZipFile, zlib.error) as exc:
+    # numpy parses each array's header with ast.literal_eval: a damaged header raises
+    # SyntaxError, tokenize.TokenError or TypeError.
+    except (OSError, ValueError, EOFError, SyntaxError, TypeError, tokenize.TokenError,
+            zipfile.BadZipFile, zlib.error) as exc:
         reason = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
         raise FileFormatError(
             f"{path}: not a readable .npz demonstration file ({reason})"

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 from sct_sim.demos import DemoSet
@@ -204,6 +204,7 @@ DEMO_BYTES = DEMO_FILE.read_bytes()
 
 @FUZZ
 @given(cut=st.integers(0, len(DEMO_BYTES) - 1), flip=st.integers(0, len(DEMO_BYTES) - 1))
+@example(cut=0, flip=550)  # a flipped .npy header byte: numpy raised SyntaxError (CI)
 def test_demo_bytes_cut_or_flipped_give_only_a_one_line_error(tmp_path, cut, flip):
     path = tmp_path / "fuzz.npz"
     path.write_bytes(DEMO_BYTES[:cut])
