@@ -35,7 +35,7 @@ def main() -> int:
     args = parser.parse_args()
     from playwright.sync_api import sync_playwright
 
-    server, app, page = serve(port=0, environment_map=True)
+    server, app, page = serve(port=0)
     try:
         with sync_playwright() as pw, tempfile.TemporaryDirectory() as profile:
             ctx = pw.chromium.launch_persistent_context(

@@ -304,7 +304,7 @@ def browser_soak(events: int, seed: int, res: Result) -> None:
     from sct_sim.ui import serve
 
     rng = np.random.default_rng(seed)
-    server, app, page = serve(port=0, environment_map=False)
+    server, app, page = serve(port=0)
     url = f"http://127.0.0.1:{server.get_port()}"
     args = ["--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run"]
     buttons = ["Grasp / next state", "Enter correction mode", "Leave correction mode",

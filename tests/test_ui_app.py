@@ -333,7 +333,7 @@ def test_serve_refuses_the_port_viser_moved_on_to(monkeypatch):
         busy.listen()
         port = busy.getsockname()[1]
         with pytest.raises(InvalidInputError, match=f"port {port} on 127.0.0.1 was taken"):
-            teleop_cli.serve(port=port, environment_map=False)
+            teleop_cli.serve(port=port)
 
 
 def test_unknown_sct_file_is_a_one_line_error(tmp_path, capsys):

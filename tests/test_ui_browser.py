@@ -55,6 +55,16 @@ def canvas_drawn(tab):
     return img.std(axis=(0, 1)).max() > 15.0 and len(colors) > 50
 
 
+def pixel(cam, p):
+    """Where world point ``p`` appears in the browser (CSS px), from the client's camera
+    (viser cameras: OpenCV convention, vertical field of view)."""
+    import viser.transforms as vtf
+
+    pc = vtf.SO3(cam.wxyz).as_matrix().T @ (np.asarray(p) - cam.position)
+    f = cam.image_height / 2 / np.tan(cam.fov / 2)
+    return cam.image_width / 2 + f * pc[0] / pc[2], cam.image_height / 2 + f * pc[1] / pc[2]
+
+
 class Session:
     def __init__(self, server, app, page, browser):
         self.server, self.app, self.page, self.browser = server, app, page, browser
@@ -70,8 +80,9 @@ class Session:
         tab.goto(self.url)
         tab.get_by_role("button", name="Grasp / next state").wait_for(timeout=TIMEOUT_MS)
         wait_until(lambda: len(self.app.clients) > n, what="the client to connect")
+        PAGE_LOAD_S["panel usable"].append(time.monotonic() - start)
         wait_until(lambda: canvas_drawn(tab), TIMEOUT_MS / 1000, "the scene to be drawn")
-        PAGE_LOAD_S.append(time.monotonic() - start)
+        PAGE_LOAD_S["scene drawn"].append(time.monotonic() - start)
         return ctx, tab, self.app.clients[-1]
 
     def open_tab_of(self, tab, name):
@@ -133,7 +144,7 @@ def s():
 
     from sct_sim.ui import serve
 
-    server, app, page = serve(port=0, environment_map=False)
+    server, app, page = serve(port=0)
     pw = sync_playwright().start()
     browser = pw.chromium.launch(executable_path=CHROMIUM, args=ARGS, headless=True)
     session = Session(server, app, page, browser)
@@ -156,6 +167,31 @@ def test_page_connects_and_the_scene_renders(s):
     assert canvas_drawn(s.tab)  # open_tab waited for it: a rendered scene, not a blank canvas
 
 
+def test_the_software_webgl_notice_leaves_the_task_in_view(s):
+    """viser's own notice (software WebGL only, top left, closed with its ×) covers none of
+    what the pilot steers by: the gripper, the object, the constraint's path, the joystick."""
+    from sct_sim.ui.page import KNOB_ANCHOR
+
+    notice = s.tab.get_by_text("Software WebGL rendering detected")
+    notice.wait_for(timeout=TIMEOUT_MS)  # this test is about that notice: it must be there
+    box = notice.locator("xpath=ancestor::div[contains(@class, 'Notification-root')]")
+    box = box.bounding_box(timeout=TIMEOUT_MS)
+    cam = s.server.get_clients()[s.pilot].camera
+    wait_until(lambda: cam.image_height > 0, what="the browser's camera")
+    assert pixel(cam, cam.look_at) == pytest.approx((cam.image_width / 2, cam.image_height / 2))
+    path = s.app.runtime.constraint.centers
+    task = {
+        "gripper": s.app.sim.tcp_pose()[0], "object": s.app.sim.object_pose()[0],
+        "joystick": KNOB_ANCHOR, **{f"path point {k}": p for k, p in enumerate(path[::5])},
+    }
+    covered = {
+        name: xy for name, xy in ((n, pixel(cam, p)) for n, p in task.items())
+        if box["x"] <= xy[0] <= box["x"] + box["width"]
+        and box["y"] <= xy[1] <= box["y"] + box["height"]
+    }
+    assert covered == {}, f"the notice {box} covers {covered}"
+
+
 def test_holding_a_joystick_button_moves_the_tcp(s):
     s.reset()
     z0 = s.app.sim.tcp_pose()[0][2]
@@ -176,8 +212,6 @@ def test_hotkeys_move_the_tcp(s):
 
 
 def test_dragging_the_knob_drives_and_releasing_it_springs_back(s):
-    import viser.transforms as vtf
-
     from sct_sim.ui.page import KNOB_ANCHOR, KNOB_SCALE
 
     s.reset()
@@ -185,12 +219,7 @@ def test_dragging_the_knob_drives_and_releasing_it_springs_back(s):
     cam = s.server.get_clients()[s.pilot].camera
     wait_until(lambda: cam.image_height > 0, what="the browser's camera")
 
-    def pixel(p):  # viser cameras: OpenCV convention, vertical field of view
-        pc = vtf.SO3(cam.wxyz).as_matrix().T @ (np.asarray(p) - cam.position)
-        f = cam.image_height / 2 / np.tan(cam.fov / 2)
-        return cam.image_width / 2 + f * pc[0] / pc[2], cam.image_height / 2 + f * pc[1] / pc[2]
-
-    x, y = pixel(KNOB_ANCHOR + [0.0, 0.0, 0.7 * KNOB_SCALE])  # on the knob's z arrow
+    x, y = pixel(cam, KNOB_ANCHOR + [0.0, 0.0, 0.7 * KNOB_SCALE])  # on the knob's z arrow
     z0 = app.sim.tcp_pose()[0][2]
     s.tab.mouse.move(x, y)
     s.tab.mouse.down()

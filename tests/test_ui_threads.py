@@ -69,7 +69,7 @@ def test_a_persistent_tick_error_logs_one_traceback_not_one_per_tick(caplog, mon
 def page():
     app = TeleopApp()
     server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
-    page = TeleopPage(server, app, environment_map=False)
+    page = TeleopPage(server, app)
     page.close()  # no redraw thread: the test drives _sync itself
     yield page
     server.stop()

@@ -88,7 +88,6 @@ def serve(
     sct_path: str | Path | None = None,
     host: str = "127.0.0.1",
     port: int = 8080,
-    environment_map: bool = True,
 ):
     """Start the sim thread and the page; returns ``(server, app, page)``, all running.
 
@@ -118,7 +117,7 @@ def serve(
     from sct_sim.ui.page import TeleopPage
 
     try:
-        page = TeleopPage(server, app, environment_map=environment_map)
+        page = TeleopPage(server, app)
     except BaseException:
         server.stop()
         raise

@@ -254,8 +254,6 @@ class TeleopPage:
     Args:
         server: A running viser server (bind it to loopback unless exposure is intended).
         app: The session logic.
-        environment_map: Use viser's default HDR lighting; tests pass False because software
-            WebGL spends seconds on it.
 
     Attributes:
         mesh_updates: How many times the cylinder mesh was uploaded (tests read it).
@@ -269,10 +267,9 @@ class TeleopPage:
     """
 
     def __init__(
-        self, server: viser.ViserServer, app: TeleopApp, *, environment_map: bool = True
+        self, server: viser.ViserServer, app: TeleopApp
     ) -> None:
         self.server, self.app = server, app
-        self.environment_map = environment_map
         self.mesh_updates = 0
         self.programmatic_updates = 0
         self.redraw_errors = ErrorLog("page error")
@@ -296,6 +293,11 @@ class TeleopPage:
         cam.position, cam.look_at, cam.up = CAMERA_POSITION, CAMERA_LOOK_AT, (0.0, 0.0, 1.0)
         server.scene.set_up_direction("+z")
         server.gui.configure_theme(control_width="large", show_share_button=False)
+        # Start-up is bound by the browser's first frames (WebGL shader builds and draws), not
+        # by the server (a panel is built in ~0.2 s). viser's key light renders three cascaded
+        # shadow maps every frame; from this camera they shade nothing a pilot uses, and without
+        # them a software-WebGL page is drawn in about half the time (README, *The page*).
+        server.scene.configure_default_lights(enabled=True, cast_shadow=False)
         self._build_overlays()
         self._build_commands()
         self._sync(force=True)
@@ -325,8 +327,10 @@ class TeleopPage:
             self.server.scene.remove_by_name(name)
         self._mj = ViserMujocoScene(self.server, self.app.sim.model, num_envs=1)
         self._mj.camera_tracking_enabled = False  # keep world coordinates for the overlays
-        if not self.environment_map:
-            self.server.scene.configure_environment_map(None)
+        # mjviser turns on an HDR environment map: it arrives after the first frames (which are
+        # then lit differently: a washed-out first frame) and makes every software-WebGL frame
+        # several times slower. The default lights alone light the scene from the first frame.
+        self.server.scene.configure_environment_map(None)
         self._last_xpos = None
 
     def _build_overlays(self) -> None:
