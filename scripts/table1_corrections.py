@@ -20,10 +20,10 @@ import json
 import numpy as np
 from tqdm import tqdm
 
-from sct_sim.commands.adapt import adapt
 from sct_sim.fileio import atomic_write_text
 from sct_sim.resources import DEFAULT_SCT
 from sct_sim.users import CORRECTOR_PRESETS
+from sct_sim.users.adapt import adapt
 
 SCT = DEFAULT_SCT
 

@@ -21,7 +21,7 @@ from sct_sim.errors import SctSimError
 
 # name -> (module, one-line help)
 COMMANDS: dict[str, tuple[str, str]] = {}
-COMMANDS["render"] = ("sct_sim.sim.render", "render a scenario headless to a PNG file")
+COMMANDS["render"] = ("sct_sim.commands.render", "render a scenario headless to a PNG file")
 COMMANDS["record"] = ("sct_sim.commands.record", "record scripted demonstrations to a file")
 COMMANDS["learn"] = ("sct_sim.commands.learn", "learn an SCT file from demonstrations")
 COMMANDS["playback"] = ("sct_sim.commands.playback", "replay recorded demonstrations headless")

@@ -127,13 +127,9 @@ def test_playback_timestep_errors_are_one_line(demo_file, capsys, extra, message
     ("argv", "message"),
     [
         (["record", "--n", "3", "--out", "x.npz"], "pass --scripted"),
-        (["record", "--scripted", "--n", "1", "--out", "x.npz"], "at least 2"),
         (["record", "--scripted", "--scenario", "moon", "--out", "x.npz"], "cup-edge"),
         (["learn", "missing.npz", "--out", "x.json"], "no such demonstration file"),
         (["playback", "missing.npz"], "no such demonstration file"),
-        (["record", "--scripted", "--seed", "-1", "--out", "x.npz"], "--seed must be >= 0"),
-        (["trials", "--seed", "-3", "--n", "1"], "--seed must be >= 0"),
-        (["render", "--seed", "-3", "--out", "x.png"], "--seed must be >= 0"),
     ],
 )
 def test_bad_arguments_one_line(argv, message, capsys, tmp_path, monkeypatch):
@@ -142,6 +138,25 @@ def test_bad_arguments_one_line(argv, message, capsys, tmp_path, monkeypatch):
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and message in err[0]
     assert not list(tmp_path.iterdir())  # nothing half-written
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["record", "--scripted", "--n", "1", "--out", "x.npz"],
+         "argument --n: expected an integer >= 2, got 1"),
+        (["record", "--scripted", "--seed", "-1", "--out", "x.npz"],
+         "argument --seed: expected an integer >= 0, got -1"),
+        (["trials", "--seed", "-3", "--n", "1"], "argument --seed: expected an integer >= 0"),
+        (["render", "--seed", "-3", "--out", "x.png"], "argument --seed: expected an integer >= 0"),
+        (["adapt", "--scenario", "cup-edge", "--sct", "x.json", "--out", "y.json",
+          "--max-time", "0"], "argument --max-time: expected a finite number > 0, got 0"),
+    ],
+)
+def test_flags_out_of_range_are_named(argv, message, flag_error, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    assert message in flag_error(cli.main, argv)
+    assert not list(tmp_path.iterdir())
 
 
 def test_playback_demo_index_checked(demo_file, capsys):

@@ -137,7 +137,8 @@ def test_adapt_object_pos(tmp_path):
     assert rep["object_xy"] == pytest.approx([0.8, 0.05]) and rep["n_strokes"] >= 1
     bad = ["adapt", "--scenario", "cup-edge", "--sct", str(ASSETS / "pick_cup.json"),
            "--out", str(out), "--object-pos", "nan", "0"]
-    assert cli.main(bad) == 2
+    with pytest.raises(SystemExit):  # argparse: "argument --object-pos: expected a finite..."
+        cli.main(bad)
 
 
 def test_adapt_bad_user(tmp_path, capsys):

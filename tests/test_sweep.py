@@ -216,7 +216,6 @@ def test_maps_show_the_difference(swept):
 @pytest.mark.parametrize(
     ("extra", "message"),
     [
-        (["--n", "1000000000"], "--n must be a number of trials in 1..10000"),
         (["--step", "0.0001"], "at most 201"),
         (["--user", "pro"], "unknown user preset 'pro'"),
         (["--sct", "/nonexistent/x.json"], "no such SCT file"),
@@ -229,6 +228,12 @@ def test_sweep_bad_input_one_line_before_any_work(extra, message, tmp_path, caps
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and message in err[0]
     assert not (tmp_path / "o").exists()  # stopped before the folder (and any trial)
+
+
+def test_sweep_trials_per_cell_is_checked_by_its_flag(tmp_path, flag_error):
+    argv = [*SWEEP, "--n", "1000000000", "--out", str(tmp_path / "o")]
+    assert "argument --n: expected an integer in [1, 10000]" in flag_error(main, argv)
+    assert not (tmp_path / "o").exists()
 
 
 def test_ray_executor_without_ray_says_how_to_install_it(tmp_path, capsys, monkeypatch):

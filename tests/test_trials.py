@@ -170,16 +170,26 @@ def test_baseline_with_fixed_object(tmp_path, capsys):
     [
         (["--scenario", "kitchen"], "unknown scenario 'kitchen'"),
         (["--sct", "/nonexistent/pick.json"], "no such SCT file"),
-        (["--n", "0"], "--n must be"),
-        (["--n", "-3"], "--n must be"),
         (["--user", "pro"], "unknown user preset 'pro'"),
-        (["--time-limit", "0"], "--time-limit must be"),
     ],
 )
 def test_bad_arguments_give_one_clear_line(args, message, capsys):
     assert main(["trials", *args]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and message in err[0]
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["--n", "0"], "argument --n: expected an integer in [1, 10000], got 0"),
+        (["--n", "-3"], "argument --n: expected an integer in [1, 10000], got -3"),
+        (["--time-limit", "0"], "argument --time-limit: expected a finite number > 0, got 0"),
+        (["--workers", "0"], "argument --workers: expected an integer >= 1, got 0"),
+    ],
+)
+def test_bad_flags_are_named(args, message, flag_error):
+    assert message in flag_error(main, ["trials", *args])
 
 
 def test_bench_trials_smoke():

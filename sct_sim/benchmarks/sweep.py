@@ -25,6 +25,7 @@ from typing import Any
 
 from tqdm import tqdm
 
+from sct_sim.commands.argtypes import int_in
 from sct_sim.fileio import atomic_write_text
 from sct_sim.trials import DEFAULT_SCT, TrialConfig, trial_seeds
 from sct_sim.trials.executors import Task, make_executor
@@ -112,22 +113,21 @@ def format_table(result: dict[str, Any]) -> str:
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--trials", type=int, default=8, help="measured trials per phase")
+    parser.add_argument(
+        "--trials", type=int_in(1, 1000), default=8, help="measured trials per phase"
+    )
     parser.add_argument("--json", metavar="PATH", help="write the measurements as JSON")
-    parser.add_argument("--rounds", type=int, default=2, help="rounds over the phases")
+    parser.add_argument(
+        "--rounds", type=int_in(1, 100), default=2, help="rounds over the phases"
+    )
     parser.add_argument("--quick", action="store_true", help="2 trials, 1 round (a smoke run)")
 
 
 def run(args: argparse.Namespace) -> int:
-    from sct_sim.errors import InvalidInputError
     from sct_sim.fileio import check_writable
 
-    if not 1 <= args.trials <= 1000:
-        raise InvalidInputError(f"--trials must be in 1..1000, got {args.trials}")
     if args.json:
         check_writable(args.json)
-    if not 1 <= args.rounds <= 100:
-        raise InvalidInputError(f"--rounds must be in 1..100, got {args.rounds}")
     if args.quick:
         result = run_benchmark(trials=2, rounds=1)
     else:

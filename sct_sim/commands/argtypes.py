@@ -13,32 +13,53 @@ from collections.abc import Callable
 
 def int_in(lo: int, hi: int | None = None) -> Callable[[str], int]:
     """An integer flag in [lo, hi] (no upper bound if hi is None)."""
-    span = f"[{lo}, {hi}]" if hi is not None else f">= {lo}"
+    span = f"in [{lo}, {hi}]" if hi is not None else f">= {lo}"
 
     def parse(text: str) -> int:
         try:
             value = int(text)
         except ValueError:
-            raise argparse.ArgumentTypeError(f"expected an integer {span}, got {text!r}") from None
+            raise argparse.ArgumentTypeError(
+                f"expected an integer {span}, got {text!r}"
+            ) from None
         if value < lo or (hi is not None and value > hi):
-            raise argparse.ArgumentTypeError(f"expected an integer in {span}, got {value}")
+            raise argparse.ArgumentTypeError(f"expected an integer {span}, got {value}")
         return value
 
     return parse
 
 
-def float_in(lo: float, hi: float, *, lo_open: bool = True) -> Callable[[str], float]:
-    """A finite number flag in (lo, hi] (or [lo, hi] with ``lo_open=False``)."""
-    span = f"{'(' if lo_open else '['}{lo:g}, {hi:g}]"
+def float_in(
+    lo: float, hi: float = math.inf, *, lo_open: bool = True
+) -> Callable[[str], float]:
+    """A finite number flag in (lo, hi] (or [lo, hi] with ``lo_open=False``); no upper bound
+    by default."""
+    left = "(" if lo_open else "["
+    if math.isfinite(hi):
+        span = f"a number in {left}{lo:g}, {hi:g}]"
+    else:
+        span = f"a finite number {'>' if lo_open else '>='} {lo:g}"
 
     def parse(text: str) -> float:
         try:
             value = float(text)
         except ValueError:
-            raise argparse.ArgumentTypeError(f"expected a number in {span}, got {text!r}") from None
+            raise argparse.ArgumentTypeError(f"expected {span}, got {text!r}") from None
         low_ok = value > lo if lo_open else value >= lo
         if not (math.isfinite(value) and low_ok and value <= hi):
-            raise argparse.ArgumentTypeError(f"expected a number in {span}, got {text}")
+            raise argparse.ArgumentTypeError(f"expected {span}, got {text}")
         return value
 
     return parse
+
+
+def finite_float(text: str) -> float:
+    """Any finite number (a coordinate)."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"expected a finite number, got {text}")
+    return value
+

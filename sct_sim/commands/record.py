@@ -6,6 +6,7 @@ import argparse
 
 from tqdm import tqdm
 
+from sct_sim.commands.argtypes import int_in
 from sct_sim.errors import InvalidInputError
 from sct_sim.sim import SCENARIOS, load_scenario
 from sct_sim.sim.recording import record_scripted_demos
@@ -18,20 +19,18 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="record with the scripted teacher (the only source on the command line)",
     )
     parser.add_argument("--scenario", default="cup-edge", help=f"one of {', '.join(SCENARIOS)}")
-    parser.add_argument("--n", type=int, default=5, help="number of demonstrations (>= 2)")
-    parser.add_argument("--seed", type=int, default=0, help="seed of the first demonstration")
+    parser.add_argument("--n", type=int_in(2), default=5, help="number of demonstrations (>= 2)")
+    parser.add_argument(
+        "--seed", type=int_in(0), default=0, help="seed of the first demonstration"
+    )
     parser.add_argument("--out", required=True, help="output .npz demonstration file")
 
 
 def run(args: argparse.Namespace) -> int:
-    if args.seed < 0:
-        raise InvalidInputError(f"--seed must be >= 0, got {args.seed}")
     if not args.scripted:
         raise InvalidInputError(
             "only scripted recording is available from the command line: pass --scripted"
         )
-    if args.n < 2:
-        raise InvalidInputError(f"--n must be at least 2 demonstrations, got {args.n}")
     sim = load_scenario(args.scenario)
     with tqdm(total=args.n, desc="recording", unit="demo") as bar:
         demos = record_scripted_demos(

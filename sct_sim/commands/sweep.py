@@ -3,8 +3,8 @@
 from __future__ import annotations
 
 import argparse
-import math
 
+from sct_sim.commands.argtypes import finite_float, float_in, int_in
 from sct_sim.errors import InvalidInputError
 from sct_sim.sim import SCENARIOS
 from sct_sim.trials import MAX_TRIALS
@@ -35,32 +35,38 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         parser.add_argument(
             f"--{axis}",
             nargs=2,
-            type=float,
+            type=finite_float,
             required=True,
             metavar=(f"{axis.upper()}0", f"{axis.upper()}1"),
             help=f"object {axis} range, both ends included (world frame, m)",
         )
     parser.add_argument("--step", type=float, required=True, help="grid step (at most), m")
-    parser.add_argument("--n", type=int, required=True, help=f"trials per cell (1..{MAX_TRIALS})")
-    parser.add_argument("--seed", type=int, default=0, help="seed of the per-trial seeds")
+    parser.add_argument(
+        "--n", type=int_in(1, MAX_TRIALS), required=True, help=f"trials per cell (1..{MAX_TRIALS})"
+    )
+    parser.add_argument(
+        "--seed", type=int_in(0), default=0, help="seed of the per-trial seeds"
+    )
     parser.add_argument("--out", metavar="DIR", required=True, help="output folder (resumable)")
     parser.add_argument("--executor", choices=EXECUTORS, default="pool", help="where trials run")
     parser.add_argument(
         "--ray-address", metavar="ADDR", help="an existing Ray cluster (default: a local Ray)"
     )
-    parser.add_argument("--workers", type=int, default=1, help="worker processes / Ray CPUs")
+    parser.add_argument(
+        "--workers", type=int_in(1), default=1, help="worker processes / Ray CPUs"
+    )
     parser.add_argument(
         "--scenario", default="cup-edge", help=f"scene of the trials: {', '.join(SCENARIOS)}"
     )
-    parser.add_argument("--time-limit", type=float, default=30.0, help="seconds per trial")
+    parser.add_argument(
+        "--time-limit", type=float_in(0.0), default=30.0, help="seconds per trial"
+    )
 
 
 def run(args: argparse.Namespace) -> int:
-    from sct_sim.commands.trials import check_common
+    from sct_sim.commands.trials import capped_workers
 
-    workers = check_common(args, "sweep")
-    if not (math.isfinite(args.time_limit) and args.time_limit > 0):
-        raise InvalidInputError(f"--time-limit must be > 0 s, got {args.time_limit}")
+    workers = capped_workers(args, "sweep")
     if args.ray_address and args.executor != "ray":
         raise InvalidInputError("--ray-address needs --executor ray")
     try:

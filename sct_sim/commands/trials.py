@@ -3,9 +3,9 @@
 from __future__ import annotations
 
 import argparse
-import math
 import sys
 
+from sct_sim.commands.argtypes import finite_float, float_in, int_in
 from sct_sim.errors import InvalidInputError
 from sct_sim.sim import SCENARIOS
 from sct_sim.sim.placement import PlacementError
@@ -27,34 +27,34 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         action="store_true",
         help="baseline: the pilot drives the gripper directly, without the SCT's constraint",
     )
-    parser.add_argument("--n", type=int, default=50, help=f"number of trials (1..{MAX_TRIALS})")
-    parser.add_argument("--seed", type=int, default=0, help="seed of the run (per-trial seeds)")
     parser.add_argument(
-        "--workers", type=int, default=1, help="worker processes (at most the CPU count)"
+        "--n", type=int_in(1, MAX_TRIALS), default=50, help=f"number of trials (1..{MAX_TRIALS})"
+    )
+    parser.add_argument(
+        "--seed", type=int_in(0), default=0, help="seed of the run (per-trial seeds)"
+    )
+    parser.add_argument(
+        "--workers", type=int_in(1), default=1, help="worker processes (at most the CPU count)"
     )
     parser.add_argument("--user", default="expert", help=f"one of {', '.join(PRESETS)}")
     parser.add_argument(
         "--object-pos",
         nargs=2,
-        type=float,
+        type=finite_float,
         metavar=("X", "Y"),
         help="fixed object position on the table (world frame, m); default: jittered placement",
     )
-    parser.add_argument("--time-limit", type=float, default=30.0, help="seconds per trial")
+    parser.add_argument(
+        "--time-limit", type=float_in(0.0), default=30.0, help="seconds per trial"
+    )
     parser.add_argument("--out", metavar="PATH", help="write the results as JSON")
     parser.add_argument("--csv", metavar="PATH", help="write one row per trial as CSV")
     parser.add_argument("--plot", metavar="PNG", help="write a success-rate / time figure")
 
 
-def check_common(args: argparse.Namespace, command: str) -> int:
-    """Check ``--seed``, ``--n`` and ``--workers``; returns the workers to use (capped at the
-    CPU count, with a warning)."""
-    if args.seed < 0:
-        raise InvalidInputError(f"--seed must be >= 0, got {args.seed}")
-    if not 1 <= args.n <= MAX_TRIALS:
-        raise InvalidInputError(f"--n must be a number of trials in 1..{MAX_TRIALS}, got {args.n}")
-    if args.workers < 1:
-        raise InvalidInputError(f"--workers must be >= 1, got {args.workers}")
+def capped_workers(args: argparse.Namespace, command: str) -> int:
+    """The ``--workers`` to use: capped at the CPU count, with a warning (argparse has checked
+    ``--seed``, ``--n`` and ``--workers`` themselves)."""
     cpus = available_cpus()
     if args.workers > cpus and not getattr(args, "ray_address", None):
         print(
@@ -67,9 +67,7 @@ def check_common(args: argparse.Namespace, command: str) -> int:
 
 
 def run(args: argparse.Namespace) -> int:
-    workers = check_common(args, "trials")
-    if not (math.isfinite(args.time_limit) and args.time_limit > 0):
-        raise InvalidInputError(f"--time-limit must be > 0 s, got {args.time_limit}")
+    workers = capped_workers(args, "trials")
     outputs = check_outputs({"json": args.out, "csv": args.csv, "png": args.plot})
     if args.object_pos:
         try:

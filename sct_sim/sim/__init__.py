@@ -3,13 +3,6 @@
 Quaternions are MuJoCo's ``(w, x, y, z)`` everywhere in this package.
 """
 
-import os
-
-# Pictures are made headless (no display on CI); MuJoCo picks its GL backend at import time.
-os.environ.setdefault("MUJOCO_GL", "egl")
-
-# ruff: noqa: E402
-
 from sct_sim.sim.controller import ARM_JOINTS, DiffIKController, arm_model
 from sct_sim.sim.scenarios import SCENARIOS, Scenario, get_scenario
 from sct_sim.sim.scripted import (

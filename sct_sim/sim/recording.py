@@ -140,7 +140,7 @@ def record_scripted_demos(
             demonstration does not lift the object (the teacher failed: nothing to learn from).
     """
     if n < 2:
-        raise InvalidInputError(f"--n must be at least 2 demonstrations, got {n}")
+        raise InvalidInputError(f"n: expected at least 2 demonstrations, got {n}")
     demos = []
     for k in range(n):
         demo = record_scripted_demo(sim, seed + k)
