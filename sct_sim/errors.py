@@ -42,3 +42,20 @@ class WriteError(SctSimError, OSError):
 class DemoWarning(UserWarning):
     """Demonstrations that can be learned from but probably should not be (``sct-sim learn``
     prints these as one line each)."""
+
+
+def check_int(name: str, value: object, lo: int, hi: int | None = None) -> int:
+    """``value`` as an ``int`` if it is an integer (a Python or numpy one, never a bool) in
+    [lo, hi] (no upper bound if ``hi`` is None).
+
+    Raises:
+        InvalidInputError: ``"{name}: expected an integer >= {lo}, got {value!r}"`` (or
+            ``in [lo, hi]``).
+    """
+    import numbers  # numpy's integers register as numbers.Integral
+
+    ok = isinstance(value, numbers.Integral) and not isinstance(value, bool)
+    if ok and value >= lo and (hi is None or value <= hi):  # type: ignore[operator]
+        return int(value)  # type: ignore[call-overload]
+    span = f">= {lo}" if hi is None else f"in [{lo}, {hi}]"
+    raise InvalidInputError(f"{name}: expected an integer {span}, got {value!r}")

@@ -48,7 +48,7 @@ from numpy.typing import ArrayLike
 
 from sct_sim.constraints.ellipse import closest_on_ellipse, closest_on_ellipses
 from sct_sim.constraints.frames import polyline_tangents, rotation_minimizing_frames
-from sct_sim.errors import InvalidInputError
+from sct_sim.errors import InvalidInputError, check_int
 
 if TYPE_CHECKING:
     import trimesh
@@ -253,12 +253,9 @@ class GeneralizedCylinder:
             actions: null-space actions passed to ``kmp.predict`` (eqs 3, 5–7).
             decorrelate: decorrelated actions (5)/(7) (default) or plain (3)/(6).
         """
-        if isinstance(n_points, bool) or not isinstance(n_points, (int, np.integer)):
-            raise InvalidInputError(f"n_points: expected an integer >= 2, got {n_points!r}")
-        if n_points < 2:
-            raise InvalidInputError(f"n_points: expected an integer >= 2, got {n_points}")
+        n_points = check_int("n_points", n_points, 2)
         mean, cov = kmp.predict(
-            np.linspace(0.0, 1.0, int(n_points)), actions=actions, decorrelate=decorrelate
+            np.linspace(0.0, 1.0, n_points), actions=actions, decorrelate=decorrelate
         )
         return cls.from_distribution(mean, cov, n_std)
 
@@ -592,11 +589,7 @@ class GeneralizedCylinder:
         """
         import trimesh  # only for display: keeps importing the control-loop code light
 
-        if isinstance(n_around, bool) or not isinstance(n_around, (int, np.integer)):
-            raise InvalidInputError(f"n_around: expected an integer >= 3, got {n_around!r}")
-        if n_around < 3:
-            raise InvalidInputError(f"n_around: expected an integer >= 3, got {n_around}")
-        n, m = len(self.centers), int(n_around)
+        n, m = len(self.centers), check_int("n_around", n_around, 3)
         phi = np.linspace(0.0, 2.0 * np.pi, m, endpoint=False)
         w = np.stack([np.cos(phi), np.sin(phi)], axis=1)  # (M, 2) frame directions
         radius = self.n_std / np.sqrt(np.einsum("ma,nab,mb->nm", w, self.sections, w))

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-from sct_sim.errors import InvalidInputError
+from sct_sim.errors import InvalidInputError, check_int
 
 
 def dtw_path(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -134,8 +134,7 @@ def align_demos(
         :class:`AlignedDemos`.
     """
     demos = _check_demos(demos)
-    if isinstance(n_samples, bool) or not isinstance(n_samples, (int, np.integer)) or n_samples < 2:
-        raise InvalidInputError(f"n_samples: expected an integer >= 2, got {n_samples!r}")
+    check_int("n_samples", n_samples, 2)
     lengths = np.array([x.shape[0] for x in demos])
     if reference is None:
         reference = int(np.argsort(lengths, kind="stable")[(len(demos) - 1) // 2])

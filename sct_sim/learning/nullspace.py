@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-from sct_sim.errors import InvalidInputError
+from sct_sim.errors import InvalidInputError, check_int
 
 
 @dataclass(frozen=True)
@@ -78,8 +78,7 @@ def spread_actions(
     Returns:
         P actions, ordered by increasing ŝ_i.
     """
-    if isinstance(n_actions, bool) or not isinstance(n_actions, (int, np.integer)) or n_actions < 1:
-        raise InvalidInputError(f"n_actions: expected an integer >= 1, got {n_actions!r}")
+    check_int("n_actions", n_actions, 1)
     decay, spacing = float(decay), float(spacing)
     if not (math.isfinite(decay) and decay >= 0.0):
         raise InvalidInputError(f"decay: expected a finite value >= 0, got {decay!r}")

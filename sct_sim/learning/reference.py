@@ -26,7 +26,7 @@ from numpy.typing import ArrayLike
 from scipy.special import logsumexp
 from sklearn.mixture import GaussianMixture
 
-from sct_sim.errors import InvalidInputError
+from sct_sim.errors import InvalidInputError, check_int
 
 
 def reference_distribution(
@@ -70,9 +70,8 @@ def reference_distribution(
         raise InvalidInputError("s, xi: expected finite values, got NaN or inf")
     d = xi.shape[-1]
     data = np.column_stack([s.reshape(-1), xi.reshape(-1, d)])
-    for name, value, low in (("n_points", n_points, 1), ("n_components", n_components, 1)):
-        if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low:
-            raise InvalidInputError(f"{name}: expected an integer >= {low}, got {value!r}")
+    check_int("n_points", n_points, 1)
+    check_int("n_components", n_components, 1)
     if n_components > data.shape[0]:
         raise InvalidInputError(
             f"n_components: expected at most the {data.shape[0]} samples, got {n_components}"

@@ -5,6 +5,7 @@ May import numpy, scipy, :mod:`sct_sim.learning` and :mod:`sct_sim.constraints`;
 """
 
 from sct_sim.sct.learn import PICK_STATES, learn_pick_sct, learn_state
+from sct_sim.sct.quaternions import wxyz_to_xyzw, xyzw_to_wxyz
 from sct_sim.sct.runtime import DirectTeleop, Runtime, check_command
 from sct_sim.sct.template import SctState, SharedControlTemplate
 
@@ -17,4 +18,6 @@ __all__ = [
     "check_command",
     "learn_pick_sct",
     "learn_state",
+    "wxyz_to_xyzw",
+    "xyzw_to_wxyz",
 ]

@@ -22,6 +22,7 @@ from scipy.spatial.transform import Rotation
 from sct_sim.demos import DemoSet
 from sct_sim.errors import DemoWarning, InvalidInputError
 from sct_sim.learning import KMP, align_demos, reference_distribution
+from sct_sim.sct.quaternions import wxyz_to_xyzw
 from sct_sim.sct.template import SctState, SharedControlTemplate
 
 #: Transition and gripper of the states of the pick skill (paper §V-A).
@@ -97,10 +98,6 @@ def check_demonstrations(demo_set: DemoSet, states: tuple[str, ...] | None = Non
                 )
 
 
-def _wxyz_to_xyzw(q: np.ndarray) -> np.ndarray:
-    return np.concatenate([q[..., 1:], q[..., :1]], axis=-1)
-
-
 def calibrated_alpha(kmp: KMP, s: np.ndarray, mu: np.ndarray, sigma: np.ndarray) -> float:
     """The covariance scale α of eq (2) that makes the KMP reproduce the reference spread.
 
@@ -172,7 +169,7 @@ def learn_state(
             )
         origin = demo.object_pose[seg.start, :3]
         paths.append(demo.tcp_pos[seg] - origin)
-        quats.append(_wxyz_to_xyzw(demo.tcp_quat[seg]))
+        quats.append(wxyz_to_xyzw(demo.tcp_quat[seg]))
     aligned = align_demos(paths, n_samples=n_points)
     spread = float(np.linalg.norm(aligned.positions.std(axis=0), axis=-1).max())
     if spread < MIN_SPREAD_M:

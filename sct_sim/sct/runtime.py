@@ -20,6 +20,7 @@ import numpy as np
 from sct_sim.constraints import GeneralizedCylinder
 from sct_sim.errors import InvalidInputError
 from sct_sim.sct.correction import CorrectionSession, CorrectionSettings, deformation_pct
+from sct_sim.sct.quaternions import xyzw_to_wxyz
 from sct_sim.sct.template import SctState, SharedControlTemplate
 
 
@@ -38,10 +39,6 @@ def check_command(u: Any) -> np.ndarray:
     if not np.all(np.isfinite(arr)):
         raise InvalidInputError(f"joystick command has a NaN or inf component: {arr.tolist()}")
     return np.clip(arr, -1.0, 1.0)
-
-
-def _xyzw_to_wxyz(q: np.ndarray) -> np.ndarray:
-    return np.array([q[3], q[0], q[1], q[2]])
 
 
 #: The target has reached the end of its constraint within this arc length of the last
@@ -126,7 +123,7 @@ class Runtime:
             self.target_quat = self._orientation(self.target)
 
     def _orientation(self, p: np.ndarray) -> np.ndarray:
-        return _xyzw_to_wxyz(self.constraint.orientation(p, self.state.orientations))
+        return xyzw_to_wxyz(self.constraint.orientation(p, self.state.orientations))
 
     def _gripper_closed(self) -> bool:
         return self.state.gripper == "closed"

@@ -43,7 +43,7 @@ from typing import Any
 import numpy as np
 
 from sct_sim.constraints import GeneralizedCylinder
-from sct_sim.errors import FileFormatError, InvalidInputError, SctSimError
+from sct_sim.errors import FileFormatError, InvalidInputError, SctSimError, check_int
 from sct_sim.fileio import atomic_write_text
 from sct_sim.learning import KMP, RBF, Matern, NullSpaceAction
 
@@ -224,12 +224,8 @@ class SctState:
     correction_records: list[dict[str, Any]] = field(default_factory=list)
 
     def __post_init__(self) -> None:
-        if isinstance(self.n_points, bool) or not isinstance(self.n_points, int | np.integer) or \
-                not 2 <= self.n_points <= MAX_N_POINTS:
-            raise InvalidInputError(
-                f"state {self.name!r}: n_points must be an integer in [2, {MAX_N_POINTS}], "
-                f"got {self.n_points!r}"
-            )
+        self.n_points = check_int(f"state {self.name!r}: n_points", self.n_points, 2,
+                                  MAX_N_POINTS)
         if not (math.isfinite(self.n_std) and 0.0 < self.n_std <= MAX_N_STD):
             raise InvalidInputError(
                 f"state {self.name!r}: n_std must be a number in (0, {MAX_N_STD:g}], "

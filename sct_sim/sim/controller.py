@@ -144,8 +144,6 @@ class DiffIKController:
         self._tcp_id = model.site("tcp").id
         self._lower = np.zeros(0)
         self._sense = np.zeros(0, dtype=np.int32)
-        self.last_target_pos = np.zeros(3)
-        self.last_target_quat = np.array([1.0, 0.0, 0.0, 0.0])
 
     @property
     def q(self) -> np.ndarray:
@@ -153,9 +151,8 @@ class DiffIKController:
         return self.configuration.q.copy()
 
     def reset(self, q: np.ndarray) -> None:
-        """Start the IK at arm configuration ``q`` (7,), target at its TCP pose."""
+        """Start the IK at arm configuration ``q`` (7,)."""
         self.configuration.update(np.asarray(q, dtype=float).copy())
-        self.last_target_pos, self.last_target_quat = self.tcp_pose()
 
     def tcp_pose(self) -> tuple[np.ndarray, np.ndarray]:
         """TCP position and quaternion (w, x, y, z) of the IK configuration."""
@@ -194,7 +191,6 @@ class DiffIKController:
         self.configuration.update(q)
 
         pos, quat = self.clamp_target(target_pos, target_quat)
-        self.last_target_pos, self.last_target_quat = pos, quat
         self.frame_task.set_target(
             mink.SE3.from_rotation_and_translation(mink.SO3(quat), pos)
         )

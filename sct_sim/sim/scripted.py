@@ -160,7 +160,7 @@ def run_targets(
         log.time.append(sim.time)
         log.tcp_pos.append(sim.tcp_pose()[0])
         log.lift.append(sim.lift_height())
-        log.grasped.append(c.left_finger_object and c.right_finger_object)
+        log.grasped.append(c.grasped)
         log.finger_table.append(c.finger_table)
         log.finger_object.append(c.left_finger_object or c.right_finger_object)
         log.closed.append(bool(closed[i]))

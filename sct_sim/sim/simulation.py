@@ -29,6 +29,10 @@ _BAD_WARNINGS = (
     mujoco.mjtWarning.mjWARN_BADQVEL,
 )
 
+#: A jittered start pose keeps this far inside every joint's range, rad (about 3°): a joint
+#: started on its limit would have the IK's limit constraint active from the first tick.
+JOINT_MARGIN_RAD = 0.05
+
 #: Gap between the finger pads with the fingers fully closed and fully open, metres.
 PAD_GAP_CLOSED = 0.012
 FINGER_TRAVEL = 0.045
@@ -57,7 +61,11 @@ class Contacts:
     finger_wheelchair: bool
     left_finger_object: bool
     right_finger_object: bool
-    object_table: bool
+
+    @property
+    def grasped(self) -> bool:
+        """Both fingers on the object: what counts as holding it, everywhere."""
+        return self.left_finger_object and self.right_finger_object
 
 
 def _quat_tilt_deg(quat: np.ndarray) -> float:
@@ -186,7 +194,7 @@ class Simulation:
         if start_jitter:
             arm_q += rng.uniform(-self.start_jitter_rad, self.start_jitter_rad, size=arm_q.shape)
             lo, hi = m.jnt_range[[m.joint(j).id for j in ARM_JOINTS]].T
-            arm_q = np.clip(arm_q, lo + 0.05, hi - 0.05)
+            arm_q = np.clip(arm_q, lo + JOINT_MARGIN_RAD, hi - JOINT_MARGIN_RAD)
         d.qpos[self._arm_qadr] = arm_q
         d.ctrl[self._arm_act] = arm_q
         a = self._obj_qadr
@@ -313,7 +321,6 @@ class Simulation:
             finger_wheelchair=touch("finger", "wheelchair"),
             left_finger_object=touch("left", "object"),
             right_finger_object=touch("right", "object"),
-            object_table=touch("object", "table"),
         )
 
     def geom_ids(self, group: str) -> np.ndarray:
@@ -326,9 +333,8 @@ class Simulation:
             raise InvalidInputError(f"unknown geom group {group!r}; valid: {valid}") from None
 
     def grasped(self) -> bool:
-        """True when both fingers touch the object."""
-        c = self.contacts()
-        return c.left_finger_object and c.right_finger_object
+        """True when both fingers touch the object (:attr:`Contacts.grasped`)."""
+        return self.contacts().grasped
 
     # --------------------------------------------------------------------------- state
     @property

@@ -6,7 +6,7 @@ from typing import Any
 
 from tqdm import tqdm
 
-from sct_sim.errors import InvalidInputError
+from sct_sim.errors import check_int
 from sct_sim.trials.executors import Executor, Task, make_executor
 from sct_sim.trials.output import shown_path
 from sct_sim.trials.runner import TrialConfig
@@ -36,8 +36,7 @@ def run_trials(
         order; ``config.sct`` is relative to the repository when the file is inside it.
     """
     check_n_trials(n)
-    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
-        raise InvalidInputError(f"number of workers must be an integer >= 1, got {workers!r}")
+    check_int("workers", workers, 1)
     config.validate()
     seeds = trial_seeds(seed, n)
     trials: list[dict[str, Any] | None] = [None] * n

@@ -20,7 +20,7 @@ from dataclasses import dataclass
 from multiprocessing import get_context
 from typing import Any, Protocol
 
-from sct_sim.errors import InvalidInputError, MissingExtraError, SctSimError
+from sct_sim.errors import InvalidInputError, MissingExtraError, SctSimError, check_int
 from sct_sim.trials.runner import TrialConfig, TrialRunner
 
 #: Executor names accepted by :func:`make_executor`.
@@ -202,8 +202,7 @@ def make_executor(kind: str = "pool", workers: int = 1, address: str | None = No
         raise InvalidInputError(
             f"unknown executor {kind!r}; valid executors: {', '.join(EXECUTORS)}"
         )
-    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
-        raise InvalidInputError(f"number of workers must be an integer >= 1, got {workers!r}")
+    check_int("workers", workers, 1)
     if kind == "ray":
         return RayExecutor(workers, address)
     if address:

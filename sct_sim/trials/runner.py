@@ -19,7 +19,7 @@ from threadpoolctl import threadpool_limits
 
 from sct_sim.errors import InvalidInputError
 from sct_sim.resources import DEFAULT_SCT
-from sct_sim.sct import DirectTeleop, Runtime, SharedControlTemplate
+from sct_sim.sct import DirectTeleop, Runtime, SharedControlTemplate, xyzw_to_wxyz
 from sct_sim.sim import SimUnstable, get_scenario, load_scenario
 from sct_sim.sim.placement import PlacementChecker
 from sct_sim.trials.judge import OutcomeJudge, Sample
@@ -44,8 +44,7 @@ def grasp_quat(sct: SharedControlTemplate, path: object = None) -> np.ndarray:
             f"{where}trials need an SCT state named {GRASP_STATE!r} (the approach to the grasp), "
             f"this one has {names}"
         )
-    x, y, z, w = sct.state(GRASP_STATE).orientations[-1]
-    return np.array([w, x, y, z])
+    return xyzw_to_wxyz(sct.state(GRASP_STATE).orientations[-1])
 
 
 @lru_cache(maxsize=8)
@@ -152,7 +151,7 @@ class TrialRunner:
             sample = Sample(
                 sim.time,
                 sim.lift_height(),
-                c.left_finger_object and c.right_finger_object,
+                c.grasped,
                 sim.tilt_deg(),
                 c.finger_table,
             )

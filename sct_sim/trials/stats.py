@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from sct_sim.errors import InvalidInputError
+from sct_sim.errors import InvalidInputError, check_int
 from sct_sim.trials.judge import FAILURE_REASONS
 
 #: Two-sided 95 % standard normal quantile.
@@ -42,9 +42,7 @@ def wilson_interval(successes: int, n: int, z: float = Z95) -> tuple[float, floa
 
 def check_n_trials(n: int) -> int:
     """``n`` if it is a number of trials in 1..:data:`MAX_TRIALS`, else InvalidInputError."""
-    if isinstance(n, bool) or not isinstance(n, int | np.integer) or not 1 <= n <= MAX_TRIALS:
-        raise InvalidInputError(f"number of trials must be an integer in 1..{MAX_TRIALS}, got {n}")
-    return int(n)
+    return check_int("number of trials", n, 1, MAX_TRIALS)
 
 
 def trial_seeds(seed: int, n: int) -> list[int]:

@@ -34,7 +34,13 @@ from sct_sim.constraints import GeneralizedCylinder
 from sct_sim.demos import Demo, DemoSet
 from sct_sim.errors import InvalidInputError, SctSimError
 from sct_sim.resources import DEFAULT_SCT
-from sct_sim.sct import DirectTeleop, Runtime, SharedControlTemplate, check_command
+from sct_sim.sct import (
+    DirectTeleop,
+    Runtime,
+    SharedControlTemplate,
+    check_command,
+    xyzw_to_wxyz,
+)
 from sct_sim.sct.correction import CorrectionSettings
 from sct_sim.sim import SCENARIOS, SimUnstable, load_scenario
 from sct_sim.sim.recording import APPROACH, LIFT, DemoRecorder
@@ -141,10 +147,6 @@ class Snapshot:
     hint: str | None = None
     travel_direction: np.ndarray | None = None
     names: dict[int, str] | None = None
-
-
-def _xyzw_to_wxyz(q: np.ndarray) -> np.ndarray:
-    return np.array([q[3], q[0], q[1], q[2]], dtype=float)
 
 
 #: What a path typed into the page can raise before any file is touched: ``~nosuchuser/x``
@@ -604,7 +606,7 @@ class TeleopApp:
             if not self.is_pilot(client) or self._busy("recording", "playback", "correction"):
                 return False
             self.sim.reset(seed=self.seed)
-            grasp = _xyzw_to_wxyz(self.sct.states[0].orientations[-1])
+            grasp = xyzw_to_wxyz(self.sct.states[0].orientations[-1])
             self._direct = DirectTeleop(self.sim, grasp, v_max=self.sct.v_max)
             self._recorder = DemoRecorder(self.sim)
             self._phase = APPROACH

@@ -44,6 +44,17 @@ CORRECTION_SETTINGS = CorrectionSettings(gain=0.1)
 MIN_STROKE_S = 0.3
 #: Most strokes a person starts per second.
 MAX_STROKES_PER_S = 2.0
+#: Half-width, in directrix points, of the chord by which the person judges where the path
+#: rises (steeper than it runs forward). Wider than the correction mode's tangent window
+#: (:data:`sct_sim.sct.correction.TANGENT_WINDOW`, 3): it is a glance at the shape, which must
+#: not flip at a small wiggle where the rise bends into the level run.
+RISE_CHORD_POINTS = 5
+#: Where the path runs level over the table, it counts as over the table from this far in
+#: front of the near edge, m: the tube around the mean line is about this wide there.
+LEVEL_EDGE_MARGIN_M = 0.02
+#: An EMG-like (``quantize``) interface gives a full step on an axis once the intended
+#: deflection reaches this, else nothing.
+QUANTIZE_THRESHOLD = 0.5
 
 
 @dataclass(frozen=True)
@@ -170,7 +181,8 @@ class Corrector:
         """Note which parts of the path rise before any bending (see problems)."""
         n = len(centers)
         idx = np.arange(n)
-        chord = centers[np.minimum(idx + 5, n - 1)] - centers[np.maximum(idx - 5, 0)]
+        k = RISE_CHORD_POINTS
+        chord = centers[np.minimum(idx + k, n - 1)] - centers[np.maximum(idx - k, 0)]
         self._rises = np.abs(chord[:, 2]) > np.abs(chord[:, 0])
 
     def problems(self, centers: np.ndarray) -> list[Problem]:
@@ -185,7 +197,7 @@ class Corrector:
         # of the edge, by ``back_margin`` (the tube's width); where it runs over the table it
         # must stay ``clearance`` above the top.
         low = c[:, 2] < self.table.top_z + p.clearance
-        edge = self.table.near_edge_x - np.where(self._rises, p.back_margin, 0.02)
+        edge = self.table.near_edge_x - np.where(self._rises, p.back_margin, LEVEL_EDGE_MARGIN_M)
         bad = low & (c[:, 0] > edge)
         back, up = np.array([-1.0, 0.0, 0.0]), np.array([0.0, 0.0, 1.0])
         for i in np.flatnonzero(bad):
@@ -274,7 +286,7 @@ class Corrector:
             self._push = (goal, goal.amount, duration)
         u = u + self.rng.normal(0.0, p.noise_std, 3)
         if p.quantize:
-            u = np.where(np.abs(u) >= 0.5, np.sign(u), 0.0)
+            u = np.where(np.abs(u) >= QUANTIZE_THRESHOLD, np.sign(u), 0.0)
         return np.clip(u, -1.0, 1.0), duration
 
 
