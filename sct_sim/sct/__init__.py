@@ -7,14 +7,20 @@ May import numpy, scipy, :mod:`sct_sim.learning` and :mod:`sct_sim.constraints`;
 from sct_sim.sct.learn import PICK_STATES, learn_pick_sct, learn_state
 from sct_sim.sct.quaternions import wxyz_to_xyzw, xyzw_to_wxyz
 from sct_sim.sct.runtime import DirectTeleop, Runtime, check_command
-from sct_sim.sct.template import SctState, SharedControlTemplate
+from sct_sim.sct.template import Anchor, GripperMode, SctState, SharedControlTemplate
+from sct_sim.sct.transitions import LiftedAndHeld, Transition, UserTrigger
 
 __all__ = [
+    "Anchor",
     "DirectTeleop",
+    "GripperMode",
+    "LiftedAndHeld",
     "PICK_STATES",
     "Runtime",
     "SctState",
     "SharedControlTemplate",
+    "Transition",
+    "UserTrigger",
     "check_command",
     "learn_pick_sct",
     "learn_state",

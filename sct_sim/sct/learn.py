@@ -23,12 +23,13 @@ from sct_sim.demos import DemoSet
 from sct_sim.errors import DemoWarning, InvalidInputError
 from sct_sim.learning import KMP, align_demos, reference_distribution
 from sct_sim.sct.quaternions import wxyz_to_xyzw
-from sct_sim.sct.template import SctState, SharedControlTemplate
+from sct_sim.sct.template import Anchor, GripperMode, SctState, SharedControlTemplate
+from sct_sim.sct.transitions import LiftedAndHeld, Transition, UserTrigger
 
-#: Transition and gripper of the states of the pick skill (paper §V-A).
-PICK_STATES: dict[str, tuple[str, dict, str]] = {
-    "approach": ("open", {"type": "user_trigger"}, "object"),
-    "lift": ("closed", {"type": "lifted", "height": 0.10, "hold_s": 1.0}, "entry"),
+#: Gripper, transition and anchor of the states of the pick skill (paper §V-A).
+PICK_STATES: dict[str, tuple[GripperMode, Transition, Anchor]] = {
+    "approach": ("open", UserTrigger(), "object"),
+    "lift": ("closed", LiftedAndHeld(height=0.10, hold_s=1.0), "entry"),
 }
 
 
@@ -194,7 +195,7 @@ def learn_state(
     return SctState(
         name=state,
         gripper=gripper,
-        transition=dict(transition),
+        transition=transition,
         s=s,
         mu=mu,
         sigma=sigma,

@@ -268,16 +268,9 @@ class Runtime:
     def _check_transition(self, trigger: bool) -> None:
         if self.done:
             return
-        tr = self.state.transition
-        if tr["type"] == "user_trigger":
-            fired = bool(trigger)
-        else:  # "lifted": the object held at least `height` up for `hold_s` seconds
-            up = self.sim.lift_height() >= tr["height"] and self.sim.grasped()
-            if not up:
-                self._held_since = None
-            elif self._held_since is None:
-                self._held_since = self.sim.time
-            fired = up and self.sim.time - self._held_since >= tr["hold_s"] - 1e-9
+        fired, self._held_since = self.state.transition.check(
+            self.sim, trigger, self._held_since
+        )
         if not fired:
             return
         last = self.state_index == len(self.sct.states) - 1

@@ -20,7 +20,8 @@ File format (JSON, written atomically)::
     {"format": "sct_sim.sct", "version": 1, "name": ..., "object": ..., "scene": ...,
      "created": ..., "source": ..., "input_mapping": {"type": "translation", "v_max": ...},
      "states": [{"name", "gripper": "open"|"closed",
-                 "transition": {"type": "user_trigger"} | {"type": "lifted", "height", "hold_s"},
+                 "transition": {"type": "user_trigger"} | {"type": "lifted", "height", "hold_s"}
+                               (sct_sim.sct.transitions),
                  "kmp": {"kernel": {"type": "matern", "nu", "length_scale"} | {"type": "rbf",
                          "length_scale"}, "lambda1", "lambda2", "alpha"},
                  "reference": {"s": [N], "mu": [N][3], "sigma": [N][3][3]},
@@ -38,7 +39,7 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal, cast, get_args
 
 import numpy as np
 
@@ -46,12 +47,16 @@ from sct_sim.constraints import GeneralizedCylinder
 from sct_sim.errors import FileFormatError, InvalidInputError, SctSimError, check_int
 from sct_sim.fileio import atomic_write_text
 from sct_sim.learning import KMP, RBF, Matern, NullSpaceAction
+from sct_sim.sct.transitions import TRANSITIONS, LiftedAndHeld, Transition, UserTrigger
 
 FORMAT = "sct_sim.sct"
 VERSION = 1
-GRIPPER_MODES = ("open", "closed")
-ANCHORS = ("object", "entry")
-TRANSITIONS = ("user_trigger", "lifted")
+#: The gripper command a state holds.
+GripperMode = Literal["open", "closed"]
+#: Where a state's object frame is put when it is entered (see :class:`SctState`).
+Anchor = Literal["object", "entry"]
+GRIPPER_MODES: tuple[GripperMode, ...] = get_args(GripperMode)
+ANCHORS: tuple[Anchor, ...] = get_args(Anchor)
 #: Directrix points N allowed. The paper uses 100; the KMP solves a 3N × 3N system, so 1000
 #: points (sub-millimetre spacing on a 0.5 m path, a 72 MB matrix, ~1 s) is the useful limit.
 MAX_N_POINTS = 1000
@@ -171,15 +176,21 @@ def _kernel_from_dict(d: Any, where: str) -> Matern | RBF:
     raise InvalidInputError(f"{where}.type: must be 'matern' or 'rbf', got {kind!r}")
 
 
-def _transition_from_dict(d: Any, where: str) -> dict[str, Any]:
+def _transition_from_dict(d: Any, where: str) -> Transition:
     kind = _entry(d, "type", where)
-    if kind == "lifted":
-        return {"type": kind, "height": _number(d, "height", where, 0.0, lo_open=True),
-                "hold_s": _number(d, "hold_s", where, 0.0)}
-    if kind == "user_trigger":
-        return {"type": kind}
-    raise InvalidInputError(f"{where}.type: must be one of {TRANSITIONS}, got {kind!r}")
+    if kind == LiftedAndHeld.type:
+        return LiftedAndHeld(height=_number(d, "height", where, 0.0, lo_open=True),
+                             hold_s=_number(d, "hold_s", where, 0.0))
+    if kind == UserTrigger.type:
+        return UserTrigger()
+    raise InvalidInputError(f"{where}.type: must be one of {tuple(TRANSITIONS)}, got {kind!r}")
 
+
+def _choice(d: Any, key: str, where: str, choices: tuple[str, ...]) -> str:
+    v = _string(d, key, where)
+    if v not in choices:
+        raise InvalidInputError(f"{_join(where, key)}: must be one of {choices}, got {v!r}")
+    return v
 
 
 
@@ -190,8 +201,8 @@ class SctState:
     Attributes:
         name: State name (``"approach"``, ``"lift"``).
         gripper: Gripper command held in this state, ``"open"`` or ``"closed"``.
-        transition: ``{"type": "user_trigger"}`` (the user's grasp / next button) or
-            ``{"type": "lifted", "height": m, "hold_s": s}`` (the object held up).
+        transition: :class:`~sct_sim.sct.transitions.UserTrigger` (the user's grasp / next
+            button) or :class:`~sct_sim.sct.transitions.LiftedAndHeld` (the object held up).
         s, mu, sigma: Reference distribution {s_n, μn, Σn} in the object frame.
         kmp: The (unfitted) KMP carrying the hyper-parameters; fitted copies are built here.
         n_points, n_std: Cylinder resolution N and c (paper: 100 and 5).
@@ -209,8 +220,8 @@ class SctState:
     """
 
     name: str
-    gripper: str
-    transition: dict[str, Any]
+    gripper: GripperMode
+    transition: Transition
     s: np.ndarray
     mu: np.ndarray
     sigma: np.ndarray
@@ -220,7 +231,7 @@ class SctState:
     n_std: float = 5.0
     decorrelate: bool = True
     corrections: list[tuple[NullSpaceAction, ...]] = field(default_factory=list)
-    anchor: str = "object"
+    anchor: Anchor = "object"
     correction_records: list[dict[str, Any]] = field(default_factory=list)
 
     def __post_init__(self) -> None:
@@ -240,21 +251,11 @@ class SctState:
                 f"state {self.name!r}: gripper must be one of {GRIPPER_MODES}, got "
                 f"{self.gripper!r}"
             )
-        if not isinstance(self.transition, dict):
-            raise InvalidInputError(f"state {self.name!r}: transition must be an object")
-        kind = self.transition.get("type")
-        if kind not in TRANSITIONS:
+        if not isinstance(self.transition, UserTrigger | LiftedAndHeld):
             raise InvalidInputError(
-                f"state {self.name!r}: transition type must be one of {TRANSITIONS}, got {kind!r}"
+                f"state {self.name!r}: transition must be a UserTrigger or a LiftedAndHeld, "
+                f"got {self.transition!r}"
             )
-        if kind == "lifted":
-            h, hold = self.transition.get("height"), self.transition.get("hold_s")
-            ok = all(isinstance(v, int | float) and math.isfinite(v) for v in (h, hold))
-            if not (ok and h > 0 and hold >= 0):
-                raise InvalidInputError(
-                    f"state {self.name!r}: a 'lifted' transition needs a finite height > 0 and "
-                    f"hold_s >= 0, got height={h!r}, hold_s={hold!r}"
-                )
         self.orientations = np.asarray(self.orientations, dtype=float)
         if self.orientations.shape != (self.n_points, 4):
             raise InvalidInputError(
@@ -357,7 +358,7 @@ class SctState:
         return {
             "name": self.name,
             "gripper": self.gripper,
-            "transition": dict(self.transition),
+            "transition": self.transition.to_dict(),
             "kmp": {
                 "kernel": _kernel_to_dict(self.kmp.kernel),
                 "lambda1": self.kmp.lambda1,
@@ -416,7 +417,7 @@ class SctState:
             ))
         return cls(
             name=_string(d, "name", where),
-            gripper=_string(d, "gripper", where),
+            gripper=cast(GripperMode, _choice(d, "gripper", where, GRIPPER_MODES)),
             transition=_transition_from_dict(_entry(d, "transition", where), f"{where}.transition"),
             s=s,
             mu=_array(ref, "mu", rw, (len(s), 3)),
@@ -431,7 +432,7 @@ class SctState:
             n_points=n_points,
             n_std=_number(cylinder, "n_std", cw, 0.0, MAX_N_STD, lo_open=True),
             decorrelate=decorrelate,
-            anchor=_string(d, "anchor", where),
+            anchor=cast(Anchor, _choice(d, "anchor", where, ANCHORS)),
             corrections=corrections,
             correction_records=records,
         )

@@ -42,6 +42,7 @@ from sct_sim.sct import (
     xyzw_to_wxyz,
 )
 from sct_sim.sct.correction import CorrectionSettings
+from sct_sim.sct.transitions import UserTrigger
 from sct_sim.sim import SCENARIOS, SimUnstable, load_scenario
 from sct_sim.sim.recording import APPROACH, LIFT, DemoRecorder
 from sct_sim.trials import Outcome, OutcomeJudge, Sample
@@ -772,7 +773,7 @@ class TeleopApp:
     def _hint(self) -> str | None:
         """What to do next, when the constraint alone does not show it (caller holds the lock)."""
         rt = self.runtime
-        if not self._shared_control() or rt.state.transition["type"] != "user_trigger":
+        if not self._shared_control() or not isinstance(rt.state.transition, UserTrigger):
             return None
         if not rt.at_end:
             return None
