@@ -6,6 +6,7 @@ import contextlib
 import io
 import os
 import tempfile
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
@@ -56,7 +57,7 @@ def atomic_write_text(path: str | os.PathLike, text: str) -> Path:
 def atomic_savez(path: str | os.PathLike, arrays: dict[str, np.ndarray]) -> Path:
     """Save arrays as a compressed ``.npz`` atomically (loadable with ``allow_pickle=False``)."""
     buf = io.BytesIO()
-    np.savez_compressed(buf, **arrays)
+    np.savez_compressed(buf, **arrays)  # type: ignore[arg-type]  # numpy's stub: allow_pickle
     return atomic_write_bytes(path, buf.getvalue())
 
 
@@ -87,7 +88,7 @@ def check_writable(path: str | os.PathLike) -> Path:
     return p
 
 
-def atomic_write_many(items: list[tuple[str | os.PathLike, bytes]]) -> list[Path]:
+def atomic_write_many(items: Sequence[tuple[str | os.PathLike, bytes]]) -> list[Path]:
     """Write several files all or none: every temporary file is written (and synced) first, and
     only when all of them are complete are they renamed into place."""
     staged: list[tuple[str, Path]] = []

@@ -62,8 +62,11 @@ def test_the_wheel_lists_every_package_and_every_data_file():
     assert in_tree <= listed, f"add to [tool.setuptools] packages: {sorted(in_tree - listed)}"
     mapped = {name: REPO / folder for name, folder in config["package-dir"].items()}
     assert set(mapped.values()) == {REPO / "scenes", REPO / "assets"}
+    data = dict(config["package-data"])
+    # PEP 561: the marker that tells type checkers the installed package carries its types.
+    assert data.pop("sct_sim") == ["py.typed"] and (REPO / "sct_sim" / "py.typed").is_file()
     shipped = set()
-    for package, patterns in config["package-data"].items():
+    for package, patterns in data.items():
         root = mapped.get(package)
         if root is None:  # a sub-package of a mapped one: sct_sim.assets.sct -> assets/sct
             parent = next(p for p in mapped if package.startswith(p + "."))

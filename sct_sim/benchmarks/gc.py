@@ -23,6 +23,7 @@ import platform
 import statistics
 import time
 from collections.abc import Callable
+from functools import partial
 
 import numpy as np
 from scipy.spatial.transform import Rotation
@@ -49,6 +50,11 @@ def _median(fn: Callable[[], object], repeats: int) -> float:
     return statistics.median(times)
 
 
+def _each(query: Callable[[np.ndarray], object], points: list[np.ndarray]) -> list[object]:
+    """One query per point: the per-tick use the benchmark times."""
+    return [query(p) for p in points]
+
+
 def _targets(gc: GeneralizedCylinder, rng: np.random.Generator, inside: bool) -> np.ndarray:
     """100 targets along the whole directrix, all inside or all outside the cylinder."""
     i = rng.integers(1, N_POINTS - 1, 100)
@@ -60,7 +66,7 @@ def _targets(gc: GeneralizedCylinder, rng: np.random.Generator, inside: bool) ->
         + frac * a[:, :1] * np.cos(angle) * gc.axes[i, 0]
         + frac * a[:, 1:] * np.sin(angle) * gc.axes[i, 1]
     )
-    assert (gc.contains(p, tol=0.0) == inside).all()
+    assert np.all(gc.contains(p, tol=0.0) == inside)
     return p
 
 
@@ -76,8 +82,8 @@ def run_benchmark(repeats: int, progress: bool = True) -> dict:
     loops: dict[str, Callable[[], object]] = {}
     for name, inside in (("inside", True), ("outside", False)):
         pts = list(_targets(gc, rng, inside))
-        loops[f"project_{name}"] = lambda pts=pts: [gc.project(p) for p in pts]
-        loops[f"closest_{name}"] = lambda pts=pts: [gc.closest(p) for p in pts]
+        loops[f"project_{name}"] = partial(_each, gc.project, pts)
+        loops[f"closest_{name}"] = partial(_each, gc.closest, pts)
     pts = list(_targets(gc, rng, False))
     loops["orientation"] = lambda: [gc.orientation(p, quat) for p in pts]
     batch = gc.centers[rng.integers(0, N_POINTS, BATCH)] + rng.normal(size=(BATCH, 3)) * (
@@ -86,6 +92,7 @@ def run_benchmark(repeats: int, progress: bool = True) -> dict:
     actions = spread_actions(0.5, XI_HAT, 20, 0.3, 1.0 / (N_POINTS - 1))
     kmp.predict_mean(s_star, actions)  # builds the KMP's Ψ cache once, as a session would
     covs = gc.covariances
+    assert covs is not None  # from_kmp keeps them
     builds: dict[str, Callable[[], object]] = {
         "from_distribution": lambda: GeneralizedCylinder.from_distribution(gc.centers, covs),
         "correction_rebuild": lambda: GeneralizedCylinder.from_distribution(

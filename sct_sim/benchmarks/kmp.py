@@ -25,6 +25,7 @@ import platform
 import statistics
 import time
 from collections.abc import Callable
+from functools import partial
 
 import numpy as np
 from threadpoolctl import threadpool_limits
@@ -117,8 +118,8 @@ def _run(n_values: tuple[int, ...], budget: float, min_repeats: int, progress: b
             return kmp.with_via_point(s_bar, mu_bar, sigma_bar, mode=mode).predict_mean(s)
 
         t_null = _median_time(null_space, budget, min_repeats)
-        t_add = _median_time(lambda via=via: via("add"), budget, min_repeats)
-        t_rep = _median_time(lambda via=via: via("replace"), budget, min_repeats)
+        t_add = _median_time(partial(via, "add"), budget, min_repeats)
+        t_rep = _median_time(partial(via, "replace"), budget, min_repeats)
         # Matched effect: every route passes through the same modulated points.
         mismatch = max(
             float(np.abs(kmp.with_via_point(s_bar, mu_bar, sigma_bar, mode=m)

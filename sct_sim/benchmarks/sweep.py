@@ -67,7 +67,7 @@ def run_benchmark(
     order = [p for r in range(rounds) for p in (phases if r % 2 == 0 else phases[::-1])]
     for kind, workers in tqdm(order, desc="bench sweep", disable=not progress):
         runs[(kind, workers)].append(_phase(kind, workers, config, measured, warm))
-    rows = [
+    rows: list[dict[str, Any]] = [
         {"executor": k, "workers": w,
          "startup_s": statistics.median(r["startup_s"] for r in runs[(k, w)]),
          "trials_per_min": statistics.median(r["trials_per_min"] for r in runs[(k, w)])}

@@ -70,8 +70,9 @@ def run(args: argparse.Namespace) -> int:
     if args.ray_address and args.executor != "ray":
         raise InvalidInputError("--ray-address needs --executor ray")
     try:
-        xs = grid_points(*args.x, args.step)
-        ys = grid_points(*args.y, args.step)
+        (x0, x1), (y0, y1) = args.x, args.y
+        xs = grid_points(x0, x1, args.step)
+        ys = grid_points(y0, y1, args.step)
     except InvalidInputError as exc:
         raise InvalidInputError(f"--x/--y/--step: {exc}") from None
     spec = SweepSpec(

@@ -41,7 +41,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, NamedTuple, Protocol
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -56,6 +56,41 @@ if TYPE_CHECKING:
 _SYM_RTOL = 1e-8
 _DEGENERATE = 1e-20  # squared norm below which a blended unit vector has no direction
 _BATCH = 4096  # rows per block in batched queries: bounds the (K, N) temporaries
+
+Vec3 = tuple[float, float, float]
+
+
+class Predictor(Protocol):
+    """What a cylinder needs of a KMP: the mean (1) and covariance (2) at query inputs, with
+    null-space actions (eqs 3, 5–7) that it passes through unread."""
+
+    def predict(
+        self, s_star: ArrayLike, actions: Sequence[Any] = (), decorrelate: bool = True
+    ) -> tuple[np.ndarray, np.ndarray]: ...
+
+
+class _Section(NamedTuple):
+    """Where one point is relative to the tube (see :meth:`GeneralizedCylinder._section_one`).
+
+    ``segment``, ``u``: the directrix segment j and parameter u ∈ [0, 1] of the section
+    plane; ``shift``: distance beyond an end plane along its tangent (0 between them);
+    ``base``: the point clamped onto the section plane; ``e1``, ``e2``: the plane's in-plane
+    frame; ``offset``: base − c(u); ``y0``, ``y1``: the offset in that frame; ``qa``, ``qb``,
+    ``qc``: the section's 2×2 matrix Q = [[qa, qb], [qb, qc]] (inside: yᵀQy ≤ 1).
+    """
+
+    segment: int
+    u: float
+    shift: float
+    base: Vec3
+    e1: Vec3
+    e2: Vec3
+    offset: Vec3
+    y0: float
+    y1: float
+    qa: float
+    qb: float
+    qc: float
 
 
 def _as_points(p: ArrayLike, name: str = "p") -> np.ndarray:
@@ -214,14 +249,14 @@ class GeneralizedCylinder:
         bad = np.flatnonzero(asym > _SYM_RTOL * np.abs(covs).max(axis=(1, 2)))
         if bad.size:
             raise InvalidInputError(f"covs[{bad[0]}]: expected a symmetric matrix, got asymmetric")
-        covs = 0.5 * (covs + covs.transpose(0, 2, 1))
+        covs = np.asarray(0.5 * (covs + covs.transpose(0, 2, 1)))
         try:
             chol = np.linalg.cholesky(covs)
         except np.linalg.LinAlgError:
-            bad = int(np.argmax(np.linalg.eigvalsh(covs)[:, 0] <= 0.0))
+            first = int(np.argmax(np.linalg.eigvalsh(covs)[:, 0] <= 0.0))
             raise InvalidInputError(
-                f"covs[{bad}]: expected a positive definite matrix, got smallest eigenvalue "
-                f"{np.linalg.eigvalsh(covs[bad])[0]:.3g}"
+                f"covs[{first}]: expected a positive definite matrix, got smallest eigenvalue "
+                f"{np.linalg.eigvalsh(covs[first])[0]:.3g}"
             ) from None
         tangents, repeated = polyline_tangents(means)
         frames = rotation_minimizing_frames(means, tangents, repeated)
@@ -233,7 +268,7 @@ class GeneralizedCylinder:
     @classmethod
     def from_kmp(
         cls,
-        kmp: Any,
+        kmp: Predictor,
         n_points: int = 100,
         n_std: float = 5.0,
         actions: Sequence[Any] = (),
@@ -247,7 +282,8 @@ class GeneralizedCylinder:
         ``from_distribution(kmp.predict_mean(s, actions), cylinder.covariances)``.
 
         Args:
-            kmp: a fitted :class:`sct_sim.learning.KMP` (anything with its ``predict``).
+            kmp: a fitted :class:`sct_sim.learning.KMP` (anything with its ``predict``,
+                :class:`Predictor`).
             n_points: N ≥ 2 query points (paper: 100).
             n_std: c > 0 (paper: 5).
             actions: null-space actions passed to ``kmp.predict`` (eqs 3, 5–7).
@@ -348,7 +384,7 @@ class GeneralizedCylinder:
                 best = (len(rows) - 1, 1.0, float(f[-1]))
         return best
 
-    def _section_one(self, p: np.ndarray) -> tuple:
+    def _section_one(self, p: np.ndarray) -> _Section:
         """Place, base point on the section plane, in-plane frame and coordinates, Q entries."""
         x, y, z = p.tolist()
         if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(z)):
@@ -377,14 +413,15 @@ class GeneralizedCylinder:
         y0 = vx * ex + vy * ey + vz * ez
         y1 = vx * fx + vy * fy + vz * fz
         qa, qb, qc = qa + u * ra, qb + u * rb, qc + u * rc
-        return (j, u, shift, (bx, by, bz), (ex, ey, ez), (fx, fy, fz), (vx, vy, vz),
-                y0, y1, qa, qb, qc)  # fmt: skip
+        return _Section(j, u, shift, (bx, by, bz), (ex, ey, ez), (fx, fy, fz), (vx, vy, vz),
+                        y0, y1, qa, qb, qc)  # fmt: skip
 
     def _project_one(self, p: np.ndarray) -> np.ndarray:
-        _, _, shift, base, e, f, _, y0, y1, qa, qb, qc = self._section_one(p)
-        if qa * y0 * y0 + 2.0 * qb * y0 * y1 + qc * y1 * y1 <= 1.0:
-            return p.copy() if shift == 0.0 else np.array(base)
-        z0, z1 = closest_on_ellipse(qa, qb, qc, y0, y1)
+        sec = self._section_one(p)
+        base, e, f, y0, y1 = sec.base, sec.e1, sec.e2, sec.y0, sec.y1
+        if sec.qa * y0 * y0 + 2.0 * sec.qb * y0 * y1 + sec.qc * y1 * y1 <= 1.0:
+            return p.copy() if sec.shift == 0.0 else np.array(base)
+        z0, z1 = closest_on_ellipse(sec.qa, sec.qb, sec.qc, y0, y1)
         # p + B (y' − y): only the in-plane offset moves, the component along n is kept.
         dy0, dy1 = z0 - y0, z1 - y1
         return np.array(
@@ -496,9 +533,10 @@ class GeneralizedCylinder:
         arr = _as_points(p)
         slack = tol * self.length
         if arr.ndim == 1:
-            _, _, shift, _, _, _, _, y0, y1, qa, qb, qc = self._section_one(arr)
-            r2 = qa * y0 * y0 + 2.0 * qb * y0 * y1 + qc * y1 * y1
-            return bool(abs(shift) <= slack and r2 <= (1.0 + tol) ** 2)
+            sec = self._section_one(arr)
+            y0, y1 = sec.y0, sec.y1
+            r2 = sec.qa * y0 * y0 + 2.0 * sec.qb * y0 * y1 + sec.qc * y1 * y1
+            return bool(abs(sec.shift) <= slack and r2 <= (1.0 + tol) ** 2)
         return np.concatenate([
             (np.abs(b[2]) <= slack) & (self._r2(b[7], b[8]) <= (1.0 + tol) ** 2)
             for b in self._blocks(arr)
@@ -521,15 +559,16 @@ class GeneralizedCylinder:
         arr = _as_points(p)
         n1 = len(self.centers) - 1
         if arr.ndim == 1:
-            j, u, _, base, _, _, v, *_ = self._section_one(arr)
-            offset = arr + np.subtract(v, base)  # p − c(u), c(u) = base − v
+            sec = self._section_one(arr)
+            offset = arr + np.subtract(sec.offset, sec.base)  # p − c(u), c(u) = base − offset
+            j, u = sec.segment, sec.u
             return (j + u) / n1, int(math.floor(j + u + 0.5)), offset
         ss, idx, offs = [], [], []
         for start in range(0, len(arr), _BATCH):
             block = arr[start : start + _BATCH]
-            j, u, _, base, _, _, v, _, _ = self._section_batch(block)
-            ss.append((j + u) / n1)
-            idx.append(np.floor(j + u + 0.5).astype(int))
+            jb, ub, _, base, _, _, v, _, _ = self._section_batch(block)
+            ss.append((jb + ub) / n1)
+            idx.append(np.floor(jb + ub + 0.5).astype(int))
             offs.append(block - (base - v))
         return np.concatenate(ss), np.concatenate(idx), np.concatenate(offs)
 

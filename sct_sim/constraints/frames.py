@@ -101,15 +101,15 @@ def rotation_minimizing_frames(
     axis = eye[int(np.argmin(np.abs(t0)))]
     e = axis - (axis @ t0) * t0
     e = (e / np.linalg.norm(e)).tolist()
-    e1 = [e]
+    rows = [e]
     for m in steps[: n - 1]:
         e = [
             m[0][0] * e[0] + m[0][1] * e[1] + m[0][2] * e[2],
             m[1][0] * e[0] + m[1][1] * e[1] + m[1][2] * e[2],
             m[2][0] * e[0] + m[2][1] * e[1] + m[2][2] * e[2],
         ]
-        e1.append(e)
-    e1 = np.asarray(e1)
+        rows.append(e)
+    e1 = np.asarray(rows)
     # Remove the rounding drift of the chain: exact orthogonality to t, unit length.
     e1 -= np.einsum("ij,ij->i", e1, tangents)[:, None] * tangents
     e1 /= np.linalg.norm(e1, axis=1, keepdims=True)

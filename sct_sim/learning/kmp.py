@@ -169,7 +169,7 @@ class KMP:
             if lam2 == lam1
             else cho_factor(self._regularized(k_big, sigma, lam2), lower=True, check_finite=False)
         )
-        self._psi_diag = None  # built on first decorrelated action, see _psi_diagonal
+        self._psi_diag: np.ndarray | None = None  # built on first decorrelated action
         self._query_cache: _Query | None = None  # the last query, see _query
         self.s_, self.mu_, self.sigma_ = s, mu, sigma
         self.psi_mu_ = cho_solve(chol1, mu.ravel(), check_finite=False).reshape(n, d)

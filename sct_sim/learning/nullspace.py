@@ -84,7 +84,7 @@ def spread_actions(
         raise InvalidInputError(f"decay: expected a finite value >= 0, got {decay!r}")
     if not (math.isfinite(spacing) and spacing > 0.0):
         raise InvalidInputError(f"spacing: expected a finite value > 0, got {spacing!r}")
-    centre = NullSpaceAction(s_hat, xi_hat)  # validates ŝ and ξ̂ once
+    centre = NullSpaceAction(s_hat, np.asarray(xi_hat))  # validates ŝ and ξ̂ once
     if n_actions == 1:
         return (centre,)
     offsets = np.arange(n_actions) - 0.5 * (n_actions - 1)

@@ -285,7 +285,7 @@ class CorrectionSession:
             and abs(last.s_hat - self.s_hat) < near
             and last.settings == self.settings
         )
-        if merge:
+        if merge and last is not None:  # (merge implies it; said again for the type checker)
             last.command = last.command + command
         else:
             s_i, shape = stroke_shape(self.state, self.s_hat, self.settings, self._p_max)

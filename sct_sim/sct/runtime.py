@@ -6,9 +6,10 @@ controller (mink IK → joint position targets → physics) → transitions. The
 from the previous *projected* target, not from the measured TCP, so it never leaves the
 constraint, and u = 0 holds it exactly still.
 
-The runtime drives anything with the :class:`sct_sim.sim.Simulation` interface (``step``,
-``tcp_pose``, ``object_pose``, ``lift_height``, ``grasped``, ``control_dt``, ``time``); it does
-not import the simulator, so it can be tested and reused on its own.
+The runtime drives anything with the :class:`sct_sim.sim.Simulation` interface
+(:class:`~sct_sim.sct.interfaces.SimulationView`: ``step``, ``tcp_pose``, ``object_pose``,
+``lift_height``, ``grasped``, ``control_dt``, ``time``); it does not import the simulator, so it
+can be tested and reused on its own.
 """
 
 from __future__ import annotations
@@ -20,6 +21,7 @@ import numpy as np
 from sct_sim.constraints import GeneralizedCylinder
 from sct_sim.errors import InvalidInputError
 from sct_sim.sct.correction import CorrectionSession, CorrectionSettings, deformation_pct
+from sct_sim.sct.interfaces import SimulationView
 from sct_sim.sct.quaternions import xyzw_to_wxyz
 from sct_sim.sct.template import SctState, SharedControlTemplate
 
@@ -76,7 +78,7 @@ class Runtime:
 
     def __init__(
         self,
-        sim: Any,
+        sim: SimulationView,
         sct: SharedControlTemplate,
         close_time: float = 0.4,
         correction: CorrectionSettings | None = None,
@@ -296,7 +298,9 @@ class DirectTeleop:
         v_max: m/s at full deflection.
     """
 
-    def __init__(self, sim: Any, orientation: np.ndarray, v_max: float = 0.10) -> None:
+    def __init__(
+        self, sim: SimulationView, orientation: np.ndarray, v_max: float = 0.10
+    ) -> None:
         q = np.asarray(orientation, dtype=float)
         if q.shape != (4,) or not np.all(np.isfinite(q)) or np.linalg.norm(q) < 1e-9:
             raise InvalidInputError(f"orientation must be a (w, x, y, z) quaternion, got {q}")

@@ -46,7 +46,7 @@ import numpy as np
 from sct_sim.constraints import GeneralizedCylinder
 from sct_sim.errors import FileFormatError, InvalidInputError, SctSimError, check_int
 from sct_sim.fileio import atomic_write_text
-from sct_sim.learning import KMP, RBF, Matern, NullSpaceAction
+from sct_sim.learning import KMP, RBF, Kernel, Matern, NullSpaceAction
 from sct_sim.sct.transitions import TRANSITIONS, LiftedAndHeld, Transition, UserTrigger
 
 FORMAT = "sct_sim.sct"
@@ -69,7 +69,7 @@ MAX_N_STD = 1000.0
 MAX_ABS = 1e6
 
 
-def _kernel_to_dict(kernel: Matern | RBF) -> dict[str, Any]:
+def _kernel_to_dict(kernel: Kernel) -> dict[str, Any]:
     if isinstance(kernel, Matern):
         return {"type": "matern", "nu": kernel.nu, "length_scale": kernel.length_scale}
     if isinstance(kernel, RBF):

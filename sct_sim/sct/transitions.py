@@ -10,24 +10,14 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any, ClassVar, Protocol
+from typing import Any, ClassVar
 
 from sct_sim.errors import InvalidInputError
+from sct_sim.sct.interfaces import WorldView
 
 #: A held condition counts once held this much less than asked, s: the sim clock adds control
 #: periods in floating point, so 100 ticks of 0.01 s can sum to 0.99999999.
 _CLOCK_EPS = 1e-9
-
-
-class WorldView(Protocol):
-    """What a transition condition reads of the simulation."""
-
-    @property
-    def time(self) -> float: ...
-
-    def lift_height(self) -> float: ...
-
-    def grasped(self) -> bool: ...
 
 
 @dataclass(frozen=True)

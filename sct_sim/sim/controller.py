@@ -212,6 +212,7 @@ class DiffIKController:
             damping=1e-4,
             limits=self.limits,
         )
+        assert qp.h is not None  # the limits always give inequality rows
         h = np.minimum(qp.h, 1e30)  # daqp wants finite bounds; inactive rows carry +inf
         if len(self._lower) != len(h):
             self._lower = np.full(len(h), -1e30)

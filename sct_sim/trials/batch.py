@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, cast
 
 from tqdm import tqdm
 
@@ -52,7 +52,7 @@ def run_trials(
     try:
         with bar:
             for i, record in ex.run(Task(i, config, s) for i, s in enumerate(seeds)):
-                trials[i] = record  # type: ignore[index]
+                trials[cast(int, i)] = record  # the batch's keys are the trial indices
                 bar.update(1)
     finally:
         if owned:

@@ -30,7 +30,7 @@ import os
 from collections.abc import Callable, Iterator
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 from tqdm import tqdm
@@ -286,7 +286,7 @@ def run_sweep(
     try:
         with bar:
             for key, record in executor.run(todo):
-                label, user, x, y, _ = key
+                label, user, x, y, _ = key = cast(Key, key)
                 line = {"sct": label, "user": user, "x": x, "y": y, **record}
                 log.append(line)
                 done[key] = line

@@ -28,13 +28,18 @@ problem is left.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
 from tqdm import tqdm
 
+from sct_sim.constraints import GeneralizedCylinder
 from sct_sim.errors import InvalidInputError
-from sct_sim.sct.correction import CorrectionSettings
+from sct_sim.sct.correction import CorrectionSession, CorrectionSettings
+from sct_sim.sct.interfaces import SimulationView
+
+if TYPE_CHECKING:
+    from sct_sim.sim import Simulation
 
 _EPS = 1e-9
 #: Correction-mode settings the simulated corrector uses: 0.1 m per command-second at the
@@ -55,6 +60,25 @@ LEVEL_EDGE_MARGIN_M = 0.02
 #: An EMG-like (``quantize``) interface gives a full step on an axis once the intended
 #: deflection reaches this, else nothing.
 QUANTIZE_THRESHOLD = 0.5
+
+
+class CorrectableRuntime(Protocol):
+    """What the corrector needs of a runtime (:class:`sct_sim.sct.Runtime` has it): the
+    correction mode's entry and exit, its session, the live constraint and the clock."""
+
+    sim: SimulationView
+    correction: CorrectionSession | None
+    constraint: GeneralizedCylinder
+    frame_origin: np.ndarray
+
+    @property
+    def deformation_pct(self) -> float: ...
+
+    def enter_correction(self) -> None: ...
+
+    def leave_correction(self, commit: bool = True) -> dict[str, Any] | None: ...
+
+    def tick(self, u: Any, trigger: bool = False) -> None: ...
 
 
 @dataclass(frozen=True)
@@ -116,7 +140,7 @@ class TableView:
     near_edge_x: float
 
     @classmethod
-    def from_sim(cls, sim: Any) -> TableView:
+    def from_sim(cls, sim: Simulation) -> TableView:
         """Read the table top box (geom ``table_top``) of a simulation's model."""
         model = sim.model
         geom = model.geom("table_top")
@@ -174,7 +198,7 @@ class Corrector:
         self._next_start = -np.inf
         self._push: tuple[Problem, float, float] | None = None  # problem, amount, duration
         self._speed: float | None = None  # m per push-second seen so far
-        self._rises: np.ndarray | None = None
+        self._rises = np.zeros(0, dtype=bool)  # see remember()
 
     # ------------------------------------------------------------------ seeing
     def remember(self, centers: np.ndarray) -> None:
@@ -189,7 +213,7 @@ class Corrector:
         """Every section of the directrix ``centers`` (world, (N, 3)) with a problem."""
         out = []
         p = self.params
-        if self._rises is None:
+        if len(self._rises) != len(centers):
             self.remember(centers)
         c = centers
         inputs = np.linspace(0.0, 1.0, len(c))
@@ -219,14 +243,13 @@ class Corrector:
         return max(found, key=lambda pr: (pr.amount, -pr.s)) if found else None
 
     # ------------------------------------------------------------------ acting
-    def satisfied(self, runtime: Any) -> bool:
+    def satisfied(self, runtime: CorrectableRuntime) -> bool:
         """No problem left in the live constraint."""
         return self.worst_problem(_directrix(runtime)) is None
 
-    def command(self, runtime: Any) -> np.ndarray:
+    def command(self, runtime: CorrectableRuntime) -> np.ndarray:
         """The joystick command for this tick: a held stroke, or the stick released."""
-        if runtime.correction is None:
-            raise InvalidInputError("the corrector needs the runtime in correction mode")
+        _session(runtime)
         now = runtime.sim.time
         if now + _EPS < self._stroke_end:
             return self._held
@@ -249,10 +272,10 @@ class Corrector:
         steps = max(round(seconds / q), int(np.ceil(MIN_STROKE_S / q - _EPS)))
         return min(steps * q, max(self.params.max_stroke_s, MIN_STROKE_S))
 
-    def _decide(self, runtime: Any) -> tuple[np.ndarray, float]:
+    def _decide(self, runtime: CorrectableRuntime) -> tuple[np.ndarray, float]:
         """The next stroke (deflection, duration), or (0, 0) if none is needed."""
         p = self.params
-        session = runtime.correction
+        session = _session(runtime)
         centers = _directrix(runtime)
         goal = self.worst_problem(centers)
         if self._push is not None:  # learn how fast a push moved the path
@@ -290,7 +313,14 @@ class Corrector:
         return np.clip(u, -1.0, 1.0), duration
 
 
-def _directrix(runtime: Any) -> np.ndarray:
+def _session(runtime: CorrectableRuntime) -> CorrectionSession:
+    """The open correction session; the corrector works only in correction mode."""
+    if runtime.correction is None:
+        raise InvalidInputError("the corrector needs the runtime in correction mode")
+    return runtime.correction
+
+
+def _directrix(runtime: CorrectableRuntime) -> np.ndarray:
     """The live directrix as drawn on the page (world frame), without building the tube."""
     if runtime.correction is None:
         return runtime.constraint.centers
@@ -298,7 +328,10 @@ def _directrix(runtime: Any) -> np.ndarray:
 
 
 def run_correction(
-    runtime: Any, corrector: Corrector, max_time_s: float = 300.0, progress: bool = False
+    runtime: CorrectableRuntime,
+    corrector: Corrector,
+    max_time_s: float = 300.0,
+    progress: bool = False,
 ) -> dict[str, Any]:
     """Enter correction mode, let the corrector work until satisfied (or out of time), commit.
 
@@ -317,10 +350,10 @@ def run_correction(
         runtime.tick(corrector.command(runtime))
         satisfied = corrector.done
         if progress and (elapsed := int(runtime.sim.time - start)) > bar.n:
-            bar.set_postfix(strokes=runtime.correction.n_strokes, refresh=False)
+            bar.set_postfix(strokes=_session(runtime).n_strokes, refresh=False)
             bar.update(elapsed - bar.n)
     bar.close()
-    session = runtime.correction
+    session = _session(runtime)
     record = runtime.leave_correction(commit=True) or {
         "modulation_time_s": session.modulation_time,
         "mode_time_s": session.duration,

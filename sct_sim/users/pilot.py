@@ -291,7 +291,7 @@ class Pilot:
                 self.trigger_time = t
                 return np.zeros(3), True
         elif self.phase == "closing":
-            if t - self.trigger_time < p.close_wait_s - _EPS:
+            if self.trigger_time is not None and t - self.trigger_time < p.close_wait_s - _EPS:
                 return np.zeros(3), False
             self._enter("lift")
         if self.phase == "lift":
@@ -316,7 +316,7 @@ class Pilot:
         while len(self._recent) > 1 and self._recent[1][0] <= t - p.settle_s + _EPS:
             self._recent.popleft()
         t0, tcp0 = self._recent[0]
-        return t - t0 >= p.settle_s - _EPS and np.linalg.norm(tcp - tcp0) < p.settle_move
+        return bool(t - t0 >= p.settle_s - _EPS and np.linalg.norm(tcp - tcp0) < p.settle_move)
 
     def _imperfect(self, raw: np.ndarray) -> np.ndarray:
         """Bias, noise, saturation and (EMG-like) quantization of an intended command."""

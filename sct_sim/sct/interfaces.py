@@ -1,0 +1,46 @@
+"""What the SCT code needs of a simulation, as protocols: the runtime never imports the
+simulator (:class:`sct_sim.sim.Simulation` has all of it), so it runs on any object that has
+these methods, e.g. a stand-in in a test."""
+
+from __future__ import annotations
+
+from typing import Protocol
+
+import numpy as np
+
+
+class WorldView(Protocol):
+    """What a transition condition reads of the simulation."""
+
+    @property
+    def time(self) -> float:
+        """Simulation time, s."""
+        ...
+
+    def lift_height(self) -> float:
+        """Object height above its rest height, m."""
+        ...
+
+    def grasped(self) -> bool:
+        """Both fingers on the object."""
+        ...
+
+
+class SimulationView(WorldView, Protocol):
+    """What the runtime drives: a simulation stepped with TCP targets."""
+
+    control_dt: float
+
+    def step(
+        self, target_pos: np.ndarray, target_quat: np.ndarray, gripper: bool | float = False
+    ) -> None:
+        """One control period toward a TCP pose (quaternion w, x, y, z)."""
+        ...
+
+    def tcp_pose(self) -> tuple[np.ndarray, np.ndarray]:
+        """Measured TCP position and orientation (w, x, y, z)."""
+        ...
+
+    def object_pose(self) -> tuple[np.ndarray, np.ndarray]:
+        """Object position and orientation (w, x, y, z)."""
+        ...
