@@ -1,20 +1,40 @@
-"""DESIGN.md §2 dependency rule, checked on the source: the maths never imports sim or UI."""
+"""DESIGN.md §2 dependency rule, as the README's layout table writes it, checked on the source.
+
+Every row of the table names a module or package of ``sct_sim`` and what it may not import; a
+module or package without a row fails, so a new one is documented before it lands.
+"""
 
 import ast
+import re
 from pathlib import Path
 
 import pytest
 
-PKG = Path(__file__).resolve().parents[1] / "sct_sim"
+REPO = Path(__file__).resolve().parents[1]
+PKG = REPO / "sct_sim"
 
-FORBIDDEN = {
-    "learning": {"mujoco", "mink", "viser", "mjviser", "sct_sim.sim", "sct_sim.sct", "sct_sim.ui"},
-    "constraints": {"mujoco", "mink", "viser", "mjviser", "sct_sim.sim", "sct_sim.sct",
-                    "sct_sim.ui"},
-    "sct": {"viser", "mjviser", "sct_sim.ui"},
-    "sim": {"viser", "mjviser", "sct_sim.ui"},
-    "users": {"viser", "mjviser", "sct_sim.ui"},
-}
+
+def _layout() -> dict[str, set[str]]:
+    """{module: names it may not import} from the README's "## Layout" table."""
+    text = (REPO / "README.md").read_text(encoding="utf-8")
+    section = text.split("\n## Layout\n", 1)[1].split("\n## ", 1)[0]
+    rows = {}
+    for line in section.splitlines():
+        cells = [c.strip() for c in line.strip().strip("|").split("|")]
+        if len(cells) != 3 or not cells[0].startswith("`sct_sim"):
+            continue
+        rows[cells[0].strip("`")] = set(re.findall(r"`([\w.]+)`", cells[2]))
+    return rows
+
+
+LAYOUT = _layout()
+
+
+def _files(module: str) -> list[Path]:
+    path = PKG.parent / module.replace(".", "/")
+    if path.is_dir():
+        return sorted(path.rglob("*.py"))
+    return [path.with_suffix(".py")]
 
 
 def _imports(path: Path) -> set[str]:
@@ -32,20 +52,35 @@ def _imports(path: Path) -> set[str]:
     return names
 
 
-def _violations(room: str) -> list[str]:
+def _violations(module: str) -> list[str]:
     bad = []
-    for path in sorted((PKG / room).rglob("*.py")):
+    for path in _files(module):
         for name in _imports(path):
-            if any(name == f or name.startswith(f + ".") for f in FORBIDDEN[room]):
-                bad.append(f"{path.relative_to(PKG)} imports {name}")
+            if name == module or name.startswith(module + "."):
+                continue  # its own parts
+            if any(name == f or name.startswith(f + ".") for f in LAYOUT[module]):
+                bad.append(f"{path.relative_to(PKG.parent)} imports {name}")
     return bad
 
 
-@pytest.mark.parametrize("room", sorted(FORBIDDEN))
-def test_dependency_rule(room):
-    if not (PKG / room).is_dir():
-        pytest.skip(f"sct_sim/{room} does not exist yet")
-    assert _violations(room) == []
+def test_the_table_has_the_rooms_of_the_design():
+    for room in ("learning", "constraints", "sct", "sim", "users", "trials", "ui", "cli"):
+        assert f"sct_sim.{room}" in LAYOUT
+    assert {"mujoco", "mink", "viser"} <= LAYOUT["sct_sim.learning"]  # DESIGN §2
+    assert {"mujoco", "mink", "viser"} <= LAYOUT["sct_sim.constraints"]
+    assert "viser" in LAYOUT["sct_sim.sct"]
+
+
+@pytest.mark.parametrize("module", sorted(LAYOUT))
+def test_no_module_imports_what_its_row_forbids(module):
+    assert _files(module)[0].exists(), f"the README's layout names {module}, which does not exist"
+    assert _violations(module) == []
+
+
+def test_every_module_and_package_has_a_row():
+    found = {f"sct_sim.{p.stem}" for p in PKG.glob("*.py") if p.name != "__init__.py"}
+    found |= {f"sct_sim.{p.parent.name}" for p in PKG.glob("*/__init__.py")}
+    assert sorted(found - set(LAYOUT)) == [], "add a row to the README's layout table"
 
 
 def test_only_cli_imports_ui():
