@@ -196,7 +196,6 @@ def test_bench_trials_smoke():
     result = run_benchmark(rounds=1, trials_per_round=1, progress=False)
     for mode in ("sct", "no-sct"):
         r = result["modes"][mode]
-        assert r["trials_per_min"] > 0 and r["ratio"] == pytest.approx(
-            r["rtf"] / result["bare_rtf"]
-        )
+        # A trial runs the IK and the pilot on top of the physics: slower than bare physics.
+        assert r["trials_per_min"] > 0 and 0.0 < r["ratio"] < 1.0
     assert "RTF / bare" in bench_table(result)
