@@ -170,10 +170,7 @@ def test_baseline_with_fixed_object(tmp_path, capsys):
     [
         (["--scenario", "kitchen"], "unknown scenario 'kitchen'"),
         (["--sct", "/nonexistent/pick.json"], "no such SCT file"),
-        (["--n", "0"], "--n must be"),
-        (["--n", "-3"], "--n must be"),
         (["--user", "pro"], "unknown user preset 'pro'"),
-        (["--time-limit", "0"], "--time-limit must be"),
     ],
 )
 def test_bad_arguments_give_one_clear_line(args, message, capsys):
@@ -182,11 +179,23 @@ def test_bad_arguments_give_one_clear_line(args, message, capsys):
     assert len(err) == 1 and message in err[0]
 
 
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["--n", "0"], "argument --n: expected an integer in [1, 10000], got 0"),
+        (["--n", "-3"], "argument --n: expected an integer in [1, 10000], got -3"),
+        (["--time-limit", "0"], "argument --time-limit: expected a finite number > 0, got 0"),
+        (["--workers", "0"], "argument --workers: expected an integer >= 1, got 0"),
+    ],
+)
+def test_bad_flags_are_named(args, message, flag_error):
+    assert message in flag_error(main, ["trials", *args])
+
+
 def test_bench_trials_smoke():
     result = run_benchmark(rounds=1, trials_per_round=1, progress=False)
     for mode in ("sct", "no-sct"):
         r = result["modes"][mode]
-        assert r["trials_per_min"] > 0 and r["ratio"] == pytest.approx(
-            r["rtf"] / result["bare_rtf"]
-        )
+        # A trial runs the IK and the pilot on top of the physics: slower than bare physics.
+        assert r["trials_per_min"] > 0 and 0.0 < r["ratio"] < 1.0
     assert "RTF / bare" in bench_table(result)

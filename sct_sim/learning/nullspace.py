@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-from sct_sim.errors import InvalidInputError
+from sct_sim.errors import InvalidInputError, check_int
 
 
 @dataclass(frozen=True)
@@ -78,14 +78,13 @@ def spread_actions(
     Returns:
         P actions, ordered by increasing ŝ_i.
     """
-    if isinstance(n_actions, bool) or not isinstance(n_actions, (int, np.integer)) or n_actions < 1:
-        raise InvalidInputError(f"n_actions: expected an integer >= 1, got {n_actions!r}")
+    check_int("n_actions", n_actions, 1)
     decay, spacing = float(decay), float(spacing)
     if not (math.isfinite(decay) and decay >= 0.0):
         raise InvalidInputError(f"decay: expected a finite value >= 0, got {decay!r}")
     if not (math.isfinite(spacing) and spacing > 0.0):
         raise InvalidInputError(f"spacing: expected a finite value > 0, got {spacing!r}")
-    centre = NullSpaceAction(s_hat, xi_hat)  # validates ŝ and ξ̂ once
+    centre = NullSpaceAction(s_hat, np.asarray(xi_hat))  # validates ŝ and ξ̂ once
     if n_actions == 1:
         return (centre,)
     offsets = np.arange(n_actions) - 0.5 * (n_actions - 1)

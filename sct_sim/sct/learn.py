@@ -22,12 +22,14 @@ from scipy.spatial.transform import Rotation
 from sct_sim.demos import DemoSet
 from sct_sim.errors import DemoWarning, InvalidInputError
 from sct_sim.learning import KMP, align_demos, reference_distribution
-from sct_sim.sct.template import SctState, SharedControlTemplate
+from sct_sim.sct.quaternions import wxyz_to_xyzw
+from sct_sim.sct.template import Anchor, GripperMode, SctState, SharedControlTemplate
+from sct_sim.sct.transitions import LiftedAndHeld, Transition, UserTrigger
 
-#: Transition and gripper of the states of the pick skill (paper §V-A).
-PICK_STATES: dict[str, tuple[str, dict, str]] = {
-    "approach": ("open", {"type": "user_trigger"}, "object"),
-    "lift": ("closed", {"type": "lifted", "height": 0.10, "hold_s": 1.0}, "entry"),
+#: Gripper, transition and anchor of the states of the pick skill (paper §V-A).
+PICK_STATES: dict[str, tuple[GripperMode, Transition, Anchor]] = {
+    "approach": ("open", UserTrigger(), "object"),
+    "lift": ("closed", LiftedAndHeld(height=0.10, hold_s=1.0), "entry"),
 }
 
 
@@ -95,10 +97,6 @@ def check_demonstrations(demo_set: DemoSet, states: tuple[str, ...] | None = Non
                     "weigh one demonstration double",
                     DemoWarning, stacklevel=2,
                 )
-
-
-def _wxyz_to_xyzw(q: np.ndarray) -> np.ndarray:
-    return np.concatenate([q[..., 1:], q[..., :1]], axis=-1)
 
 
 def calibrated_alpha(kmp: KMP, s: np.ndarray, mu: np.ndarray, sigma: np.ndarray) -> float:
@@ -172,7 +170,7 @@ def learn_state(
             )
         origin = demo.object_pose[seg.start, :3]
         paths.append(demo.tcp_pos[seg] - origin)
-        quats.append(_wxyz_to_xyzw(demo.tcp_quat[seg]))
+        quats.append(wxyz_to_xyzw(demo.tcp_quat[seg]))
     aligned = align_demos(paths, n_samples=n_points)
     spread = float(np.linalg.norm(aligned.positions.std(axis=0), axis=-1).max())
     if spread < MIN_SPREAD_M:
@@ -197,7 +195,7 @@ def learn_state(
     return SctState(
         name=state,
         gripper=gripper,
-        transition=dict(transition),
+        transition=transition,
         s=s,
         mu=mu,
         sigma=sigma,

@@ -6,9 +6,10 @@ controller (mink IK → joint position targets → physics) → transitions. The
 from the previous *projected* target, not from the measured TCP, so it never leaves the
 constraint, and u = 0 holds it exactly still.
 
-The runtime drives anything with the :class:`sct_sim.sim.Simulation` interface (``step``,
-``tcp_pose``, ``object_pose``, ``lift_height``, ``grasped``, ``control_dt``, ``time``); it does
-not import the simulator, so it can be tested and reused on its own.
+The runtime drives anything with the :class:`sct_sim.sim.Simulation` interface
+(:class:`~sct_sim.sct.interfaces.SimulationView`: ``step``, ``tcp_pose``, ``object_pose``,
+``lift_height``, ``grasped``, ``control_dt``, ``time``); it does not import the simulator, so it
+can be tested and reused on its own.
 """
 
 from __future__ import annotations
@@ -20,6 +21,8 @@ import numpy as np
 from sct_sim.constraints import GeneralizedCylinder
 from sct_sim.errors import InvalidInputError
 from sct_sim.sct.correction import CorrectionSession, CorrectionSettings, deformation_pct
+from sct_sim.sct.interfaces import SimulationView
+from sct_sim.sct.quaternions import xyzw_to_wxyz
 from sct_sim.sct.template import SctState, SharedControlTemplate
 
 
@@ -38,10 +41,6 @@ def check_command(u: Any) -> np.ndarray:
     if not np.all(np.isfinite(arr)):
         raise InvalidInputError(f"joystick command has a NaN or inf component: {arr.tolist()}")
     return np.clip(arr, -1.0, 1.0)
-
-
-def _xyzw_to_wxyz(q: np.ndarray) -> np.ndarray:
-    return np.array([q[3], q[0], q[1], q[2]])
 
 
 #: The target has reached the end of its constraint within this arc length of the last
@@ -79,7 +78,7 @@ class Runtime:
 
     def __init__(
         self,
-        sim: Any,
+        sim: SimulationView,
         sct: SharedControlTemplate,
         close_time: float = 0.4,
         correction: CorrectionSettings | None = None,
@@ -126,7 +125,7 @@ class Runtime:
             self.target_quat = self._orientation(self.target)
 
     def _orientation(self, p: np.ndarray) -> np.ndarray:
-        return _xyzw_to_wxyz(self.constraint.orientation(p, self.state.orientations))
+        return xyzw_to_wxyz(self.constraint.orientation(p, self.state.orientations))
 
     def _gripper_closed(self) -> bool:
         return self.state.gripper == "closed"
@@ -271,16 +270,9 @@ class Runtime:
     def _check_transition(self, trigger: bool) -> None:
         if self.done:
             return
-        tr = self.state.transition
-        if tr["type"] == "user_trigger":
-            fired = bool(trigger)
-        else:  # "lifted": the object held at least `height` up for `hold_s` seconds
-            up = self.sim.lift_height() >= tr["height"] and self.sim.grasped()
-            if not up:
-                self._held_since = None
-            elif self._held_since is None:
-                self._held_since = self.sim.time
-            fired = up and self.sim.time - self._held_since >= tr["hold_s"] - 1e-9
+        fired, self._held_since = self.state.transition.check(
+            self.sim, trigger, self._held_since
+        )
         if not fired:
             return
         last = self.state_index == len(self.sct.states) - 1
@@ -306,7 +298,9 @@ class DirectTeleop:
         v_max: m/s at full deflection.
     """
 
-    def __init__(self, sim: Any, orientation: np.ndarray, v_max: float = 0.10) -> None:
+    def __init__(
+        self, sim: SimulationView, orientation: np.ndarray, v_max: float = 0.10
+    ) -> None:
         q = np.asarray(orientation, dtype=float)
         if q.shape != (4,) or not np.all(np.isfinite(q)) or np.linalg.norm(q) < 1e-9:
             raise InvalidInputError(f"orientation must be a (w, x, y, z) quaternion, got {q}")
