@@ -1,5 +1,6 @@
 """Shared test helpers; the browser tests' page-load times are printed in the summary."""
 
+import numpy as np
 import pytest
 
 #: Seconds from opening the teleop page until its panel is usable (connected, buttons shown)
@@ -18,6 +19,24 @@ def pytest_terminal_summary(terminalreporter):
             )
 
 
+@pytest.fixture(scope="module")
+def sim():
+    """One cup-edge simulation per test module, shared by its tests: each resets it as it
+    needs (a module that needs a fresh one per test defines its own ``sim``)."""
+    from sct_sim.sim import load_scenario
+
+    return load_scenario("cup-edge")
+
+
+@pytest.fixture
+def shipped_sct():
+    """The shipped cup SCT, loaded fresh (tests may correct it)."""
+    from sct_sim.resources import DEFAULT_SCT
+    from sct_sim.sct import SharedControlTemplate
+
+    return SharedControlTemplate.load(DEFAULT_SCT)
+
+
 @pytest.fixture
 def flag_error(capsys):
     """``flag_error(main, argv)``: the error line of a command line that argparse refuses (a
@@ -32,3 +51,16 @@ def flag_error(capsys):
         return err[-1]
 
     return refused
+
+
+def follow_the_arrow(app, client, until, next_tick, ticks=4000):
+    """A user who pushes the way the page's arrow points (the snapshot's direction of travel)
+    until ``until(snapshot)``; ``next_tick()`` lets the session run one tick."""
+    for _ in range(ticks):
+        snap = app.snapshot()
+        if until(snap):
+            return snap
+        u = np.zeros(3) if snap.travel_direction is None else snap.travel_direction
+        app.set_command(client, u)
+        next_tick()
+    raise AssertionError(f"not reached in {ticks} ticks (notice {app.notice!r})")

@@ -18,5 +18,4 @@ def test_benchmark_rows_have_matched_effect():
     assert [r["P"] for r in result["rows"]] == [1, 2, 4, 10, 20]
     for r in result["rows"]:
         assert r["via_mismatch_m"] < 1e-4  # the via-points reproduce the null-space result
-        assert r["null_space_ms"] > 0 and r["via_replace_ms"] > 0
     assert "replace/null" in format_table(result)

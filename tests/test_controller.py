@@ -17,11 +17,6 @@ from sct_sim.sim import ARM_JOINTS, Simulation, SimUnstable, load_scenario
 FAR = (1.25, -0.95)
 
 
-@pytest.fixture(scope="module")
-def sim() -> Simulation:
-    return load_scenario("cup-edge")
-
-
 def _limits(sim: Simulation) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     m = sim.model
     rng = np.array([m.joint(j).range for j in ARM_JOINTS])

@@ -14,9 +14,8 @@ SCT_PATH = SHIPPED_SCT_DIR / "pick_cup.json"
 
 
 @pytest.fixture
-def runtime():
-    sim = load_scenario("cup-edge")
-    return Runtime(sim, SharedControlTemplate.load(SCT_PATH))
+def runtime(shipped_sct):
+    return Runtime(load_scenario("cup-edge"), shipped_sct)
 
 
 def test_arm_holds_still_in_correction_mode(runtime):

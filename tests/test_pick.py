@@ -18,16 +18,11 @@ from sct_sim.sim.scripted import (
 TABLE_TOP, NEAR_EDGE = 0.72, 0.55
 
 
-@pytest.fixture(scope="module")
-def cup_edge() -> Simulation:
-    return load_scenario("cup-edge")
-
-
-def test_nominal_approach_shape(cup_edge):
-    cup_edge.reset(seed=0)
-    obj = cup_edge.object_pose()[0]
+def test_nominal_approach_shape(sim):
+    sim.reset(seed=0)
+    obj = sim.object_pose()[0]
     wps = nominal_approach(obj, CUP_GRASP_HEIGHT)
-    rest = cup_edge.tcp_pose()[0]
+    rest = sim.tcp_pose()[0]
     assert np.linalg.norm(wps[0].pos - rest) < 0.06  # starts near the rest pose
     assert wps[0].pos[2] < TABLE_TOP and wps[1].pos[2] < TABLE_TOP  # rises from below
     assert wps[1].pos[0] < NEAR_EDGE  # ...in front of the near edge
@@ -51,13 +46,13 @@ def test_waypoints_are_carried_with_the_object():
         assert a.closed == b.closed
 
 
-def test_cup_edge_pick_lifts_and_holds(cup_edge):
-    cup_edge.reset(seed=2)
-    log = scripted_pick(cup_edge)
+def test_cup_edge_pick_lifts_and_holds(sim):
+    sim.reset(seed=2)
+    log = scripted_pick(sim)
     assert max(log.lift) > 0.14  # lifted the 0.15 m of the script, not dragged
     assert log.held_time(min_lift=0.10) >= 2.0
     assert not any(log.finger_table)
-    assert cup_edge.grasped() and cup_edge.tilt_deg() < 10.0
+    assert sim.grasped() and sim.tilt_deg() < 10.0
 
 
 def test_thermos_high_grasp_lifts():
@@ -88,9 +83,9 @@ def test_thermos_low_grasp_blocked_by_the_foot():
     assert sim.tilt_deg() < 30.0
 
 
-def test_cup_edge_path_on_cup_center_hits_the_table(cup_edge):
-    cup_edge.reset(seed=0)
-    edge_obj = cup_edge.object_pose()[0]
+def test_cup_edge_path_on_cup_center_hits_the_table(sim):
+    sim.reset(seed=0)
+    edge_obj = sim.object_pose()[0]
     center = load_scenario("cup-center")
     center.reset(seed=0)
     shift = center.object_pose()[0] - edge_obj
@@ -105,11 +100,11 @@ def test_cup_edge_path_on_cup_center_hits_the_table(cup_edge):
     assert max(log.lift) < 0.02
 
 
-def test_cup_center_pick_works_once_the_rise_is_kept_before_the_edge(cup_edge):
+def test_cup_center_pick_works_once_the_rise_is_kept_before_the_edge(sim):
     """The world allows the fix the SCT correction has to find: rise before the near edge,
     then cross the table low to the moved cup."""
-    cup_edge.reset(seed=0)
-    edge_obj = cup_edge.object_pose()[0]
+    sim.reset(seed=0)
+    edge_obj = sim.object_pose()[0]
     center = load_scenario("cup-center")
     center.reset(seed=0)
     obj = center.object_pose()[0]

@@ -102,6 +102,27 @@ def test_trigger_moves_approach_to_lift(sct, sim):
     assert rt.constraint.contains(rt.target, tol=1e-9)
 
 
+def test_lift_starts_where_the_approach_ended_and_holds_still_while_the_gripper_closes(sct, sim):
+    rt = Runtime(sim, sct)
+    assert [st.anchor for st in sct.states] == ["object", "entry"]
+    for _ in range(30):
+        rt.tick([0.0, 0.0, 1.0])
+    grasp_at = rt.target.copy()
+    rt.tick(np.zeros(3), trigger=True)
+    assert rt.state.name == "lift"
+    # "entry": the lift directrix starts at the target the approach ended with, wherever
+    # that was (a grasp made higher lifts from there); an "object" state would start at the
+    # learned offset from the object.
+    np.testing.assert_allclose(rt.constraint.centers[0], grasp_at, atol=1e-12)
+    entered, up = sim.time, [0.0, 0.0, 1.0]
+    while sim.time - entered < rt.close_time - 1.5 * sim.control_dt:
+        rt.tick(up)
+        np.testing.assert_array_equal(rt.target, grasp_at)  # the gripper closes: no motion
+    for _ in range(5):
+        rt.tick(up)
+    assert rt.target[2] > grasp_at[2] + 1e-3  # then the lift follows the command
+
+
 def test_constraint_follows_the_object(sct, sim):
     sim.reset(seed=0, object_xy=(0.65, -0.65))
     a = Runtime(sim, sct).constraint.centers

@@ -7,9 +7,11 @@ import subprocess
 import sys
 import threading
 import time
+from dataclasses import replace
 
 import numpy as np
 import pytest
+from conftest import follow_the_arrow
 from scipy.spatial.transform import Rotation
 
 from sct_sim.demos import DemoSet
@@ -243,15 +245,75 @@ def test_playback_errors_and_scenario_switch(app, tmp_path):
     assert not app.set_scenario(PILOT, "moon")
 
 
-def test_sim_thread_runs_paced_by_the_wall_clock():
+def test_the_sim_thread_waits_when_ahead_catches_up_when_a_little_behind_restarts_when_far():
+    from sct_sim.ui.app import MAX_LAG_S, pace
+
+    dt = 0.01
+    assert pace(0.0, 0.002, dt) == pytest.approx((0.01, 0.008))  # ahead: wait for the deadline
+    # A 0.1 s stall (less than MAX_LAG_S): no waiting until the ticks are back on schedule.
+    deadline, now, waits = 0.0, 0.1, []
+    for _ in range(15):
+        deadline, wait = pace(deadline, now, dt)
+        waits.append(wait)
+        now += 0.001 + wait  # a tick takes 1 ms of wall time
+    assert waits[:9] == [0.0] * 9 and waits[-1] > 0.0
+    assert deadline == pytest.approx(0.15)  # every tick kept its place in the schedule
+    # Further behind than MAX_LAG_S: the schedule restarts now, no race to make up the past.
+    assert pace(0.0, 2 * MAX_LAG_S, dt) == (2 * MAX_LAG_S, 0.0)
+
+
+def test_sim_thread_runs_and_stops():
     app = TeleopApp()
     app.connect(PILOT)
-    t_wall = time.monotonic()
     app.start()
-    time.sleep(0.5)
-    app.stop()
-    elapsed = time.monotonic() - t_wall
-    assert 0.0 < app.sim.time <= elapsed + 2 * app.sim.control_dt
+    try:
+        t = time.monotonic() + 30.0
+        while app.sim.time < 0.05 and time.monotonic() < t:
+            time.sleep(0.01)
+        assert app.sim.time >= 0.05
+    finally:
+        app.stop()
+    stopped = app.sim.time
+    time.sleep(0.05)
+    assert app.sim.time == stopped
+
+
+def test_a_watchers_input_arrives_is_counted_and_changes_nothing(app):
+    app.connect(WATCHER)
+    refused = app.refused_inputs
+    target = app.runtime.target.copy()
+    assert not app.set_command(WATCHER, [0.0, 0.0, 1.0])
+    assert not app.hold(WATCHER, 2, 1.0)
+    assert not app.trigger(WATCHER)
+    assert not app.toggle_correction(WATCHER)
+    for _ in range(20):
+        app.step_once()
+    assert app.refused_inputs == refused + 4
+    np.testing.assert_array_equal(app.runtime.target, target)
+    assert app.mode == "teleop" and not app.holding
+    assert app.hold(PILOT, 2, 1.0) and app.holding and app.refused_inputs == refused + 4
+
+
+def test_status_markdown_says_mode_state_place_and_what_is_going_on(app):
+    from sct_sim.ui.page import status_markdown
+
+    snap = app.snapshot()
+    text = status_markdown(snap)
+    lines = text.split("  \n")
+    assert lines[0] == f"**mode** teleop · **state** approach · **scenario** {app.scenario}"
+    assert "**ŝ** – · **deformation** 0.0 % · **modulation time** –" == lines[1]
+    tcp = app.sim.tcp_pose()[0]
+    assert lines[2] == (f"**sim time** {snap.sim_time:.1f} s · **TCP** "
+                        f"({tcp[0]:+.3f}, {tcp[1]:+.3f}, {tcp[2]:+.3f}) m")
+    assert app.toggle_correction(PILOT)
+    app.step_once()
+    lines = status_markdown(app.snapshot()).split("  \n")
+    s_hat = app.runtime.correction.s_hat
+    assert lines[0].startswith("**mode** correction")
+    assert lines[1].startswith(f"**ŝ** {s_hat:.2f}"), lines[1]
+    assert lines[-1] == f"_{app.notice}_"
+    recording = replace(app.snapshot(), mode="recording", recorded_samples=12, notice="")
+    assert status_markdown(recording).split("  \n")[-1] == "**recorded** 12 samples"
 
 
 def test_knob_command_is_clipped_offset_over_radius():
@@ -530,16 +592,8 @@ def test_file_io_runs_without_holding_the_lock(app, tmp_path, monkeypatch):
     assert seen and all(seen), seen
 
 
-def follow_the_constraint(app, until, ticks=3000):
-    """A user who pushes the way the page's arrow points, until ``until(snapshot)``."""
-    for _ in range(ticks):
-        snap = app.snapshot()
-        if until(snap):
-            return snap
-        u = np.zeros(3) if snap.travel_direction is None else snap.travel_direction
-        app.set_command(PILOT, u)
-        app.step_once()
-    raise AssertionError(f"not reached in {ticks} ticks (notice {app.notice!r})")
+def follow_the_constraint(app, until):
+    return follow_the_arrow(app, PILOT, until, app.step_once)
 
 
 def test_the_page_guides_to_the_grasp_and_reports_the_pick_with_its_time(app):

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import PAGE_LOAD_S
+from conftest import PAGE_LOAD_S, follow_the_arrow
 
 CHROMIUM = "/usr/bin/chromium"
 ARGS = [
@@ -63,6 +63,12 @@ def pixel(cam, p):
     pc = vtf.SO3(cam.wxyz).as_matrix().T @ (np.asarray(p) - cam.position)
     f = cam.image_height / 2 / np.tan(cam.fov / 2)
     return cam.image_width / 2 + f * pc[0] / pc[2], cam.image_height / 2 + f * pc[1] / pc[2]
+
+
+def run_ticks(app, seconds=0.3):
+    """Wait until the sim thread has run ``seconds`` of simulated time (ticks happened)."""
+    t0 = app.sim.time
+    wait_until(lambda: app.sim.time >= t0 + seconds, 30.0, f"{seconds} s of ticks")
 
 
 class Session:
@@ -130,7 +136,23 @@ class Session:
             ) from None
         finally:
             tab.mouse.up()
-        time.sleep(0.3)  # the last hold lease runs out
+        wait_until(lambda: not self.app.holding, 10.0, "the button's release to arrive")
+
+    def drag_knob_up(self, tab, client, until, what):
+        """Drag ``client``'s joystick knob upward by its z arrow until ``until()`` holds."""
+        from sct_sim.ui.page import KNOB_ANCHOR, KNOB_SCALE
+
+        cam = self.server.get_clients()[client].camera
+        wait_until(lambda: cam.image_height > 0, what="the browser's camera")
+        x, y = pixel(cam, KNOB_ANCHOR + [0.0, 0.0, 0.7 * KNOB_SCALE])  # on the knob's z arrow
+        tab.mouse.move(x, y)
+        tab.mouse.down()
+        try:
+            for k in range(8):
+                tab.mouse.move(x, y - 8 * (k + 1))
+            wait_until(until, 30.0, what)
+        finally:
+            tab.mouse.up()
 
     def reset(self):
         assert self.app.reset(self.pilot), self.app.notice
@@ -157,6 +179,15 @@ def s():
         page.close()
         app.stop()
         server.stop()
+
+
+@pytest.fixture(scope="module")
+def second(s):
+    """A second browser on the page, opened once for the tests that need two (opening a tab
+    costs seconds of software WebGL); the last of them closes it mid-correction."""
+    ctx, tab, client = s.open_tab()
+    yield {"ctx": ctx, "tab": tab, "client": client}
+    ctx.close()
 
 
 def test_page_connects_and_the_scene_renders(s):
@@ -212,29 +243,18 @@ def test_hotkeys_move_the_tcp(s):
 
 
 def test_dragging_the_knob_drives_and_releasing_it_springs_back(s):
-    from sct_sim.ui.page import KNOB_ANCHOR, KNOB_SCALE
+    from sct_sim.ui.page import KNOB_ANCHOR
 
     s.reset()
     app = s.app
-    cam = s.server.get_clients()[s.pilot].camera
-    wait_until(lambda: cam.image_height > 0, what="the browser's camera")
-
-    x, y = pixel(cam, KNOB_ANCHOR + [0.0, 0.0, 0.7 * KNOB_SCALE])  # on the knob's z arrow
     z0 = app.sim.tcp_pose()[0][2]
-    s.tab.mouse.move(x, y)
-    s.tab.mouse.down()
-    try:
-        for k in range(8):
-            s.tab.mouse.move(x, y - 8 * (k + 1))  # drag the arrow upward
-        wait_until(lambda: app.sim.tcp_pose()[0][2] - z0 > 0.01, 30.0, "the TCP to rise")
-    finally:
-        s.tab.mouse.up()
+    s.drag_knob_up(s.tab, s.pilot, lambda: app.sim.tcp_pose()[0][2] - z0 > 0.01, "the TCP to rise")
     knob = s.page._knobs[s.pilot]
     wait_until(lambda: np.allclose(knob.position, KNOB_ANCHOR), 10.0, "the knob to spring back")
-    time.sleep(0.3)
+    run_ticks(app, 0.1)  # the release has reached the sim thread
     with app.lock:
         target = app.runtime.target.copy()
-    time.sleep(0.5)
+    run_ticks(app, 0.5)
     np.testing.assert_array_equal(app.runtime.target, target)  # released: u = 0 holds still
 
 
@@ -272,37 +292,6 @@ def test_correction_bends_the_mean_updates_the_mesh_and_undo_restores(s):
         np.testing.assert_allclose(app.runtime.constraint.centers, before, atol=1e-12)
     wait_until(lambda: np.allclose(page.cylinder.vertices, vertices, atol=1e-6), 5.0,
                "the cylinder to be redrawn as before")
-
-
-def test_second_page_watches_until_handed_over_and_its_disconnect_discards(s):
-    s.reset()
-    app = s.app
-    ctx2, tab2, watcher = s.open_tab()
-    try:
-        tab2.get_by_text("You are watching").wait_for(timeout=TIMEOUT_MS)
-        target = app.runtime.target.copy()
-        with pytest.raises(AssertionError):  # nothing moves, however long it is held
-            s.hold(tab2, "+z up", lambda: app.runtime.target[2] > target[2], 1.5)
-        s.click(tab2, "Enter correction mode")
-        s.click(tab2, "Grasp / next state")
-        time.sleep(0.5)
-        np.testing.assert_array_equal(app.runtime.target, target)
-        assert app.mode == "teleop" and app.runtime.state.name == "approach"
-
-        before = app.runtime.constraint.centers.copy()
-        s.click(s.tab, "Hand over control")
-        wait_until(lambda: app.pilot == watcher, what="the hand-over")
-        tab2.get_by_text("You steer").wait_for(timeout=TIMEOUT_MS)
-        s.click(tab2, "Enter correction mode")
-        wait_until(lambda: app.mode == "correction", what="correction mode")
-        s.hold(tab2, "+z up", lambda: app.runtime.deformation_pct > 1.0)
-    finally:
-        ctx2.close()  # the new pilot leaves in the middle of its correction
-    wait_until(lambda: app.pilot == s.pilot, what="the first page to steer again")
-    with app.lock:
-        assert app.mode == "teleop"
-        assert not app.runtime.state.corrections
-        np.testing.assert_allclose(app.runtime.constraint.centers, before, atol=1e-12)
 
 
 def test_server_listens_on_loopback_only(s):
@@ -369,16 +358,15 @@ def test_scenario_reload_rebuilds_the_scene(s):
     wait_until(lambda: page.drawn_scene == app.scene_version, what="the cup scene")
 
 
-def drive_along_the_arrow(app, until, ticks=4000):
+def drive_along_the_arrow(app, until):
     """Steer as a person following the page's arrow would (through the app, for speed)."""
-    for _ in range(ticks):
-        snap = app.snapshot()
-        if until(snap):
-            return snap
-        u = np.zeros(3) if snap.travel_direction is None else snap.travel_direction
-        app.set_command(app.pilot, u)
-        time.sleep(0.01)
-    raise AssertionError(f"not reached (notice {app.notice!r})")
+
+    def next_tick():
+        t0, end = app.sim.time, time.monotonic() + 30.0
+        while app.sim.time == t0 and time.monotonic() < end:
+            time.sleep(0.001)
+
+    return follow_the_arrow(app, app.pilot, until, next_tick)
 
 
 def test_the_page_shows_the_way_the_grasp_pose_and_the_pick(s):
@@ -402,10 +390,10 @@ def test_the_page_shows_the_way_the_grasp_pose_and_the_pick(s):
     s.tab.get_by_text("picked: the object is lifted and held").first.wait_for(timeout=TIMEOUT_MS)
 
 
-def test_each_browser_has_its_own_fields_and_a_watcher_cannot_act(s, tmp_path):
+def test_each_browser_has_its_own_fields_and_a_watcher_cannot_act(s, second, tmp_path):
     s.reset()
     app = s.app
-    ctx2, tab2, watcher = s.open_tab()
+    tab2, watcher = second["tab"], second["client"]
     try:
         mine, theirs = tmp_path / "pilot.json", tmp_path / "watcher.json"
         watcher_name = app.name(watcher)
@@ -433,13 +421,14 @@ def test_each_browser_has_its_own_fields_and_a_watcher_cannot_act(s, tmp_path):
         s.click(tab2, "Save SCT")
         wait_until(theirs.exists, what="the new pilot's save to its own path")
         assert app.hand_over(watcher) and app.pilot == s.pilot
+        s.open_tab_of(tab2, "Drive")
     finally:
-        ctx2.close()
         s.open_tab_of(s.tab, "Drive")
 
 
 def test_the_status_stays_in_view_whichever_tab_is_open(s):
-    ctx, tab, _ = s.open_tab(width=1280, height=800)
+    tab = s.tab
+    tab.set_viewport_size({"width": 1280, "height": 800})
     try:
         status = tab.get_by_text("sim time").first
         for name in ("Files", "Drive"):
@@ -447,4 +436,38 @@ def test_the_status_stays_in_view_whichever_tab_is_open(s):
             box = status.bounding_box()
             assert box is not None and 0 <= box["y"] and box["y"] + box["height"] <= 800, name
     finally:
-        ctx.close()
+        tab.set_viewport_size({"width": 800, "height": 600})
+
+
+def test_second_page_watches_until_handed_over_and_its_disconnect_discards(s, second):
+    """Runs last of the tests that use the second browser: it closes it."""
+    s.reset()
+    app = s.app
+    ctx2, tab2, watcher = second["ctx"], second["tab"], second["client"]
+    try:
+        tab2.get_by_text("You are watching").wait_for(timeout=TIMEOUT_MS)
+        target = app.runtime.target.copy()
+        for name in ("+z up", "Enter correction mode", "Grasp / next state"):
+            assert s.button(tab2, name).is_disabled(), name  # a watcher's buttons send nothing
+        # Its knob still sends: the app receives the command and ignores it.
+        n = app.refused_inputs
+        s.drag_knob_up(tab2, watcher, lambda: app.refused_inputs > n,
+                       "the watcher's knob to arrive and be ignored")
+        run_ticks(app)
+        np.testing.assert_array_equal(app.runtime.target, target)
+        assert app.mode == "teleop" and app.runtime.state.name == "approach"
+
+        before = app.runtime.constraint.centers.copy()
+        s.click(s.tab, "Hand over control")
+        wait_until(lambda: app.pilot == watcher, what="the hand-over")
+        tab2.get_by_text("You steer").wait_for(timeout=TIMEOUT_MS)
+        s.click(tab2, "Enter correction mode")
+        wait_until(lambda: app.mode == "correction", what="correction mode")
+        s.hold(tab2, "+z up", lambda: app.runtime.deformation_pct > 1.0)
+    finally:
+        ctx2.close()  # the new pilot leaves in the middle of its correction
+    wait_until(lambda: app.pilot == s.pilot, what="the first page to steer again")
+    with app.lock:
+        assert app.mode == "teleop"
+        assert not app.runtime.state.corrections
+        np.testing.assert_allclose(app.runtime.constraint.centers, before, atol=1e-12)

@@ -77,6 +77,17 @@ ERROR_PERIOD_S = 10.0
 log = logging.getLogger("sct_sim.ui")
 
 
+def pace(deadline: float, now: float, dt: float) -> tuple[float, float]:
+    """The sim thread's schedule after a tick that was due at ``deadline``: (the next tick's
+    deadline, seconds to wait for it). Ahead of the wall clock it waits; behind it by up to
+    MAX_LAG_S it keeps the schedule and runs on without waiting, so the ticks catch up; further
+    behind (a slow machine) it restarts the schedule from ``now`` instead of racing."""
+    deadline += dt
+    if deadline - now < -MAX_LAG_S:
+        return now, 0.0
+    return deadline, max(deadline - now, 0.0)
+
+
 class ErrorLog:
     """Log the first traceback of each kind of error, then one line per period while it repeats.
 
@@ -217,6 +228,7 @@ class TeleopApp:
         clients: Connected client ids, in connection order.
         pilot: The client that steers, or None when nobody is connected.
         notice: The last one-line message for the page.
+        refused_inputs: Inputs from browsers that do not steer, ignored (see is_pilot).
         geometry_version: Incremented whenever the constraint to draw changes.
         scene_version: Incremented whenever the scenario (the MuJoCo model) is reloaded.
     """
@@ -235,6 +247,7 @@ class TeleopApp:
         self.clients: list[int] = []
         self.pilot: int | None = None
         self.notice = ""
+        self.refused_inputs = 0
         self.geometry_version = 0
         self.scene_version = 0
         self._knob: Any = np.zeros(3)
@@ -331,8 +344,21 @@ class TeleopApp:
         return self.names.get(client, "nobody") if client is not None else "nobody"
 
     def is_pilot(self, client: int | None) -> bool:
-        """True if ``client`` steers."""
-        return client is not None and client == self.pilot
+        """True if ``client`` steers. Every input handler asks this first (under the lock), so
+        a False for a browser counts in ``refused_inputs``: a watcher's input that arrived
+        and was ignored."""
+        if client is not None and client == self.pilot:
+            return True
+        if client is not None:
+            self.refused_inputs += 1
+        return False
+
+    @property
+    def holding(self) -> bool:
+        """True while a hold button or hotkey deflects an axis (its lease still runs)."""
+        with self.lock:
+            now = time.monotonic()
+            return any(expiry > now for _, expiry in self._leases.values())
 
     def hand_over(self, client: int) -> bool:
         """The pilot gives control to the next connected client."""
@@ -487,12 +513,9 @@ class TeleopApp:
                 self.tick_errors.report(exc)
                 with self.lock:
                     self.notice = f"simulation error: {_reason(exc)}"
-            next_t += self.sim.control_dt
-            delay = next_t - time.monotonic()
+            next_t, delay = pace(next_t, time.monotonic(), self.sim.control_dt)
             if delay > 0:
                 self._stop.wait(delay)
-            elif delay < -MAX_LAG_S:  # slower than real time: run on, do not race
-                next_t = time.monotonic()
 
     # ------------------------------------------------------------------ SCT controls
     def _busy(self, *modes: str) -> bool:
