@@ -295,8 +295,8 @@ class TeleopPage:
         server.gui.configure_theme(control_width="large", show_share_button=False)
         # Start-up is bound by the browser's first frames (WebGL shader builds and draws), not
         # by the server (a panel is built in ~0.2 s). viser's key light renders three cascaded
-        # shadow maps every frame; from this camera they shade nothing a pilot uses, and without
-        # them a software-WebGL page is drawn in about half the time (README, *The page*).
+        # shadow maps every frame; from this camera they shade nothing a pilot uses, and
+        # software WebGL draws the page sooner without them (README, *Start-up*).
         server.scene.configure_default_lights(enabled=True, cast_shadow=False)
         self._build_overlays()
         self._build_commands()
@@ -327,9 +327,9 @@ class TeleopPage:
             self.server.scene.remove_by_name(name)
         self._mj = ViserMujocoScene(self.server, self.app.sim.model, num_envs=1)
         self._mj.camera_tracking_enabled = False  # keep world coordinates for the overlays
-        # mjviser turns on an HDR environment map: it arrives after the first frames (which are
-        # then lit differently: a washed-out first frame) and makes every software-WebGL frame
-        # several times slower. The default lights alone light the scene from the first frame.
+        # mjviser turns on an HDR environment map: it arrives after the first frames, which are
+        # then lit differently (a washed-out first frame). The default lights alone light the
+        # scene the same way from the first frame on.
         self.server.scene.configure_environment_map(None)
         self._last_xpos = None
 
