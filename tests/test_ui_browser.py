@@ -92,7 +92,9 @@ class Session:
         return ctx, tab, self.app.clients[-1]
 
     def open_tab_of(self, tab, name):
-        tab.get_by_role("tab", name=name).click(timeout=TIMEOUT_MS)
+        # force: no wait for the tab to be "stable" over animation frames, which software WebGL
+        # hands out slowly while it draws; the tab list itself never moves.
+        tab.get_by_role("tab", name=name).click(timeout=TIMEOUT_MS, force=True)
 
     def button(self, tab, name):
         return tab.get_by_role("button", name=name, exact=True)
