@@ -21,12 +21,13 @@ with the same checks. It prints a summary and exits 1 if any check failed.
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import sys
 import tempfile
 import time
 import traceback
-from collections import Counter
+from collections import Counter, deque
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -48,6 +49,8 @@ WARMUP_FRACTION = 0.2
 DEMOS_PER_FILE = 4
 #: Tolerance of the containment check, m (the projection is exact to rounding).
 CONTAIN_TOL = 1e-6
+#: Events kept in the history that --dump-on-failure writes.
+HISTORY = 200
 
 #: Event -> relative weight (how often people do it).
 WEIGHTS = {
@@ -120,6 +123,8 @@ class HeadlessSoak:
         self.demo_path = folder / "demos0.npz"
         self.demos_saved = 0
         self.ticks = 0
+        #: The last events, with the runtime's state before each (for --dump-on-failure).
+        self.history: deque[dict] = deque(maxlen=HISTORY)
         for _ in range(2):
             self.connect()
 
@@ -263,6 +268,32 @@ class HeadlessSoak:
                 self.demo_path = self.folder / f"demos{self.demo_file}.npz"
                 self.demos_saved = 0
 
+    # ------------------------------------------------------------------ debugging
+    dump_dir: Path | None = None  # set: stop at the first failed check and write dump()
+
+    def describe(self, name: str) -> dict:
+        """The event about to run and the runtime's state before it (JSON-ready)."""
+        app = self.app
+        with app.lock:
+            rt = app.runtime
+            return {"event": name, "sim_s": self.ticks * app.sim.control_dt,
+                    "scenario": app.scenario, "mode": app.mode, "state": rt.state_index,
+                    "target": rt.target.tolist(), "frame_origin": rt.frame_origin.tolist(),
+                    "corrections": [len(s.corrections) for s in app.sct.states]}
+
+    def dump(self) -> None:
+        """Write the event history, the failures and the SCT as it is now to dump_dir."""
+        out = self.dump_dir
+        out.mkdir(parents=True, exist_ok=True)
+        with self.app.lock:
+            self.app.sct.save(out / "sct.json")
+            after = self.describe("(after the failed event)")
+        doc = {"history": list(self.history), "after": after, "crashes": self.res.crashes,
+               "violations": self.res.violations}
+        (out / "history.json").write_text(json.dumps(doc, indent=1))
+        tqdm.write(f"soak: stopped at the first failure; wrote {out}/history.json and sct.json",
+                   file=sys.stderr)
+
     # ------------------------------------------------------------------ the run
     def run(self, sim_seconds: float) -> None:
         names = list(WEIGHTS)
@@ -274,6 +305,8 @@ class HeadlessSoak:
             while elapsed < sim_seconds:
                 name = str(self.rng.choice(names, p=weights))
                 ticks = self.pause_ticks()
+                self.history.append(self.describe(name))
+                n_failed = len(res.crashes) + len(res.violations)
                 try:
                     self.event(name)
                     check_app(app, f"after {name}", res)
@@ -282,6 +315,9 @@ class HeadlessSoak:
                 except Exception:  # anything escaping the app is a crash; the soak goes on
                     res.fail(res.crashes, f"{name}: {traceback.format_exc()}")
                 res.events[name] += 1
+                if self.dump_dir is not None and len(res.crashes) + len(res.violations) > n_failed:
+                    self.dump()
+                    return
                 # Simulated time is the control periods run (sim.time restarts at a reset).
                 elapsed = self.ticks * app.sim.control_dt
                 res.rss.append((elapsed, rss_mb()))
@@ -373,6 +409,10 @@ def main(argv: list[str] | None = None) -> int:
                         help="also drive a served session through Chromium pages")
     parser.add_argument("--browser-events", type=int, default=30,
                         help="events of the --browser part")
+    parser.add_argument("--dump-on-failure", type=Path, default=None, metavar="DIR",
+                        help="stop at the first failed check or crash and write the last "
+                             f"{HISTORY} events (with the runtime's state before each) and the "
+                             "SCT to DIR")
     args = parser.parse_args(argv)
     if not (np.isfinite(args.minutes) and args.minutes > 0):
         parser.error(f"--minutes must be a number > 0, got {args.minutes}")
@@ -380,6 +420,7 @@ def main(argv: list[str] | None = None) -> int:
     wall = time.monotonic()
     with tempfile.TemporaryDirectory(prefix="sct-soak-") as tmp:
         soak = HeadlessSoak(args.seed, Path(tmp), res)
+        soak.dump_dir = args.dump_on_failure
         soak.run(60.0 * args.minutes)
         headless_wall = time.monotonic() - wall
         if args.browser:
