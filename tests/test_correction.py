@@ -142,6 +142,35 @@ def test_commit_equals_preview_then_undo_restores(runtime, tmp_path):
     assert not runtime.undo_correction()
 
 
+def test_undo_leaves_the_target_inside_the_restored_constraint(runtime):
+    """Issue 14 (the soak's "after undo: target 17.099 mm outside the constraint"): undo
+    re-projects the target, and from deep inside a strong bend the restored tube is far away.
+    The projection of such a point must be inside the restored constraint."""
+    unbent = runtime.constraint
+    runtime.enter_correction()
+    runtime.correction.s_hat = 0.2  # near the start, where the approach curves most
+    for _ in range(150):
+        runtime.correction.tick(np.array([-1.0, 0.0, 0.0]), 0.01)
+        runtime.correction.s_hat = 0.2
+    runtime.leave_correction()
+    bent, correction = runtime.constraint, runtime.state.corrections[-1]
+    assert np.abs(bent.centers - unbent.centers).max() > 0.05
+    tried = 0
+    for i in range(0, 60, 2):  # points across the bent tube, where the target may be
+        for a in range(2):
+            for side in (-0.95, 0.0, 0.95):
+                x = bent.centers[i] + side * bent.semi_axes[i, a] * bent.axes[i, a]
+                if not bent.contains(x):
+                    continue
+                tried += 1
+                runtime.target = x
+                assert runtime.undo_correction()
+                assert runtime.constraint.contains(runtime.target), (i, a, side)
+                runtime.state.commit(correction)  # bend again for the next point
+                runtime.reload()
+    assert tried > 100
+
+
 def test_discarded_correction_leaves_sct_unchanged(runtime):
     before = runtime.sct.to_dict()
     runtime.enter_correction()

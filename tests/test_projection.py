@@ -312,3 +312,26 @@ def test_degenerate_directrix_stays_finite(kind):
     np.testing.assert_allclose(np.array([gc.project(q) for q in p[:300]]), proj[:300], atol=1e-14)
     np.testing.assert_allclose(gc.project(proj), proj, atol=1e-12)
     assert gc.to_trimesh().is_watertight
+
+
+@pytest.mark.parametrize("state", [0, 1])
+def test_far_points_project_into_the_cylinder(state):
+    """Issue 14 (the soak's 17 mm after an undo): a point farther out than the directrix's
+    radius of curvature lies in several section planes. Its boundary point in the plane of its
+    own place used to have a place with a nearer centre where it is outside, so contains()
+    rejected what project() returned (5 % of points up to 15 cm around the shipped tubes,
+    the worst 34 mm out). Every projection must be admissible, one point or many."""
+    from sct_sim.resources import SHIPPED_SCT_DIR
+    from sct_sim.sct import SharedControlTemplate
+
+    gc = SharedControlTemplate.load(SHIPPED_SCT_DIR / "pick_cup.json").states[state].constraint
+    rng = np.random.default_rng(14)
+    p = rng.uniform(gc.centers.min(0) - 0.15, gc.centers.max(0) + 0.15, (4000, 3))
+    one = np.array([gc.project(x) for x in p])
+    assert all(gc.contains(x) for x in one)
+    idem = np.array([gc.project(x) for x in one])
+    np.testing.assert_allclose(idem, one, rtol=0, atol=1e-12)  # idempotent
+    batch = gc.project(p)
+    np.testing.assert_allclose(batch, one, rtol=0, atol=1e-12)
+    inside = gc.contains(p, tol=0.0)
+    np.testing.assert_array_equal(batch[inside], p[inside])

@@ -23,9 +23,13 @@ This is used instead of the closest point on the polyline because the latter sti
 while p sweeps through the wedge on the outside of a bend (the position along Γ would stop, then
 jump), and there the offset p − μ_i is in no section plane. With the swept plane the position
 is continuous in p, the offset always lies in the section plane, and a projected point stays
-in the same plane, so projecting again finds the same place: the map is idempotent. (Farther
-from a bend than its radius of curvature a point lies in several planes and the nearest one can
-switch; any projection onto a non-convex set jumps somewhere, here only far outside the tube.)
+in the same plane. (Farther from a bend than its radius of curvature a point lies in several
+planes and the nearest one can switch; any projection onto a non-convex set jumps somewhere,
+here only far outside the tube.) There the boundary point found in one plane can have its own
+place in another plane, with a nearer centre, where it is outside the section; it is then
+projected again from that place until its own place holds it (one or two steps), so every
+result passes :meth:`GeneralizedCylinder.contains` and projecting it again changes nothing:
+the map is idempotent.
 
 Projection (``project``). Inside points are unchanged. Outside ones keep their place along Γ
 (their component along n(u) is untouched) and only their in-plane offset moves to the exact
@@ -56,6 +60,9 @@ if TYPE_CHECKING:
 _SYM_RTOL = 1e-8
 _DEGENERATE = 1e-20  # squared norm below which a blended unit vector has no direction
 _BATCH = 4096  # rows per block in batched queries: bounds the (K, N) temporaries
+_REPROJECT = 8  # re-projections of a result whose own place judges it outside (_project_one)
+_PULL_STEPS = 40  # bisection steps of the last resort towards the directrix (2⁻⁴⁰ of the radius)
+_CONSISTENT_TOL = 1e-9  # the result must pass contains() at its default tolerance
 
 
 def _as_points(p: ArrayLike, name: str = "p") -> np.ndarray:
@@ -383,17 +390,57 @@ class GeneralizedCylinder:
         return (j, u, shift, (bx, by, bz), (ex, ey, ez), (fx, fy, fz), (vx, vy, vz),
                 y0, y1, qa, qb, qc)  # fmt: skip
 
-    def _project_one(self, p: np.ndarray) -> np.ndarray:
+    def _project_step(self, p: np.ndarray) -> tuple[np.ndarray, bool]:
+        """One projection in the section plane at p's place; True if p was inside (then
+        the result is p)."""
         _, _, shift, base, e, f, _, y0, y1, qa, qb, qc = self._section_one(p)
         if qa * y0 * y0 + 2.0 * qb * y0 * y1 + qc * y1 * y1 <= 1.0:
-            return p.copy() if shift == 0.0 else np.array(base)
+            return (p.copy(), True) if shift == 0.0 else (np.array(base), False)
         z0, z1 = closest_on_ellipse(qa, qb, qc, y0, y1)
         # p + B (y' − y): only the in-plane offset moves, the component along n is kept.
         dy0, dy1 = z0 - y0, z1 - y1
         return np.array(
             [base[0] + dy0 * e[0] + dy1 * f[0], base[1] + dy0 * e[1] + dy1 * f[1],
              base[2] + dy0 * e[2] + dy1 * f[2]]
-        )  # fmt: skip
+        ), False  # fmt: skip
+
+    def _contains_one(self, p: np.ndarray, tol: float) -> bool:
+        _, _, shift, _, _, _, _, y0, y1, qa, qb, qc = self._section_one(p)
+        r2 = qa * y0 * y0 + 2.0 * qb * y0 * y1 + qc * y1 * y1
+        return abs(shift) <= tol * self.length and r2 <= (1.0 + tol) ** 2
+
+    def _project_one(self, p: np.ndarray) -> np.ndarray:
+        q, inside = self._project_step(p)
+        if inside:
+            return q
+        # A point farther out than the local radius of curvature lies in several section
+        # planes. Its boundary point in the plane of its own place can have a place with a
+        # nearer centre, where it is outside the section (contains() judges it there): then
+        # project again from that place. This settles within one or two steps (at most two
+        # of 75 000 random points around the shipped tubes); should it not, the point is
+        # pulled in along its section plane towards the directrix, which is always inside.
+        for _ in range(_REPROJECT):
+            if self._contains_one(q, _CONSISTENT_TOL):
+                return q
+            q = self._project_step(q)[0]
+        if self._contains_one(q, _CONSISTENT_TOL):
+            return q
+        return self._pull_in(q)
+
+    def _pull_in(self, p: np.ndarray) -> np.ndarray:
+        """The admissible point nearest p on the segment from its directrix point c(u) to it
+        (bisection; c(u) is inside), for a point projection did not settle."""
+        _, _, _, base, _, _, v, *_ = self._section_one(p)
+        base = np.array(base)
+        centre = base - np.array(v)
+        lo, hi = 0.0, 1.0
+        for _ in range(_PULL_STEPS):
+            mid = 0.5 * (lo + hi)
+            if self._contains_one(centre + mid * (base - centre), _CONSISTENT_TOL):
+                lo = mid
+            else:
+                hi = mid
+        return centre + lo * (base - centre)
 
     # ------------------------------------------------------------------ batches
 
@@ -455,8 +502,8 @@ class GeneralizedCylinder:
         return qv[:, 0] * y0 * y0 + 2.0 * qv[:, 1] * y0 * y1 + qv[:, 2] * y1 * y1
 
     def _project_batch(self, p: np.ndarray) -> np.ndarray:
-        out = []
-        for _, _, _, base, e, e2, _, yy, qv in self._blocks(p):
+        out, moved = [], []
+        for _, _, shift, base, e, e2, _, yy, qv in self._blocks(p):
             outside = self._r2(yy, qv) > 1.0
             target = yy.copy()
             if outside.any():
@@ -464,7 +511,13 @@ class GeneralizedCylinder:
                 target[outside] = closest_on_ellipses(q2, yy[outside])
             dy = target - yy
             out.append(base + dy[:, :1] * e + dy[:, 1:] * e2)
-        return np.concatenate(out)
+            moved.append(outside | (shift != 0.0))
+        res, moved = np.concatenate(out), np.flatnonzero(np.concatenate(moved))
+        if moved.size:  # a result judged outside at its own place: see _project_one
+            bad = moved[~self.contains(res[moved], tol=_CONSISTENT_TOL)]
+            for k in bad.tolist():
+                res[k] = self._project_one(p[k])
+        return res
 
     # ------------------------------------------------------------------ public queries
 
@@ -473,7 +526,9 @@ class GeneralizedCylinder:
 
         Inside points are returned unchanged; outside points between the end planes keep their
         place along the directrix and move in the section plane to the exact closest boundary
-        point; points beyond an end plane are clamped onto it first.
+        point; points beyond an end plane are clamped onto it first. Far outside a bend, where
+        that boundary point has its own place elsewhere, it is projected again from there
+        (module docstring), so the result always passes :meth:`contains`.
 
         Args:
             p: one point (3,) or points (K, 3), in the cylinder's frame.
