@@ -12,8 +12,9 @@ a reaction delay of at least 0.3 s and about 1.5 s between actions on average.
 After every event it checks: no exception escaped the app; nothing in the simulation, the
 runtime or the snapshot is NaN or infinite; the TCP target is inside the active constraint
 (teleop, correction and done modes); a saved SCT or demonstration file loads back and matches;
-the process's resident memory after warm-up (the first fifth of the run) grows by less than
-50 MB. ``--browser`` then drives a real session through headless Chromium pages (playwright,
+the process's resident memory after warm-up (the first fifth of the run), sampled after a
+garbage collection and ``malloc_trim`` so that it counts what live objects hold, grows by less
+than 50 MB. ``--browser`` then drives a real session through headless Chromium pages (playwright,
 /usr/bin/chromium): tabs connect, click the controls, hand over and close mid-correction,
 with the same checks. It prints a summary and exits 1 if any check failed.
 """
@@ -21,6 +22,8 @@ with the same checks. It prints a summary and exits 1 if any check failed.
 from __future__ import annotations
 
 import argparse
+import ctypes
+import gc
 import json
 import os
 import sys
@@ -28,6 +31,7 @@ import tempfile
 import time
 import traceback
 from collections import Counter, deque
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -63,8 +67,28 @@ WEIGHTS = {
 GARBAGE = ([np.nan, 0.0, 0.0], [0.0, np.inf, 0.0], [1.0, 2.0], "up", None, [np.nan] * 3)
 
 
-def rss_mb() -> float:
-    """Resident memory of this process, MB (Linux /proc)."""
+def _malloc_trim() -> Callable[[int], int] | None:
+    try:
+        return ctypes.CDLL("libc.so.6").malloc_trim  # glibc
+    except (OSError, AttributeError):
+        return None
+
+
+MALLOC_TRIM = _malloc_trim()
+
+
+def rss_mb(trim: bool = False) -> float:
+    """Resident memory of this process, MB (Linux /proc).
+
+    With ``trim``, first collect garbage and hand the allocator's free memory back to the
+    system (glibc ``malloc_trim``): what is left is held by live objects, so a leak still
+    shows, while a heap that grew to a transient peak (a large temporary of a KMP solve or a
+    file load, freed again) and was kept by the allocator does not.
+    """
+    if trim:
+        gc.collect()
+        if MALLOC_TRIM is not None:
+            MALLOC_TRIM(0)
     with open("/proc/self/statm") as f:
         pages = int(f.read().split()[1])
     return pages * os.sysconf("SC_PAGE_SIZE") / 2**20
@@ -76,7 +100,8 @@ class Result:
     crashes: list[str] = field(default_factory=list)
     violations: list[str] = field(default_factory=list)
     files_checked: int = 0
-    rss: list[tuple[float, float]] = field(default_factory=list)  # (sim s, MB)
+    rss: list[tuple[float, float]] = field(default_factory=list)  # (sim s, MB), trimmed
+    raw_rss_max: float = 0.0  # the largest untrimmed sample, MB
 
     def fail(self, kind: list[str], text: str) -> None:
         kind.append(text)
@@ -320,7 +345,8 @@ class HeadlessSoak:
                     return
                 # Simulated time is the control periods run (sim.time restarts at a reset).
                 elapsed = self.ticks * app.sim.control_dt
-                res.rss.append((elapsed, rss_mb()))
+                res.raw_rss_max = max(res.raw_rss_max, rss_mb())
+                res.rss.append((elapsed, rss_mb(trim=True)))
                 if elapsed >= next_report:  # an interim line, kept if the run is cut short
                     next_report += 60.0
                     tqdm.write(f"soak: {elapsed / 60:.0f} sim min, {sum(res.events.values())} "
@@ -436,7 +462,8 @@ def main(argv: list[str] | None = None) -> int:
     print(f"events: {sum(res.events.values())} ({counts})")
     print(f"crashes: {len(res.crashes)}; failed checks: {len(res.violations)}; "
           f"files saved and loaded back: {res.files_checked}")
-    print(f"RSS: {base:.0f} MB after warm-up, growth {growth:+.1f} MB (limit {RSS_LIMIT_MB:g} MB)")
+    print(f"RSS (after gc and malloc_trim): {base:.0f} MB after warm-up, growth {growth:+.1f} MB "
+          f"(limit {RSS_LIMIT_MB:g} MB); largest untrimmed sample {res.raw_rss_max:.0f} MB")
     ok = not res.crashes and not res.violations and growth < RSS_LIMIT_MB
     print("soak: PASS" if ok else "soak: FAIL")
     return 0 if ok else 1

@@ -335,3 +335,20 @@ def test_far_points_project_into_the_cylinder(state):
     np.testing.assert_allclose(batch, one, rtol=0, atol=1e-12)
     inside = gc.contains(p, tol=0.0)
     np.testing.assert_array_equal(batch[inside], p[inside])
+
+
+def test_the_last_resort_pulls_in_towards_the_directrix(monkeypatch):
+    """Without re-projection steps every far result comes from the bisection towards c(u):
+    still admissible, and inside points are untouched."""
+    from sct_sim.constraints import cylinder
+    from sct_sim.resources import SHIPPED_SCT_DIR
+    from sct_sim.sct import SharedControlTemplate
+
+    monkeypatch.setattr(cylinder, "_REPROJECT", 0)
+    gc = SharedControlTemplate.load(SHIPPED_SCT_DIR / "pick_cup.json").states[0].constraint
+    rng = np.random.default_rng(3)
+    p = rng.uniform(gc.centers.min(0) - 0.15, gc.centers.max(0) + 0.15, (1500, 3))
+    one = np.array([gc.project(x) for x in p])
+    assert all(gc.contains(x) for x in one)
+    inside = gc.contains(p, tol=0.0)
+    np.testing.assert_array_equal(one[inside], p[inside])
