@@ -394,8 +394,13 @@ class GeneralizedCylinder:
         """One projection in the section plane at p's place; True if p was inside (then
         the result is p)."""
         _, _, shift, base, e, f, _, y0, y1, qa, qb, qc = self._section_one(p)
-        if qa * y0 * y0 + 2.0 * qb * y0 * y1 + qc * y1 * y1 <= 1.0:
-            return (p.copy(), True) if shift == 0.0 else (np.array(base), False)
+        r2 = qa * y0 * y0 + 2.0 * qb * y0 * y1 + qc * y1 * y1
+        # What contains() accepts stays where it is: a boundary or end-plane point moved by
+        # rounding (1e-17) can get another place, where a bend puts it millimetres outside.
+        if r2 <= (1.0 + _CONSISTENT_TOL) ** 2 and abs(shift) <= _CONSISTENT_TOL * self.length:
+            return p.copy(), True
+        if r2 <= 1.0:
+            return np.array(base), False
         z0, z1 = closest_on_ellipse(qa, qb, qc, y0, y1)
         # p + B (y' − y): only the in-plane offset moves, the component along n is kept.
         dy0, dy1 = z0 - y0, z1 - y1
@@ -503,15 +508,23 @@ class GeneralizedCylinder:
 
     def _project_batch(self, p: np.ndarray) -> np.ndarray:
         out, moved = [], []
-        for _, _, shift, base, e, e2, _, yy, qv in self._blocks(p):
-            outside = self._r2(yy, qv) > 1.0
+        for start in range(0, len(p), _BATCH):
+            rows = p[start : start + _BATCH]
+            _, _, shift, base, e, e2, _, yy, qv = self._section_batch(rows)
+            r2 = self._r2(yy, qv)
+            outside = r2 > 1.0
             target = yy.copy()
             if outside.any():
                 q2 = np.stack([qv[outside, :2], qv[outside, 1:]], axis=1)
                 target[outside] = closest_on_ellipses(q2, yy[outside])
             dy = target - yy
-            out.append(base + dy[:, :1] * e + dy[:, 1:] * e2)
-            moved.append(outside | (shift != 0.0))
+            block = base + dy[:, :1] * e + dy[:, 1:] * e2
+            kept = (r2 <= (1.0 + _CONSISTENT_TOL) ** 2) & (
+                np.abs(shift) <= _CONSISTENT_TOL * self.length
+            )  # as in _project_step: what contains() accepts stays
+            block[kept] = rows[kept]
+            out.append(block)
+            moved.append(~kept)
         res, moved = np.concatenate(out), np.flatnonzero(np.concatenate(moved))
         if moved.size:  # a result judged outside at its own place: see _project_one
             bad = moved[~self.contains(res[moved], tol=_CONSISTENT_TOL)]
@@ -524,9 +537,11 @@ class GeneralizedCylinder:
     def project(self, p: ArrayLike) -> np.ndarray:
         """Make a target admissible: the nearest point of the cylinder in its section plane.
 
-        Inside points are returned unchanged; outside points between the end planes keep their
-        place along the directrix and move in the section plane to the exact closest boundary
-        point; points beyond an end plane are clamped onto it first. Far outside a bend, where
+        Inside points (as :meth:`contains` judges them at its default tolerance, so a
+        boundary point is not moved by rounding) are returned unchanged; outside points
+        between the end planes keep their place along the directrix and move in the section
+        plane to the exact closest boundary point; points beyond an end plane are clamped onto
+        it first. Far outside a bend, where
         that boundary point has its own place elsewhere, it is projected again from there
         (module docstring), so the result always passes :meth:`contains`.
 
