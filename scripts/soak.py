@@ -12,8 +12,9 @@ a reaction delay of at least 0.3 s and about 1.5 s between actions on average.
 After every event it checks: no exception escaped the app; nothing in the simulation, the
 runtime or the snapshot is NaN or infinite; the TCP target is inside the active constraint
 (teleop, correction and done modes); a saved SCT or demonstration file loads back and matches;
-the process's resident memory after warm-up (the first fifth of the run) grows by less than
-50 MB. ``--browser`` then drives a real session through headless Chromium pages (playwright,
+the process's resident memory after warm-up (the first fifth of the run), sampled after a
+garbage collection and ``malloc_trim`` so that it counts what live objects hold, grows by less
+than 50 MB. ``--browser`` then drives a real session through headless Chromium pages (playwright,
 /usr/bin/chromium): tabs connect, click the controls, hand over and close mid-correction,
 with the same checks. It prints a summary and exits 1 if any check failed.
 """
@@ -21,12 +22,16 @@ with the same checks. It prints a summary and exits 1 if any check failed.
 from __future__ import annotations
 
 import argparse
+import ctypes
+import gc
+import json
 import os
 import sys
 import tempfile
 import time
 import traceback
-from collections import Counter
+from collections import Counter, deque
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -48,6 +53,8 @@ WARMUP_FRACTION = 0.2
 DEMOS_PER_FILE = 4
 #: Tolerance of the containment check, m (the projection is exact to rounding).
 CONTAIN_TOL = 1e-6
+#: Events kept in the history that --dump-on-failure writes.
+HISTORY = 200
 
 #: Event -> relative weight (how often people do it).
 WEIGHTS = {
@@ -60,8 +67,28 @@ WEIGHTS = {
 GARBAGE = ([np.nan, 0.0, 0.0], [0.0, np.inf, 0.0], [1.0, 2.0], "up", None, [np.nan] * 3)
 
 
-def rss_mb() -> float:
-    """Resident memory of this process, MB (Linux /proc)."""
+def _malloc_trim() -> Callable[[int], int] | None:
+    try:
+        return ctypes.CDLL("libc.so.6").malloc_trim  # glibc
+    except (OSError, AttributeError):
+        return None
+
+
+MALLOC_TRIM = _malloc_trim()
+
+
+def rss_mb(trim: bool = False) -> float:
+    """Resident memory of this process, MB (Linux /proc).
+
+    With ``trim``, first collect garbage and hand the allocator's free memory back to the
+    system (glibc ``malloc_trim``): what is left is held by live objects, so a leak still
+    shows, while a heap that grew to a transient peak (a large temporary of a KMP solve or a
+    file load, freed again) and was kept by the allocator does not.
+    """
+    if trim:
+        gc.collect()
+        if MALLOC_TRIM is not None:
+            MALLOC_TRIM(0)
     with open("/proc/self/statm") as f:
         pages = int(f.read().split()[1])
     return pages * os.sysconf("SC_PAGE_SIZE") / 2**20
@@ -73,7 +100,8 @@ class Result:
     crashes: list[str] = field(default_factory=list)
     violations: list[str] = field(default_factory=list)
     files_checked: int = 0
-    rss: list[tuple[float, float]] = field(default_factory=list)  # (sim s, MB)
+    rss: list[tuple[float, float]] = field(default_factory=list)  # (sim s, MB), trimmed
+    raw_rss_max: float = 0.0  # the largest untrimmed sample, MB
 
     def fail(self, kind: list[str], text: str) -> None:
         kind.append(text)
@@ -120,6 +148,8 @@ class HeadlessSoak:
         self.demo_path = folder / "demos0.npz"
         self.demos_saved = 0
         self.ticks = 0
+        #: The last events, with the runtime's state before each (for --dump-on-failure).
+        self.history: deque[dict] = deque(maxlen=HISTORY)
         for _ in range(2):
             self.connect()
 
@@ -263,6 +293,32 @@ class HeadlessSoak:
                 self.demo_path = self.folder / f"demos{self.demo_file}.npz"
                 self.demos_saved = 0
 
+    # ------------------------------------------------------------------ debugging
+    dump_dir: Path | None = None  # set: stop at the first failed check and write dump()
+
+    def describe(self, name: str) -> dict:
+        """The event about to run and the runtime's state before it (JSON-ready)."""
+        app = self.app
+        with app.lock:
+            rt = app.runtime
+            return {"event": name, "sim_s": self.ticks * app.sim.control_dt,
+                    "scenario": app.scenario, "mode": app.mode, "state": rt.state_index,
+                    "target": rt.target.tolist(), "frame_origin": rt.frame_origin.tolist(),
+                    "corrections": [len(s.corrections) for s in app.sct.states]}
+
+    def dump(self) -> None:
+        """Write the event history, the failures and the SCT as it is now to dump_dir."""
+        out = self.dump_dir
+        out.mkdir(parents=True, exist_ok=True)
+        with self.app.lock:
+            self.app.sct.save(out / "sct.json")
+            after = self.describe("(after the failed event)")
+        doc = {"history": list(self.history), "after": after, "crashes": self.res.crashes,
+               "violations": self.res.violations}
+        (out / "history.json").write_text(json.dumps(doc, indent=1))
+        tqdm.write(f"soak: stopped at the first failure; wrote {out}/history.json and sct.json",
+                   file=sys.stderr)
+
     # ------------------------------------------------------------------ the run
     def run(self, sim_seconds: float) -> None:
         names = list(WEIGHTS)
@@ -274,6 +330,8 @@ class HeadlessSoak:
             while elapsed < sim_seconds:
                 name = str(self.rng.choice(names, p=weights))
                 ticks = self.pause_ticks()
+                self.history.append(self.describe(name))
+                n_failed = len(res.crashes) + len(res.violations)
                 try:
                     self.event(name)
                     check_app(app, f"after {name}", res)
@@ -282,9 +340,13 @@ class HeadlessSoak:
                 except Exception:  # anything escaping the app is a crash; the soak goes on
                     res.fail(res.crashes, f"{name}: {traceback.format_exc()}")
                 res.events[name] += 1
+                if self.dump_dir is not None and len(res.crashes) + len(res.violations) > n_failed:
+                    self.dump()
+                    return
                 # Simulated time is the control periods run (sim.time restarts at a reset).
                 elapsed = self.ticks * app.sim.control_dt
-                res.rss.append((elapsed, rss_mb()))
+                res.raw_rss_max = max(res.raw_rss_max, rss_mb())
+                res.rss.append((elapsed, rss_mb(trim=True)))
                 if elapsed >= next_report:  # an interim line, kept if the run is cut short
                     next_report += 60.0
                     tqdm.write(f"soak: {elapsed / 60:.0f} sim min, {sum(res.events.values())} "
@@ -373,6 +435,10 @@ def main(argv: list[str] | None = None) -> int:
                         help="also drive a served session through Chromium pages")
     parser.add_argument("--browser-events", type=int, default=30,
                         help="events of the --browser part")
+    parser.add_argument("--dump-on-failure", type=Path, default=None, metavar="DIR",
+                        help="stop at the first failed check or crash and write the last "
+                             f"{HISTORY} events (with the runtime's state before each) and the "
+                             "SCT to DIR")
     args = parser.parse_args(argv)
     if not (np.isfinite(args.minutes) and args.minutes > 0):
         parser.error(f"--minutes must be a number > 0, got {args.minutes}")
@@ -380,6 +446,7 @@ def main(argv: list[str] | None = None) -> int:
     wall = time.monotonic()
     with tempfile.TemporaryDirectory(prefix="sct-soak-") as tmp:
         soak = HeadlessSoak(args.seed, Path(tmp), res)
+        soak.dump_dir = args.dump_on_failure
         soak.run(60.0 * args.minutes)
         headless_wall = time.monotonic() - wall
         if args.browser:
@@ -395,7 +462,8 @@ def main(argv: list[str] | None = None) -> int:
     print(f"events: {sum(res.events.values())} ({counts})")
     print(f"crashes: {len(res.crashes)}; failed checks: {len(res.violations)}; "
           f"files saved and loaded back: {res.files_checked}")
-    print(f"RSS: {base:.0f} MB after warm-up, growth {growth:+.1f} MB (limit {RSS_LIMIT_MB:g} MB)")
+    print(f"RSS (after gc and malloc_trim): {base:.0f} MB after warm-up, growth {growth:+.1f} MB "
+          f"(limit {RSS_LIMIT_MB:g} MB); largest untrimmed sample {res.raw_rss_max:.0f} MB")
     ok = not res.crashes and not res.violations and growth < RSS_LIMIT_MB
     print("soak: PASS" if ok else "soak: FAIL")
     return 0 if ok else 1
