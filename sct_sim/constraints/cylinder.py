@@ -560,9 +560,9 @@ class GeneralizedCylinder:
             block[kept] = rows[kept]
             out.append(block)
             moved.append(~kept)
-        res, moved = np.concatenate(out), np.flatnonzero(np.concatenate(moved))
-        if moved.size:  # a result judged outside at its own place: see _project_one
-            bad = moved[~self.contains(res[moved], tol=_CONSISTENT_TOL)]
+        res, changed = np.concatenate(out), np.flatnonzero(np.concatenate(moved))
+        if changed.size:  # a result judged outside at its own place: see _project_one
+            bad = changed[~self.contains(res[changed], tol=_CONSISTENT_TOL)]
             for k in bad.tolist():
                 res[k] = self._project_one(p[k])
         return res
