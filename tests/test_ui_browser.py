@@ -92,9 +92,18 @@ class Session:
         return ctx, tab, self.app.clients[-1]
 
     def open_tab_of(self, tab, name):
-        # force: no wait for the tab to be "stable" over animation frames, which software WebGL
-        # hands out slowly while it draws; the tab list itself never moves.
-        tab.get_by_role("tab", name=name).click(timeout=TIMEOUT_MS, force=True)
+        """Open one of the panel's tabs. The click skips playwright's wait for the tab to be
+        "stable" over animation frames (software WebGL hands them out slowly); whether it took
+        is checked on the tab itself, and the click repeated if something was in the way."""
+        handle = tab.get_by_role("tab", name=name)
+        for _ in range(10):
+            handle.click(timeout=TIMEOUT_MS, force=True)
+            try:
+                wait_until(lambda: handle.get_attribute("aria-selected") == "true", 5.0)
+                return
+            except AssertionError:
+                continue
+        raise AssertionError(f"the {name!r} tab does not open")
 
     def button(self, tab, name):
         return tab.get_by_role("button", name=name, exact=True)

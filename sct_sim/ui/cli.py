@@ -139,8 +139,9 @@ def run(args: argparse.Namespace) -> int:
             file=sys.stderr,
         )
     host = f"[{args.host}]" if ":" in args.host else args.host
-    print(f"sct-sim teleop: open http://{host}:{server.get_port()} (Ctrl+C to stop)", flush=True)
-    try:
+    try:  # from the announcement on: a Ctrl+C that follows it at once must stop cleanly too
+        print(f"sct-sim teleop: open http://{host}:{server.get_port()} (Ctrl+C to stop)",
+              flush=True)
         while True:
             time.sleep(1.0)
     except KeyboardInterrupt:  # Ctrl+C is how a server is stopped: not an error
