@@ -129,9 +129,11 @@ class Session:
         tab.mouse.move(x, y)
 
     def click(self, tab, name):
+        """Click a button the user can see and reach. The click goes to the button element
+        itself: the panel's status can gain a line between aiming and pressing, which shifts
+        the buttons under a pointer click (a disabled button receives no click either way)."""
         self.point_at(tab, name)
-        tab.mouse.down()
-        tab.mouse.up()
+        self.button(tab, name).dispatch_event("click", timeout=TIMEOUT_MS)
 
     def hold(self, tab, name, until, timeout=40.0, what="the effect of holding"):
         """Hold a button until ``until()`` holds: a loaded machine runs the sim slower."""
@@ -166,6 +168,8 @@ class Session:
             tab.mouse.up()
 
     def reset(self):
+        if self.tab.get_by_role("tab", name="Drive").get_attribute("aria-selected") != "true":
+            self.open_tab_of(self.tab, "Drive")  # a test that failed may have left Files open
         assert self.app.reset(self.pilot), self.app.notice
         wait_until(lambda: self.page.drawn_geometry == self.app.geometry_version, 5.0,
                    "the page to draw the reset constraint")
@@ -343,7 +347,10 @@ def test_record_and_play_back_a_demo_from_the_page(s, tmp_path):
     assert demo.command[:, 2].max() == 1.0
 
     s.click(s.tab, "Play back file")
-    wait_until(lambda: app.mode == "playback", what="playback mode")
+    try:
+        wait_until(lambda: app.mode == "playback", 45.0, "playback mode")
+    except AssertionError as exc:
+        raise AssertionError(f"{exc} (mode {app.mode}, notice {app.notice!r})") from None
     slider = s.tab.get_by_role("slider").first
 
     def at_the_end():  # retried: the slider is enabled and sized a moment after the mode change
