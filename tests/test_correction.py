@@ -123,7 +123,7 @@ def test_commit_equals_preview_then_undo_restores(runtime, tmp_path):
     runtime.enter_correction()
     while runtime.correction.s_hat < 0.5:
         runtime.tick(runtime.correction.tangent())
-    _push(runtime, [-1.0, 0.0, 0.0], 60)
+    _push(runtime, [0.0, -1.0, 0.0], 60)  # across the path (sideways) wherever it runs
     preview = runtime.preview_constraint.centers.copy()
     record = runtime.leave_correction()
     assert record["modulation_time_s"] > 0 and record["n_commands"] > 0
@@ -148,8 +148,8 @@ def test_undo_leaves_the_target_inside_the_restored_constraint(runtime):
     unbent = runtime.constraint
     runtime.enter_correction()
     runtime.correction.s_hat = 0.2  # near the start, where the approach curves most
-    for _ in range(150):
-        runtime.correction.tick(np.array([-1.0, 0.0, 0.0]), 0.01)
+    for _ in range(150):  # sideways: across the path wherever it runs
+        runtime.correction.tick(np.array([0.0, -1.0, 0.0]), 0.01)
         runtime.correction.s_hat = 0.2
     runtime.leave_correction()
     bent, correction = runtime.constraint, runtime.state.corrections[-1]
@@ -214,21 +214,25 @@ def test_stroke_gain_per_axis(runtime, gamma, n_actions, i):
 
 
 def test_stroke_bends_a_stretch_not_a_point(runtime):
-    """With the default spread one push moves the whole of ŝ ± l/2 (l the kernel length scale),
-    smoothly, by the decay profile; the old single-point reach of the projector is gone."""
+    """With the default spread one push moves the whole of ŝ ± l (l the kernel length scale),
+    smoothly, by the decay profile, fading out at the ends of the window without a step; the
+    old single-point reach of the projector is gone."""
     state = runtime.state
     settings = CorrectionSettings(gain=0.05, stiffness_compensation=1.0)
-    i = 40
+    i = 50
     session = CorrectionSession(state, state.inputs[i], settings)
     assert session._bend(np.array([-0.2, 0.0, 0.0]))
     dx = (state.constraint.centers[:, 0] - session.preview.centers[:, 0]) / 0.2
-    half = int(round(0.5 * state.kmp.kernel.length_scale * (state.n_points - 1)))
+    reach = int(round(state.kmp.kernel.length_scale * (state.n_points - 1)))
+    third = reach // 3
     assert dx[i] == pytest.approx(0.05, rel=2e-3)
-    # At the ends of the reach the decay (1 e-fold) leaves a fifth to a half of the push (the
-    # centre also gets its neighbours' overlap); in between it falls off without ripples.
-    assert 0.2 * 0.05 < dx[i - half] < 0.5 * 0.05 and 0.2 * 0.05 < dx[i + half] < 0.5 * 0.05
-    assert np.all(np.diff(dx[i - half : i + 1]) > 0) and np.all(np.diff(dx[i : i + half + 1]) < 0)
-    assert np.abs(dx[: i - 2 * half]).max() < 0.01 * 0.05  # nothing far away moves
+    # One e-fold of the three a third of the way out (the centre also gets its neighbours'
+    # overlap), a few per cent at the window's ends, falling off without ripples in between.
+    assert 0.2 * 0.05 < dx[i - third] < 0.6 * 0.05 and 0.2 * 0.05 < dx[i + third] < 0.6 * 0.05
+    assert dx[i - reach] < 0.12 * 0.05 and dx[i + reach] < 0.12 * 0.05
+    assert np.all(np.diff(dx[i - reach : i + 1]) > 0) and np.all(np.diff(dx[i : i + reach + 1]) < 0)
+    outside = np.r_[dx[: i - reach - 5], dx[i + reach + 6 :]]
+    assert np.abs(outside).max() < 0.01 * 0.05  # nothing far away moves
 
 
 def test_settings_validated():

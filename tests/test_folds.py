@@ -1,5 +1,6 @@
-"""No folds (issue 12 item 3): whatever the user pushes, the bent directrix never turns back
-against the learned direction of travel, and a refused push leaves the preview unchanged."""
+"""No folds (issue 12 item 3): whatever the user pushes, no stretch of the bent directrix
+FOLD_SCALE_M long turns back against the learned direction of travel, and a refused push
+leaves the preview unchanged."""
 
 import numpy as np
 from hypothesis import HealthCheck, given, settings
@@ -8,16 +9,32 @@ from hypothesis import strategies as st
 from sct_sim.resources import SHIPPED_SCT_DIR
 from sct_sim.sct import SharedControlTemplate
 from sct_sim.sct.correction import (
+    FOLD_SCALE_M,
     MAX_TURN_DEG,
     CorrectionSession,
     CorrectionSettings,
-    fold_segments,
-    travel_directions,
+    FoldCheck,
 )
 
 STATE = SharedControlTemplate.load(SHIPPED_SCT_DIR / "pick_cup.json").states[0]
 LEARNED = STATE.fitted_kmp.predict_mean(STATE.inputs)
-TRAVEL = travel_directions(LEARNED)
+CHECK = FoldCheck(LEARNED)
+
+
+def turned_back(bent: np.ndarray, learned: np.ndarray = LEARNED, tol: float = 0.0) -> list[int]:
+    """Direct loop, independent of FoldCheck: the points i whose stretch to the first point
+    at least FOLD_SCALE_M further along the learned path goes back (90°: a negative dot
+    product with the learned stretch)."""
+    out = []
+    for i in range(len(learned) - 1):
+        j, arc = i, 0.0
+        while j < len(learned) - 1 and (arc < FOLD_SCALE_M or j == i):
+            arc += float(np.linalg.norm(learned[j + 1] - learned[j]))
+            j += 1
+        if (bent[j] - bent[i]) @ (learned[j] - learned[i]) < -tol:
+            out.append(i)
+    return out
+
 
 push = st.tuples(
     st.floats(0.0, 1.0),  # where
@@ -27,13 +44,31 @@ push = st.tuples(
 
 
 def test_fold_check_sees_a_fold():
-    """Independent check of the fold test itself: reversing a stretch is a fold, the learned
-    path is not."""
-    assert not fold_segments(LEARNED, TRAVEL).any()
+    """The fold check against the direct loop: the learned path has none, a reversed stretch
+    several centimetres long is one, random bends agree point by point."""
+    assert MAX_TURN_DEG == 90.0  # the direct loop above checks 90°
+    assert not CHECK.folds(LEARNED).any() and turned_back(LEARNED) == []
+    arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(LEARNED, axis=0), axis=1))])
+    i0 = int(np.searchsorted(arc, 0.10))
+    i1 = int(np.searchsorted(arc, 0.14))
     folded = LEARNED.copy()
-    folded[40:50] = folded[40:50][::-1]
-    assert fold_segments(folded, TRAVEL)[40:49].all()
-    assert MAX_TURN_DEG <= 90.0
+    folded[i0:i1] = folded[i0:i1][::-1]  # 4 cm run backwards
+    assert CHECK.folds(folded)[i0 : i1 - 5].all()
+    rng = np.random.default_rng(0)
+    for _ in range(20):
+        bent = LEARNED + np.cumsum(rng.normal(0.0, 0.003, LEARNED.shape), axis=0)
+        np.testing.assert_array_equal(np.flatnonzero(CHECK.folds(bent)), turned_back(bent))
+
+
+def test_a_millimetre_kink_is_not_a_fold():
+    """Below the fold scale a wiggle does not count: a pilot's target moves centimetres."""
+    arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(LEARNED, axis=0), axis=1))])
+    i = int(np.searchsorted(arc, 0.10))
+    kinked = LEARNED.copy()
+    kinked[i] = LEARNED[i] - 0.3 * FOLD_SCALE_M * CHECK.travel[i]  # one point 3 mm back
+    assert np.all(np.sum(np.diff(kinked, axis=0)[i - 1 : i + 1] * CHECK.travel[i - 1 : i + 1],
+                         axis=1) != 0.0)
+    assert not CHECK.folds(kinked).any()
 
 
 @settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
@@ -56,11 +91,10 @@ def test_random_corrections_never_fold(pushes, gain, gamma):
             session.s_hat = s_hat  # the person holds the place (the tick may slide ŝ)
     bent = session.preview.centers
     # The incremental mean equals the rebuilt one up to the round-off of a different solve of
-    # the ill-conditioned K + λΣ (within 0.2 % of the bend; 10 µm for a 1 cm bend).
+    # the ill-conditioned K + λΣ (within 0.5 % of the bend; 50 µm for a 1 cm bend): a push's
+    # stiffness-compensated actions are large where the demonstrations agree, and the two
+    # routes cancel them in different orders.
     bend = np.abs(session.mean - STATE.constraint.centers).max()
-    np.testing.assert_allclose(bent, session.mean, atol=2e-3 * bend + 1e-9)
-    seg = np.diff(session.mean, axis=0)
-    along = np.sum(seg * TRAVEL, axis=1)
-    assert np.all(along >= -1e-12)  # never back against the way the pilot travels
-    seg = np.diff(bent, axis=0)
-    assert np.all(np.sum(seg * TRAVEL, axis=1) >= -2e-3 * bend)
+    np.testing.assert_allclose(bent, session.mean, atol=5e-3 * bend + 1e-9)
+    assert turned_back(session.mean) == []  # never back against the way the pilot travels
+    assert turned_back(bent, tol=5e-3 * bend * FOLD_SCALE_M) == []

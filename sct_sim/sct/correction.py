@@ -32,14 +32,16 @@ where the stiffness changes within it. Eqs (3)–(7) themselves are untouched.
 
 Reach. Where the demonstrations agree the projector P(s*, ŝ) reaches only one or two reference
 spacings (the KMP nearly interpolates μn there), much less than the kernel's length scale l.
-A person means "this part of the path", so one push is spread over ŝ ± r with r = l/2 by
+A person means "this part of the path", so one push is spread over ŝ ± r with r = l by
 default (:data:`REACH_PER_LENGTH_SCALE`), one action per reference input in that window, with
-the magnitudes decaying by ``decay`` e-folds from ŝ to ŝ ± r.
+the magnitudes decaying by ``decay`` e-folds from ŝ to ŝ ± r (3 by default: a push fades out
+to 5 % at the ends of its window instead of stopping there with a step that kinks the path).
 
-No folds. A bend is accepted only if no segment of the bent directrix turns more than
-:data:`MAX_TURN_DEG` from the learned direction of travel there (:func:`fold_segments`): a
-push (tick) that would fold the path back against the way the pilot travels is refused, and the
-preview stays at the last accepted bend (the constraint resists, like a wall).
+No folds. A bend is accepted only if no stretch of the bent directrix at least
+:data:`FOLD_SCALE_M` long (on the learned path) turns more than :data:`MAX_TURN_DEG` from the
+learned direction of that stretch (:class:`FoldCheck`): a push (tick) that would fold the path
+back against the way the pilot travels is refused, and the preview stays at the last accepted
+bend (the constraint resists, like a wall).
 """
 
 from __future__ import annotations
@@ -56,11 +58,18 @@ from sct_sim.sct.template import SctState
 
 #: Half-width, in reference spacings, of the chord that defines the directrix direction at ŝ.
 TANGENT_WINDOW = 3
-#: Default reach r of one push, as a fraction of the kernel length scale l (r = l/2: one push
-#: bends a fifth of the path of a Matérn l = 0.2 kernel, where the kernel is still above 0.8).
-REACH_PER_LENGTH_SCALE = 0.5
-#: A directrix segment turned more than this from the learned direction of travel is a fold.
+#: Default reach r of one push, as a fraction of the kernel length scale l (r = l: with the
+#: default 3 e-folds a push bends about ±l/3 of the path noticeably, a Matérn l = 0.2 kernel's
+#: neighbourhood; a narrower reach raised single bumps where the demonstrations agree).
+REACH_PER_LENGTH_SCALE = 1.0
+#: A stretch of the directrix turned more than this from its learned direction is a fold.
 MAX_TURN_DEG = 90.0
+#: Folds are judged over stretches at least this long on the learned directrix, m. A pilot moves
+#: the target centimetres at a time inside a tube centimetres wide, so a millimetre kink neither
+#: stops nor turns them back. Where the demonstrations moved slowly (the start of a motion) a
+#: reference spacing is a millimetre or less, and judging single segments there refused every
+#: bend that lifts the start of a rise more than its top.
+FOLD_SCALE_M = 0.01
 
 
 @dataclass(frozen=True)
@@ -84,7 +93,7 @@ class CorrectionSettings:
     s_speed: float = 0.25
     reach: float | None = None
     n_actions: int | None = None
-    decay: float = 1.0
+    decay: float = 3.0
 
     def __post_init__(self) -> None:
         for name in ("gain", "s_speed", "decay"):
@@ -157,23 +166,35 @@ def stroke_shape(
     return s_i, v * scale
 
 
-def travel_directions(centers: np.ndarray) -> np.ndarray:
-    """Unit direction of travel per directrix segment (N − 1, D): the chord over
-    ±TANGENT_WINDOW points around it, so that wiggles of single points do not count."""
-    n = len(centers)
-    i = np.arange(n - 1)
-    hi, lo = np.minimum(i + 1 + TANGENT_WINDOW, n - 1), np.maximum(i - TANGENT_WINDOW, 0)
-    v = centers[hi] - centers[lo]
-    norm = np.linalg.norm(v, axis=1, keepdims=True)
-    return v / np.where(norm > 0, norm, 1.0)
+class FoldCheck:
+    """Finds folds of a bent directrix against the learned one (:data:`FOLD_SCALE_M`).
 
+    Args:
+        learned: The learned directrix μ*(s*_i), (N, D), object frame.
 
-def fold_segments(centers: np.ndarray, travel: np.ndarray) -> np.ndarray:
-    """Boolean (N − 1,): segments of ``centers`` turned more than MAX_TURN_DEG from ``travel``."""
-    seg = np.diff(centers, axis=0)
-    length = np.linalg.norm(seg, axis=1)
-    along = np.sum(seg * travel, axis=1)
-    return along < math.cos(math.radians(MAX_TURN_DEG)) * length - 1e-12
+    Attributes:
+        ends: (N − 1,) for each point i < N − 1, the first point j > i at least FOLD_SCALE_M
+            further along the learned directrix (the last point where none is).
+        travel: (N − 1, D) unit learned direction of each stretch i → ends[i].
+    """
+
+    def __init__(self, learned: np.ndarray) -> None:
+        learned = np.asarray(learned, dtype=float)
+        arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(learned, axis=0), axis=1))])
+        n = len(learned)
+        starts = np.arange(n - 1)
+        ends = np.searchsorted(arc, arc[:-1] + FOLD_SCALE_M, side="left")
+        self.ends = np.clip(np.maximum(ends, starts + 1), 1, n - 1)
+        v = learned[self.ends] - learned[starts]
+        norm = np.linalg.norm(v, axis=1, keepdims=True)
+        self.travel = v / np.where(norm > 0, norm, 1.0)
+
+    def folds(self, centers: np.ndarray) -> np.ndarray:
+        """Boolean (N − 1,): stretches of ``centers`` turned more than MAX_TURN_DEG."""
+        chord = centers[self.ends] - centers[: len(self.ends)]
+        length = np.linalg.norm(chord, axis=1)
+        along = np.sum(chord * self.travel, axis=1)
+        return along < math.cos(math.radians(MAX_TURN_DEG)) * length - 1e-12
 
 
 @dataclass
@@ -225,8 +246,8 @@ class CorrectionSession:
         self._start = state.constraint
         self._mean = state.constraint.centers.copy()
         learned = state.fitted_kmp.predict_mean(state.inputs)
-        self._travel = travel_directions(learned)
-        self._folded = fold_segments(self._mean, self._travel)  # folds it started with
+        self._fold_check = FoldCheck(learned)
+        self._folded = self._fold_check.folds(self._mean)  # folds it started with
         self._preview: GeneralizedCylinder | None = state.constraint
 
     # ------------------------------------------------------------------ inputs
@@ -243,6 +264,10 @@ class CorrectionSession:
         i = self.s_hat * (n - 1)
         lo = max(int(np.floor(i - TANGENT_WINDOW)), 0)
         hi = min(int(np.ceil(i + TANGENT_WINDOW)), n - 1)
+        # Where the path moves slowly (its start) a few spacings are a millimetre of jitter:
+        # widen the chord to FOLD_SCALE_M, the scale a person sees the path's direction at.
+        while np.linalg.norm(c[hi] - c[lo]) < FOLD_SCALE_M and (lo > 0 or hi < n - 1):
+            lo, hi = max(lo - 1, 0), min(hi + 1, n - 1)
         v = c[hi] - c[lo]
         norm = np.linalg.norm(v)
         return v / norm if norm > 0 else self._start.tangents[int(round(i))]
@@ -303,7 +328,7 @@ class CorrectionSession:
             mean = self.state.fitted_kmp.predict_mean(
                 self.state.inputs, (*self.state.actions, *self.actions), decorrelate=False
             )
-        if np.any(fold_segments(mean, self._travel) & ~self._folded):
+        if np.any(self._fold_check.folds(mean) & ~self._folded):
             if merge:
                 last.command = last.command - command
             else:
