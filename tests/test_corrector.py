@@ -41,6 +41,56 @@ def test_sees_the_problems_of_each_scene():
     assert min(p.s for p in found) >= 0.8
 
 
+def _rise_then_level(start, top):
+    """A directrix (100 points) rising straight from ``start`` to ``top`` (x, z) over its first
+    fifth, then running level at the top's height to x = 0.9; y = -0.65."""
+    rise = np.linspace(start, top, 20, endpoint=False)
+    level = np.column_stack([np.linspace(top[0], 0.9, 80), np.full(80, top[1])])
+    xz = np.vstack([rise, level])
+    return np.column_stack([xz[:, 0], np.full(100, -0.65), xz[:, 1]])
+
+
+def test_picks_the_smaller_fix():
+    """Where a rise stands over the table, the person lifts it if that is the smaller change
+    (a low start a few centimetres under the clearance), and moves it back toward the user if
+    lifting would be larger (a rise from far below the top)."""
+    view = TableView(top_z=0.72, bottom_z=0.68, near_edge_x=0.55)
+    corrector = Corrector(view, np.array([0.9, -0.65, 0.72]), 0.055)
+    shallow = _rise_then_level((0.70, 0.72), (0.74, 0.765))
+    found = corrector.problems(shallow)
+    assert found and all(p.direction[2] == 1 for p in found)  # lift: at most 3 cm
+    assert max(p.amount for p in found) == pytest.approx(0.03, abs=1e-9)
+    deep = _rise_then_level((0.70, 0.45), (0.71, 0.765))
+    corrector = Corrector(view, np.array([0.9, -0.65, 0.72]), 0.055)
+    found = corrector.problems(deep)
+    lowest = min(found, key=lambda p: p.s)
+    assert lowest.direction[0] == -1  # 0.3 m to lift, 0.21 m to move back
+    assert lowest.amount == pytest.approx(0.70 - (0.55 - 0.03), abs=1e-9)
+    assert max(found, key=lambda p: p.s).direction[2] == 1  # its top is only just too low
+
+
+def test_expert_lifts_the_start_at_cup_center_in_a_few_strokes():
+    """The moved cup needs the early part of the approach lifted (DESIGN §5): the expert does
+    it pushing across the path (no push refused as a fold, none nullified into a slide), in a
+    person's handful of strokes and without doubling the path."""
+    runtime, corrector = _setup("cup-center")
+    runtime.enter_correction()
+    pushes = slides = 0
+    while not corrector.done and runtime.correction.duration < 30.0:
+        u = corrector.command(runtime)
+        if np.any(u):
+            t = runtime.correction.tangent()
+            along = abs(u @ t)
+            pushes += along < np.linalg.norm(u - (u @ t) * t)
+            slides += along >= np.linalg.norm(u - (u @ t) * t)
+        runtime.tick(u)
+    session = runtime.correction
+    assert corrector.done and session.n_refused == 0
+    assert session.n_strokes <= 30 and pushes > 0 and slides > 0
+    assert runtime.deformation_pct < 35.0
+    assert corrector.problems(runtime.preview_constraint.centers) == []
+
+
 def test_slides_to_the_problem_then_pushes_across():
     runtime, corrector = _setup("thermos")
     runtime.enter_correction()
@@ -79,12 +129,12 @@ def test_shipped_adapted_scts_are_adapted(scenario, sct_file):
 def test_adapt_command(tmp_path, capsys):
     out, report = tmp_path / "a.json", tmp_path / "r.json"
     argv = ["adapt", "--scenario", "thermos", "--sct", str(ASSETS / "pick_cup.json"),
-            "--out", str(out), "--max-time", "3", "--report", str(report)]
+            "--out", str(out), "--max-time", "5", "--report", str(report)]
     assert cli.main(argv) == 0
     rep = json.loads(report.read_text())
-    assert rep["mode_time_s"] == pytest.approx(3.0, abs=0.02)
+    assert rep["mode_time_s"] == pytest.approx(5.0, abs=0.02)
     assert 0.3 <= rep["modulation_time_s"] < rep["mode_time_s"]  # released between strokes
-    assert rep["n_commands"] > 0 and 1 <= rep["n_strokes"] <= 6 and rep["satisfied"] is False
+    assert rep["n_commands"] > 0 and 1 <= rep["n_strokes"] <= 10 and rep["satisfied"] is False
     adapted = SharedControlTemplate.load(out)
     assert len(adapted.states[0].corrections) == 1
     captured = capsys.readouterr()

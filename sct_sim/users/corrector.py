@@ -8,8 +8,8 @@ placement. It spots two kinds of problem:
 
 * *table*: the path rises through or under the table instead of in front of its near edge
   (by ``back_margin``), or runs over the table lower than ``clearance`` above its top. The fix is
-  a push across the directrix: back toward the user (−x) where the path rises, up (+z) where it
-  runs level (the person remembers which part rises);
+  the smaller of two: lift that part clear of the top (+z), or, where the path rises (the
+  person remembers which part rises), move the rise back toward the user (−x);
 * *grasp*: the level end of the approach (s ≥ ``grasp_from``) is more than ``grasp_tol`` below
   the grasp height (the gripper would close on the thermos' foot). The fix is a push up.
 
@@ -17,7 +17,8 @@ It works the joystick in *strokes*, as a person does (paper Fig. 4): a stroke ho
 deflection for at least :data:`MIN_STROKE_S`, at most :data:`MAX_STROKES_PER_S` strokes start per
 second, and between strokes the stick is released for the person's ``reaction_s`` while they look
 at the result. A stroke either slides the red sphere (ŝ) to the worst problem or, once there,
-pushes across the path for as long as the person judges the problem needs: the amount seen
+pushes across the path (the fix direction without its part along the path, which would only
+slide the sphere) for as long as the person judges the problem needs: the amount seen
 divided by the speed at which their pushes have moved the path so far (first guess: the gain).
 Durations are whole multiples of the person's timing resolution ``1/rate_hz``; deflections
 carry ``noise_std`` Gaussian noise per axis (drawn per stroke: a hand holds its error), and
@@ -225,11 +226,13 @@ class Corrector:
         bad = low & (c[:, 0] > edge)
         back, up = np.array([-1.0, 0.0, 0.0]), np.array([0.0, 0.0, 1.0])
         for i in np.flatnonzero(bad):
-            if self._rises[i]:
+            # The smaller of the two fixes: lift this part clear of the top, or (where the
+            # path rises) move the rise back in front of the edge.
+            lift = self.table.top_z + p.clearance - c[i, 2]
+            if self._rises[i] and c[i, 0] - edge[i] < lift:
                 out.append(Problem("table", float(inputs[i]), float(c[i, 0] - edge[i]), back))
             else:
-                gap = self.table.top_z + p.clearance - c[i, 2]
-                out.append(Problem("table", float(inputs[i]), float(gap), up))
+                out.append(Problem("table", float(inputs[i]), float(lift), up))
         want = self.object_pos[2] + self.grasp_height - p.grasp_tol
         for i in np.flatnonzero(inputs >= self.grasp_from):
             gap = want - c[i, 2]
@@ -294,18 +297,32 @@ class Corrector:
             return np.zeros(3), 0.0
         settings = session.settings
         ds = goal.s - session.s_hat
+        tangent = session.tangent()
+        if p.quantize:
+            # Full steps only: slide with the one axis closest to the path (a diagonal step
+            # would move the sphere faster than a person's timing can stop it).
+            k = int(np.argmax(np.abs(tangent)))
+            along = np.zeros(3)
+            along[k] = np.sign(tangent[k])
+        else:
+            along = tangent
+        s_rate = settings.s_speed * float(along @ tangent)  # ŝ per second at full deflection
         # Finer than one stroke of the person's timing can place the sphere, they do not aim.
-        s_tol = max(p.s_tol, 0.5 * settings.s_speed * self._quantum(0.0))
+        s_tol = max(p.s_tol, 0.5 * s_rate * self._quantum(0.0))
         if abs(ds) > s_tol:
             # Slide: full deflection for long ways, a partial one for short ones (so that the
             # shortest stroke does not overshoot), unless the interface has only full steps.
-            duration = self._quantum(abs(ds) / settings.s_speed)
-            level = 1.0 if p.quantize else min(1.0, abs(ds) / (settings.s_speed * duration))
-            u = np.sign(ds) * level * session.tangent()
+            duration = self._quantum(abs(ds) / s_rate)
+            level = 1.0 if p.quantize else min(1.0, abs(ds) / (s_rate * duration))
+            u = np.sign(ds) * level * along
         else:
-            speed = self._speed or settings.gain * p.push
-            duration = self._quantum(goal.amount / speed)
-            u = p.push * goal.direction
+            # Push across the path toward the fix: the part of a push along the path would
+            # slide the sphere instead (and, by the nullify rule, win over the bend).
+            across = goal.direction - float(goal.direction @ tangent) * tangent
+            across /= max(float(np.linalg.norm(across)), _EPS)
+            speed = self._speed or settings.gain * p.push * float(across @ goal.direction)
+            duration = self._quantum(goal.amount / max(speed, _EPS))
+            u = p.push * across
             self._push = (goal, goal.amount, duration)
         u = u + self.rng.normal(0.0, p.noise_std, 3)
         if p.quantize:
