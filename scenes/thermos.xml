@@ -35,8 +35,9 @@
   </worldbody>
 
   <keyframe>
-    <!-- rest: folded low beside the chair, TCP below the table top, gripper pitched 45 deg down. -->
-    <key name="rest" qpos="-0.573 1.757 -0.494 -1.68 -0.671 -1.313 0.255 0.045 0.045 0.65 -0.65 0.72 1 0 0 0" ctrl="-0.573 1.757 -0.494 -1.68 -0.671 -1.313 0.255 0.045"/>
+    <!-- rest: raised in front of the user, TCP 2 cm below the table top's height and 0.15 m in
+         front of its near edge, gripper pitched 20 deg down. -->
+    <key name="rest" qpos="-0.784 1.427 -0.604 -1.966 -0.959 -1.826 0.186 0.045 0.045 0.65 -0.65 0.72 1 0 0 0" ctrl="-0.784 1.427 -0.604 -1.966 -0.959 -1.826 0.186 0.045"/>
     <!-- home: TCP 0.13 m above the cup-edge cup and 0.10 m to its right, gripper horizontal, +x. -->
     <key name="home" qpos="-0.653 0.943 -0.565 -1.715 -0.866 -1.596 0.704 0.045 0.045 0.65 -0.65 0.72 1 0 0 0" ctrl="-0.653 0.943 -0.565 -1.715 -0.866 -1.596 0.704 0.045"/>
   </keyframe>

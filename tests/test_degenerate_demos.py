@@ -70,11 +70,12 @@ def test_too_few_samples_are_refused_with_the_threshold(demo_set, keep):
         check_demonstrations(DemoSet(ok, demo_set.scene))
 
 
-def test_a_demo_25x_shorter_draws_a_warning_naming_it(demo_set):
-    d = demo_set.demos[0]  # the longest: every 25th sample keeps 10 lift samples
-    short = _select(d, np.arange(len(d)) % 25 == 0)
-    demos = DemoSet([*demo_set.demos[:3], short, demo_set.demos[4]], demo_set.scene)
-    with pytest.warns(DemoWarning, match=rf"demo 3: state 'approach' .* fewer than the median "
+def test_a_demo_20x_shorter_draws_a_warning_naming_it(demo_set):
+    i = max(range(len(demo_set.demos)), key=lambda k: len(demo_set.demos[k]))
+    d = demo_set.demos[i]  # the longest: every 20th sample keeps 10 lift samples
+    short = _select(d, np.arange(len(d)) % 20 == 0)
+    demos = DemoSet([*demo_set.demos[:i], short, *demo_set.demos[i + 1 :]], demo_set.scene)
+    with pytest.warns(DemoWarning, match=rf"demo {i}: state 'approach' .* fewer than the median "
                                          rf".*above {MAX_LENGTH_RATIO:g}x"):
         check_demonstrations(demos)
 
@@ -86,9 +87,10 @@ def test_duplicate_demos_draw_a_warning(demo_set):
 
 
 def test_learn_prints_warnings_as_one_line_each(demo_set, tmp_path, capsys):
-    d = demo_set.demos[0]
-    short = _select(d, np.arange(len(d)) % 25 == 0)
-    path = DemoSet([short, *demo_set.demos[1:]], demo_set.scene).save(tmp_path / "d.npz")
+    d = max(demo_set.demos, key=len)
+    short = _select(d, np.arange(len(d)) % 20 == 0)
+    rest = [x for x in demo_set.demos if x is not d]
+    path = DemoSet([short, *rest], demo_set.scene).save(tmp_path / "d.npz")
     assert cli.main(["learn", str(path), "--out", str(tmp_path / "s.json")]) == 0
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 2  # one per state

@@ -24,8 +24,8 @@ def test_nominal_approach_shape(sim):
     wps = nominal_approach(obj, CUP_GRASP_HEIGHT)
     rest = sim.tcp_pose()[0]
     assert np.linalg.norm(wps[0].pos - rest) < 0.06  # starts near the rest pose
-    assert wps[0].pos[2] < TABLE_TOP and wps[1].pos[2] < TABLE_TOP  # rises from below
-    assert wps[1].pos[0] < NEAR_EDGE  # ...in front of the near edge
+    assert wps[0].pos[2] < TABLE_TOP < wps[1].pos[2]  # rises from below the top's height
+    assert wps[0].pos[0] < wps[1].pos[0] < NEAR_EDGE  # ...forward, in front of the near edge
     # Crossing the near edge (densified path) happens low: a few cm above the table top.
     pos, _, _ = densify(wps, 0.01, wps[0].pos, wps[0].quat)
     i = int(np.argmax(pos[:, 0] >= NEAR_EDGE))
@@ -101,15 +101,15 @@ def test_cup_edge_path_on_cup_center_hits_the_table(sim):
 
 
 def test_cup_center_pick_works_once_the_rise_is_kept_before_the_edge(sim):
-    """The world allows the fix the SCT correction has to find: rise before the near edge,
-    then cross the table low to the moved cup."""
+    """The world allows a fix of the carried path: rise in front of the near edge as
+    demonstrated, then cross the table low to the moved cup."""
     sim.reset(seed=0)
     edge_obj = sim.object_pose()[0]
     center = load_scenario("cup-center")
     center.reset(seed=0)
     obj = center.object_pose()[0]
-    early = nominal_approach(edge_obj, CUP_GRASP_HEIGHT)[:3]  # in front of the edge, as shown
-    late = pick_waypoints(obj, CUP_GRASP_HEIGHT)[3:]  # pre-grasp, grasp, close, lift
+    early = nominal_approach(edge_obj, CUP_GRASP_HEIGHT)[:2]  # in front of the edge, as shown
+    late = pick_waypoints(obj, CUP_GRASP_HEIGHT)[2:]  # pre-grasp, grasp, close, lift
     assert all(w.pos[0] < NEAR_EDGE for w in early)
     start_pos, start_quat = center.tcp_pose()
     log = run_targets(center, *densify(early + late, center.control_dt, start_pos, start_quat))

@@ -107,12 +107,12 @@ def test_table_and_objects(sims):
     assert 2 * foot.size[0] > gap_open > 2 * body.size[0]  # foot does not fit, body does
 
 
-def test_rest_pose_is_low_beside_the_chair(sims):
+def test_rest_pose_is_raised_in_front_of_the_user(sims):
     for name, sim in sims.items():
         sim.reset(seed=0, start_jitter=False)
         pos, _ = sim.tcp_pose()
-        assert pos[2] < 0.72 - 0.1, name  # below the table top
-        assert pos[0] < 0.55, name  # in front of the near edge
+        assert 0.72 - 0.05 < pos[2] < 0.72, name  # just below the table top's height
+        assert pos[0] < 0.55 - 0.1, name  # well in front of the near edge
         c = sim.contacts()
         assert not (c.arm_table or c.arm_wheelchair or c.finger_table or c.finger_wheelchair), name
 

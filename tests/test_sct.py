@@ -157,8 +157,8 @@ def test_goal_seeking_user_picks_the_cup(sct, sim):
 
 def test_unadapted_sct_hits_the_table_on_cup_center(sct):
     sim = load_scenario("cup-center")
-    rt, finger_table = _goal_seeking_pick(sim, sct, ticks=600)
-    assert not rt.done and finger_table > 0
+    _, finger_table = _goal_seeking_pick(sim, sct, ticks=600)
+    assert finger_table > 0  # (the runtime goes on; a trial's judge ends at the first contact)
 
 
 def test_file_round_trip_is_exact(sct, tmp_path):

@@ -38,7 +38,7 @@ def run(app, u, n):
 
 
 def bend(app, n=350):
-    """Correction mode, +z held: ŝ slides up the vertical rise, then the mean bends up."""
+    """Correction mode, +z held: ŝ slides along the rising start while the mean bends up."""
     assert app.toggle_correction(PILOT)
     run(app, [0.0, 0.0, 1.0], n)
     app.set_command(PILOT, np.zeros(3))
@@ -82,7 +82,9 @@ def test_hold_moves_the_target_until_released(app):
     assert app.hold(PILOT, 2, +1.0)
     for _ in range(30):
         app.step_once()
-    assert app.runtime.target[2] - z0 > 0.02  # 30 ticks · 0.1 m/s · 0.01 s = 3 cm upward
+    # 30 ticks · 0.1 m/s · 0.01 s = 3 cm of push; the path there rises at about 40°, so the
+    # constraint turns part of it forward.
+    assert app.runtime.target[2] - z0 > 0.01
     assert not app.release(WATCHER, 2)
     assert app.release(PILOT, 2)
     p1 = app.runtime.target.copy()
@@ -332,7 +334,7 @@ def test_cli_warns_for_a_non_default_host_and_prints_the_url():
     )
     try:
         line = ""
-        deadline = time.monotonic() + 60
+        deadline = time.monotonic() + 180  # a loaded machine starts viser slowly
         while "open http://" not in line and time.monotonic() < deadline:
             line = proc.stdout.readline()
             if not line and proc.poll() is not None:

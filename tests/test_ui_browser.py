@@ -288,12 +288,12 @@ def test_correction_bends_the_mean_updates_the_mesh_and_undo_restores(s):
     s.click(s.tab, "Enter correction mode")
     wait_until(lambda: app.mode == "correction", what="correction mode")
     wait_until(lambda: page.sphere.visible, 5.0, "the red sphere")
-    # +z first slides ŝ up the vertical rise, then bends the mean up where the path turns.
+    # +z slides ŝ along the rising start and bends it up at the same time (the path rises at
+    # about 40° there: across enough for the nullify rule to let the bend through).
     s.hold(s.tab, "+z up", lambda: app.runtime.deformation_pct > 2.0)
     with app.lock:
         bent = app.runtime.preview_constraint.centers
-    assert np.abs(bent - before).max() > 0.005
-    assert bent[:, 2].max() > before[:, 2].max()
+    assert (bent - before)[:, 2].max() > 0.005  # the mean rose where it was pushed
     wait_until(lambda: page.mesh_updates > meshes, 5.0, "a cylinder upload")
     wait_until(lambda: not np.allclose(page.cylinder.vertices, vertices), 5.0, "new vertices")
     s.click(s.tab, "Leave correction mode")

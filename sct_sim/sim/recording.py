@@ -81,16 +81,17 @@ def varied_pick_waypoints(
 ) -> list[Waypoint]:
     """The nominal approach with a person's variation, then close and lift.
 
-    The first waypoints (near the chair) vary by several centimetres, the edge crossing varies
-    in height only upward (a person keeps clear of the table), the pre-grasp by millimetres and
-    the grasp not at all: demonstrations spread far from the object and agree at it, which is
-    what gives the learned cylinder its funnel shape (paper Fig. 5 [A]).
+    The demonstrator starts from wherever the arm rests (the reset jitters it, by a few
+    centimetres at the TCP); the edge crossing varies by a centimetre or two, in height only
+    upward (a person keeps clear of the table), the pre-grasp by millimetres and the grasp not
+    at all: demonstrations spread far from the object and agree at it, which is what gives the
+    learned cylinder its funnel shape (paper Fig. 5 [A]).
     """
-    nominal = nominal_approach(object_pos, grasp_height)
+    # The person starts from wherever the arm rests (the reset jitters it): no detour to
+    # the nominal rest pose, whose direction would differ from demonstration to demonstration.
+    nominal = nominal_approach(object_pos, grasp_height)[1:]
     spread = [
-        rng.uniform(-0.04, 0.04, 3),  # near rest
-        rng.uniform([-0.02, -0.02, -0.02], [0.02, 0.02, 0.03]),  # risen, in front of the edge
-        np.array([rng.uniform(-0.02, 0.02), rng.uniform(-0.01, 0.01), rng.uniform(0.0, 0.02)]),
+        rng.uniform([-0.015, -0.015, 0.0], [0.015, 0.015, 0.015]),  # risen, at the near edge
         np.array([0.0, rng.uniform(-0.004, 0.004), rng.uniform(0.0, 0.006)]),  # pre-grasp
         np.zeros(3),  # grasp
     ]

@@ -1,14 +1,15 @@
 """The scripted pick: the nominal, object-relative approach the demonstrations follow.
 
-The approach starts near the rest pose (low beside the chair, gripper pitched 45° down), rises
-from below the table top while still in front of the near edge, crosses the edge low (the TCP a
-few centimetres above the table top), and reaches the grasp pose: gripper horizontal, pointing
-+x, fingers closing along y, TCP at the object's grasp height. Then it closes and lifts.
+The approach starts at the rest pose (the arm raised in front of the user, TCP just below the
+height of the table top and 0.15 m in front of its near edge, gripper pitched 20° down), rises
+gently while moving forward to cross the near edge low (the TCP a few centimetres above the
+table top), and reaches the grasp pose: gripper horizontal, pointing +x, fingers closing along
+y, TCP at the object's grasp height. Then it closes and lifts.
 
 All waypoints are offsets from the grasp point ``object_pos + (0, 0, grasp_height)``, so the
-path is carried along with the object: on ``cup-center`` the same offsets run the rise through
-the table (the failure the Shared Control Template has to be corrected for). Quaternions are
-MuJoCo's ``(w, x, y, z)``.
+path is carried along with the object: on ``cup-center`` the same offsets put the low start of
+the approach inside the table top (the failure the Shared Control Template has to be corrected
+for: its early part must be lifted). Quaternions are MuJoCo's ``(w, x, y, z)``.
 """
 
 from __future__ import annotations
@@ -45,9 +46,8 @@ class Waypoint:
 
 #: (offset from the grasp point, pitch down in degrees) of the nominal approach.
 APPROACH_OFFSETS: tuple[tuple[tuple[float, float, float], float], ...] = (
-    ((-0.20, 0.03, -0.275), 45.0),  # near the rest pose, below the table top
-    ((-0.21, 0.00, -0.115), 20.0),  # risen, still in front of the near edge and below the top
-    ((-0.15, 0.00, -0.010), 0.0),  # at the near edge, just above the table top
+    ((-0.25, 0.00, -0.075), 20.0),  # the rest pose: in front of the user, below the top
+    ((-0.15, 0.00, -0.010), 0.0),  # risen at the near edge, just above the table top
     ((-0.08, 0.00, 0.000), 0.0),  # pre-grasp: fingertips just in front of the object
     ((0.00, 0.00, 0.000), 0.0),  # grasp
 )

@@ -179,7 +179,7 @@ class Simulation:
                 ``None`` uses the scene's placement plus a uniform jitter of
                 ``object_jitter``.
             start_jitter: Jitter the arm's joints by up to ``start_jitter_rad`` around the key.
-            keyframe: ``"rest"`` (low beside the chair) or ``"home"``.
+            keyframe: ``"rest"`` (raised in front of the user) or ``"home"``.
         """
         m, d = self.model, self.data
         try:
