@@ -132,6 +132,9 @@ def _interrupt(signum, frame) -> None:
 def run(args: argparse.Namespace) -> int:
     server, app, page = serve(args.scenario, args.sct, args.host, args.port)
     signal.signal(signal.SIGTERM, _interrupt)  # `kill` stops it like Ctrl+C does
+    # Started from a non-interactive shell with `&`, a process inherits SIGINT ignored and
+    # Python then never raises KeyboardInterrupt: a Ctrl+C (or kill -INT) must stop it anyway.
+    signal.signal(signal.SIGINT, _interrupt)
     if args.host not in LOOPBACK:
         print(
             f"sct-sim teleop: warning: listening on {args.host}: anyone who can reach this "
