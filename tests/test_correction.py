@@ -7,7 +7,12 @@ import pytest
 from sct_sim.learning import NullSpaceAction
 from sct_sim.resources import SHIPPED_SCT_DIR
 from sct_sim.sct import Runtime, SharedControlTemplate
-from sct_sim.sct.correction import CorrectionSession, CorrectionSettings, projector_softness
+from sct_sim.sct.correction import (
+    REACH_PER_LENGTH_SCALE,
+    CorrectionSession,
+    CorrectionSettings,
+    projector_softness,
+)
 from sct_sim.sim import load_scenario
 
 SCT_PATH = SHIPPED_SCT_DIR / "pick_cup.json"
@@ -206,33 +211,44 @@ def test_stroke_gain_per_axis(runtime, gamma, n_actions, i):
         command[axis] = 0.01  # small, so that no push folds the path (eq 3 is linear in ξ̂)
         assert session._bend(command)
         moved = (session.preview.centers[i] - state.constraint.centers[i]) / 0.01
-        # (rtol: the decorrelated mean and the dense projector take different solves of an
-        # ill-conditioned K + λΣ)
-        assert moved[axis] == pytest.approx(want[axis], rel=2e-3)
+        # (tolerance: the decorrelated mean and the dense projector take different solves of
+        # an ill-conditioned K + λΣ; they differ by ~1e-4 of g, which shows relatively only
+        # on a stiff axis)
+        assert moved[axis] == pytest.approx(want[axis], rel=2e-3, abs=1e-4 * g)
         others = np.delete(moved, axis)
         np.testing.assert_allclose(others, 0.0, atol=1e-12)  # decorrelated (eq 5)
 
 
-def test_stroke_bends_a_stretch_not_a_point(runtime):
-    """With the default spread one push moves the whole of ŝ ± l (l the kernel length scale),
-    smoothly, by the decay profile, fading out at the ends of the window without a step; the
-    old single-point reach of the projector is gone."""
-    state = runtime.state
+def _bent_profile(state, i, command):
+    """How far one push of ``command`` at reference input i moves every point (along the
+    command, per unit command), on the rebuilt directrix; and the reach in reference spacings."""
     settings = CorrectionSettings(gain=0.05, stiffness_compensation=1.0)
-    i = 50
     session = CorrectionSession(state, state.inputs[i], settings)
-    assert session._bend(np.array([-0.2, 0.0, 0.0]))
-    dx = (state.constraint.centers[:, 0] - session.preview.centers[:, 0]) / 0.2
-    reach = int(round(state.kmp.kernel.length_scale * (state.n_points - 1)))
-    third = reach // 3
-    assert dx[i] == pytest.approx(0.05, rel=2e-3)
-    # One e-fold of the three a third of the way out (the centre also gets its neighbours'
-    # overlap), a few per cent at the window's ends, falling off without ripples in between.
-    assert 0.2 * 0.05 < dx[i - third] < 0.6 * 0.05 and 0.2 * 0.05 < dx[i + third] < 0.6 * 0.05
-    assert dx[i - reach] < 0.12 * 0.05 and dx[i + reach] < 0.12 * 0.05
-    assert np.all(np.diff(dx[i - reach : i + 1]) > 0) and np.all(np.diff(dx[i : i + reach + 1]) < 0)
-    outside = np.r_[dx[: i - reach - 5], dx[i + reach + 6 :]]
-    assert np.abs(outside).max() < 0.01 * 0.05  # nothing far away moves
+    assert session._bend(command)
+    moved = (session.preview.centers - state.constraint.centers) @ command
+    reach = int(round(REACH_PER_LENGTH_SCALE * state.kmp.kernel.length_scale
+                      * (state.n_points - 1)))
+    return moved / float(command @ command), reach
+
+
+@pytest.mark.parametrize("i", [50, 0, 99])
+def test_stroke_bends_a_stretch_by_the_decay_profile(runtime, i):
+    """One push moves the whole of ŝ ± r (r = 2l, l the kernel length scale) by the exponential
+    decay profile of eqs (6)/(7), 3 e-folds to the window's ends (where it fades out to zero
+    over a few spacings instead of stepping) and nothing beyond, also where
+    the window is cut by an end of the path: the end moves most, like its neighbours, not less
+    (which left a hook)."""
+    dx, reach = _bent_profile(runtime.state, i, np.array([-0.2, 0.0, 0.0]))
+    k = np.arange(len(dx)) - i
+    inside = np.abs(k) <= reach - 2
+    expected = 0.05 * np.exp(-3.0 * np.abs(k[inside]) / reach)
+    assert dx[i] == pytest.approx(0.05, rel=5e-3)  # (two solves, see test_stroke_gain_per_axis)
+    # (atol: at the start the projector is a few spacings wide, wider than the profile's cusp)
+    np.testing.assert_allclose(dx[inside], expected, atol=0.06 * 0.05)
+    assert np.argmax(dx) == i
+    assert np.all(np.abs(dx[np.abs(k) == reach]) < 0.06 * 0.05)
+    far = np.abs(k) > reach + 5
+    assert np.abs(dx[far]).max(initial=0.0) < 0.01 * 0.05  # nothing far away moves
 
 
 def test_settings_validated():

@@ -10,7 +10,7 @@ from sct_sim import cli
 from sct_sim.resources import SHIPPED_SCT_DIR
 from sct_sim.sct import Runtime, SharedControlTemplate
 from sct_sim.sim import load_scenario
-from sct_sim.users import CORRECTION_SETTINGS, Corrector, TableView
+from sct_sim.users import CORRECTION_SETTINGS, Corrector, TableView, run_correction
 
 ASSETS = SHIPPED_SCT_DIR
 
@@ -38,7 +38,43 @@ def test_sees_the_problems_of_each_scene():
     runtime, corrector = _setup("thermos")
     found = corrector.problems(runtime.constraint.centers)
     assert {p.kind for p in found} == {"grasp"} and all(p.direction[2] == 1 for p in found)
-    assert min(p.s for p in found) >= 0.8
+    # The level end is too low: worst at the grasp, none on the rise in front of the table.
+    assert max(found, key=lambda p: p.amount).s == 1.0 and min(p.s for p in found) > 0.4
+
+
+def _approach(points):
+    """A directrix (y = -0.65) through the (x, z) ``points``, 100 samples evenly in x."""
+    points = np.asarray(points, dtype=float)
+    x = np.linspace(points[0, 0], points[-1, 0], 100)
+    z = np.interp(x, points[:, 0], points[:, 1])
+    return np.column_stack([x, np.full(100, -0.65), z])
+
+
+def test_wants_a_ramp_up_to_the_grasp_not_a_step():
+    """The person wants the last grasp_level before the grasp at grasp height and the climb to
+    it no steeper than ramp_slope: a ramp of that slope is fine, a step up just before the
+    object is not (a pilot pushing toward the object stalls on it), nor is an end too low."""
+    view = TableView(top_z=0.72, bottom_z=0.68, near_edge_x=0.55)
+    obj = np.array([0.75, -0.65, 0.72])
+    corrector = Corrector(view, obj, 0.18)  # grasp at z = 0.90, x = 0.75
+    p = corrector.params
+    want = 0.90 - p.grasp_tol
+    top = 0.75 - p.grasp_level
+    ramp = _approach([(0.40, 0.78), (top - 0.10 / p.ramp_slope, want - 0.10), (top, want),
+                      (0.75, want)])
+    assert corrector.problems(ramp) == []
+    step = _approach([(0.40, 0.78), (top - 0.005, 0.78), (top, want), (0.75, want)])
+    found = corrector.problems(step)
+    assert found and {q.kind for q in found} == {"grasp"}
+    # Just before the step the path is almost the whole rise below the ramp.
+    assert max(q.amount for q in found) == pytest.approx(want - 0.78 - 0.005 * p.ramp_slope,
+                                                         abs=5e-3)
+    assert all(q.s < 0.95 for q in found)  # the level end itself is at grasp height
+    low_end = _approach([(0.40, 0.78), (0.75, 0.78)])
+    worst = corrector.worst_problem(low_end)
+    # (the whole level end is equally low; the person starts with the first of it)
+    assert worst.amount == pytest.approx(want - 0.78)
+    assert worst.s >= 1.0 - (p.grasp_level + 0.004) / 0.35
 
 
 def _rise_then_level(start, top):
@@ -91,6 +127,22 @@ def test_expert_lifts_the_start_at_cup_center_in_a_few_strokes():
     assert corrector.problems(runtime.preview_constraint.centers) == []
 
 
+def test_expert_raises_the_thermos_approach_into_a_ramp():
+    """The thermos needs the end of the approach 12.5 cm higher: the expert bends it into a ramp
+    up to the grasp height (no step before the object, nothing refused as a fold) in fewer
+    than 30 strokes and with less than 35 % deformation (issue targets; paper Table I)."""
+    runtime, corrector = _setup("thermos")
+    report = run_correction(runtime, corrector, max_time_s=60.0)
+    assert report["satisfied"] and report["n_refused"] == 0
+    assert report["n_strokes"] <= 30 and report["deformation_pct"] < 35.0
+    centers = runtime.constraint.centers
+    assert corrector.problems(centers) == []
+    # Climbing toward the object, no 1 cm stretch is steeper than 70° (a step is 90°).
+    d = centers[10:] - centers[:-10]
+    steep = np.degrees(np.arctan2(d[:, 2], np.linalg.norm(d[:, :2], axis=1)))
+    assert steep[len(steep) // 2:].max() < 70.0
+
+
 def test_slides_to_the_problem_then_pushes_across():
     runtime, corrector = _setup("thermos")
     runtime.enter_correction()
@@ -113,7 +165,7 @@ def test_correcting_reduces_the_problem():
     for _ in range(800):
         runtime.tick(corrector.command(runtime))
     after = sum(p.amount for p in corrector.problems(runtime.preview_constraint.centers))
-    assert after < 0.9 * before  # 8 s of a ~50 s correction
+    assert after < 0.9 * before  # 8 s of a ~17 s correction
 
 
 @pytest.mark.parametrize(

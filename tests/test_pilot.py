@@ -141,6 +141,19 @@ def test_pilot_presses_when_the_gripper_goes_no_further():
     assert pressed_at is not None and np.linalg.norm(tcp - GRASP) > PilotParams().trigger_tol
 
 
+
+def test_pilot_does_not_back_away_from_the_object_to_reach_the_pregrasp_point():
+    """Already as close to the grasp point as the pre-grasp point is (a constraint led the
+    gripper up a ramp below it): the person goes in, toward the object, instead of back."""
+    p = pilot(**CLEAN, delay_s=0.0, **NO_SETTLING)
+    below_ahead = GRASP + [-0.06, 0.0, -0.04]  # 7.2 cm from the grasp, 6.4 cm from pre-grasp
+    u, _ = p(obs(0.0, below_ahead))
+    assert p.phase == "in" and u[0] > 0 and u[2] > 0  # forward and up, to the grasp point
+    behind = GRASP + [-0.16, 0.0, -0.04]  # farther from the grasp than the pre-grasp point is
+    q = pilot(**CLEAN, delay_s=0.0, **NO_SETTLING)
+    q(obs(0.0, behind))
+    assert q.phase == "approach"
+
 def test_same_seed_same_pilot():
     runs = []
     for seed in (7, 7, 8):

@@ -11,31 +11,35 @@ Each push (c accumulated at one ŝ) becomes P null-space actions spread over ŝ 
 exponential decay (eqs 6/7, :func:`~sct_sim.learning.spread_actions`), decorrelated (eq 5)
 unless the state says otherwise. The covariance is never modified.
 
-Stroke gain (the one place where the command is scaled; :func:`stroke_shape`). The decorrelated
-action moves axis a of the mean at s* by P_aa(s*, ŝ_i) ξ̂_ia (eq 5): the projector's diagonal
-is the local data variance of that axis relative to the kernel's unit variance, of order 1e-5
-for positions in metres and up to 60 times smaller, per axis, where the demonstrations agree.
-With p_a(s) = P_aa(s, s) and p_a,max its largest value over the state's inputs, a push with
-command c (command-seconds per axis) makes the actions
+Stroke gain and shape (the one place where the command is scaled; :func:`stroke_shape`). The
+decorrelated action moves axis a of the mean at s* by Σ_i P_aa(s*, ŝ_i) ξ̂_ia (eqs 5/7): the
+projector's diagonal is the local data variance of that axis relative to the kernel's unit
+variance, of order 1e-5 for positions in metres and up to 60 times smaller, per axis, where the
+demonstrations agree. With p_a(s) = P_aa(s, s) and p_a,max its largest value over the state's
+inputs, a push with command c (command-seconds per axis) makes the actions
 
-    ξ̂_ia = c_a · v_ia · g (p_a(ŝ)/p_a,max)^(1−γ) / E_a,
-    v_ia = w_i p_a,max / p_a(ŝ_i),      E_a = Σ_i P_aa(ŝ, ŝ_i) v_ia,
+    ξ̂_ia = c_a · v_ia · g (p_a(ŝ)/p_a,max)^(1−γ) / E_a,      E_a = Σ_i P_aa(ŝ, ŝ_i) v_ia,
 
-with w_i the decay weights of eq (6)/(7). By construction the mean at ŝ moves by exactly
-g (p_a(ŝ)/p_a,max)^(1−γ) metres per command-second on every axis a, for any P and spread
-(also near the ends): the softest place of each axis moves g. γ = 0 keeps the paper's
-uncertainty-aware scaling of the speed (a stroke at a stiff place moves proportionally
-less); γ = 1 removes it (every place moves g). The paper (§VI-B) proposes such a
-hyper-parameter as an outlook. The factor p_a,max/p_a(ŝ_i) compensates every action for its
-own stiffness, so that a stroke bends its stretch by the decay profile w_i instead of kinking
-where the stiffness changes within it. Eqs (3)–(7) themselves are untouched.
+so the mean at ŝ moves by exactly g (p_a(ŝ)/p_a,max)^(1−γ) metres per command-second on every
+axis a, for any P and spread (also near the ends): the softest place of each axis moves g.
+γ = 0 keeps the paper's uncertainty-aware scaling of the speed (a stroke at a stiff place moves
+proportionally less); γ = 1 removes it (every place moves g). The paper (§VI-B) proposes such a
+hyper-parameter as an outlook. The profile v_i ≥ 0 is chosen (non-negative least squares) so
+that the push's *effect* on the directrix, Σ_i P_aa(s*, ŝ_i) v_ia, decays exponentially from ŝ
+(the paper's "magnitude decaying exponentially from the center", §IV-D, applied to what the
+user sees rather than to ξ̂_i itself). Where the projector is narrow this is
+v_i ∝ e^(−decay·|ŝ_i − ŝ|/r) / P_aa(ŝ_i, ŝ_i): each action compensated for its own stiffness,
+so that the stretch bends by the decay profile instead of kinking where the stiffness changes.
+Where the projector is wide (the start, where the demonstrations differ) neighbouring actions
+overlap, and the solve accounts for it: scaling each action alone moved the end of the path less
+than its neighbours, and a push there left a hook. Eqs (3)–(7) themselves are untouched.
 
 Reach. Where the demonstrations agree the projector P(s*, ŝ) reaches only one or two reference
 spacings (the KMP nearly interpolates μn there), much less than the kernel's length scale l.
-A person means "this part of the path", so one push is spread over ŝ ± r with r = l by
+A person means "this part of the path", so one push is spread over ŝ ± r with r = 2l by
 default (:data:`REACH_PER_LENGTH_SCALE`), one action per reference input in that window, with
-the magnitudes decaying by ``decay`` e-folds from ŝ to ŝ ± r (3 by default: a push fades out
-to 5 % at the ends of its window instead of stopping there with a step that kinks the path).
+the effect decaying by ``decay`` e-folds from ŝ to ŝ ± r (3 by default: a push fades out to
+5 % at the ends of its window instead of stopping there with a step that kinks the path).
 
 No folds. A bend is accepted only if no stretch of the bent directrix at least
 :data:`FOLD_SCALE_M` long (on the learned path) turns more than :data:`MAX_TURN_DEG` from the
@@ -50,18 +54,24 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.optimize import nnls
 
 from sct_sim.constraints import GeneralizedCylinder
 from sct_sim.errors import InvalidInputError
-from sct_sim.learning import NullSpaceAction, spread_actions
+from sct_sim.learning import KMP, NullSpaceAction, spread_actions
 from sct_sim.sct.template import SctState
 
 #: Half-width, in reference spacings, of the chord that defines the directrix direction at ŝ.
 TANGENT_WINDOW = 3
-#: Default reach r of one push, as a fraction of the kernel length scale l (r = l: with the
-#: default 3 e-folds a push bends about ±l/3 of the path noticeably, a Matérn l = 0.2 kernel's
-#: neighbourhood; a narrower reach raised single bumps where the demonstrations agree).
-REACH_PER_LENGTH_SCALE = 1.0
+#: Default reach r of one push, as a multiple of the kernel length scale l (r = 2l: with the
+#: default 3 e-folds a push bends about ±2l/3 of the path to more than a third of its centre,
+#: a Matérn l = 0.2 kernel's neighbourhood. With r = l a push raised a bump 2 cm wide, and
+#: raising a 15 cm stretch took a row of bumps whose ripples added a fifth to its length).
+REACH_PER_LENGTH_SCALE = 2.0
+#: Weight of the penalty on differences of neighbouring (stiffness-compensated) action
+#: magnitudes in a push's profile fit (:func:`_profile_actions`), relative to the fit of the
+#: profile itself (values of order 1).
+PROFILE_SMOOTHING = 0.3
 #: A stretch of the directrix turned more than this from its learned direction is a fold.
 MAX_TURN_DEG = 90.0
 #: Folds are judged over stretches at least this long on the learned directrix, m. A pilot moves
@@ -85,7 +95,7 @@ class CorrectionSettings:
         n_actions: P, actions per push (eqs 6/7); 1 reproduces eq (3)/(5); None: one action
             per reference input within ŝ ± r (fewer leave ripples where the projector is
             narrow).
-        decay: e-folds of the action magnitudes from ŝ to ŝ ± r (eq 6/7's exponential decay).
+        decay: e-folds of the push's effect from ŝ to ŝ ± r (eq 6/7's exponential decay).
     """
 
     gain: float = 0.05
@@ -137,33 +147,57 @@ def stroke_shape(
 ) -> tuple[np.ndarray, np.ndarray]:
     """The actions of one push per unit command: inputs ŝ_i (P,) and ξ̂_i per command-second
     (P, D), so that the mean at ŝ moves g (p_a(ŝ)/p_a,max)^(1−γ) per command-second on axis a
-    (module docstring, "Stroke gain"). ``p_max`` is p_a,max, (D,)."""
+    and its neighbours by the decay profile (module docstring, "Stroke gain"). ``p_max`` is
+    p_a,max, (D,)."""
     n, spacing, step_decay = settings.spread_for(state)
     d = state.mu.shape[1]
-    spread = spread_actions(s_hat, np.ones(d), n, step_decay, spacing)
-    s_i = np.array([a.s_hat for a in spread])
-    w = np.array([a.xi_hat for a in spread])  # (P, D), equal columns
-    # Near an end the stretch ends there: of the actions clipped onto s = 0 (or 1) only the
-    # one nearest ŝ is kept, so the end moves like its neighbours instead of by their sum.
-    keep = np.ones(len(s_i), dtype=bool)
-    for end in (0.0, 1.0):
-        at = np.flatnonzero(s_i == end)
-        if len(at) > 1:
-            keep[at] = False
-            keep[at[np.argmax(w[at, 0])]] = True
-    s_i, w = s_i[keep], w[keep]
-    n = len(s_i)
     kmp, gamma = state.fitted_kmp, settings.stiffness_compensation
-    p_i = np.diagonal(kmp.projector(s_i, s_i)[np.arange(n), np.arange(n)], axis1=1, axis2=2)
-    reach = np.diagonal(kmp.projector(np.array([s_hat]), s_i)[0], axis1=1, axis2=2)  # (P, D)
     p_here = np.diagonal(kmp.projector(np.array([s_hat]), s_hat)[0])  # (D,)
-    v = w * p_max / np.maximum(p_i, 1e-300)
-    effect = np.sum(reach * v, axis=0)  # E_a: the mean at ŝ per unit v
     want = settings.gain * (np.maximum(p_here, 0.0) / p_max) ** (1.0 - gamma)
-    # An axis whose spread would not move ŝ forward (E_a ≤ 0 cannot happen with a positive
-    # centre action, but guard it) is left unbent rather than bent the wrong way.
+    if n == 1:  # eq (3)/(5) with one action at ŝ
+        s_i = np.array([s_hat])
+        v = np.ones((1, d))
+    else:
+        spread = spread_actions(s_hat, np.ones(d), n, step_decay, spacing)
+        # Actions clipped onto an end merge into one there (the stretch ends at the end).
+        s_i = np.unique([a.s_hat for a in spread])
+        reach = 0.5 * (n - 1) * spacing
+        v = _profile_actions(kmp, state.inputs, s_hat, s_i, reach, settings.decay)
+    effect = np.einsum("pd,pd->d", np.diagonal(kmp.projector(np.array([s_hat]), s_i)[0],
+                                                 axis1=1, axis2=2), v)  # E_a at ŝ per unit v
+    # An axis whose spread would not move ŝ (cannot happen with a non-negative profile, but
+    # guard it) is left unbent rather than bent the wrong way.
     scale = np.where(effect > 0.0, want / np.where(effect > 0.0, effect, 1.0), 0.0)
     return s_i, v * scale
+
+
+def _profile_actions(kmp: KMP, inputs: np.ndarray, s_hat: float, s_i: np.ndarray, reach: float,
+                     decay: float) -> np.ndarray:
+    """Non-negative action magnitudes v_i (P, D) whose decorrelated effect on the directrix
+    (eq 5/7, Σ_i P_aa(s*, ŝ_i) v_ia) follows the decay profile exp(−decay |s* − ŝ| / r) at the
+    reference inputs s* within ŝ ± r, and fades to zero just beyond it.
+
+    Least squares with v ≥ 0 (scipy's NNLS, per axis) in the stiffness-compensated unknowns
+    u_i = v_i P_aa(ŝ_i, ŝ_i), with a small penalty (:data:`PROFILE_SMOOTHING`) on the
+    differences of neighbouring u_i: where the projector is wide the plain solve is free to
+    alternate large and zero actions, which the projector smooths out but which amplify the
+    round-off of the KMP's ill-conditioned solve. Where the projector is narrow the result is
+    u_i ≈ profile(ŝ_i); where it is wide (near an end, where the demonstrations differ) the
+    solve accounts for the actions' overlap, so the end of the path moves like its neighbours.
+    """
+    spacing = 1.0 / (len(inputs) - 1)
+    near = np.abs(inputs - s_hat) <= reach + 3.0 * spacing
+    s_star = inputs[near]
+    target = np.exp(-decay * np.abs(s_star - s_hat) / reach)
+    target[np.abs(s_star - s_hat) > reach] = 0.0
+    proj = np.diagonal(kmp.projector(s_star, s_i), axis1=2, axis2=3)  # (J, P, D)
+    own = np.diagonal(kmp.projector(s_i, s_i)[np.arange(len(s_i)), np.arange(len(s_i))],
+                      axis1=1, axis2=2)  # (P, D): P_aa(ŝ_i, ŝ_i)
+    own = np.maximum(own, 1e-300)
+    diff = PROFILE_SMOOTHING * np.diff(np.eye(len(s_i)), axis=0)
+    rhs = np.concatenate([target, np.zeros(len(diff))])
+    u = [nnls(np.vstack([proj[:, :, a] / own[:, a], diff]), rhs)[0] for a in range(own.shape[1])]
+    return np.stack(u, axis=1) / own
 
 
 class FoldCheck:

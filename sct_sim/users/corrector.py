@@ -10,8 +10,11 @@ placement. It spots two kinds of problem:
   (by ``back_margin``), or runs over the table lower than ``clearance`` above its top. The fix is
   the smaller of two: lift that part clear of the top (+z), or, where the path rises (the
   person remembers which part rises), move the rise back toward the user (−x);
-* *grasp*: the level end of the approach (s ≥ ``grasp_from``) is more than ``grasp_tol`` below
-  the grasp height (the gripper would close on the thermos' foot). The fix is a push up.
+* *grasp*: the path does not come up to the grasp height (the gripper would close on the
+  thermos' foot). The person wants the last ``grasp_level`` metres (horizontally) before the
+  grasp at grasp height, within ``grasp_tol``, and the stretch before them rising to it no
+  steeper than ``ramp_slope`` (a pilot pushing toward the object climbs a ramp; a step
+  stops them). Every point below that profile is a problem; the fix is a push up.
 
 It works the joystick in *strokes*, as a person does (paper Fig. 4): a stroke holds one
 deflection for at least :data:`MIN_STROKE_S`, at most :data:`MAX_STROKES_PER_S` strokes start per
@@ -19,7 +22,8 @@ second, and between strokes the stick is released for the person's ``reaction_s`
 at the result. A stroke either slides the red sphere (ŝ) to the worst problem or, once there,
 pushes across the path (the fix direction without its part along the path, which would only
 slide the sphere) for as long as the person judges the problem needs: the amount seen
-divided by the speed at which their pushes have moved the path so far (first guess: the gain).
+divided by the speed at which their pushes have moved the path so far (first guess: the gain),
+a little short of it (``aim``).
 Durations are whole multiples of the person's timing resolution ``1/rate_hz``; deflections
 carry ``noise_std`` Gaussian noise per axis (drawn per stroke: a hand holds its error), and
 EMG-like interfaces (``quantize``) give only {−1, 0, 1} per axis. The person leaves when no
@@ -44,7 +48,7 @@ if TYPE_CHECKING:
 
 _EPS = 1e-9
 #: Correction-mode settings the simulated corrector uses: 0.1 m per command-second at the
-#: softest place, the default spread (ŝ ± l/2) and stiffness compensation.
+#: softest place, the default spread (ŝ ± 2l) and stiffness compensation.
 CORRECTION_SETTINGS = CorrectionSettings(gain=0.1)
 #: Shortest stroke a person makes, s.
 MIN_STROKE_S = 0.3
@@ -96,7 +100,14 @@ class CorrectorParams:
         clearance: Wanted height of the path above the table top where it crosses it, m.
         back_margin: Wanted distance of the rising part of the path in front of the edge, m.
         grasp_tol: Accepted shortfall of the end of the approach below the grasp height, m.
+        grasp_level: How far before the grasp (horizontally) the path should already run at
+            grasp height, m.
+        ramp_slope: Steepest rise (height per horizontal metre) the person wants on the way up
+            to the grasp height.
         max_stroke_s: Longest single stroke, s.
+        aim: Fraction of the problem seen that a push is timed to fix. A person stops a little
+            short and tops up after looking: an overshoot cannot be taken back without a push
+            the other way, and it leaves a bump.
         quantize: Commands reduced to {−1, 0, 1} per axis (EMG-like interfaces).
     """
 
@@ -108,14 +119,19 @@ class CorrectorParams:
     clearance: float = 0.03
     back_margin: float = 0.03
     grasp_tol: float = 0.01
+    grasp_level: float = 0.02
+    ramp_slope: float = 1.0
     max_stroke_s: float = 2.0
+    aim: float = 0.8
     quantize: bool = False
 
     def __post_init__(self) -> None:
-        for name in ("rate_hz", "push", "s_tol", "max_stroke_s"):
+        for name in ("rate_hz", "push", "s_tol", "max_stroke_s", "ramp_slope"):
             v = getattr(self, name)
             if not (np.isfinite(v) and v > 0):
                 raise InvalidInputError(f"corrector {name} must be a finite number > 0, got {v!r}")
+        if not (np.isfinite(self.aim) and 0.0 < self.aim <= 1.0):
+            raise InvalidInputError(f"corrector aim must be in (0, 1], got {self.aim!r}")
         if not self.push <= 1.0:
             raise InvalidInputError(f"corrector push must be in (0, 1], got {self.push!r}")
 
@@ -172,7 +188,6 @@ class Corrector:
         grasp_height: Where the person wants to grab, above the object's base, m.
         params: Skill parameters (see :data:`CORRECTOR_PRESETS`).
         seed: Seed of the noise.
-        grasp_from: The part of the approach (s ≥ this) that should run at grasp height.
 
     Attributes:
         done: True once the person looked and saw no problem left.
@@ -185,13 +200,11 @@ class Corrector:
         grasp_height: float,
         params: CorrectorParams | None = None,
         seed: int = 0,
-        grasp_from: float = 0.8,
     ) -> None:
         self.table = table
         self.object_pos = np.asarray(object_pos, dtype=float)
         self.grasp_height = float(grasp_height)
         self.params = params or CorrectorParams()
-        self.grasp_from = float(grasp_from)
         self.rng = np.random.default_rng(seed)
         self.done = False
         self._held = np.zeros(3)
@@ -233,11 +246,13 @@ class Corrector:
                 out.append(Problem("table", float(inputs[i]), float(c[i, 0] - edge[i]), back))
             else:
                 out.append(Problem("table", float(inputs[i]), float(lift), up))
-        want = self.object_pos[2] + self.grasp_height - p.grasp_tol
-        for i in np.flatnonzero(inputs >= self.grasp_from):
-            gap = want - c[i, 2]
-            if gap > 0.0:
-                out.append(Problem("grasp", float(inputs[i]), float(gap), up))
+        # Where the gripper will close is where the path ends: its height there should be the
+        # grasp height, reached grasp_level before it and climbed to no steeper than ramp_slope.
+        ahead = np.linalg.norm(c[:, :2] - c[-1, :2], axis=1)
+        want = (self.object_pos[2] + self.grasp_height - p.grasp_tol
+                - p.ramp_slope * np.maximum(ahead - p.grasp_level, 0.0))
+        for i in np.flatnonzero(c[:, 2] < want):
+            out.append(Problem("grasp", float(inputs[i]), float(want[i] - c[i, 2]), up))
         return out
 
     def worst_problem(self, centers: np.ndarray) -> Problem | None:
@@ -321,7 +336,7 @@ class Corrector:
             across = goal.direction - float(goal.direction @ tangent) * tangent
             across /= max(float(np.linalg.norm(across)), _EPS)
             speed = self._speed or settings.gain * p.push * float(across @ goal.direction)
-            duration = self._quantum(goal.amount / max(speed, _EPS))
+            duration = self._quantum(p.aim * goal.amount / max(speed, _EPS))
             u = p.push * across
             self._push = (goal, goal.amount, duration)
         u = u + self.rng.normal(0.0, p.noise_std, 3)

@@ -9,7 +9,9 @@ Its plan is what a careful person does:
 
 1. *approach*: rise until the gripper is above the surface the object stands on, then head for a
    pre-grasp point ``standoff`` in front of the grasp point (along the gripper's horizontal
-   pointing direction), at grasp height; go on once there, or once the gripper goes no further;
+   pointing direction), at grasp height; go on once there, once the gripper is as close to the
+   grasp point as the pre-grasp point is (a person does not back away from the object to reach
+   a waypoint they only meant as a way in), or once the gripper goes no further;
 2. *in*: move in to the grasp point; press the trigger once the gripper is judged around the
    object (within ``trigger_tol`` of the grasp point, or within ``settle_tol`` and going no
    further: a person cannot tell a constraint from the end of their own motion);
@@ -278,9 +280,12 @@ class Pilot:
         pregrasp = grasp - p.standoff * _pointing_direction(np.asarray(obs.tcp_quat, dtype=float))
         stalled = self._stalled(t, tcp)
         if self.phase == "approach" and (
-            np.linalg.norm(pregrasp - tcp) < p.waypoint_tol or stalled
+            np.linalg.norm(pregrasp - tcp) < p.waypoint_tol
+            or np.linalg.norm(grasp - tcp) < p.standoff
+            or stalled
         ):
-            # Reached the pre-grasp point, or the gripper goes no further that way: go in.
+            # Reached the pre-grasp point, or already as close to the object, or the gripper
+            # goes no further that way: go in.
             self._enter("in")
         elif self.phase == "in":
             dist = np.linalg.norm(grasp - tcp)
