@@ -249,3 +249,28 @@ def test_adapt_bad_user(tmp_path, capsys):
     assert cli.main(argv) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "unknown corrector 'robot'" in err[0]
+
+
+@pytest.mark.parametrize(("field", "value"), [("aim", 0.0), ("aim", 1.5), ("aim", float("nan")),
+                                              ("push", 1.2), ("ramp_slope", 0.0),
+                                              ("rate_hz", -1.0)])
+def test_bad_corrector_parameters_are_refused(field, value):
+    from sct_sim.errors import InvalidInputError
+    from sct_sim.users.corrector import CorrectorParams
+
+    with pytest.raises(InvalidInputError, match=field):
+        CorrectorParams(**{field: value})
+
+
+def test_a_push_is_timed_a_little_short():
+    """The first push at a problem is timed for aim × the amount seen at the gain."""
+    runtime, corrector = _setup("thermos")
+    runtime.enter_correction()
+    runtime.correction.s_hat = 1.0  # the sphere already at the low end: the first stroke pushes
+    goal = corrector.worst_problem(runtime.correction.mean + runtime.frame_origin)
+    u, duration = corrector._decide(runtime)
+    assert u[2] > 0.9
+    p = corrector.params
+    expected = corrector._quantum(p.aim * goal.amount / (CORRECTION_SETTINGS.gain * p.push))
+    assert duration == pytest.approx(expected)
+    assert duration < corrector._quantum(goal.amount / (CORRECTION_SETTINGS.gain * p.push))
