@@ -45,6 +45,24 @@ def test_learn_writes_a_loadable_sct(demo_file, tmp_path, capsys):
     assert set(inside) == {"approach", "lift"} and min(inside.values()) >= 85.0
 
 
+def test_learn_regularisers_set_sigma_at_the_grasp(demo_file, tmp_path, capsys):
+    """--cov-floor and --reg-covar reach the reference covariance: at the grasp, where the demos
+    agree to a fraction of a millimetre, the defaults hold every sd at 1 mm or more, and
+    smaller ones let it fall below; mid-path, where the demos differ by centimetres, Σn
+    hardly moves."""
+    sds = {}
+    for f in ("1e-6", "1e-8"):
+        out = tmp_path / f"{f}.json"
+        assert cli.main(["learn", str(demo_file), "--out", str(out), "--cov-floor", f,
+                         "--reg-covar", f]) == 0
+        sigma = SharedControlTemplate.load(out).states[0].sigma
+        sds[f] = np.sqrt(np.diagonal(sigma, axis1=1, axis2=2))
+    assert np.all(sds["1e-6"][-1] >= 1e-3)  # (1 mm)² floor
+    assert sds["1e-8"][-1].min() < 0.5e-3
+    mid = len(sds["1e-6"]) // 2
+    np.testing.assert_allclose(sds["1e-8"][mid].sum(), sds["1e-6"][mid].sum(), rtol=0.5)
+
+
 def test_learn_follows_the_files_state_order(demo_file, tmp_path, capsys):
     assert cli.main(["learn", str(demo_file), "--out", str(tmp_path / "n.json")]) == 0
     normal = _inside_fractions(capsys.readouterr().out)
@@ -172,6 +190,8 @@ def test_playback_demo_index_checked(demo_file, capsys):
         ("--n-points", "1", "argument --n-points: expected an integer in [2, 1000], got 1"),
         ("--components", "0", "argument --components: expected an integer in [1, 1000]"),
         ("--v-max", "inf", "argument --v-max"),
+        ("--reg-covar", "0", "argument --reg-covar: expected a number in (0, 1], got 0"),
+        ("--cov-floor", "nan", "argument --cov-floor: expected a number in [0, 1], got nan"),
     ],
 )
 def test_learn_flags_are_named_in_their_errors(flag, value, message, capsys, tmp_path):

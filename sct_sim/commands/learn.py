@@ -32,6 +32,17 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--v-max", type=float_in(0.0, MAX_ABS), default=0.10, help="TCP speed at full command, m/s"
     )
+    # Why these exist and what they do at the grasp: README "Learning an SCT", and
+    # sct_sim.learning.reference.
+    parser.add_argument(
+        "--cov-floor", type=float_in(0.0, 1.0, lo_open=False), default=1e-6,
+        help="diagonal floor added to every reference covariance, m² (keeps the KMP solvable "
+             "where the demos coincide; at the grasp it outweighs demos that agree to 0.3 mm)",
+    )
+    parser.add_argument(
+        "--reg-covar", type=float_in(0.0, 1.0), default=1e-6,
+        help="the GMM fit's diagonal regulariser, m² (scikit-learn's reg_covar)",
+    )
     parser.add_argument(
         "--paper-alpha",
         action="store_true",
@@ -74,6 +85,8 @@ def run(args: argparse.Namespace) -> int:
             n_std=args.n_std,
             kmp=KMP(),
             calibrate_alpha=not args.paper_alpha,
+            cov_floor=args.cov_floor,
+            reg_covar=args.reg_covar,
         )
     for w in caught:
         if issubclass(w.category, DemoWarning):
