@@ -211,10 +211,7 @@ def test_stroke_gain_per_axis(runtime, gamma, n_actions, i):
         command[axis] = 0.01  # small, so that no push folds the path (eq 3 is linear in ξ̂)
         assert session._bend(command)
         moved = (session.preview.centers[i] - state.constraint.centers[i]) / 0.01
-        # (tolerance: the decorrelated mean and the dense projector take different solves of
-        # an ill-conditioned K + λΣ; they differ by ~1e-4 of g, which shows relatively only
-        # on a stiff axis)
-        assert moved[axis] == pytest.approx(want[axis], rel=2e-3, abs=1e-4 * g)
+        assert moved[axis] == pytest.approx(want[axis], rel=1e-6)
         others = np.delete(moved, axis)
         np.testing.assert_allclose(others, 0.0, atol=1e-12)  # decorrelated (eq 5)
 
@@ -242,7 +239,7 @@ def test_stroke_bends_a_stretch_by_the_decay_profile(runtime, i):
     k = np.arange(len(dx)) - i
     inside = np.abs(k) <= reach - 2
     expected = 0.05 * np.exp(-3.0 * np.abs(k[inside]) / reach)
-    assert dx[i] == pytest.approx(0.05, rel=5e-3)  # (two solves, see test_stroke_gain_per_axis)
+    assert dx[i] == pytest.approx(0.05, rel=1e-6)
     # (atol: at the start the projector is a few spacings wide, wider than the profile's cusp)
     np.testing.assert_allclose(dx[inside], expected, atol=0.06 * 0.05)
     assert np.argmax(dx) == i

@@ -90,11 +90,10 @@ def test_random_corrections_never_fold(pushes, gain, gamma):
                 np.testing.assert_array_equal(session.mean, before)  # refused: unchanged
             session.s_hat = s_hat  # the person holds the place (the tick may slide ŝ)
     bent = session.preview.centers
-    # The incremental mean equals the rebuilt one up to the round-off of a different solve of
-    # the ill-conditioned K + λΣ (within 0.5 % of the bend; 50 µm for a 1 cm bend): a push's
-    # stiffness-compensated actions are large where the demonstrations agree, and the two
-    # routes cancel them in different orders.
+    # The incremental mean (each push's response through the projector) equals the rebuilt
+    # one (eq 7 solved again) to round-off, although a push's stiffness-compensated actions are
+    # large where the demonstrations agree: both are Cholesky solves against smooth columns.
     bend = np.abs(session.mean - STATE.constraint.centers).max()
-    np.testing.assert_allclose(bent, session.mean, atol=5e-3 * bend + 1e-9)
+    np.testing.assert_allclose(bent, session.mean, atol=1e-7 * bend + 1e-12)
     assert turned_back(session.mean) == []  # never back against the way the pilot travels
-    assert turned_back(bent, tol=5e-3 * bend * FOLD_SCALE_M) == []
+    assert turned_back(bent) == []

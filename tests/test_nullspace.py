@@ -260,3 +260,39 @@ def test_projector_at_its_own_input_is_the_covariance_over_alpha():
     _, cov = kmp.predict(q)
     for i, qi in enumerate(q):
         np.testing.assert_allclose(kmp.projector([qi], qi)[0], cov[i] / 0.6, atol=1e-12)
+
+
+def test_decorrelated_actions_stay_accurate_where_sigma_is_tiny():
+    """Where the demonstrations agree, Σn ~ 1e-8 m² makes K + λΣ ill-conditioned (~1e8) and
+    each projector entry a difference of two O(1) terms that agree to ~1e-8. Against the
+    push-through form, free of that cancellation: for diagonal Σn every axis is its own KMP
+    and, for actions at reference inputs s_j, K̂ = K e_j gives
+    P_a(s_i, s_j) = λσ_aj δ_ij − λσ_ai [(K + λΣ_a)⁻¹]_ij λσ_aj."""
+    n, lam = 100, 0.25
+    s = np.linspace(0, 1, n)
+    mu = np.stack([0.3 * s, 0.1 * np.sin(3 * s), 0.2 * s**2], axis=1)
+    var = np.stack([np.geomspace(1e-5, 1e-8, n), np.geomspace(1e-6, 1e-8, n),
+                    np.full(n, 1e-8)], axis=1)  # (N, D): softest at the start, as the demos
+    kmp = KMP(lambda1=lam).fit(s, mu, var[:, :, None] * np.eye(3))
+    j = np.arange(80, 100)  # a stroke over the stiff end
+    rng = np.random.default_rng(3)
+    xi = rng.uniform(0.01, 0.02, size=(len(j), 3)) / (lam * var[j])  # bends by ~cm
+    actions = [NullSpaceAction(float(s[k]), x) for k, x in zip(j, xi, strict=True)]
+    moved = kmp.predict_mean(s, actions) - kmp.predict_mean(s)
+    k = kmp.kernel(s)
+    expected = np.empty((n, 3))
+    for a in range(3):
+        noise = lam * var[:, a]
+        inv_cols = np.linalg.solve(k + np.diag(noise), np.eye(n)[:, j])  # (N, |j|)
+        p = -noise[:, None] * inv_cols * noise[j][None, :]
+        p[j, np.arange(len(j))] += noise[j]
+        expected[:, a] = p @ xi[:, a]
+    assert np.abs(expected).max() > 5e-3  # a bend a person sees
+    np.testing.assert_allclose(moved, expected, atol=1e-5 * np.abs(expected).max())
+    twice = np.concatenate([s, s])  # more queries than reference points: the uncached solve
+    moved_twice = kmp.predict_mean(twice, actions) - kmp.predict_mean(twice)
+    np.testing.assert_allclose(moved_twice[n:], expected, atol=1e-5 * np.abs(expected).max())
+    # The projector (a solve against its kernel column) agrees with it too.
+    proj = np.diagonal(kmp.projector(s, s[j]), axis1=2, axis2=3)  # (N, |j|, D)
+    np.testing.assert_allclose(np.einsum("qpd,pd->qd", proj, xi), expected,
+                               atol=1e-5 * np.abs(expected).max())

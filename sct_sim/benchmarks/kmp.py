@@ -11,9 +11,7 @@ line is end to end: ``spread_actions`` from one command ξ̂, then the modulated
 
 The via-points are matched to the null-space result: μ̄_i is the modulated mean at ŝ_i, with
 a tiny Σ̄, so all three routes pass through the same points. Each time is the median of many
-``time.perf_counter`` runs; the table prints the ratios measured in this one run. The one-time
-Ψ build used by the decorrelated actions (done once per fitted model, like the fit itself) is
-reported separately and is not part of the null-space time.
+``time.perf_counter`` runs; the table prints the ratios measured in this one run.
 """
 
 from __future__ import annotations
@@ -96,13 +94,10 @@ def _run(n_values: tuple[int, ...], budget: float, min_repeats: int, progress: b
     rows, models = [], {}
     for n in n_values:
         s, mu, sigma = reference_distribution(aligned.s, aligned.positions, n_points=n)
-        kmp = KMP().fit(s, mu, sigma)
-        t0 = time.perf_counter()
-        kmp.predict_mean(s[:1], spread_actions(0.5, XI_HAT, 1, DECAY, 0.1))  # builds Ψ once
-        models[n] = (kmp, s, 1e3 * (time.perf_counter() - t0))
+        models[n] = (KMP().fit(s, mu, sigma), s)
     cells = [(n, p) for n in n_values for p in _p_values(n)]
     for n, p in tqdm(cells, desc="bench kmp", disable=not progress):
-        kmp, s, _ = models[n]
+        kmp, s = models[n]
         h = 1.0 / (n - 1)
         # Centre the P actions so that they sit exactly on P distinct reference inputs.
         s_hat = ((p - 1) / 2 + (n - p) // 2) * h
@@ -133,7 +128,7 @@ def _run(n_values: tuple[int, ...], budget: float, min_repeats: int, progress: b
         })
     tick = None
     if 100 in models:
-        kmp, s, _ = models[100]
+        kmp, s = models[100]
         h = 1.0 / 99
 
         def correction_tick(kmp=kmp, s=s, h=h):
@@ -142,7 +137,6 @@ def _run(n_values: tuple[int, ...], budget: float, min_repeats: int, progress: b
         tick = 1e3 * _median_time(correction_tick, budget, min_repeats)
     return {
         "rows": rows,
-        "psi_build_ms": {str(n): m[2] for n, m in models.items()},
         "correction_tick_ms_N100_P20": tick,
         "budget_s_per_cell": budget,
         "blas_threads": 1,
@@ -165,8 +159,6 @@ def format_table(result: dict) -> str:
             f"{r['via_replace_ms']:>15.3f} {r['replace_over_null']:>12.1f}x "
             f"{r['add_over_null']:>8.1f}x"
         )
-    psi = ", ".join(f"N={n}: {ms:.1f} ms" for n, ms in result["psi_build_ms"].items())
-    lines.append(f"one-time Psi build per fitted model (not in null-space times): {psi}")
     if result["correction_tick_ms_N100_P20"] is not None:
         lines.append(
             "one correction tick (N=100, P=20, modulated mean at 100 points): "

@@ -7,7 +7,11 @@ points s_n ∈ [0, 1] with means μn ∈ R^D and covariances Σn; K = [k(s_i, s_
 Every kernel block is a scalar times I_D (k* = k*_s ⊗ I_D), so queries never build the ND-wide
 kernel rows: with Ψμ reshaped to (N, D), the mean (1) is the (Q, N) @ (N, D) product
 k*_s Ψμ. K + λΣ is symmetric positive definite (K is PSD, Σ is PD), so it is Cholesky-factorized
-once in :meth:`KMP.fit`; nothing is inverted per query.
+once in :meth:`KMP.fit`; nothing is inverted, ever. Where the demonstrations agree Σn is tiny
+and K + λΣ is ill-conditioned (10⁷–10⁹); an explicit Ψ carries round-off of that order times
+its entries, which the projector's difference k̂* − k*ΨK̂ (a result ~10⁻⁶ of either term) does
+not survive. Solves with the factor against smooth right-hand sides do: every Ψ product here
+is a Cholesky solve.
 """
 
 from __future__ import annotations
@@ -169,7 +173,6 @@ class KMP:
             if lam2 == lam1
             else cho_factor(self._regularized(k_big, sigma, lam2), lower=True, check_finite=False)
         )
-        self._psi_diag: np.ndarray | None = None  # built on first decorrelated action
         self._query_cache: _Query | None = None  # the last query, see _query
         self.s_, self.mu_, self.sigma_ = s, mu, sigma
         self.psi_mu_ = cho_solve(chol1, mu.ravel(), check_finite=False).reshape(n, d)
@@ -239,14 +242,17 @@ class KMP:
         """Mean only: eq (1) plus the null-space actions, eq (3)/(6) or (5)/(7).
 
         Every projector is linear in ξ̂ and built from the fixed Ψ, so the P actions collapse
-        into one N×D right-hand side: with K̂ξ̂ summed over the actions,
+        into one N×D right-hand side r = Σ_i K̂_i ξ̂_i:
 
-            plain (6):         Σ_i P(s*, ŝ_i) ξ̂_i = Σ_i k(s*, ŝ_i) ξ̂_i − k* Ψ Σ_i K̂_i ξ̂_i,
+            plain (6):         Σ_i P(s*, ŝ_i) ξ̂_i = Σ_i k(s*, ŝ_i) ξ̂_i − k* Ψ r,
             decorrelated (7):  the same with Ψ replaced by its per-axis diagonal blocks
                                Ψ_ij[a, a], which is diag(P(s*, ŝ_i)) ⊙ ξ̂_i summed over i.
 
-        The cost is O(N²D) (one solve, or one pass over the cached diagonal blocks) plus
-        O((Q + N) P D), so the update stays cheap as P grows.
+        Ψ_aa r_a is the axis-a part of Ψ applied to r_a placed on axis a: one Cholesky solve
+        with D right-hand sides, O(N²D²). Repeated queries on one grid (the correction-mode
+        tick, the cylinder rebuild) instead keep k*_s Ψ_aa, built once per grid by one solve
+        against the kernel rows, and cost one batched mat-vec, O(QND). Either way the cost
+        grows only as O((Q + N) P D) with the number of actions P.
 
         Args:
             s_star: query inputs s* ∈ [0, 1], shape (Q,).
@@ -262,19 +268,19 @@ class KMP:
             return q.mean.copy()
         s_hat, xi_hat = self._stack_actions(actions)
         n, d = self.mu_.shape
-        if decorrelate and q.kq_psi is None and q.kq.shape[0] <= n:
-            # Repeated queries on one grid (the correction-mode tick) then cost one batched
-            # mat-vec; building it is O(Q N² D) ≤ O(N³ D), once per grid.
-            q.kq_psi = np.matmul(q.kq, self._psi_diagonal())
         k_hat = self.kernel.gram(q.s_ext, s_hat)  # rows k(s_n, ŝ_i) for n < N, then k(s*, ŝ_i)
-        khat_xi = k_hat[:n] @ xi_hat  # Σ_i K̂_i ξ̂_i as (N, D)
+        khat_xi = k_hat[:n] @ xi_hat  # r = Σ_i K̂_i ξ̂_i as (N, D)
+        if decorrelate and q.kq_psi is None and q.kq.shape[0] <= n:
+            q.kq_psi = self._kq_psi(q.kq)
         if decorrelate and q.kq_psi is not None:
-            # (k*_s Ψ_aa)(K̂ξ̂)[:, a]: one batched mat-vec per axis.
+            # (k*_s Ψ_aa) r[:, a]: one batched mat-vec per axis.
             leak = np.matmul(q.kq_psi, khat_xi.T[:, :, None])[:, :, 0].T
         elif decorrelate:
-            # w[:, a] = Ψ_aa (K̂ξ̂)[:, a], one batched mat-vec per axis, then k*_s w.
-            w = np.matmul(self._psi_diagonal(), khat_xi.T[:, :, None])[:, :, 0].T
-            leak = q.kq @ w
+            axes = np.arange(d)
+            rhs = np.zeros((n, d, d))  # column a: r[:, a] on axis a, zero on the others
+            rhs[:, axes, axes] = khat_xi
+            x = cho_solve(self._chol1, rhs.reshape(n * d, d), check_finite=False)
+            leak = q.kq @ x.reshape(n, d, d)[:, axes, axes]  # column a: k*_s Ψ_aa r[:, a]
         else:
             w = cho_solve(self._chol1, khat_xi.ravel(), check_finite=False).reshape(n, d)
             leak = q.kq @ w
@@ -326,18 +332,19 @@ class KMP:
         proj = self.kernel(s_star, s_hat)[:, :, None, None] * np.eye(d) - kpk
         return proj[:, 0] if scalar else proj
 
-    def _psi_diagonal(self) -> np.ndarray:
-        """Per-axis diagonal blocks Ψ_ij[a, a] of Ψ = (K + λ1Σ)⁻¹, shape (D, N, N).
+    def _kq_psi(self, kq: np.ndarray) -> np.ndarray:
+        """k*_s Ψ_aa for every axis a, (D, Q, N): the axis-a parts of Ψ (k*_s ⊗ I_D)ᵀ.
 
-        Built once from the cached Cholesky factor (O(N³D³), the same order as fit) on the first
-        decorrelated action, then reused: via-point refits (which never need it) stay O(N³)
-        without this extra solve.
+        One solve against the kernel rows, O(N²D²·QD). Never from an explicit Ψ: its entries
+        are ~1/(λΣn) where Σn is small, and their round-off does not cancel (see the module
+        docstring).
         """
-        if self._psi_diag is None:
-            n, d = self.mu_.shape
-            psi = cho_solve(self._chol1, np.eye(n * d), check_finite=False).reshape(n, d, n, d)
-            self._psi_diag = np.ascontiguousarray(np.einsum("iaja->aij", psi))
-        return self._psi_diag
+        n, d = self.mu_.shape
+        q = kq.shape[0]
+        x = cho_solve(self._chol1, np.kron(kq.T, np.eye(d)), check_finite=False)
+        axes = np.arange(d)
+        # x[j, a, q, b] = (Ψ (k*_s ⊗ I))[(j, a), (q, b)]; Ψ is symmetric.
+        return np.ascontiguousarray(x.reshape(n, d, q, d)[:, axes, :, axes].transpose(0, 2, 1))
 
     def _stack_actions(self, actions: Sequence[NullSpaceAction]) -> tuple[np.ndarray, np.ndarray]:
         d = self.mu_.shape[1]

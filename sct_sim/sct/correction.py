@@ -180,8 +180,8 @@ def _profile_actions(kmp: KMP, inputs: np.ndarray, s_hat: float, s_i: np.ndarray
     Least squares with v ≥ 0 (scipy's NNLS, per axis) in the stiffness-compensated unknowns
     u_i = v_i P_aa(ŝ_i, ŝ_i), with a small penalty (:data:`PROFILE_SMOOTHING`) on the
     differences of neighbouring u_i: where the projector is wide the plain solve is free to
-    alternate large and zero actions, which the projector smooths out but which amplify the
-    round-off of the KMP's ill-conditioned solve. Where the projector is narrow the result is
+    alternate large and zero actions, which the projector smooths out but which make a push's
+    actions needlessly large. Where the projector is narrow the result is
     u_i ≈ profile(ŝ_i); where it is wide (near an end, where the demonstrations differ) the
     solve accounts for the actions' overlap, so the end of the path moves like its neighbours.
     """
@@ -389,7 +389,7 @@ class CorrectionSession:
     @property
     def mean(self) -> np.ndarray:
         """The bent directrix (object frame), (N, D), without building the cylinder (equal to
-        the preview's centers up to the round-off of a different solve, ~1e-9 m)."""
+        the preview's centers up to the round-off of a different solve, < 1e-7 of the bend)."""
         return self._mean
 
     @property
