@@ -171,6 +171,21 @@ def test_file_round_trip_is_exact(sct, tmp_path):
         np.testing.assert_array_equal(a.constraint.sections, b.constraint.sections)
 
 
+def test_a_bend_at_a_stiff_place_saves_and_loads(sct, tmp_path):
+    """ξ̂ is a displacement over the projector, which is the demonstrations' variance where they
+    agree: 10 cm at a place learned to 0.1 mm takes ξ̂ ~ 1e7, beyond the file's bound on other
+    numbers. Such a file must load; an absurd ξ̂ is still refused."""
+    sct.states[0].commit([NullSpaceAction(1.0, [0.0, 0.0, 0.1 / 1e-8])])
+    path = sct.save(tmp_path / "stiff.json")
+    back = SharedControlTemplate.load(path)
+    np.testing.assert_array_equal(back.states[0].constraint.centers,
+                                  sct.states[0].constraint.centers)
+    bad = tmp_path / "absurd.json"
+    bad.write_text(path.read_text().replace("10000000.0", "1e+300"))
+    with pytest.raises(FileFormatError, match=r"corrections\[0\]\[0\]\.xi_hat: contains a value"):
+        SharedControlTemplate.load(bad)
+
+
 def test_commit_and_undo_are_exact(sct):
     state = sct.states[0]
     before = state.constraint.centers.copy()

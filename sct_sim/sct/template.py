@@ -67,6 +67,11 @@ MAX_N_STD = 1000.0
 #: dimensionless gains of order 1e-6…1e2; 1e6 is far outside any real one, and keeps every
 #: product and square the learning code forms finite (a corrupted 1e300 would overflow).
 MAX_ABS = 1e6
+#: Bound on a null-space action's ξ̂. ξ̂ is a displacement (m) over the projector P(ŝ, ŝ) (eq 3),
+#: which is of the order of the demonstrations' variance (m²) relative to the kernel's unit
+#: variance: where they agree to 0.1 mm, 10 cm takes ξ̂ ~ 1e7, and a regulariser of 1e-12 m²
+#: ~ 1e11. 1e15 still keeps every product of ξ̂ with a kernel value finite.
+MAX_XI_HAT = 1e15
 
 
 def _kernel_to_dict(kernel: Kernel) -> dict[str, Any]:
@@ -131,8 +136,9 @@ def _string(d: Any, key: str, where: str) -> str:
     return v
 
 
-def _array(d: Any, key: str, where: str, shape: tuple[int | None, ...]) -> np.ndarray:
-    """A nested list of numbers with ``shape`` (None: any length), every |x| ≤ MAX_ABS."""
+def _array(d: Any, key: str, where: str, shape: tuple[int | None, ...],
+           bound: float = MAX_ABS) -> np.ndarray:
+    """A nested list of numbers with ``shape`` (None: any length), every |x| ≤ ``bound``."""
     v, name = _entry(d, key, where), _join(where, key)
     want = "(" + ", ".join("N" if n is None else str(n) for n in shape) + ")"
     try:
@@ -148,8 +154,8 @@ def _array(d: Any, key: str, where: str, shape: tuple[int | None, ...]) -> np.nd
         raise InvalidInputError(f"{name}: expected shape {want}, got shape {arr.shape}")
     if np.isnan(arr).any():
         raise InvalidInputError(f"{name}: contains NaN")
-    if not np.all(np.abs(arr) <= MAX_ABS):
-        raise InvalidInputError(f"{name}: contains a value beyond ±{MAX_ABS:g} (or infinite)")
+    if not np.all(np.abs(arr) <= bound):
+        raise InvalidInputError(f"{name}: contains a value beyond ±{bound:g} (or infinite)")
     return arr
 
 
@@ -412,7 +418,7 @@ class SctState:
                 raise InvalidInputError(f"{cw_i}: expected a list of actions, got {_kind(c)}")
             corrections.append(tuple(
                 NullSpaceAction(_number(a, "s_hat", f"{cw_i}[{j}]", 0.0, 1.0),
-                                _array(a, "xi_hat", f"{cw_i}[{j}]", (3,)))
+                                _array(a, "xi_hat", f"{cw_i}[{j}]", (3,), MAX_XI_HAT))
                 for j, a in enumerate(c)
             ))
         return cls(
