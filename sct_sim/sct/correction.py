@@ -142,6 +142,16 @@ def projector_softness(state: SctState) -> np.ndarray:
     return np.diagonal(p[idx, idx], axis1=1, axis2=2).copy()
 
 
+def nearest_input(state: SctState, s: float) -> float:
+    """The state's reference input nearest s: where a push at s bends the directrix.
+
+    Where Σn is small the projector is narrower than the inputs' spacing, so an action between
+    two inputs moves neither as meant; and ŝ finer than the drawn directrix points cannot be
+    told apart by the person anyway.
+    """
+    return float(state.inputs[int(round(float(np.clip(s, 0.0, 1.0)) * (state.n_points - 1)))])
+
+
 def stroke_shape(
     state: SctState, s_hat: float, settings: CorrectionSettings, p_max: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
@@ -152,16 +162,23 @@ def stroke_shape(
     n, spacing, step_decay = settings.spread_for(state)
     d = state.mu.shape[1]
     kmp, gamma = state.fitted_kmp, settings.stiffness_compensation
+    s_hat = nearest_input(state, s_hat)
     p_here = np.diagonal(kmp.projector(np.array([s_hat]), s_hat)[0])  # (D,)
     want = settings.gain * (np.maximum(p_here, 0.0) / p_max) ** (1.0 - gamma)
     if n == 1:  # eq (3)/(5) with one action at ŝ
         s_i = np.array([s_hat])
         v = np.ones((1, d))
     else:
-        spread = spread_actions(s_hat, np.ones(d), n, step_decay, spacing)
-        # Actions clipped onto an end merge into one there (the stretch ends at the end).
-        s_i = np.unique([a.s_hat for a in spread])
-        reach = 0.5 * (n - 1) * spacing
+        if settings.n_actions is None:  # one action per reference input within ŝ ± r
+            steps = np.arange(state.n_points) - round(s_hat * (state.n_points - 1))
+            half = (n - 1) // 2
+            s_i = state.inputs[np.abs(steps) <= half]
+            reach = half / (state.n_points - 1)
+        else:
+            spread = spread_actions(s_hat, np.ones(d), n, step_decay, spacing)
+            # Actions clipped onto an end merge into one there (the stretch ends at the end).
+            s_i = np.unique([a.s_hat for a in spread])
+            reach = 0.5 * (n - 1) * spacing
         v = _profile_actions(kmp, state.inputs, s_hat, s_i, reach, settings.decay)
     effect = np.einsum("pd,pd->d", np.diagonal(kmp.projector(np.array([s_hat]), s_i)[0],
                                                  axis1=1, axis2=2), v)  # E_a at ŝ per unit v
@@ -233,7 +250,7 @@ class FoldCheck:
 
 @dataclass
 class _Push:
-    s_hat: float
+    s_hat: float  # the reference input it bends at (nearest_input)
     s_i: np.ndarray  # inputs of its P actions
     shape: np.ndarray  # ξ̂_i per command-second, (P, D), see stroke_shape
     command: np.ndarray  # c = ∫u⊥dt, command-seconds per axis, object frame
@@ -336,14 +353,10 @@ class CorrectionSession:
     def _bend(self, command: np.ndarray) -> bool:
         """Add ``command`` (command-seconds) at ŝ unless the bent directrix would fold."""
         last = self._pushes[-1] if self._pushes else None
-        # Pushes within half a reference spacing of the last one merge into it: ŝ finer than
-        # the reference grid cannot be told apart, and merging keeps P·pushes small.
-        near = 0.5 / (self.state.n_points - 1)
-        merge = (
-            last is not None
-            and abs(last.s_hat - self.s_hat) < near
-            and last.settings == self.settings
-        )
+        # A push at the reference input of the last one merges into it (see nearest_input);
+        # merging keeps P·pushes small.
+        at = nearest_input(self.state, self.s_hat)
+        merge = last is not None and last.s_hat == at and last.settings == self.settings
         if merge and last is not None:  # (merge implies it; said again for the type checker)
             last.command = last.command + command
         else:
@@ -354,7 +367,7 @@ class CorrectionSession:
                 # Σ_i diag P(s*, ŝ_i) ⊙ ξ̂_i, once per push instead of a solve per tick.
                 proj = self.state.fitted_kmp.projector(self.state.inputs, s_i)
                 response = np.einsum("qpd,pd->qd", np.diagonal(proj, axis1=2, axis2=3), shape)
-            last = _Push(self.s_hat, s_i, shape, command, self.settings, response)
+            last = _Push(at, s_i, shape, command, self.settings, response)
             self._pushes.append(last)
         if last.response is not None:
             mean = self._mean + last.response * command
