@@ -178,3 +178,23 @@ def test_bad_parameters_and_presets():
             PilotParams(**bad)
     with pytest.raises(InvalidInputError, match="valid presets: expert, novice, low-bandwidth"):
         get_preset("pro")
+
+
+def test_pilot_presses_when_the_page_says_the_gripper_is_at_the_grasp_pose():
+    """Held 2 cm from where the person thinks the grasp is (a millimetre-wide tube end, a
+    misjudged object), with a hand too noisy to stand still: the page's "at the grasp pose"
+    notice makes the person press; without it they keep pushing. Farther than notice_tol
+    the notice alone does not."""
+    def presses(at_end, offset, seconds=3.0):
+        p = pilot(**CLEAN, delay_s=0.0, **NO_SETTLING)
+        for k in range(round(seconds / DT)):
+            jiggle = 0.004 * np.sin(k)  # never still for settle_s
+            o = Observation(k * DT, OBJECT, GRASP + offset + [jiggle, 0.0, 0.0], HORIZONTAL, at_end)
+            if p(o)[1]:
+                return True
+        return False
+
+    near = np.array([-0.02, 0.0, -0.03])  # 3.6 cm: beyond settle_tol, within notice_tol
+    assert not presses(False, near)
+    assert presses(True, near)
+    assert not presses(True, np.array([-PilotParams().notice_tol - 0.01, 0.0, 0.0]))

@@ -138,7 +138,8 @@ class TrialRunner:
         contacts = 0
         outcome = None
         while outcome is None:
-            u, press = self.pilot(observe(sim))
+            at_end = isinstance(ctl, Runtime) and ctl.at_end  # the page's "press Grasp"
+            u, press = self.pilot(observe(sim, at_end))
             try:
                 ctl.tick(u, press)
             except SimUnstable:

@@ -14,7 +14,9 @@ Its plan is what a careful person does:
    a waypoint they only meant as a way in), or once the gripper goes no further;
 2. *in*: move in to the grasp point; press the trigger once the gripper is judged around the
    object (within ``trigger_tol`` of the grasp point, or within ``settle_tol`` and going no
-   further: a person cannot tell a constraint from the end of their own motion);
+   further: a person cannot tell a constraint from the end of their own motion), or once the
+   page says the gripper is at the grasp pose (:attr:`Observation.at_end`) and it is within
+   ``notice_tol`` of where the person thinks the grasp point is;
 3. *closing*: wait ``close_wait_s`` for the gripper to close;
 4. *lift*: push up.
 
@@ -48,7 +50,7 @@ from sct_sim.errors import InvalidInputError
 #: Float slack when comparing times that are sums of control periods.
 _EPS = 1e-9
 _POSITIVE = ("rate_hz", "gain_distance", "waypoint_tol", "trigger_tol", "clearance",
-             "settle_tol", "settle_s", "settle_move")  # fmt: skip
+             "settle_tol", "notice_tol", "settle_s", "settle_move")  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -72,6 +74,8 @@ class PilotParams:
         trigger_tol: The gripper is judged around the object within this distance of the
             grasp point, m.
         settle_tol: ... or within this distance if the gripper goes no further, m.
+        notice_tol: ... or within this distance if the page says the gripper is at the grasp
+            pose: the person trusts the notice unless the gripper is plainly elsewhere, m.
         settle_s: Time without motion after which the gripper "goes no further", s.
         settle_move: Motion below which the gripper counts as not moving, m.
         clearance: Height above the object's base the gripper must reach before the person
@@ -93,6 +97,7 @@ class PilotParams:
     waypoint_tol: float = 0.02
     trigger_tol: float = 0.01
     settle_tol: float = 0.03
+    notice_tol: float = 0.05
     settle_s: float = 0.5
     settle_move: float = 0.003
     clearance: float = 0.03
@@ -178,18 +183,23 @@ class Observation:
         object_pos: Centre of the object's base (3,), world frame.
         tcp_pos: Gripper (TCP) position (3,), world frame.
         tcp_quat: Gripper orientation (w, x, y, z); its z axis is the pointing direction.
+        at_end: The page's notice that the gripper has reached the end of its constraint
+            ("at the grasp pose: press Grasp", :attr:`~sct_sim.sct.runtime.Runtime.at_end`);
+            never shown without an SCT.
     """
 
     time: float
     object_pos: np.ndarray
     tcp_pos: np.ndarray
     tcp_quat: np.ndarray
+    at_end: bool = False
 
 
-def observe(sim: Any) -> Observation:
-    """The person's view of a simulation: object pose and gripper pose, nothing else."""
+def observe(sim: Any, at_end: bool = False) -> Observation:
+    """The person's view of a simulation: object pose and gripper pose, and whether the page
+    says the gripper is at the end of its constraint (``at_end``, from the runtime)."""
     tcp_pos, tcp_quat = sim.tcp_pose()
-    return Observation(sim.time, sim.object_pose()[0], tcp_pos, tcp_quat)
+    return Observation(sim.time, sim.object_pose()[0], tcp_pos, tcp_quat, bool(at_end))
 
 
 def _pointing_direction(quat: np.ndarray) -> np.ndarray:
@@ -290,8 +300,12 @@ class Pilot:
         elif self.phase == "in":
             dist = np.linalg.norm(grasp - tcp)
             # Around the object, or close and the gripper goes no further ("I am there"; the
-            # person cannot tell a constraint from the end of their own motion).
-            if dist < p.trigger_tol or (stalled and dist < p.settle_tol):
+            # person cannot tell a constraint from the end of their own motion), or the page
+            # says it is at the grasp pose. Where the demonstrations agree the tube is
+            # millimetres wide at its end, so the gripper cannot go where a misjudged object
+            # would put it, and a noisy hand keeps it from ever standing still.
+            if (dist < p.trigger_tol or (stalled and dist < p.settle_tol)
+                    or (obs.at_end and dist < p.notice_tol)):
                 self._enter("closing")
                 self.trigger_time = t
                 return np.zeros(3), True
