@@ -47,20 +47,20 @@ def test_learn_writes_a_loadable_sct(demo_file, tmp_path, capsys):
 
 def test_learn_regularisers_set_sigma_at_the_grasp(demo_file, tmp_path, capsys):
     """--cov-floor and --reg-covar reach the reference covariance: at the grasp, where the demos
-    agree to a fraction of a millimetre, the defaults hold every sd at 1 mm or more, and
-    smaller ones let it fall below; mid-path, where the demos differ by centimetres, Σn
-    hardly moves."""
+    agree to a fraction of a millimetre, the defaults let the sd fall below 0.5 mm, and 1e-6
+    (scikit-learn's own reg_covar) holds every sd at 1 mm or more; mid-path, where the demos
+    differ by centimetres, Σn hardly moves."""
     sds = {}
-    for f in ("1e-6", "1e-8"):
+    for f in ("1e-6", None):
         out = tmp_path / f"{f}.json"
-        assert cli.main(["learn", str(demo_file), "--out", str(out), "--cov-floor", f,
-                         "--reg-covar", f]) == 0
+        flags = [] if f is None else ["--cov-floor", f, "--reg-covar", f]
+        assert cli.main(["learn", str(demo_file), "--out", str(out), *flags]) == 0
         sigma = SharedControlTemplate.load(out).states[0].sigma
         sds[f] = np.sqrt(np.diagonal(sigma, axis1=1, axis2=2))
     assert np.all(sds["1e-6"][-1] >= 1e-3)  # (1 mm)² floor
-    assert sds["1e-8"][-1].min() < 0.5e-3
+    assert sds[None][-1].min() < 0.5e-3
     mid = len(sds["1e-6"]) // 2
-    np.testing.assert_allclose(sds["1e-8"][mid].sum(), sds["1e-6"][mid].sum(), rtol=0.5)
+    np.testing.assert_allclose(sds[None][mid].sum(), sds["1e-6"][mid].sum(), rtol=0.5)
 
 
 def test_learn_follows_the_files_state_order(demo_file, tmp_path, capsys):

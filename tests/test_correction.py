@@ -51,7 +51,7 @@ def test_slide_and_bend_at_the_same_time(runtime):
 
 def test_undo_in_correction_mode_discards_only_the_open_bend(runtime):
     runtime.enter_correction()
-    _push(runtime, [-1.0, 0.0, 0.0], 30)
+    _push(runtime, [-1.0, 0.0, 1.0], 30)  # across the path's start (rising forward)
     runtime.leave_correction()
     committed = runtime.constraint.centers.copy()  # world frame, like the preview
     runtime.enter_correction()
@@ -153,7 +153,7 @@ def test_undo_leaves_the_target_inside_the_restored_constraint(runtime):
     unbent = runtime.constraint
     runtime.enter_correction()
     runtime.correction.s_hat = 0.2  # near the start, where the approach curves most
-    for _ in range(150):  # sideways: across the path wherever it runs
+    for _ in range(250):  # sideways: across the path wherever it runs
         runtime.correction.tick(np.array([0.0, -1.0, 0.0]), 0.01)
         runtime.correction.s_hat = 0.2
     runtime.leave_correction()
@@ -257,3 +257,23 @@ def test_settings_validated():
         CorrectionSettings(reach=0.0)
     with pytest.raises(InvalidInputError, match="gain"):
         CorrectionSettings(gain=float("nan"))
+
+
+@pytest.mark.parametrize("offset", [0.3, -0.45])
+def test_a_push_between_two_directrix_points_bends_at_the_nearest(runtime, offset):
+    """Near the grasp, where Σn is the demonstrations' (sub-millimetre), the projector is
+    narrower than the spacing of the directrix points: actions placed between them moved
+    neither as meant and left a hook at the end. A push bends at the nearest point instead,
+    exactly as one made there."""
+    state = runtime.state
+    i = 97
+    h = 1.0 / (state.n_points - 1)
+    bent = {}
+    for where in (state.inputs[i], state.inputs[i] + offset * h):
+        session = CorrectionSession(state, where, CorrectionSettings(gain=0.05))
+        assert session._bend(np.array([0.0, 0.0, 0.2]))
+        bent[where] = session.preview.centers
+    at, between = bent.values()
+    np.testing.assert_array_equal(between, at)
+    dz = at[:, 2] - state.constraint.centers[:, 2]
+    assert np.argmax(dz) == i and np.all(np.diff(dz[i:]) <= 0)  # no hook beyond ŝ

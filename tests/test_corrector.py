@@ -197,8 +197,9 @@ def test_adapt_command(tmp_path, capsys):
 
 def test_strokes_are_human(tmp_path):
     """Every stroke lasts >= 0.3 s, at most 2 start per second, and the stick is released
-    between them; the session counts them as the person made them."""
-    runtime, corrector = _setup("cup-center")
+    between them; the session counts them as the person made them. (On the thermos, which
+    takes a score of strokes: the cup-center correction is done in 4.)"""
+    runtime, corrector = _setup("thermos")
     runtime.enter_correction()
     pressed, starts, lengths = False, [], []
     for _ in range(1500):

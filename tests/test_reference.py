@@ -6,6 +6,7 @@ from scipy.stats import norm
 
 from sct_sim.errors import InvalidInputError
 from sct_sim.learning import gmr, reference_distribution
+from sct_sim.learning.reference import REG_COVAR
 
 
 def _conditional(mean, cov, s):
@@ -24,8 +25,9 @@ def test_one_component_recovers_a_known_gaussian_conditional():
         x[:, 0], x[:, 1:], n_points=7, n_components=1, cov_floor=0.0
     )
     np.testing.assert_allclose(s_n, np.linspace(0, 1, 7))
-    # Exactly the conditional of the fitted (sample) Gaussian; sklearn adds reg_covar = 1e-6.
-    mu_fit, sigma_fit = _conditional(x.mean(0), np.cov(x.T, bias=True) + 1e-6 * np.eye(4), s_n)
+    # Exactly the conditional of the fitted (sample) Gaussian; sklearn adds reg_covar.
+    mu_fit, sigma_fit = _conditional(x.mean(0), np.cov(x.T, bias=True) + REG_COVAR * np.eye(4),
+                                     s_n)
     np.testing.assert_allclose(mu, mu_fit, atol=1e-8)
     np.testing.assert_allclose(sigma, np.broadcast_to(sigma_fit, (7, 3, 3)), atol=1e-8)
     # And close to the true conditional (sampling error only).
@@ -66,7 +68,7 @@ def test_identical_demos_get_a_positive_definite_floor():
     _, mu, sigma = reference_distribution(s, xi, n_points=20, cov_floor=1e-4)
     assert np.linalg.eigvalsh(sigma).min() >= 1e-4
     np.testing.assert_allclose(np.linalg.eigvalsh(sigma).max(), 1e-4, rtol=0.1)
-    # Biased only by scikit-learn's reg_covar = 1e-6 on the s variance.
+    # Biased only by the GMM's reg_covar on the s variance.
     np.testing.assert_allclose(mu[:, 1], 2 * np.linspace(0, 1, 20), atol=1e-4)
 
 

@@ -12,6 +12,7 @@ from sct_sim.commands.argtypes import float_in, int_in
 from sct_sim.demos import DemoSet
 from sct_sim.errors import DemoWarning, InvalidInputError
 from sct_sim.learning import KMP
+from sct_sim.learning.reference import COV_FLOOR, REG_COVAR
 from sct_sim.sct import learn_pick_sct
 from sct_sim.sct.template import MAX_ABS, MAX_N_POINTS, MAX_N_STD
 
@@ -35,12 +36,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     # Why these exist and what they do at the grasp: README "Learning an SCT", and
     # sct_sim.learning.reference.
     parser.add_argument(
-        "--cov-floor", type=float_in(0.0, 1.0, lo_open=False), default=1e-6,
+        "--cov-floor", type=float_in(0.0, 1.0, lo_open=False), default=COV_FLOOR,
         help="diagonal floor added to every reference covariance, m² (keeps the KMP solvable "
-             "where the demos coincide; at the grasp it outweighs demos that agree to 0.3 mm)",
+             "where the demos coincide; the default is below what demos agree to)",
     )
     parser.add_argument(
-        "--reg-covar", type=float_in(0.0, 1.0), default=1e-6,
+        "--reg-covar", type=float_in(0.0, 1.0), default=REG_COVAR,
         help="the GMM fit's diagonal regulariser, m² (scikit-learn's reg_covar)",
     )
     parser.add_argument(

@@ -12,9 +12,11 @@ Two regularisers enter Σn, both named parameters: ``reg_covar`` (added by sciki
 diagonal of every component's joint covariance while fitting, so that a component on nearly
 collinear samples stays invertible) and ``cov_floor`` (added to every Σn, so that Σn stays
 positive definite where the demos coincide; the KMP solves (K + λΣ) with it). Both are in
-units of ξ² (m²). Where the demos agree closely — the shipped ones have a sd of 0.2 mm at the
-grasp — the defaults of 1e-6 m² each ((1 mm)²) dominate Σn there: the reference sd at s = 1 is
-then set by them, not by the demonstrations. Smaller values let the data speak.
+units of ξ² (m²). The defaults, :data:`REG_COVAR` and :data:`COV_FLOOR` = 1e-8 m² ((0.1 mm)²),
+sit below what demonstrations by a person agree to anywhere on a path (the shipped ones: a sd
+of 0.07–0.27 mm at the grasp), so Σn is the data's; scikit-learn's own 1e-6 ((1 mm)²) would set
+the reference sd at the grasp instead of the demonstrations. Smaller still leaves Σn to the
+mixture's blending of its components and makes K + λΣ worse conditioned for no visible gain.
 """
 
 from __future__ import annotations
@@ -28,15 +30,20 @@ from sklearn.mixture import GaussianMixture
 
 from sct_sim.errors import InvalidInputError, check_int
 
+#: Default ``cov_floor``, m²: (0.1 mm)², below the demonstrations' agreement (module docstring).
+COV_FLOOR = 1e-8
+#: Default ``reg_covar`` of the GMM fit, m² and s²; see the module docstring.
+REG_COVAR = 1e-8
+
 
 def reference_distribution(
     s: ArrayLike,
     xi: ArrayLike,
     n_points: int = 100,
     n_components: int = 2,
-    cov_floor: float = 1e-6,
+    cov_floor: float = COV_FLOOR,
     random_state: int = 0,
-    reg_covar: float = 1e-6,
+    reg_covar: float = REG_COVAR,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Fit a GMM on joint (s, ξ) samples and condition it at N equally spaced inputs.
 

@@ -22,6 +22,7 @@ from scipy.spatial.transform import Rotation
 from sct_sim.demos import DemoSet
 from sct_sim.errors import DemoWarning, InvalidInputError
 from sct_sim.learning import KMP, align_demos, reference_distribution
+from sct_sim.learning.reference import COV_FLOOR, REG_COVAR
 from sct_sim.sct.quaternions import wxyz_to_xyzw
 from sct_sim.sct.template import Anchor, GripperMode, SctState, SharedControlTemplate
 from sct_sim.sct.transitions import LiftedAndHeld, Transition, UserTrigger
@@ -125,8 +126,8 @@ def learn_state(
     n_std: float = 5.0,
     kmp: KMP | None = None,
     calibrate_alpha: bool = True,
-    cov_floor: float = 1e-6,
-    reg_covar: float = 1e-6,
+    cov_floor: float = COV_FLOOR,
+    reg_covar: float = REG_COVAR,
 ) -> SctState:
     """Learn one state's reference distribution, KMP, cylinder and orientation table.
 
