@@ -7,9 +7,11 @@ tangent t at the modulation input ŝ:
 * u⊥ = u − u∥ accumulates the command c = ∫ u⊥ dt of eq (4), applied at ŝ;
 * if ‖u∥‖ > ‖u⊥‖ the user mainly means to slide, so u⊥ is treated as zero (§V-B).
 
-Each push (c accumulated at one ŝ) becomes P null-space actions spread over ŝ ± r with
-exponential decay (eqs 6/7, :func:`~sct_sim.learning.spread_actions`), decorrelated (eq 5)
-unless the state says otherwise. The covariance is never modified.
+Each push (c accumulated at one ŝ) bends at the directrix point nearest ŝ
+(:func:`nearest_input`) and becomes P null-space actions, one per directrix point within ± r of
+it (or, for an explicit ``n_actions``, spaced by :func:`~sct_sim.learning.spread_actions`),
+with the decay profile below (eqs 6/7), decorrelated (eq 5) unless the state says otherwise.
+The covariance is never modified.
 
 Stroke gain and shape (the one place where the command is scaled; :func:`stroke_shape`). The
 decorrelated action moves axis a of the mean at s* by Σ_i P_aa(s*, ŝ_i) ξ̂_ia (eqs 5/7): the
