@@ -145,7 +145,8 @@ def projector_softness(state: SctState) -> np.ndarray:
 
 
 def nearest_input(state: SctState, s: float) -> float:
-    """The state's reference input nearest s: where a push at s bends the directrix.
+    """The directrix point's input nearest s (of ``state.inputs``, which for a learned SCT are
+    the KMP's reference inputs): where a push at s bends the directrix.
 
     Where Σn is small the projector is narrower than the inputs' spacing, so an action between
     two inputs moves neither as meant; and ŝ finer than the drawn directrix points cannot be
