@@ -1,43 +1,76 @@
-"""How long the teleop page takes to become usable in headless Chromium, per lighting choice.
+"""How long the teleop page takes to become usable in headless Chromium, and how fast it draws.
 
-    python scripts/page_startup.py [--tabs 2] [--lighting shipped defaults environment-map]
+    python scripts/page_startup.py [--tabs 2] [--variant shipped shadows environment-map
+                                              trimesh-capsules]
 
 Serves the page (``sct_sim.ui.serve``), then opens ``--tabs`` fresh browsers one after the other
-for each lighting and prints, per tab, the seconds from ``goto`` until the panel's buttons are
+for each variant and prints, per tab, the seconds from ``goto`` until the panel's buttons are
 shown (*panel usable*) and until the 3-D view shows a rendered scene (*scene drawn*, the check
-the browser tests use). Lightings: ``shipped`` (what the page does: default lights without
-shadows, no environment map), ``defaults`` (viser's lights with their cascaded shadows),
-``environment-map`` (shipped plus mjviser's HDR environment map). Needs /usr/bin/chromium and
-playwright; headless Chromium renders with software WebGL (SwiftShader), so the figures are
-those of a machine without a GPU. The load average is printed beside them.
+the browser tests use), then the median time between two frames while the arm moves (*driving
+frame*: the pilot's command is +z for a moment). Variants: ``shipped`` (what the page does:
+default lights without shadows, no environment map, capsules at ``CAPSULE_COUNT``),
+``shadows`` (viser's lights with their cascaded shadows), ``environment-map`` (shipped plus
+mjviser's HDR environment map), ``trimesh-capsules`` (shipped, but capsules at trimesh's
+default tessellation, as mjviser alone sends them). Needs /usr/bin/chromium and playwright;
+headless Chromium renders with software WebGL (SwiftShader), so the figures are those of a
+machine without a GPU. The load average is printed beside them.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
 import statistics
 import sys
 import time
 from pathlib import Path
 
+import numpy as np
+
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 
 from test_ui_browser import ARGS, CHROMIUM, TIMEOUT_MS, canvas_drawn  # noqa: E402
 
-LIGHTINGS = ("shipped", "defaults", "environment-map")
+VARIANTS = ("shipped", "shadows", "environment-map", "trimesh-capsules")
+#: Frame stamps of ten animation frames, read in the page.
+FRAME_STAMPS = """() => new Promise(done => {
+    const stamps = [];
+    const frame = t => { stamps.push(t); stamps.length < 10 ? requestAnimationFrame(frame) : done(stamps); };
+    requestAnimationFrame(frame);
+})"""
 
 
-def measure(lighting: str, tabs: int) -> list[tuple[float, float]]:
+def driving_frame_ms(tab, app) -> float:
+    """Median ms between two frames while the pilot's command moves the arm up."""
+    pilot = app.snapshot().pilot
+    app.set_command(pilot, np.array([0.0, 0.0, 1.0]))
+    try:
+        time.sleep(0.5)  # the first poses reach the browser
+        stamps = tab.evaluate(FRAME_STAMPS)
+    finally:
+        app.set_command(pilot, np.zeros(3))
+    app.reset(pilot)
+    return statistics.median(b - a for a, b in zip(stamps, stamps[1:]))
+
+
+def measure(variant: str, tabs: int) -> list[tuple[float, float, float]]:
     from playwright.sync_api import sync_playwright
 
+    import sct_sim.ui.page as page_module
     from sct_sim.ui import serve
 
-    server, app, page = serve(port=0)
+    coarse = page_module.coarse_capsules
+    if variant == "trimesh-capsules":
+        page_module.coarse_capsules = contextlib.nullcontext
     try:
-        if lighting == "defaults":
+        server, app, page = serve(port=0)
+    finally:
+        page_module.coarse_capsules = coarse
+    try:
+        if variant == "shadows":
             server.scene.configure_default_lights(enabled=True, cast_shadow=True)
-        elif lighting == "environment-map":
+        elif variant == "environment-map":
             server.scene.configure_environment_map("warehouse")
         url = f"http://127.0.0.1:{server.get_port()}"
         times = []
@@ -52,8 +85,10 @@ def measure(lighting: str, tabs: int) -> list[tuple[float, float]]:
                 panel = time.monotonic() - start
                 while not canvas_drawn(tab):
                     if time.monotonic() - start > TIMEOUT_MS / 1000:
-                        raise TimeoutError(f"{lighting}: the scene was not drawn")
-                times.append((panel, time.monotonic() - start))
+                        raise TimeoutError(f"{variant}: the scene was not drawn")
+                    time.sleep(0.05)  # each check takes a screenshot, which costs a frame
+                drawn = time.monotonic() - start
+                times.append((panel, drawn, driving_frame_ms(tab, app)))
                 ctx.close()
             browser.close()
         return times
@@ -65,18 +100,19 @@ def measure(lighting: str, tabs: int) -> list[tuple[float, float]]:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--tabs", type=int, default=2, help="fresh browsers per lighting")
-    parser.add_argument("--lighting", nargs="+", choices=LIGHTINGS, default=list(LIGHTINGS))
+    parser.add_argument("--tabs", type=int, default=2, help="fresh browsers per variant")
+    parser.add_argument("--variant", nargs="+", choices=VARIANTS, default=list(VARIANTS),
+                        help="what the page draws (see the module docstring)")
     args = parser.parse_args()
     os.environ.setdefault("MUJOCO_GL", "egl")
     print(f"load average before: {os.getloadavg()[0]:.1f}")
-    print(f"{'lighting':<16} {'panel usable, s':>16} {'scene drawn, s':>15}")
-    for lighting in args.lighting:
-        times = measure(lighting, args.tabs)
-        panel = ", ".join(f"{p:.1f}" for p, _ in times)
-        drawn = ", ".join(f"{d:.1f}" for _, d in times)
-        med = statistics.median(d for _, d in times)
-        print(f"{lighting:<16} {panel:>16} {drawn:>15}   (median drawn {med:.1f})")
+    print(f"{'variant':<17} {'panel usable, s':<26} {'scene drawn, s':<26} driving frame, ms")
+    for variant in args.variant:
+        times = measure(variant, args.tabs)
+        panel = ", ".join(f"{p:.1f}" for p, _, _ in times)
+        drawn = ", ".join(f"{d:.1f}" for _, d, _ in times)
+        frame = ", ".join(f"{f:.0f}" for _, _, f in times)
+        print(f"{variant:<17} {panel:<26} {drawn:<26} {frame}", flush=True)
     print(f"load average after: {os.getloadavg()[0]:.1f}")
 
 

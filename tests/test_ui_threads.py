@@ -128,3 +128,48 @@ def test_redraw_errors_are_logged_once_and_shown(page, monkeypatch, caplog):
     assert len(_tracebacks(caplog)) == 1 and len(caplog.records) == 1
     assert page.app.notice == "page error: cannot draw"
     assert page.redraw_errors.count == 50
+
+
+def test_the_page_draws_capsules_coarsely_and_leaves_trimesh_as_it_was(monkeypatch):
+    """Software WebGL's frame time follows the triangles sent (README, *Start-up*): mjviser's
+    capsules are built at CAPSULE_COUNT, and trimesh's own default is back afterwards."""
+    import trimesh
+
+    from sct_sim.ui.page import CAPSULE_COUNT
+
+    original = trimesh.creation.capsule
+    faces: dict[str, int] = {}
+    server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    scene_api = type(server.scene)
+    for method in ("add_mesh_trimesh", "add_batched_meshes_trimesh"):
+        def counting(self, name, mesh, *args, _send=getattr(scene_api, method), **kwargs):
+            if kwargs.get("visible", True):
+                faces[name] = len(mesh.faces)
+            return _send(self, name, mesh, *args, **kwargs)
+
+        monkeypatch.setattr(scene_api, method, counting)
+    try:
+        page = TeleopPage(server, TeleopApp())
+        page.close()
+    finally:
+        server.stop()
+    assert trimesh.creation.capsule is original
+    # link1 is one capsule: exactly trimesh's mesh at the page's count, not trimesh's default.
+    link1 = trimesh.creation.capsule(radius=0.065, height=0.17, count=list(CAPSULE_COUNT))
+    assert faces["/bodies/link1/group2"] == len(link1.faces) < len(original().faces)
+    assert sum(faces.values()) < 10_000  # 43 148 with mjviser's default tessellation
+
+
+def test_coarse_capsules_yields_to_an_explicit_count_and_restores_on_error():
+    import trimesh
+
+    from sct_sim.ui.page import coarse_capsules
+
+    original = trimesh.creation.capsule
+    with pytest.raises(RuntimeError):
+        with coarse_capsules((8, 4)):
+            assert len(trimesh.creation.capsule().faces) == len(original(count=[8, 4]).faces)
+            explicit = trimesh.creation.capsule(count=[32, 16])
+            assert len(explicit.faces) == len(original(count=[32, 16]).faces)
+            raise RuntimeError("a failed scene build")
+    assert trimesh.creation.capsule is original

@@ -33,11 +33,15 @@ shows it, so a browser connecting during a redraw cannot lose its role line.
 
 from __future__ import annotations
 
+import contextlib
+import functools
 import threading
 import time
+from collections.abc import Iterator
 from typing import Any
 
 import numpy as np
+import trimesh
 import viser
 from mjviser import ViserMujocoScene
 
@@ -65,6 +69,12 @@ STATUS_PERIOD_S = 0.2
 CAMERA_POSITION = (0.42, -1.40, 0.98)
 CAMERA_LOOK_AT = (0.66, -0.58, 0.68)
 
+#: Tessellation (around, along) of the capsules the page draws. mjviser meshes a capsule with
+#: trimesh's default, 4096 triangles for a 1-cm rod of the wheelchair as for an arm link, and
+#: software WebGL then spends half of each frame on the arm and chair (README, *Start-up*).
+#: 24 × 12 (576 triangles) still looks round from the page's camera.
+CAPSULE_COUNT = (24, 12)
+
 MEAN_COLOR = (255, 110, 0)
 CYLINDER_COLOR = (30, 120, 255)
 CYLINDER_OPACITY = 0.35
@@ -82,6 +92,27 @@ AXES = (
     ("+z up", 2, +1.0, "U"),
     ("-z down", 2, -1.0, "O"),
 )
+
+
+_capsule_lock = threading.Lock()
+
+
+@contextlib.contextmanager
+def coarse_capsules(count: tuple[int, int] = CAPSULE_COUNT) -> Iterator[None]:
+    """Within the block, ``trimesh.creation.capsule`` meshes with ``count`` unless told otherwise.
+
+    mjviser has no tessellation option; it calls ``trimesh.creation.capsule`` without a count,
+    so this is how the page's scene gets its capsules' count. The original function is back
+    when the block ends, whatever happens in it; two blocks in different threads wait for each
+    other rather than restore each other's patch.
+    """
+    with _capsule_lock:
+        original = trimesh.creation.capsule
+        trimesh.creation.capsule = functools.partial(original, count=list(count))
+        try:
+            yield
+        finally:
+            trimesh.creation.capsule = original
 
 
 def knob_command(position: np.ndarray, anchor: np.ndarray = KNOB_ANCHOR,
@@ -325,7 +356,8 @@ class TeleopPage:
     def _build_scene(self) -> None:
         for name in ("/bodies", "/fixed_bodies"):
             self.server.scene.remove_by_name(name)
-        self._mj = ViserMujocoScene(self.server, self.app.sim.model, num_envs=1)
+        with coarse_capsules():
+            self._mj = ViserMujocoScene(self.server, self.app.sim.model, num_envs=1)
         self._mj.camera_tracking_enabled = False  # keep world coordinates for the overlays
         # mjviser turns on an HDR environment map: it arrives after the first frames, which are
         # then lit differently (a washed-out first frame). The default lights alone light the
