@@ -36,7 +36,10 @@ VARIANTS = ("shipped", "shadows", "environment-map", "trimesh-capsules")
 #: Frame stamps of ten animation frames, read in the page.
 FRAME_STAMPS = """() => new Promise(done => {
     const stamps = [];
-    const frame = t => { stamps.push(t); stamps.length < 10 ? requestAnimationFrame(frame) : done(stamps); };
+    const frame = t => {
+        stamps.push(t);
+        stamps.length < 10 ? requestAnimationFrame(frame) : done(stamps);
+    };
     requestAnimationFrame(frame);
 })"""
 

@@ -141,13 +141,17 @@ def test_the_page_draws_capsules_coarsely_and_leaves_trimesh_as_it_was(monkeypat
     faces: dict[str, int] = {}
     server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
     scene_api = type(server.scene)
-    for method in ("add_mesh_trimesh", "add_batched_meshes_trimesh"):
-        def counting(self, name, mesh, *args, _send=getattr(scene_api, method), **kwargs):
+
+    def counting(send):
+        def add(self, name, mesh, *args, **kwargs):
             if kwargs.get("visible", True):
                 faces[name] = len(mesh.faces)
-            return _send(self, name, mesh, *args, **kwargs)
+            return send(self, name, mesh, *args, **kwargs)
 
-        monkeypatch.setattr(scene_api, method, counting)
+        return add
+
+    for method in ("add_mesh_trimesh", "add_batched_meshes_trimesh"):
+        monkeypatch.setattr(scene_api, method, counting(getattr(scene_api, method)))
     try:
         page = TeleopPage(server, TeleopApp())
         page.close()
