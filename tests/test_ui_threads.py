@@ -9,11 +9,12 @@ import time
 from types import SimpleNamespace
 
 import pytest
+import trimesh
 import viser
 
 from sct_sim.ui import TeleopApp
 from sct_sim.ui.app import ErrorLog
-from sct_sim.ui.page import TeleopPage
+from sct_sim.ui.page import CAPSULE_COUNT, TeleopPage, coarse_capsules
 
 
 def _tracebacks(caplog):
@@ -133,9 +134,6 @@ def test_redraw_errors_are_logged_once_and_shown(page, monkeypatch, caplog):
 def test_the_page_draws_capsules_coarsely_and_leaves_trimesh_as_it_was(monkeypatch):
     """Software WebGL's frame time follows the triangles sent (README, *Start-up*): mjviser's
     capsules are built at CAPSULE_COUNT, and trimesh's own default is back afterwards."""
-    import trimesh
-
-    from sct_sim.ui.page import CAPSULE_COUNT
 
     original = trimesh.creation.capsule
     faces: dict[str, int] = {}
@@ -165,10 +163,6 @@ def test_the_page_draws_capsules_coarsely_and_leaves_trimesh_as_it_was(monkeypat
 
 
 def test_coarse_capsules_yields_to_an_explicit_count_and_restores_on_error():
-    import trimesh
-
-    from sct_sim.ui.page import coarse_capsules
-
     original = trimesh.creation.capsule
     with pytest.raises(RuntimeError):
         with coarse_capsules((8, 4)):

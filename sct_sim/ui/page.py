@@ -102,9 +102,11 @@ def coarse_capsules(count: tuple[int, int] = CAPSULE_COUNT) -> Iterator[None]:
     """Within the block, ``trimesh.creation.capsule`` meshes with ``count`` unless told otherwise.
 
     mjviser has no tessellation option; it calls ``trimesh.creation.capsule`` without a count,
-    so this is how the page's scene gets its capsules' count. The original function is back
-    when the block ends, whatever happens in it; two blocks in different threads wait for each
-    other rather than restore each other's patch.
+    so this is how the page's scene gets its capsules' count. The patch is process-wide while
+    the block runs: another thread calling ``capsule()`` without a count then gets this one
+    too (sct_sim has no such caller). The original function is back when the block ends,
+    whatever happens in it; two blocks in different threads wait for each other rather than
+    restore each other's patch.
     """
     with _capsule_lock:
         original = trimesh.creation.capsule
