@@ -1,19 +1,24 @@
 """How long the teleop page takes to become usable in headless Chromium, and how fast it draws.
 
-    python scripts/page_startup.py [--tabs 2] [--variant shipped shadows environment-map
-                                              trimesh-capsules]
+    python scripts/page_startup.py [--tabs 2] [--variant shipped scene-first shadows
+                                              environment-map trimesh-capsules]
 
 Serves the page (``sct_sim.ui.serve``), then opens ``--tabs`` fresh browsers one after the other
 for each variant and prints, per tab, the seconds from ``goto`` until the panel's buttons are
-shown (*panel usable*) and until the 3-D view shows a rendered scene (*scene drawn*, the check
-the browser tests use), then the median time between two frames while the arm moves (*driving
-frame*: the pilot's command is +z for a moment). Variants: ``shipped`` (what the page does:
-default lights without shadows, no environment map, capsules at ``CAPSULE_COUNT``),
+shown (*panel usable*) and until the 3-D view shows a rendered scene where nothing covers it
+(*scene drawn*, the check the browser tests use), then the median time between two frames
+while the arm moves (*driving frame*: the pilot's command is +z for a moment).
+
+Variants: ``shipped`` (what the page does: the scene shown to a browser once it has drawn its
+panel, default lights without shadows, no environment map, capsules at ``CAPSULE_COUNT``),
+``scene-first`` (shipped, but the scene sent visible, so a browser draws it before its panel),
 ``shadows`` (viser's lights with their cascaded shadows), ``environment-map`` (shipped plus
 mjviser's HDR environment map), ``trimesh-capsules`` (shipped, but capsules at trimesh's
-default tessellation, as mjviser alone sends them). Needs /usr/bin/chromium and playwright;
-headless Chromium renders with software WebGL (SwiftShader), so the figures are those of a
-machine without a GPU. The load average is printed beside them.
+default tessellation, as mjviser alone sends them).
+
+Needs /usr/bin/chromium and playwright; headless Chromium renders with software WebGL
+(SwiftShader), so the figures are those of a machine without a GPU. The load average is
+printed beside them.
 """
 
 from __future__ import annotations
@@ -32,7 +37,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 
 from test_ui_browser import ARGS, CHROMIUM, TIMEOUT_MS, canvas_drawn  # noqa: E402
 
-VARIANTS = ("shipped", "shadows", "environment-map", "trimesh-capsules")
+VARIANTS = ("shipped", "scene-first", "shadows", "environment-map", "trimesh-capsules")
 #: Frame stamps of ten animation frames, read in the page.
 FRAME_STAMPS = """() => new Promise(done => {
     const stamps = [];
@@ -73,6 +78,8 @@ def measure(variant: str, tabs: int) -> list[tuple[float, float, float]]:
     try:
         if variant == "shadows":
             server.scene.configure_default_lights(enabled=True, cast_shadow=True)
+        elif variant == "scene-first":
+            server.scene.set_global_visibility(True)
         elif variant == "environment-map":
             server.scene.configure_environment_map("warehouse")
         url = f"http://127.0.0.1:{server.get_port()}"

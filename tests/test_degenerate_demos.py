@@ -1,6 +1,7 @@
 """Degenerate demonstrations are refused or warned about, with the threshold in the message."""
 
 import copy
+import re
 import warnings
 from dataclasses import fields
 from pathlib import Path
@@ -75,9 +76,12 @@ def test_a_demo_20x_shorter_draws_a_warning_naming_it(demo_set):
     d = demo_set.demos[i]  # the longest: every 20th sample keeps 10 lift samples
     short = _select(d, np.arange(len(d)) % 20 == 0)
     demos = DemoSet([*demo_set.demos[:i], short, *demo_set.demos[i + 1 :]], demo_set.scene)
-    with pytest.warns(DemoWarning, match=rf"demo {i}: state 'approach' .* fewer than the median "
-                                         rf".*above {MAX_LENGTH_RATIO:g}x"):
+    with pytest.warns(DemoWarning) as caught:  # every state of the demo is shorter: one each
         check_demonstrations(demos)
+    named = [str(w.message) for w in caught if str(w.message).startswith(f"demo {i}: state ")]
+    assert len(named) == len(caught) >= 1, [str(w.message) for w in caught]
+    assert any(re.match(rf"demo {i}: state 'approach' .* fewer than the median .*above "
+                        rf"{MAX_LENGTH_RATIO:g}x", m) for m in named), named
 
 
 def test_duplicate_demos_draw_a_warning(demo_set):

@@ -6,6 +6,7 @@ Button presses go through the page's DOM; the effects are checked on the server.
 
 import io
 import socket
+import threading
 import time
 from pathlib import Path
 
@@ -38,21 +39,44 @@ LARGEST_CANVAS = """() => {
   const box = boxes.sort((a, b) => b.width * b.height - a.width * a.height)[0];
   return box ? {x: box.x, y: box.y, width: box.width, height: box.height} : null;
 }"""
+#: The 3-D view's box, and the points of a grid over it (every ``step`` CSS px, relative to the
+#: box) where a canvas is on top: not the panel, a notice or a label over the view.
+VIEW_POINTS = """(step) => {
+  const r = (""" + LARGEST_CANVAS + """)();
+  if (!r) return null;
+  const points = [];
+  for (let y = step / 2; y < r.height; y += step)
+    for (let x = step / 2; x < r.width; x += step)
+      if (document.elementFromPoint(r.x + x, r.y + y) instanceof HTMLCanvasElement)
+        points.push([Math.floor(x), Math.floor(y)]);
+  return {box: r, points};
+}"""
+
+
+def view_pixels(tab):
+    """The RGB values (N × 3) of the 3-D view where nothing covers it (the panel, a notice or a
+    label would pass for a scene), from a page screenshot; None while there is no view."""
+    from PIL import Image
+
+    view = tab.evaluate(VIEW_POINTS, 7)  # the 3-D view (viser has other, empty canvases)
+    if view is None or min(view["box"]["width"], view["box"]["height"]) < 100:
+        return None
+    # A page screenshot clipped to the canvas: an element screenshot would first wait for the
+    # canvas to be "stable", which a loaded machine may not grant for a long time.
+    png = tab.screenshot(clip=view["box"], timeout=TIMEOUT_MS)
+    img = np.asarray(Image.open(io.BytesIO(png)).convert("RGB")).astype(float)
+    x, y = np.array(view["points"], dtype=int).reshape(-1, 2).T
+    inside = (x < img.shape[1]) & (y < img.shape[0])
+    return img[y[inside], x[inside]]
 
 
 def canvas_drawn(tab):
     """True once the 3-D view shows a rendered scene, not a blank or uniform canvas."""
-    from PIL import Image
-
-    box = tab.evaluate(LARGEST_CANVAS)  # the 3-D view (viser has other, empty canvases)
-    if box is None or min(box["width"], box["height"]) < 100:
+    seen = view_pixels(tab)
+    if seen is None or len(seen) < 100:
         return False
-    # A page screenshot clipped to the canvas: an element screenshot would first wait for the
-    # canvas to be "stable", which a loaded machine may not grant for a long time.
-    png = tab.screenshot(clip=box, timeout=TIMEOUT_MS)
-    img = np.asarray(Image.open(io.BytesIO(png)).convert("RGB")).astype(float)
-    colors = {tuple(c) for c in img[::7, ::7].reshape(-1, 3).astype(int) // 8}
-    return img.std(axis=(0, 1)).max() > 15.0 and len(colors) > 50
+    colors = {tuple(c) for c in seen.astype(int) // 8}
+    return seen.std(axis=0).max() > 15.0 and len(colors) > 50
 
 
 def pixel(cam, p):
@@ -489,3 +513,37 @@ def test_second_page_watches_until_handed_over_and_its_disconnect_discards(s, se
         assert app.mode == "teleop"
         assert not app.runtime.state.corrections
         np.testing.assert_allclose(app.runtime.constraint.centers, before, atol=1e-12)
+
+
+def test_a_new_browser_is_shown_the_scene_once_it_has_drawn_its_panel(s, monkeypatch):
+    """A browser's first frame is its panel; the scene follows once the browser answers the
+    page's render request (README, *Start-up*). Here the answer is held back: the panel and
+    its status are there, the 3-D view stays blank, and the scene comes with the answer, lit
+    in its first frame as it stays."""
+    import viser
+
+    answer = threading.Event()
+    render = viser.ClientHandle.get_render
+
+    def held_back(self, *args, **kwargs):
+        answer.wait(TIMEOUT_MS / 1000)
+        return render(self, *args, **kwargs)
+
+    monkeypatch.setattr(viser.ClientHandle, "get_render", held_back)
+    ctx = s.browser.new_context(viewport={"width": 800, "height": 600})
+    try:
+        tab = ctx.new_page()
+        tab.goto(s.url)
+        tab.get_by_role("button", name="Grasp / next state").wait_for(timeout=TIMEOUT_MS)
+        tab.get_by_text("You are watching").wait_for(timeout=TIMEOUT_MS)
+        assert not canvas_drawn(tab)
+        answer.set()
+        wait_until(lambda: canvas_drawn(tab), TIMEOUT_MS / 1000, "the scene to be drawn")
+        first = view_pixels(tab)
+        time.sleep(3.0)  # what arrives late (an environment map did) has arrived by now
+        settled = view_pixels(tab)
+        # The scene is lit the same from the first frame it is drawn in: no washed-out start.
+        assert np.abs(settled - first).mean() < 4.0, np.abs(settled - first).mean()
+    finally:
+        answer.set()
+        ctx.close()

@@ -5,6 +5,7 @@ them, and the redraw thread is stopped so the interleavings below are the test's
 """
 
 import logging
+import threading
 import time
 from types import SimpleNamespace
 
@@ -77,8 +78,63 @@ def page():
 
 
 def _client(page, cid):
-    """A stand-in for a viser ClientHandle: its panel is built on the server's own GUI."""
-    return SimpleNamespace(client_id=cid, gui=page.server.gui, scene=page.server.scene)
+    """A stand-in for a viser ClientHandle: its panel is built on the server's own GUI, and it
+    answers the page's render request at once."""
+    return SimpleNamespace(client_id=cid, gui=page.server.gui, scene=page.server.scene,
+                           get_render=lambda *a, **k: None)
+
+
+class _FirstFrameClient:
+    """A browser whose answer to the render request the test gives (or withholds)."""
+
+    def __init__(self, answer):
+        self.client_id, self.answer, self.shown = 7, answer, []
+        self.asked = threading.Event()
+        self.scene = SimpleNamespace(set_global_visibility=self.shown.append)
+
+    def get_render(self, height, width, timeout):
+        self.asked.set()
+        self.answer()
+
+
+def test_the_scene_is_hidden_until_a_browser_has_drawn_its_first_frame(page, monkeypatch):
+    """The panel is painted before software WebGL builds the scene's shaders (README,
+    *Start-up*): each browser is shown the scene only once it answers a render request."""
+    server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    hidden = []
+    monkeypatch.setattr(server.scene, "set_global_visibility", hidden.append)
+    TeleopPage(server, TeleopApp()).close()
+    server.stop()
+    assert hidden == [False]  # for every browser, in the state a new one is sent
+
+    answered = threading.Event()
+    client = _FirstFrameClient(lambda: answered.wait(10.0))
+    monkeypatch.setattr(page.server, "get_clients", lambda: {7: client})
+    showing = threading.Thread(target=page._show_scene_when_drawn, args=(client,))
+    showing.start()
+    assert client.asked.wait(10.0)
+    showing.join(0.3)
+    assert client.shown == []  # not before the browser answers
+    answered.set()
+    showing.join(10.0)
+    assert client.shown == [True]
+
+
+@pytest.mark.parametrize("failure", [TimeoutError, RuntimeError])
+def test_a_browser_that_cannot_answer_is_shown_the_scene_and_one_that_left_is_not(
+    page, monkeypatch, failure
+):
+    def fail():
+        raise failure("no frame")
+
+    client = _FirstFrameClient(fail)
+    clients = {7: client}
+    monkeypatch.setattr(page.server, "get_clients", lambda: dict(clients))
+    page._show_scene_when_drawn(client)  # a frozen tab, or a capture that failed
+    assert client.shown == [True]
+    clients.clear()  # the tab was closed before it answered
+    page._show_scene_when_drawn(client)
+    assert client.shown == [True]
 
 
 def test_a_tab_connecting_during_a_redraw_gets_its_role_line(page, monkeypatch):

@@ -6,7 +6,9 @@ mesh, the TCP target as a small frame with a green arrow along the directrix (th
 constraint lets the user move on), and in correction mode the red sphere at μ(ŝ) with the live
 bent mean and cylinder. Recording mode draws no constraint: it is off then. Body poses are sent
 at ~30 Hz; the cylinder only when the app's ``geometry_version`` changes, at most every
-:data:`MESH_PERIOD_S`.
+:data:`MESH_PERIOD_S`. A new browser draws its panel first and is shown the 3-D scene once it
+has drawn a frame (:meth:`TeleopPage._show_scene_when_drawn`): software WebGL would otherwise
+spend its first seconds on the scene's shaders before painting the panel (README, *Start-up*).
 
 Every browser gets its own panel (:class:`BrowserPanel`, built with viser's per-client GUI):
 its status, its buttons and its own text fields, so what a watcher types never changes what
@@ -74,6 +76,10 @@ CAMERA_LOOK_AT = (0.66, -0.58, 0.68)
 #: software WebGL then spends half of each frame on the arm and chair (README, *Start-up*).
 #: 24 × 12 (576 triangles) still looks round from the page's camera.
 CAPSULE_COUNT = (24, 12)
+#: A new browser is shown the 3-D scene once it answers a render request this small (pixels a
+#: side) or after this many seconds without an answer (:meth:`TeleopPage._show_scene_when_drawn`).
+FIRST_FRAME_PX = 8
+FIRST_FRAME_TIMEOUT_S = 30.0
 
 MEAN_COLOR = (255, 110, 0)
 CYLINDER_COLOR = (30, 120, 255)
@@ -331,6 +337,12 @@ class TeleopPage:
         # shadow maps every frame; from this camera they shade nothing a pilot uses, and
         # software WebGL draws the page sooner without them (README, *Start-up*).
         server.scene.configure_default_lights(enabled=True, cast_shadow=False)
+        # viser sends a new browser the shared scene as soon as it connects, but its panel
+        # (per-browser GUI) only after the browser's first camera message; software WebGL
+        # then builds the scene's shaders first and paints the panel a second later. So the
+        # scene is hidden for everyone and shown to each browser once it has drawn a frame
+        # (_show_scene_when_drawn): the panel comes first, the scene right after.
+        server.scene.set_global_visibility(False)
         self._build_overlays()
         self._build_commands()
         self._sync(force=True)
@@ -490,6 +502,25 @@ class TeleopPage:
         with self._clients_lock:
             self.panels[cid] = panel
             self._knobs[cid] = knob
+        threading.Thread(
+            target=self._show_scene_when_drawn, args=(client,), name=f"sct-sim-show-{cid}",
+            daemon=True,
+        ).start()
+
+    def _show_scene_when_drawn(self, client: viser.ClientHandle) -> None:
+        """Show ``client`` the scene once it has drawn a frame since its panel was sent.
+
+        The browser answers a render request from its render loop, after the messages queued
+        before it (the panel) are committed, so the answer means the panel is on its way to
+        the screen. A browser that does not answer within :data:`FIRST_FRAME_TIMEOUT_S` is
+        shown the scene anyway, as is one whose capture fails; one that has left is not.
+        """
+        try:
+            client.get_render(FIRST_FRAME_PX, FIRST_FRAME_PX, timeout=FIRST_FRAME_TIMEOUT_S)
+        except (TimeoutError, RuntimeError):  # no answer in time, a failed capture, or gone
+            pass
+        if client.client_id in self.server.get_clients():
+            client.scene.set_global_visibility(True)
 
     def _on_disconnect(self, client: viser.ClientHandle) -> None:
         cid = client.client_id
