@@ -11,7 +11,8 @@ while the arm moves (*driving frame*: the pilot's command is +z for a moment).
 
 Variants: ``shipped`` (what the page does: the scene shown to a browser once it has drawn its
 panel, default lights without shadows, no environment map, capsules at ``CAPSULE_COUNT``),
-``scene-first`` (shipped, but the scene sent visible, so a browser draws it before its panel),
+``scene-first`` (shipped, but the scene sent visible and no first-frame handshake, so a
+browser draws the scene before its panel, as the page did before),
 ``shadows`` (viser's lights with their cascaded shadows), ``environment-map`` (shipped plus
 mjviser's HDR environment map), ``trimesh-capsules`` (shipped, but capsules at trimesh's
 default tessellation, as mjviser alone sends them).
@@ -68,6 +69,7 @@ def measure(variant: str, tabs: int) -> list[tuple[float, float, float]]:
     import sct_sim.ui.page as page_module
     from sct_sim.ui import serve
 
+    show_scene = page_module.TeleopPage._show_scene_when_drawn
     coarse = page_module.coarse_capsules
     if variant == "trimesh-capsules":
         page_module.coarse_capsules = contextlib.nullcontext
@@ -75,6 +77,8 @@ def measure(variant: str, tabs: int) -> list[tuple[float, float, float]]:
         server, app, page = serve(port=0)
     finally:
         page_module.coarse_capsules = coarse
+    if variant == "scene-first":  # no first-frame handshake (its capture would draw the scene)
+        page_module.TeleopPage._show_scene_when_drawn = lambda self, client: None
     try:
         if variant == "shadows":
             server.scene.configure_default_lights(enabled=True, cast_shadow=True)
@@ -103,6 +107,7 @@ def measure(variant: str, tabs: int) -> list[tuple[float, float, float]]:
             browser.close()
         return times
     finally:
+        page_module.TeleopPage._show_scene_when_drawn = show_scene
         page.close()
         app.stop()
         server.stop()

@@ -53,12 +53,15 @@ VIEW_POINTS = """(step) => {
 }"""
 
 
-def view_pixels(tab):
+def view_pixels(tab, view=None):
     """The RGB values (N × 3) of the 3-D view where nothing covers it (the panel, a notice or a
-    label would pass for a scene), from a page screenshot; None while there is no view."""
+    label would pass for a scene), from a page screenshot; None while there is no view. Pass
+    ``view`` (VIEW_POINTS' result) to sample the same points in two screenshots. CSS pixels
+    index the screenshot: the tests' browsers have a device pixel ratio of 1."""
     from PIL import Image
 
-    view = tab.evaluate(VIEW_POINTS, 7)  # the 3-D view (viser has other, empty canvases)
+    if view is None:
+        view = tab.evaluate(VIEW_POINTS, 7)  # the 3-D view (viser has other, empty canvases)
     if view is None or min(view["box"]["width"], view["box"]["height"]) < 100:
         return None
     # A page screenshot clipped to the canvas: an element screenshot would first wait for the
@@ -517,16 +520,16 @@ def test_second_page_watches_until_handed_over_and_its_disconnect_discards(s, se
 
 def test_a_new_browser_is_shown_the_scene_once_it_has_drawn_its_panel(s, monkeypatch):
     """A browser's first frame is its panel; the scene follows once the browser answers the
-    page's render request (README, *Start-up*). Here the answer is held back: the panel and
-    its status are there, the 3-D view stays blank, and the scene comes with the answer, lit
-    in its first frame as it stays."""
+    page's render request (README, *Start-up*). Here the request is held back on the server:
+    the panel and its status are there, the 3-D view stays blank, and the scene comes once the
+    request goes out and is answered, lit in its first frame as it stays."""
     import viser
 
-    answer = threading.Event()
+    release = threading.Event()
     render = viser.ClientHandle.get_render
 
     def held_back(self, *args, **kwargs):
-        answer.wait(TIMEOUT_MS / 1000)
+        release.wait(TIMEOUT_MS / 1000)
         return render(self, *args, **kwargs)
 
     monkeypatch.setattr(viser.ClientHandle, "get_render", held_back)
@@ -537,13 +540,14 @@ def test_a_new_browser_is_shown_the_scene_once_it_has_drawn_its_panel(s, monkeyp
         tab.get_by_role("button", name="Grasp / next state").wait_for(timeout=TIMEOUT_MS)
         tab.get_by_text("You are watching").wait_for(timeout=TIMEOUT_MS)
         assert not canvas_drawn(tab)
-        answer.set()
+        release.set()
         wait_until(lambda: canvas_drawn(tab), TIMEOUT_MS / 1000, "the scene to be drawn")
-        first = view_pixels(tab)
+        view = tab.evaluate(VIEW_POINTS, 7)  # the same points in both screenshots
+        first = view_pixels(tab, view)
         time.sleep(3.0)  # what arrives late (an environment map did) has arrived by now
-        settled = view_pixels(tab)
+        settled = view_pixels(tab, view)
         # The scene is lit the same from the first frame it is drawn in: no washed-out start.
         assert np.abs(settled - first).mean() < 4.0, np.abs(settled - first).mean()
     finally:
-        answer.set()
+        release.set()
         ctx.close()

@@ -120,18 +120,23 @@ def test_the_scene_is_hidden_until_a_browser_has_drawn_its_first_frame(page, mon
     assert client.shown == [True]
 
 
-@pytest.mark.parametrize("failure", [TimeoutError, RuntimeError])
+@pytest.mark.parametrize("failure", [TimeoutError, RuntimeError, TypeError])
 def test_a_browser_that_cannot_answer_is_shown_the_scene_and_one_that_left_is_not(
     page, monkeypatch, failure
 ):
+    """A frozen tab (TimeoutError), a failed capture (RuntimeError) or an error of the page's
+    own (TypeError, logged and shown) still lets the browser see its scene."""
     def fail():
         raise failure("no frame")
 
     client = _FirstFrameClient(fail)
     clients = {7: client}
     monkeypatch.setattr(page.server, "get_clients", lambda: dict(clients))
-    page._show_scene_when_drawn(client)  # a frozen tab, or a capture that failed
+    page._show_scene_when_drawn(client)
     assert client.shown == [True]
+    unexpected = failure is TypeError
+    assert page.redraw_errors.count == unexpected
+    assert (page.app.notice == "page error: no frame") == unexpected
     clients.clear()  # the tab was closed before it answered
     page._show_scene_when_drawn(client)
     assert client.shown == [True]

@@ -298,7 +298,8 @@ class TeleopPage:
         mesh_updates: How many times the cylinder mesh was uploaded (tests read it).
         programmatic_updates: Widget callbacks dropped because the server itself set the
             value (``client_id=None``).
-        redraw_errors: The redraw loop's errors (first traceback of a kind, then rate-limited).
+        redraw_errors: The page's errors, from the redraw loop and the browsers' first-frame
+            handshakes (first traceback of a kind, then rate-limited).
         cylinder: The cylinder's mesh handle.
         mean: The directrix line handle.
         arrow: The guidance arrow's handle.
@@ -513,12 +514,16 @@ class TeleopPage:
         The browser answers a render request from its render loop, after the messages queued
         before it (the panel) are committed, so the answer means the panel is on its way to
         the screen. A browser that does not answer within :data:`FIRST_FRAME_TIMEOUT_S` is
-        shown the scene anyway, as is one whose capture fails; one that has left is not.
+        shown the scene anyway, as is one whose capture fails; one that has left is not. Any
+        other error is logged and shown as a page error, and the scene is shown all the same:
+        a failed handshake must not leave a browser without its view.
         """
         try:
             client.get_render(FIRST_FRAME_PX, FIRST_FRAME_PX, timeout=FIRST_FRAME_TIMEOUT_S)
         except (TimeoutError, RuntimeError):  # no answer in time, a failed capture, or gone
             pass
+        except Exception as exc:
+            self._report(exc)
         if client.client_id in self.server.get_clients():
             client.scene.set_global_visibility(True)
 
@@ -547,10 +552,14 @@ class TeleopPage:
         try:
             self._sync()
         except Exception as exc:  # a drawing error must not end the page
-            self.redraw_errors.report(exc)
-            reason = (str(exc) or type(exc).__name__).splitlines()[0]
-            with self.app.lock:
-                self.app.notice = f"page error: {reason}"
+            self._report(exc)
+
+    def _report(self, exc: Exception) -> None:
+        """Log a page error (first traceback of a kind, then rate-limited) and show it."""
+        self.redraw_errors.report(exc)
+        reason = (str(exc) or type(exc).__name__).splitlines()[0]
+        with self.app.lock:
+            self.app.notice = f"page error: {reason}"
 
     def _sync(self, force: bool = False) -> None:
         snap = self.app.snapshot()
