@@ -21,11 +21,11 @@ import numpy as np
 from tqdm import tqdm
 
 from sct_sim.fileio import atomic_write_text
-from sct_sim.resources import DEFAULT_SCT
+from sct_sim.resources import OBJECT_ONLY_SCT
 from sct_sim.users import CORRECTOR_PRESETS
 from sct_sim.users.adapt import adapt
 
-SCT = DEFAULT_SCT
+SCT = OBJECT_ONLY_SCT
 
 
 def covariance_change(sct) -> dict[str, float]:

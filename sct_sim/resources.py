@@ -41,10 +41,16 @@ SCENES_DIR: Path = _data_dir("scenes")
 ASSETS_DIR: Path = _data_dir("assets")
 #: Folder of the shipped learned SCT files.
 SHIPPED_SCT_DIR: Path = ASSETS_DIR / "sct"
-#: The SCT learned on ``cup-edge`` from the shipped demonstrations: the default everywhere.
+#: The task-parameterised pick SCT (start and object frames), learned from demonstrations at
+#: six placements across the table: the default everywhere.
 DEFAULT_SCT: Path = SHIPPED_SCT_DIR / "pick_cup.json"
 #: The scripted demonstrations that :data:`DEFAULT_SCT` was learned from.
-SHIPPED_DEMOS: Path = ASSETS_DIR / "demos" / "pick_cup.npz"
+SHIPPED_DEMOS: Path = ASSETS_DIR / "demos" / "pick_cup_placements.npz"
+#: The paper's object-only pick SCT, learned on ``cup-edge`` alone; the adapted SCTs
+#: ``pick_cup_center.json`` and ``pick_thermos.json`` were made from it (paper §V-B).
+OBJECT_ONLY_SCT: Path = SHIPPED_SCT_DIR / "pick_cup_object.json"
+#: The ``cup-edge`` demonstrations that :data:`OBJECT_ONLY_SCT` was learned from.
+CUP_EDGE_DEMOS: Path = ASSETS_DIR / "demos" / "pick_cup.npz"
 
 
 def shipped_sct(name: str) -> Path:

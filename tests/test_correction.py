@@ -15,7 +15,7 @@ from sct_sim.sct.correction import (
 )
 from sct_sim.sim import load_scenario
 
-SCT_PATH = SHIPPED_SCT_DIR / "pick_cup.json"
+SCT_PATH = SHIPPED_SCT_DIR / "pick_cup_object.json"
 
 
 @pytest.fixture

@@ -15,7 +15,7 @@ from sct_sim.users import CORRECTION_SETTINGS, Corrector, TableView, run_correct
 ASSETS = SHIPPED_SCT_DIR
 
 
-def _setup(scenario, sct_file="pick_cup.json"):
+def _setup(scenario, sct_file="pick_cup_object.json"):
     sim = load_scenario(scenario)
     runtime = Runtime(sim, SharedControlTemplate.load(ASSETS / sct_file),
                       correction=CORRECTION_SETTINGS)
@@ -180,7 +180,7 @@ def test_shipped_adapted_scts_are_adapted(scenario, sct_file):
 
 def test_adapt_command(tmp_path, capsys):
     out, report = tmp_path / "a.json", tmp_path / "r.json"
-    argv = ["adapt", "--scenario", "thermos", "--sct", str(ASSETS / "pick_cup.json"),
+    argv = ["adapt", "--scenario", "thermos", "--sct", str(ASSETS / "pick_cup_object.json"),
             "--out", str(out), "--max-time", "5", "--report", str(report)]
     assert cli.main(argv) == 0
     rep = json.loads(report.read_text())
@@ -221,7 +221,7 @@ def test_corrector_sees_any_placement():
     """The corrector reads the object and table from the simulation: a cup moved onto the
     table where no scenario puts it shows a table problem, and one at the edge shows none."""
     sim = load_scenario("cup-edge")
-    sct = SharedControlTemplate.load(ASSETS / "pick_cup.json")
+    sct = SharedControlTemplate.load(ASSETS / "pick_cup_object.json")
     for xy, want in (((0.80, 0.05), {"table"}), ((0.65, -0.05), set())):
         sim.reset(seed=1, object_xy=xy)
         runtime = Runtime(sim, sct, correction=CORRECTION_SETTINGS)
@@ -232,20 +232,20 @@ def test_corrector_sees_any_placement():
 
 def test_adapt_object_pos(tmp_path):
     out, report = tmp_path / "a.json", tmp_path / "r.json"
-    argv = ["adapt", "--scenario", "cup-edge", "--sct", str(ASSETS / "pick_cup.json"),
+    argv = ["adapt", "--scenario", "cup-edge", "--sct", str(ASSETS / "pick_cup_object.json"),
             "--out", str(out), "--max-time", "2", "--report", str(report),
             "--object-pos", "0.8", "0.05"]
     assert cli.main(argv) == 0
     rep = json.loads(report.read_text())
     assert rep["object_xy"] == pytest.approx([0.8, 0.05]) and rep["n_strokes"] >= 1
-    bad = ["adapt", "--scenario", "cup-edge", "--sct", str(ASSETS / "pick_cup.json"),
+    bad = ["adapt", "--scenario", "cup-edge", "--sct", str(ASSETS / "pick_cup_object.json"),
            "--out", str(out), "--object-pos", "nan", "0"]
     with pytest.raises(SystemExit):  # argparse: "argument --object-pos: expected a finite..."
         cli.main(bad)
 
 
 def test_adapt_bad_user(tmp_path, capsys):
-    argv = ["adapt", "--scenario", "thermos", "--sct", str(ASSETS / "pick_cup.json"),
+    argv = ["adapt", "--scenario", "thermos", "--sct", str(ASSETS / "pick_cup_object.json"),
             "--out", str(tmp_path / "a.json"), "--user", "robot"]
     assert cli.main(argv) == 2
     err = capsys.readouterr().err.strip().splitlines()

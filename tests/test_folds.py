@@ -16,7 +16,7 @@ from sct_sim.sct.correction import (
     FoldCheck,
 )
 
-STATE = SharedControlTemplate.load(SHIPPED_SCT_DIR / "pick_cup.json").states[0]
+STATE = SharedControlTemplate.load(SHIPPED_SCT_DIR / "pick_cup_object.json").states[0]
 LEARNED = STATE.fitted_kmp.predict_mean(STATE.inputs)
 CHECK = FoldCheck(LEARNED)
 

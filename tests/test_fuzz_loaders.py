@@ -1,6 +1,6 @@
 """Fuzzed loaders: mutated real SCT and demonstration files only ever give the project's error.
 
-Every mutation starts from a shipped file (assets/sct/pick_cup.json, assets/demos/pick_cup.npz)
+Every mutation starts from a shipped file (assets/sct/pick_cup_object.json, assets/demos/pick_cup.npz)
 and changes it the way corruption, hand edits or another program would: truncation, a value
 of another type, huge and non-finite numbers, deep nesting, missing and extra keys, object
 arrays. The property: loading either succeeds or raises :class:`FileFormatError` with one line
@@ -24,7 +24,7 @@ from sct_sim.errors import FileFormatError
 from sct_sim.sct import SharedControlTemplate
 
 ASSETS = Path(__file__).resolve().parents[1] / "assets"
-SCT_FILE = ASSETS / "sct" / "pick_cup.json"
+SCT_FILE = ASSETS / "sct" / "pick_cup_object.json"
 DEMO_FILE = ASSETS / "demos" / "pick_cup.npz"
 SCT_TEXT = SCT_FILE.read_text()
 SCT_DATA = json.loads(SCT_TEXT)

@@ -324,7 +324,7 @@ def test_far_points_project_into_the_cylinder(state):
     from sct_sim.resources import SHIPPED_SCT_DIR
     from sct_sim.sct import SharedControlTemplate
 
-    gc = SharedControlTemplate.load(SHIPPED_SCT_DIR / "pick_cup.json").states[state].constraint
+    gc = SharedControlTemplate.load(SHIPPED_SCT_DIR / "pick_cup_object.json").states[state].constraint
     rng = np.random.default_rng(14)
     p = rng.uniform(gc.centers.min(0) - 0.15, gc.centers.max(0) + 0.15, (4000, 3))
     one = np.array([gc.project(x) for x in p])
@@ -345,7 +345,7 @@ def test_the_last_resort_pulls_in_towards_the_directrix(monkeypatch):
     from sct_sim.sct import SharedControlTemplate
 
     monkeypatch.setattr(cylinder, "_REPROJECT", 0)
-    gc = SharedControlTemplate.load(SHIPPED_SCT_DIR / "pick_cup.json").states[0].constraint
+    gc = SharedControlTemplate.load(SHIPPED_SCT_DIR / "pick_cup_object.json").states[0].constraint
     rng = np.random.default_rng(3)
     p = rng.uniform(gc.centers.min(0) - 0.15, gc.centers.max(0) + 0.15, (1500, 3))
     one = np.array([gc.project(x) for x in p])

@@ -61,13 +61,21 @@ def test_random_commands_stay_inside_constraint_and_reach(sct, sim):
     rng = np.random.default_rng(1)
     rt = Runtime(sim, sct)
     u = np.zeros(3)
+    joined = None
     for k in range(10_000):
         if k % 25 == 0:  # piecewise-constant commands explore the whole cylinder
             u = rng.uniform(-1.5, 1.5, 3)  # beyond [-1, 1]: clipped
+        before = rt.target.copy()
         rt.tick(u)
+        step = np.linalg.norm(rt.target - before)
+        assert step <= sct.v_max * sim.control_dt * np.sqrt(3) + 1e-12, f"tick {k}: too fast"
         cyl = rt.constraint
-        assert cyl.contains(rt.target, tol=1e-9), f"tick {k}: target left the constraint"
+        if not rt.entering and joined is None:
+            joined = k
+        if joined is not None:  # once in, the target never leaves
+            assert cyl.contains(rt.target, tol=1e-9), f"tick {k}: target left the constraint"
         assert np.linalg.norm(rt.target - SHOULDER) < REACH
+    assert joined is not None and joined < 500, "random pushes never brought the target in"
     np.testing.assert_allclose(cyl.project(rt.target), rt.target, atol=1e-9)
 
 

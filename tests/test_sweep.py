@@ -147,7 +147,7 @@ def test_sweep_writes_results_summary_and_maps(swept, capsys):
     # 3 grid points in x; 0.56 hangs over the near edge: skipped; 2 cells x (SCT + baseline).
     assert len(lines) == 4
     assert {(r["sct"], r["x"]) for r in lines} == {
-        (s, x) for s in (None, "assets/sct/pick_cup.json") for x in (0.61, 0.66)
+        (s, x) for s in (None, "assets/sct/pick_cup_object.json") for x in (0.61, 0.66)
     }
     summary = json.loads((swept / "summary.json").read_text())
     assert [s["x"] for s in summary["skipped"]] == [0.56]
@@ -158,7 +158,7 @@ def test_sweep_writes_results_summary_and_maps(swept, capsys):
         assert c["n"] == len(recs) == 1 and c["successes"] == k and c["success_rate"] == k
         assert c["ci95"] == pytest.approx(list(wilson_interval(k, 1)))
         assert c["user"] == "expert" and c["y"] == -0.65
-    assert summary["config"]["training_xy"]["assets/sct/pick_cup.json"] == [0.65, -0.65]
+    assert summary["config"]["training_xy"]["assets/sct/pick_cup_object.json"] == [0.65, -0.65]
     for name in ("baseline_expert.png", "pick_cup_expert.png", "pick_cup_expert_diff.png"):
         assert (swept / name).read_bytes()[:8] == PNG
     assert (swept / "summary.csv").read_text().splitlines()[0].startswith("sct,user,x,y,n,")
@@ -200,7 +200,7 @@ def test_maps_show_the_difference(swept):
         summary["cells"] = [
             {"sct": s, "user": "expert", "x": x, "y": y,
              "success_rate": float((s is None) ^ sct_wins)}
-            for s in (None, "assets/sct/pick_cup.json") for x in xs for y in ys
+            for s in (None, "assets/sct/pick_cup_object.json") for x in xs for y in ys
         ]  # fmt: skip
         pngs = render_maps(summary)
         assert set(pngs) == {"baseline_expert.png", "pick_cup_expert.png",

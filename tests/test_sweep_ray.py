@@ -41,7 +41,7 @@ def test_tiny_sweep_through_local_ray(local_ray, tmp_path, capsys):
             "--workers", "2", "--out", str(out)]  # fmt: skip
     assert main(argv) == 0
     lines = [json.loads(s) for s in (out / "results.jsonl").read_text().splitlines()]
-    shipped = "assets/sct/pick_cup.json"
+    shipped = "assets/sct/pick_cup_object.json"
     assert sorted((r["sct"] or "", r["x"]) for r in lines) == [
         ("", 0.62), ("", 0.68), (shipped, 0.62), (shipped, 0.68)
     ]  # fmt: skip

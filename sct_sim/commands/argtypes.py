@@ -63,3 +63,16 @@ def finite_float(text: str) -> float:
         raise argparse.ArgumentTypeError(f"expected a finite number, got {text}")
     return value
 
+
+
+def xy_pair(text: str) -> tuple[float, float]:
+    """A position on the table written ``X,Y`` (metres), both finite."""
+    parts = text.split(",")
+    if len(parts) != 2:
+        raise argparse.ArgumentTypeError(f"expected X,Y (two numbers and a comma), got {text!r}")
+    try:
+        x, y = (finite_float(p.strip()) for p in parts)
+    except argparse.ArgumentTypeError:
+        raise argparse.ArgumentTypeError(f"expected X,Y of two finite numbers, got {text!r}") \
+            from None
+    return x, y

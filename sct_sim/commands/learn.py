@@ -45,14 +45,25 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="the GMM fit's diagonal regulariser, m² (scikit-learn's reg_covar)",
     )
     parser.add_argument(
+        "--frames", choices=FRAME_CHOICES, default="start,object",
+        help="task frames of the approach: 'object' is the paper's object-only SCT (translated "
+             "with the object); 'start,object' also learns it from where the arm starts "
+             "(needs demonstrations at several placements: sct-sim record --placements)",
+    )
+    parser.add_argument(
         "--paper-alpha",
         action="store_true",
         help="keep the paper's alpha = 0.75 instead of calibrating it to the demonstrations",
     )
 
 
+#: ``--frames`` values and the frames they stand for.
+FRAME_CHOICES = {"object": ("object",), "start,object": ("start", "object")}
+
+
 def containment(demo_set: DemoSet, sct) -> list[tuple[str, float]]:
-    """Fraction of each state's demonstration samples inside its learned cylinder."""
+    """Fraction of each state's demonstration samples inside its learned cylinder, each demo's
+    path in its own object frame (a task-parameterised state situated at the demo's start)."""
     out = []
     for state in sct.states:
         phase = demo_set.state_names.index(state.name)
@@ -60,8 +71,11 @@ def containment(demo_set: DemoSet, sct) -> list[tuple[str, float]]:
         for demo in demo_set.demos:
             seg = demo.segment(phase)
             path = demo.tcp_pos[seg] - demo.object_pose[seg.start, :3]
+            state.situate(path[0])
             inside += int(np.count_nonzero(state.constraint.contains(path)))
             total += len(path)
+        if state.frames:
+            state.situate(state.default_start)
         out.append((state.name, inside / total))
     return out
 
@@ -88,6 +102,7 @@ def run(args: argparse.Namespace) -> int:
             calibrate_alpha=not args.paper_alpha,
             cov_floor=args.cov_floor,
             reg_covar=args.reg_covar,
+            frames=FRAME_CHOICES[args.frames],
         )
     for w in caught:
         if issubclass(w.category, DemoWarning):

@@ -6,7 +6,7 @@ import argparse
 
 from tqdm import tqdm
 
-from sct_sim.commands.argtypes import int_in
+from sct_sim.commands.argtypes import int_in, xy_pair
 from sct_sim.errors import InvalidInputError
 from sct_sim.sim import SCENARIOS, load_scenario
 from sct_sim.sim.recording import record_scripted_demos
@@ -23,6 +23,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--seed", type=int_in(0), default=0, help="seed of the first demonstration"
     )
+    parser.add_argument(
+        "--placements", nargs="+", type=xy_pair, metavar="X,Y",
+        help="object positions on the table, m; demo k uses the k-th modulo their number "
+             "(default: the scene's own placement, jittered)",
+    )
     parser.add_argument("--out", required=True, help="output .npz demonstration file")
 
 
@@ -34,7 +39,8 @@ def run(args: argparse.Namespace) -> int:
     sim = load_scenario(args.scenario)
     with tqdm(total=args.n, desc="recording", unit="demo") as bar:
         demos = record_scripted_demos(
-            sim, args.n, seed=args.seed, progress=lambda k: bar.update(1)
+            sim, args.n, seed=args.seed, progress=lambda k: bar.update(1),
+            placements=args.placements,
         )
     path = demos.save(args.out)
     lengths = [f"{d.time[-1]:.1f}" for d in demos.demos]

@@ -5,6 +5,11 @@ frame (the object's position when the state starts), align the demos with DTW, f
 (s, ξ) and condition it at N inputs (GMR), fit the KMP and derive the cylinder. The TCP
 orientation of each reference point is the mean of the aligned demo orientations there.
 
+With ``frames=("start", "object")`` an object-anchored state is task-parameterised
+(:mod:`sct_sim.learning.taskframes`): the path is expressed in both frames, the demos are aligned
+on both at once, and each frame gets its own GMR reference; the KMP is fitted on their product
+wherever the state is entered. The paper learns in the object frame only (``("object",)``).
+
 Degenerate demonstrations are refused or warned about before anything is fitted
 (:func:`check_demonstrations`): a state shorter than :data:`MIN_STATE_SAMPLES`, demos whose
 aligned paths spread less than :data:`MIN_SPREAD_M` (copies of one demo), a demo whose state
@@ -15,6 +20,7 @@ duplicates.
 from __future__ import annotations
 
 import warnings
+from typing import cast
 
 import numpy as np
 from scipy.spatial.transform import Rotation
@@ -23,6 +29,7 @@ from sct_sim.demos import DemoSet
 from sct_sim.errors import DemoWarning, InvalidInputError
 from sct_sim.learning import KMP, align_demos, reference_distribution
 from sct_sim.learning.reference import COV_FLOOR, REG_COVAR
+from sct_sim.learning.taskframes import FRAME_KINDS, FrameKind, FrameReference, fuse_frames
 from sct_sim.sct.quaternions import wxyz_to_xyzw
 from sct_sim.sct.template import Anchor, GripperMode, SctState, SharedControlTemplate
 from sct_sim.sct.transitions import LiftedAndHeld, Transition, UserTrigger
@@ -48,6 +55,11 @@ MAX_LENGTH_RATIO = 5.0
 #: the demos are copies of one, and the cylinder would only be the covariance floor wide
 #: (5 std of 1 mm, i.e. a tube a pilot can hardly stay inside).
 MIN_SPREAD_M = 1e-3
+#: Smallest spread of the demos' start relative to the object (the norm of its per-axis
+#: standard deviations) for which a start frame is learned, m. The rest pose's jitter and the
+#: object's give 1-2 cm at one placement; there the start and object frames carry the same
+#: information, and their product would count it twice (a tube narrower than the demos).
+MIN_PLACEMENT_SPREAD_M = 0.05
 
 
 def check_demonstrations(demo_set: DemoSet, states: tuple[str, ...] | None = None) -> None:
@@ -128,6 +140,7 @@ def learn_state(
     calibrate_alpha: bool = True,
     cov_floor: float = COV_FLOOR,
     reg_covar: float = REG_COVAR,
+    frames: tuple[FrameKind, ...] = ("object",),
 ) -> SctState:
     """Learn one state's reference distribution, KMP, cylinder and orientation table.
 
@@ -146,6 +159,12 @@ def learn_state(
         cov_floor: Diagonal floor added to every Σn, m².
         reg_covar: The GMM fit's diagonal regulariser, m² (see
             :func:`~sct_sim.learning.reference_distribution` for both and why they exist).
+        frames: Task frames of an object-anchored state: ``("object",)`` (the paper) or
+            ``("start", "object")`` (task-parameterised; needs demonstrations at several
+            placements). A state anchored at its entry ignores them.
+
+    Raises:
+        InvalidInputError: ... or a start frame asked of demonstrations from one placement.
     """
     if state not in PICK_STATES:
         raise InvalidInputError(f"unknown state {state!r}; known: {list(PICK_STATES)}")
@@ -157,8 +176,10 @@ def learn_state(
         raise InvalidInputError(
             f"learning needs at least 2 demonstrations, got {len(demo_set.demos)}"
         )
+    gripper, transition, anchor = PICK_STATES[state]
+    frames = _check_frames(frames) if anchor == "object" else ("object",)
     phase = demo_set.state_names.index(state)
-    paths, quats = [], []
+    paths, starts, quats = [], [], []
     for i, demo in enumerate(demo_set.demos):
         try:
             seg = demo.segment(phase)
@@ -171,9 +192,28 @@ def learn_state(
             )
         origin = demo.object_pose[seg.start, :3]
         paths.append(demo.tcp_pos[seg] - origin)
+        starts.append(demo.tcp_pos[seg.start] - origin)
         quats.append(wxyz_to_xyzw(demo.tcp_quat[seg]))
-    aligned = align_demos(paths, n_samples=n_points)
-    spread = float(np.linalg.norm(aligned.positions.std(axis=0), axis=-1).max())
+    tp = "start" in frames
+    if tp:
+        placement_spread = float(np.linalg.norm(np.std(starts, axis=0)))
+        if placement_spread < MIN_PLACEMENT_SPREAD_M:
+            raise InvalidInputError(
+                f"state {state!r}: the demonstrations start within {100 * placement_spread:.1f} "
+                f"cm of one another relative to the object (a start frame needs "
+                f"{100 * MIN_PLACEMENT_SPREAD_M:g} cm or more): recorded at one placement, a "
+                "start frame has nothing to learn; record at several (sct-sim record "
+                "--placements) or learn in the object frame only (--frames object)"
+            )
+        # Aligned on both frames at once: in the object frame alone the demos from far
+        # placements differ most at the start, in the start frame alone at the end.
+        both = [np.hstack([p, p - st]) for p, st in zip(paths, starts, strict=True)]
+        aligned = align_demos(both, n_samples=n_points)
+        positions = aligned.positions[..., :3]
+    else:
+        aligned = align_demos(paths, n_samples=n_points)
+        positions = aligned.positions
+    spread = float(np.linalg.norm(positions.std(axis=0), axis=-1).max())
     if spread < MIN_SPREAD_M:
         raise InvalidInputError(
             f"the {len(paths)} demonstrations of state {state!r} are copies of one another "
@@ -181,10 +221,21 @@ def learn_state(
             "mm): the cylinder would be only the covariance floor wide; record demonstrations "
             "that vary the way a person's do"
         )
-    s, mu, sigma = reference_distribution(
-        aligned.s, aligned.positions, n_points=n_points, n_components=n_components,
-        cov_floor=cov_floor, reg_covar=reg_covar,
-    )
+    def reference(xi: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        return reference_distribution(
+            aligned.s, xi, n_points=n_points, n_components=n_components,
+            cov_floor=cov_floor, reg_covar=reg_covar,
+        )
+
+    frame_refs: tuple[FrameReference, ...] = ()
+    default_start = None
+    if tp:
+        in_frame = {"object": positions, "start": aligned.positions[..., 3:]}
+        frame_refs = tuple(FrameReference(k, *reference(in_frame[k])) for k in frames)
+        default_start = np.mean(starts, axis=0)
+        s, mu, sigma = fuse_frames(frame_refs, {"object": np.zeros(3), "start": default_start})
+    else:
+        s, mu, sigma = reference(positions)
     warped = np.stack([aligned.warp(h, q, interpolate=False) for h, q in enumerate(quats)])
     orientations = np.stack(
         [Rotation.from_quat(warped[:, m]).mean().as_quat() for m in range(n_points)]
@@ -192,7 +243,6 @@ def learn_state(
     kmp = KMP() if kmp is None else kmp
     if calibrate_alpha:
         kmp = KMP(kmp.kernel, kmp.lambda1, kmp.lambda2, calibrated_alpha(kmp, s, mu, sigma))
-    gripper, transition, anchor = PICK_STATES[state]
     return SctState(
         name=state,
         gripper=gripper,
@@ -205,7 +255,19 @@ def learn_state(
         n_points=n_points,
         n_std=n_std,
         anchor=anchor,
+        frames=frame_refs,
+        default_start=default_start,
     )
+
+
+def _check_frames(frames: tuple[str, ...]) -> tuple[FrameKind, ...]:
+    if not frames or len(set(frames)) != len(frames) or "object" not in frames or any(
+        f not in FRAME_KINDS for f in frames
+    ):
+        raise InvalidInputError(
+            f"frames: expected 'object' alone or with 'start' ({FRAME_KINDS}), got {frames!r}"
+        )
+    return cast(tuple[FrameKind, ...], tuple(sorted(frames, key=FRAME_KINDS.index)))
 
 
 def learn_pick_sct(

@@ -6,6 +6,15 @@ controller (mink IK → joint position targets → physics) → transitions. The
 from the previous *projected* target, not from the measured TCP, so it never leaves the
 constraint, and u = 0 holds it exactly still.
 
+No motion without a command. A state is entered where the arm is: the target starts at the
+measured TCP (or where the previous state ended), never at the TCP projected into the tube.
+If the tube does not contain it (an SCT used away from where it was learned, a correction that
+bent the path away from the arm), the runtime is in its *entry stage* (the paper's §VI hybrid
+states: a hand-coded stage before the learned constraint): the target moves only as the user
+pushes, and each push also draws it toward the tube by as much as it moved, at no more than the
+commanded speed, until the tube contains it. The orientation eases likewise from the arm's to
+the constraint's over the first :data:`ORIENTATION_BLEND_M` the target travels.
+
 The runtime drives anything with the :class:`sct_sim.sim.Simulation` interface
 (:class:`~sct_sim.sct.interfaces.SimulationView`: ``step``, ``tcp_pose``, ``object_pose``,
 ``lift_height``, ``grasped``, ``control_dt``, ``time``); it does not import the simulator, so it
@@ -46,6 +55,22 @@ def check_command(u: Any) -> np.ndarray:
 #: The target has reached the end of its constraint within this arc length of the last
 #: section, m: three control ticks at the default 0.1 m/s, less than a person can see.
 END_REACHED_M = 0.003
+#: Travel of the target over which its orientation eases from the arm's at a state's entry to
+#: the constraint's, m: the jittered rest pose and the demonstrations' start differ by a few
+#: degrees, which must not turn the gripper before the user moves.
+ORIENTATION_BLEND_M = 0.05
+
+
+def _slerp(a: np.ndarray, b: np.ndarray, w: float) -> np.ndarray:
+    """Spherical interpolation between unit quaternions (any order, same for both)."""
+    dot = float(a @ b)
+    if dot < 0.0:
+        b, dot = -b, -dot
+    if dot > 0.9995:
+        q = a + w * (b - a)
+        return q / np.linalg.norm(q)
+    theta = np.arccos(dot)
+    return (np.sin((1.0 - w) * theta) * a + np.sin(w * theta) * b) / np.sin(theta)
 
 
 class Runtime:
@@ -68,6 +93,8 @@ class Runtime:
             when the state was entered, or for an ``"entry"``-anchored state the point that
             puts the directrix start at the target the previous state ended with.
         done: True once the last state's transition condition held.
+        entering: True while the target is outside the active constraint (the entry stage,
+            see the module docstring).
         events: Transitions so far as (sim time, from state, to state or "done").
         correction: The open correction session, or None outside correction mode.
 
@@ -103,29 +130,60 @@ class Runtime:
         self.correction = None
         self.events: list[tuple[float, str, str]] = []
         self._held_since: float | None = None
-        self._enter_state(0, self.sim.tcp_pose()[0])
+        pos, quat = self.sim.tcp_pose()
+        self._enter_state(0, pos, quat)
 
-    def _enter_state(self, index: int, start: np.ndarray) -> None:
+    def _enter_state(self, index: int, start: np.ndarray, start_quat: np.ndarray) -> None:
         self.state_index = index
         self._entered_at = self.sim.time
         self._held_since = None
+        start = np.asarray(start, dtype=float)
+        object_pos = self.sim.object_pose()[0]
+        self.state.situate(start - object_pos)
         if self.state.anchor == "entry":
-            self.frame_origin = np.asarray(start, dtype=float) - self.state.constraint.centers[0]
+            self.frame_origin = start - self.state.constraint.centers[0]
         else:
-            self.frame_origin = self.sim.object_pose()[0]
+            self.frame_origin = object_pos
+        self.target = start
+        self._start_quat = np.asarray(start_quat, dtype=float)
+        self._travelled = 0.0
         self.reload()
-        self.target = self.constraint.project(np.asarray(start, dtype=float))
-        self.target_quat = self._orientation(self.target)
 
     def reload(self) -> None:
-        """Re-place the active state's (possibly rebuilt) constraint at the object frame."""
+        """Re-place the active state's (possibly rebuilt) constraint at the object frame.
+
+        The target stays where it is: if the new constraint does not contain it, the entry
+        stage begins (nothing moves until the user pushes)."""
         self.constraint: GeneralizedCylinder = self.state.constraint_in_world(self.frame_origin)
-        if hasattr(self, "target"):
-            self.target = self.constraint.project(self.target)
-            self.target_quat = self._orientation(self.target)
+        self.entering = not bool(self.constraint.contains(self.target))
+        self.target_quat = self._orientation(self.target)
 
     def _orientation(self, p: np.ndarray) -> np.ndarray:
-        return xyzw_to_wxyz(self.constraint.orientation(p, self.state.orientations))
+        learned = xyzw_to_wxyz(self.constraint.orientation(p, self.state.orientations))
+        w = min(1.0, self._travelled / ORIENTATION_BLEND_M)
+        return learned if w >= 1.0 else _slerp(self._start_quat, learned, w)
+
+    def _move(self, step: np.ndarray) -> None:
+        """Move the target by the user's ``step``: inside the tube, project the moved target
+        into it; in the entry stage, also draw it toward the tube (module docstring)."""
+        before = self.target
+        if not self.entering:
+            self.target = self.constraint.project(before + step)
+        else:
+            moved = float(np.linalg.norm(step))
+            if moved == 0.0:
+                return
+            free = before + step
+            way_in = self.constraint.project(free) - free
+            gap = float(np.linalg.norm(way_in))
+            delta = step if gap == 0.0 else step + way_in * (min(gap, moved) / gap)
+            norm = float(np.linalg.norm(delta))
+            if norm > moved:  # never faster than the user commands
+                delta *= moved / norm
+            self.target = before + delta
+            self.entering = not bool(self.constraint.contains(self.target))
+        self._travelled += float(np.linalg.norm(self.target - before))
+        self.target_quat = self._orientation(self.target)
 
     def _gripper_closed(self) -> bool:
         return self.state.gripper == "closed"
@@ -146,7 +204,13 @@ class Runtime:
     @property
     def travel_direction(self) -> np.ndarray:
         """Unit direction of the directrix at the target, toward its end: the way the
-        constraint lets the user move on from where they are."""
+        constraint lets the user move on from where they are. In the entry stage, the way
+        into the constraint."""
+        if self.entering:
+            way_in = self.constraint.project(self.target) - self.target
+            norm = float(np.linalg.norm(way_in))
+            if norm > 0.0:
+                return way_in / norm
         _, index, _ = self.constraint.closest(self.target)
         return self.constraint.tangents[index].copy()
 
@@ -262,8 +326,7 @@ class Runtime:
             return
         settling = self.sim.time - self._entered_at < self.close_time and self.state_index > 0
         if not self.done and not settling:
-            self.target = self.constraint.project(self.target + self.sct.v_max * dt * u)
-            self.target_quat = self._orientation(self.target)
+            self._move(self.sct.v_max * dt * u)
         self.sim.step(self.target, self.target_quat, self._gripper_closed())
         self._check_transition(trigger)
 
@@ -281,7 +344,7 @@ class Runtime:
         if last:
             self.done = True
         else:
-            self._enter_state(self.state_index + 1, self.target)
+            self._enter_state(self.state_index + 1, self.target, self.target_quat)
 
 
 class DirectTeleop:

@@ -29,6 +29,12 @@ File format (JSON, written atomically)::
                  "orientation": {"convention": "xyzw", "quaternions": [n_points][4]},
                  "decorrelate": true, "anchor": "object"|"entry",
                  "corrections": [[{"s_hat", "xi_hat": [3]}, ...], ...]}, ...]}
+
+A task-parameterised state (sct_sim.learning.taskframes) has, instead of ``"reference"``,
+``"frames": [{"type": "object"|"start", "reference": {"s", "mu", "sigma"}}, ...]`` and
+``"default_start": [3]`` (where the state is situated until a runtime enters it: the
+demonstrations' mean start, object frame). Files without ``"frames"`` are the paper's
+object-only states.
 """
 
 from __future__ import annotations
@@ -47,6 +53,8 @@ from sct_sim.constraints import GeneralizedCylinder
 from sct_sim.errors import FileFormatError, InvalidInputError, SctSimError, check_int
 from sct_sim.fileio import atomic_write_text
 from sct_sim.learning import KMP, RBF, Kernel, Matern, NullSpaceAction
+from sct_sim.learning.kmp import check_reference
+from sct_sim.learning.taskframes import FRAME_KINDS, FrameKind, FrameReference, fuse_frames
 from sct_sim.sct.transitions import TRANSITIONS, LiftedAndHeld, Transition, UserTrigger
 
 FORMAT = "sct_sim.sct"
@@ -223,6 +231,12 @@ class SctState:
             directrix starts at the TCP target the previous state ended with (lift: the
             motion is learned relative to the grasp, so a grasp made higher on a taller
             object lifts just as far).
+        frames: For a task-parameterised state, its references in each task frame; ``s``,
+            ``mu`` and ``sigma`` are then their product where the state is situated
+            (:meth:`situate`), expressed in the object frame, and whatever is passed for them
+            is replaced. Empty for the paper's object-only state.
+        default_start: Where a task-parameterised state is situated until :meth:`situate` is
+            called: the TCP's start in the object frame (the demonstrations' mean).
     """
 
     name: str
@@ -239,6 +253,8 @@ class SctState:
     corrections: list[tuple[NullSpaceAction, ...]] = field(default_factory=list)
     anchor: Anchor = "object"
     correction_records: list[dict[str, Any]] = field(default_factory=list)
+    frames: tuple[FrameReference, ...] = ()
+    default_start: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         self.n_points = check_int(f"state {self.name!r}: n_points", self.n_points, 2,
@@ -280,9 +296,12 @@ class SctState:
                 f"{int(np.flatnonzero((norms < 1e-6) | (norms > MAX_ABS))[0])} is zero or "
                 "out of range"
             )
-        self._fitted = KMP(self.kmp.kernel, self.kmp.lambda1, self.kmp.lambda2, self.kmp.alpha)
-        self._fitted.fit(self.s, self.mu, self.sigma)
-        self.s, self.mu, self.sigma = self._fitted.s_, self._fitted.mu_, self._fitted.sigma_
+        self.frames = tuple(self.frames)
+        if self.frames:
+            self._check_frames()
+            self._situation = np.array(self.default_start, dtype=float)
+            self.s, self.mu, self.sigma = self._fused(self._situation)
+        self._fit(self.s, self.mu, self.sigma)
         self.corrections = [tuple(c) for c in self.corrections]
         self.correction_records = [dict(r) for r in self.correction_records]
         self.correction_records += [{}] * (len(self.corrections) - len(self.correction_records))
@@ -292,6 +311,62 @@ class SctState:
                 f"{len(self.corrections)} corrections"
             )
         self.rebuild()
+
+    def _check_frames(self) -> None:
+        kinds = [f.kind for f in self.frames]
+        if len(set(kinds)) != len(kinds):
+            raise InvalidInputError(f"state {self.name!r}: frames repeat a kind: {kinds}")
+        if self.anchor != "object":
+            raise InvalidInputError(
+                f"state {self.name!r}: a task-parameterised state is anchored at the object, "
+                f"got anchor {self.anchor!r}"
+            )
+        start = np.asarray(self.default_start if self.default_start is not None else [],
+                           dtype=float)
+        if start.shape != (3,) or not np.all(np.abs(start) <= MAX_ABS):
+            raise InvalidInputError(
+                f"state {self.name!r}: default_start must be 3 finite numbers, got "
+                f"{self.default_start!r}"
+            )
+        for f in self.frames:
+            check_reference(f.s, f.mu, f.sigma)
+            if f.mu.shape[1] != 3 or f.s.shape != self.frames[0].s.shape:
+                raise InvalidInputError(
+                    f"state {self.name!r}: the {f.kind!r} frame's reference has shape "
+                    f"{f.mu.shape}, the others {self.frames[0].mu.shape}"
+                )
+
+    def _fused(self, start_offset: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        return fuse_frames(self.frames, {"object": np.zeros(3), "start": start_offset})
+
+    def _fit(self, s: np.ndarray, mu: np.ndarray, sigma: np.ndarray) -> None:
+        self._fitted = KMP(self.kmp.kernel, self.kmp.lambda1, self.kmp.lambda2, self.kmp.alpha)
+        self._fitted.fit(s, mu, sigma)
+        self.s, self.mu, self.sigma = self._fitted.s_, self._fitted.mu_, self._fitted.sigma_
+        self._original_length: float | None = None
+
+    def situate(self, start_offset: np.ndarray) -> None:
+        """Place a task-parameterised state for a TCP starting at ``start_offset`` from the
+        object (object frame): the frames' product there becomes the reference, the KMP is
+        refitted and the corrections, kept in the object frame, are applied to it again. A
+        correction's actions (ŝ, ξ̂) are re-applied as they are, so a bend made near the object,
+        where the object frame dominates Σ, moves with the object unchanged. Does nothing for
+        an object-only state, or where the state already is."""
+        if not self.frames:
+            return
+        offset = np.asarray(start_offset, dtype=float)
+        if offset.shape != (3,) or not np.all(np.isfinite(offset)):
+            raise InvalidInputError(f"start offset must be 3 finite numbers, got {start_offset!r}")
+        if np.array_equal(offset, self._situation):
+            return
+        self._situation = offset.copy()
+        self._fit(*self._fused(offset))
+        self.rebuild()
+
+    @property
+    def situation(self) -> np.ndarray | None:
+        """Where a task-parameterised state is situated (start offset, object frame)."""
+        return self._situation.copy() if self.frames else None
 
     # ------------------------------------------------------------------ the model
     @property
@@ -330,7 +405,7 @@ class SctState:
     @property
     def original_length(self) -> float:
         """Directrix length of the learned constraint without any correction (cached)."""
-        if getattr(self, "_original_length", None) is None:
+        if self._original_length is None:
             self._original_length = GeneralizedCylinder.from_kmp(
                 self._fitted, n_points=self.n_points, n_std=self.n_std
             ).length
@@ -371,11 +446,7 @@ class SctState:
                 "lambda2": self.kmp.lambda2,
                 "alpha": self.kmp.alpha,
             },
-            "reference": {
-                "s": self.s.tolist(),
-                "mu": self.mu.tolist(),
-                "sigma": self.sigma.tolist(),
-            },
+            **self._reference_dict(),
             "cylinder": {"n_points": self.n_points, "n_std": self.n_std},
             "orientation": {"convention": "xyzw", "quaternions": self.orientations.tolist()},
             "decorrelate": self.decorrelate,
@@ -387,11 +458,21 @@ class SctState:
             "correction_records": [dict(r) for r in self.correction_records],
         }
 
+    def _reference_dict(self) -> dict[str, Any]:
+        if not self.frames:
+            return {"reference": _ref_to_dict(self.s, self.mu, self.sigma)}
+        assert self.default_start is not None  # checked in __post_init__
+        return {
+            "frames": [{"type": f.kind, "reference": _ref_to_dict(f.s, f.mu, f.sigma)}
+                       for f in self.frames],
+            "default_start": np.asarray(self.default_start, dtype=float).tolist(),
+        }
+
     @classmethod
     def from_dict(cls, d: Any, where: str = "state") -> SctState:
         """Read one state; every value is checked, and errors name it by ``where``."""
-        k, ref = _entry(d, "kmp", where), _entry(d, "reference", where)
-        kw, rw, cw = f"{where}.kmp", f"{where}.reference", f"{where}.cylinder"
+        k = _entry(d, "kmp", where)
+        kw, cw = f"{where}.kmp", f"{where}.cylinder"
         ow = f"{where}.orientation"
         orientation = _entry(d, "orientation", where)
         if _entry(orientation, "convention", ow) != "xyzw":
@@ -400,7 +481,19 @@ class SctState:
             )
         cylinder = _entry(d, "cylinder", where)
         n_points = int(_number(cylinder, "n_points", cw, 2, MAX_N_POINTS, integer=True))
-        s = _array(ref, "s", rw, (None,))
+        frames: list[FrameReference] = []
+        default_start = None
+        if isinstance(d, dict) and "frames" in d:
+            for i, f in enumerate(_list(d, "frames", where)):
+                fw = f"{where}.frames[{i}]"
+                kind = cast(FrameKind, _choice(f, "type", fw, FRAME_KINDS))
+                frames.append(FrameReference(kind, *_ref_from_dict(f, fw)))
+            if not frames:
+                raise InvalidInputError(f"{where}.frames: expected at least one frame, got none")
+            default_start = _array(d, "default_start", where, (3,))
+            s, mu, sigma = frames[0].s, frames[0].mu, frames[0].sigma  # replaced by the product
+        else:
+            s, mu, sigma = _ref_from_dict(d, where)
         decorrelate = _entry(d, "decorrelate", where)
         if not isinstance(decorrelate, bool):
             raise InvalidInputError(f"{where}.decorrelate: expected true or false, got "
@@ -426,8 +519,8 @@ class SctState:
             gripper=cast(GripperMode, _choice(d, "gripper", where, GRIPPER_MODES)),
             transition=_transition_from_dict(_entry(d, "transition", where), f"{where}.transition"),
             s=s,
-            mu=_array(ref, "mu", rw, (len(s), 3)),
-            sigma=_array(ref, "sigma", rw, (len(s), 3, 3)),
+            mu=mu,
+            sigma=sigma,
             orientations=_array(orientation, "quaternions", ow, (n_points, 4)),
             kmp=KMP(
                 _kernel_from_dict(_entry(k, "kernel", kw), f"{kw}.kernel"),
@@ -441,7 +534,20 @@ class SctState:
             anchor=cast(Anchor, _choice(d, "anchor", where, ANCHORS)),
             corrections=corrections,
             correction_records=records,
+            frames=tuple(frames),
+            default_start=default_start,
         )
+
+
+def _ref_to_dict(s: np.ndarray, mu: np.ndarray, sigma: np.ndarray) -> dict[str, Any]:
+    return {"s": s.tolist(), "mu": mu.tolist(), "sigma": sigma.tolist()}
+
+
+def _ref_from_dict(d: Any, where: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The ``reference`` entry of ``d``: s (N,), mu (N, 3), sigma (N, 3, 3)."""
+    ref, rw = _entry(d, "reference", where), f"{where}.reference"
+    s = _array(ref, "s", rw, (None,))
+    return s, _array(ref, "mu", rw, (len(s), 3)), _array(ref, "sigma", rw, (len(s), 3, 3))
 
 
 @dataclass

@@ -30,6 +30,8 @@ import numpy as np
 
 from sct_sim.errors import InvalidInputError
 
+#: The control period, s: the IK runs (and the SCT ticks) at 100 Hz.
+CONTROL_DT = 0.01
 #: Arm joints, base to flange.
 ARM_JOINTS: tuple[str, ...] = ("a1", "a2", "a3", "a4", "a5", "a6", "a7")
 

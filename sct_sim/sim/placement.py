@@ -13,7 +13,13 @@ Everything is read from the compiled MuJoCo model, not from numbers for one scen
   keyframe (the trials' start pose), with a clearance for the start-pose jitter;
 * the **reach** is an upper bound on how far the TCP can get from the arm's first joint: the sum
   of the body offsets along the chain from that joint to the ``tcp`` site. A grasp point (the
-  scenario's grasp height above the table at the placement) beyond it cannot be reached.
+  scenario's grasp height above the table at the placement) beyond it cannot be reached;
+* the **grasp pose** must be reachable the way a person drives there: in the scenario's own
+  physics and controller, the nominal person's approach
+  (:func:`~sct_sim.sim.scripted.person_approach`) from the ``rest`` keyframe must end within
+  :data:`REACH_TOL` of the grasp pose. Where it does not, a joint is at its limit (the elbow,
+  for placements close to the chair and to its left) or the wrist cannot turn the gripper level
+  there (far to the right), and no pilot could grasp either.
 """
 
 from __future__ import annotations
@@ -26,12 +32,23 @@ import numpy as np
 
 from sct_sim.errors import InvalidInputError
 from sct_sim.sim.controller import ARM_JOINTS
+from sct_sim.sim.scenarios import Scenario
+from sct_sim.sim.scripted import Waypoint, densify, person_approach
+from sct_sim.sim.simulation import Simulation
 
 #: Gap kept between the object and the chair or the arm's start pose, m: the start pose is
 #: jittered by up to 0.03 rad per joint, which moves the links by about a centimetre.
 CLEARANCE = 0.02
 #: Yaws at which the object is tested against the other geoms (it is drawn uniformly at reset).
 N_YAWS = 8
+#: Largest distance between the IK's TCP and the grasp pose at the end of the reach check, m:
+#: the gripper's fingers reach 2 cm past the grasp point on either side of a 7.6 cm cup, so 1 cm
+#: short still closes around it, and beyond it the scripted teacher's picks fail.
+REACH_TOL = 0.01
+#: Speed of the reach check's approach, m/s (the demonstrators' median), and how long it then
+#: holds the grasp pose for the arm to settle, s.
+REACH_SPEED = 0.15
+REACH_HOLD_S = 0.5
 
 
 class PlacementError(InvalidInputError):
@@ -126,8 +143,12 @@ class PlacementChecker:
         grasp_height: TCP height above the object's base at the grasp, m.
     """
 
-    def __init__(self, model: mujoco.MjModel, grasp_height: float) -> None:
+    def __init__(
+        self, model: mujoco.MjModel, grasp_height: float, sim: Simulation | None = None
+    ) -> None:
         self.model = model
+        self.sim = sim
+        self._reach: dict[tuple[float, float], tuple[float, str]] = {}
         self._data = mujoco.MjData(model)
         mujoco.mj_resetDataKeyframe(model, self._data, model.key("rest").id)
         self.table = table_top(model, self._data)
@@ -142,6 +163,47 @@ class PlacementChecker:
         self._others = [g for g in range(model.ngeom)
                         if model.geom_bodyid[g] not in (obj, table) and _collides(model, g)
                         and int(model.geom_type[g]) != _PLANE]  # fmt: skip
+
+    @classmethod
+    def for_scenario(cls, scenario: Scenario) -> PlacementChecker:
+        """The checker of a scenario, with the reach check in its own simulation."""
+        sim = Simulation(scenario)
+        return cls(sim.model, scenario.grasp_height, sim)
+
+    def reach_problem(self, xy: tuple[float, float] | np.ndarray) -> str | None:
+        """Why the arm cannot get the gripper to the grasp pose at ``xy`` from rest, or None
+        (see the module docstring; None too if the checker has no simulation)."""
+        sim = self.sim
+        if sim is None:
+            return None
+        key = (round(float(xy[0]), 4), round(float(xy[1]), 4))
+        if key not in self._reach:
+            self._reach[key] = self._reach_short(sim, key)
+        short, a4 = self._reach[key]
+        if short <= REACH_TOL:
+            return None
+        return (f"the arm cannot reach the grasp pose from rest (it stops {100 * short:.1f} cm "
+                f"short{a4})")
+
+    def _reach_short(self, sim: Simulation, xy: tuple[float, float]) -> tuple[float, str]:
+        sim.reset(seed=0, object_xy=xy, start_jitter=False)
+        start_pos, start_quat = sim.tcp_pose()
+        path = person_approach(start_pos, sim.object_pose()[0], self.grasp_height,
+                               self.table.x[0])
+        hold = [Waypoint(path[-1].pos, path[-1].quat, dwell=REACH_HOLD_S)]
+        pos, quat, closed = densify([*path, *hold], sim.control_dt, start_pos, start_quat,
+                                    speed=REACH_SPEED)
+        for p, q, c in zip(pos, quat, closed, strict=True):
+            sim.step(p, q, bool(c))
+        short = float(np.linalg.norm(sim.tcp_pose()[0] - path[-1].pos))
+        m = self.model
+        lo, hi = m.jnt_range[[m.joint(j).id for j in ARM_JOINTS]].T
+        q = sim.joint_positions()
+        margin = np.minimum(q - lo, hi - q)
+        worst = int(np.argmin(margin))
+        why = (f", joint {ARM_JOINTS[worst]} at its limit" if margin[worst] < 0.05
+               else ", the gripper cannot be level there")
+        return short, why
 
     def _body_label(self, g: int) -> str:
         name = self.model.body(int(self.model.geom_bodyid[g])).name
@@ -179,7 +241,7 @@ class PlacementChecker:
                 for h in self._others:
                     if mujoco.mj_geomDistance(m, d, g, h, CLEARANCE, None) < CLEARANCE:
                         return f"the object would intersect {self._body_label(h)}"
-        return None
+        return self.reach_problem((x, y))
 
     def check(self, xy: tuple[float, float] | np.ndarray) -> None:
         """Raise :class:`PlacementError` naming the problem with ``xy``, if any."""
@@ -190,6 +252,7 @@ class PlacementChecker:
 
 __all__ = [
     "CLEARANCE",
+    "REACH_TOL",
     "PlacementChecker",
     "PlacementError",
     "TableTop",

@@ -9,14 +9,15 @@ person's do: start pose, path height and speed vary, while all of them end at th
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
 from sct_sim.demos import Demo, DemoSet
 from sct_sim.errors import InvalidInputError
-from sct_sim.sim.scripted import Waypoint, densify, nominal_approach
+from sct_sim.sim.placement import PlacementChecker, table_top
+from sct_sim.sim.scripted import Waypoint, densify, person_approach
 from sct_sim.sim.simulation import Simulation, SimUnstable
 
 APPROACH, LIFT = 0, 1
@@ -77,9 +78,15 @@ class DemoRecorder:
 
 
 def varied_pick_waypoints(
-    object_pos: np.ndarray, grasp_height: float, rng: np.random.Generator, lift: float = 0.15
+    start_pos: np.ndarray,
+    object_pos: np.ndarray,
+    grasp_height: float,
+    edge_x: float,
+    rng: np.random.Generator,
+    lift: float = 0.15,
 ) -> list[Waypoint]:
-    """The nominal approach with a person's variation, then close and lift.
+    """A person's approach (:func:`~sct_sim.sim.scripted.person_approach`) with a person's
+    variation, then close and lift.
 
     The demonstrator starts from wherever the arm rests (the reset jitters it, by a few
     centimetres at the TCP); the edge crossing varies by a centimetre or two, in height only
@@ -87,9 +94,7 @@ def varied_pick_waypoints(
     at all: demonstrations spread far from the object and agree at it, which is what gives the
     learned cylinder its funnel shape (paper Fig. 5 [A]).
     """
-    # The person starts from wherever the arm rests (the reset jitters it): no detour to
-    # the nominal rest pose, whose direction would differ from demonstration to demonstration.
-    nominal = nominal_approach(object_pos, grasp_height)[1:]
+    nominal = person_approach(start_pos, object_pos, grasp_height, edge_x)
     spread = [
         rng.uniform([-0.015, -0.015, 0.0], [0.015, 0.015, 0.015]),  # risen, at the near edge
         np.array([0.0, rng.uniform(-0.004, 0.004), rng.uniform(0.0, 0.006)]),  # pre-grasp
@@ -106,17 +111,22 @@ def varied_pick_waypoints(
 
 
 def record_scripted_demo(
-    sim: Simulation, seed: int, on_step: Callable[[], None] | None = None
+    sim: Simulation,
+    seed: int,
+    on_step: Callable[[], None] | None = None,
+    object_xy: tuple[float, float] | None = None,
 ) -> Demo:
-    """Reset ``sim`` with ``seed`` and record one varied scripted pick.
+    """Reset ``sim`` with ``seed`` (the object at ``object_xy`` if given, else at the scene's
+    placement with jitter) and record one varied scripted pick.
 
     The approach phase ends when the gripper is commanded closed; the lift phase is the rest.
     """
     rng = np.random.default_rng(seed)
-    sim.reset(seed=seed)
+    sim.reset(seed=seed, object_xy=object_xy)
     obj = sim.object_pose()[0]
-    waypoints = varied_pick_waypoints(obj, sim.scenario.grasp_height, rng)
     start_pos, start_quat = sim.tcp_pose()
+    edge_x = table_top(sim.model, sim.data).x[0]
+    waypoints = varied_pick_waypoints(start_pos, obj, sim.scenario.grasp_height, edge_x, rng)
     speed = rng.uniform(0.10, 0.18)
     pos, quat, closed = densify(waypoints, sim.control_dt, start_pos, start_quat, speed=speed)
     rec = DemoRecorder(sim)
@@ -133,8 +143,12 @@ def record_scripted_demos(
     n: int,
     seed: int = 0,
     progress: Callable[[int], None] | None = None,
+    placements: Sequence[tuple[float, float]] | None = None,
 ) -> DemoSet:
     """``n`` varied scripted picks on ``sim``'s scenario, seeds ``seed … seed + n − 1``.
+
+    With ``placements``, demonstration k puts the object at ``placements[k % len]`` (each is
+    checked like a trial's); otherwise at the scene's placement with its jitter.
 
     Raises:
         InvalidInputError: if n < 2 (a KMP needs at least two demonstrations) or a
@@ -142,9 +156,16 @@ def record_scripted_demos(
     """
     if n < 2:
         raise InvalidInputError(f"n: expected at least 2 demonstrations, got {n}")
+    if placements is not None:
+        if not placements:
+            raise InvalidInputError("placements: expected at least one (x, y), got none")
+        checker = PlacementChecker.for_scenario(sim.scenario)
+        for xy in placements:
+            checker.check(xy)
     demos = []
     for k in range(n):
-        demo = record_scripted_demo(sim, seed + k)
+        xy = None if placements is None else tuple(placements[k % len(placements)])
+        demo = record_scripted_demo(sim, seed + k, object_xy=xy)
         lifted = demo.object_pose[-1, 2] - demo.object_pose[0, 2]
         if lifted < 0.10:
             raise InvalidInputError(

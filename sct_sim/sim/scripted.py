@@ -67,6 +67,41 @@ def nominal_approach(object_pos: np.ndarray, grasp_height: float) -> list[Waypoi
     return [Waypoint(grasp + np.array(off), gripper_quat(pitch)) for off, pitch in APPROACH_OFFSETS]
 
 
+#: Where a person crosses the table's near edge on the way to an object anywhere on the table:
+#: this far in front of the edge, m, and this far below the grasp height (a few centimetres
+#: above the top for the cup). At the ``cup-edge`` placement this is the nominal path's crossing.
+EDGE_CROSSING_BEFORE = 0.05
+EDGE_CROSSING_BELOW = 0.010
+#: Distance of the pre-grasp point in front of the grasp point, m.
+PRE_GRASP = 0.08
+
+
+def person_approach(
+    start_pos: np.ndarray, object_pos: np.ndarray, grasp_height: float, edge_x: float
+) -> list[Waypoint]:
+    """The approach a person makes from where the arm is to an object anywhere on the table.
+
+    Unlike :func:`nominal_approach`, which is carried along with the object, this path is
+    anchored at both ends: it heads in a straight line (in plan) from ``start_pos`` to the
+    pre-grasp point, rising to cross the near edge (world ``x = edge_x``) just above the grasp
+    height's table clearance, then moves level to the pre-grasp point and in to the grasp.
+    Demonstrations made this way at several placements carry what a start frame and an object
+    frame each explain (docs/design.md, task-parameterised learning).
+
+    Returns:
+        Waypoints (gripper open): the edge crossing, the pre-grasp point, the grasp.
+    """
+    start = np.asarray(start_pos, dtype=float)
+    grasp = np.asarray(object_pos, dtype=float) + np.array([0.0, 0.0, float(grasp_height)])
+    pre = grasp - np.array([PRE_GRASP, 0.0, 0.0])
+    cross_x = min(edge_x - EDGE_CROSSING_BEFORE, pre[0] - 0.01)
+    frac = float(np.clip((cross_x - start[0]) / max(pre[0] - start[0], 1e-9), 0.0, 1.0))
+    cross = np.array([cross_x, start[1] + frac * (pre[1] - start[1]),
+                      grasp[2] - EDGE_CROSSING_BELOW])
+    level = gripper_quat(0.0)
+    return [Waypoint(cross, level), Waypoint(pre, level), Waypoint(grasp, level)]
+
+
 def pick_waypoints(
     object_pos: np.ndarray,
     grasp_height: float,

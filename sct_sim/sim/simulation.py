@@ -16,7 +16,7 @@ import mujoco
 import numpy as np
 
 from sct_sim.errors import InvalidInputError, SctSimError
-from sct_sim.sim.controller import ARM_JOINTS, DiffIKController, arm_model
+from sct_sim.sim.controller import ARM_JOINTS, CONTROL_DT, DiffIKController, arm_model
 from sct_sim.sim.scenarios import Scenario, get_scenario
 
 #: MuJoCo state components saved by :meth:`Simulation.state`: everything mj_step depends on
@@ -92,7 +92,7 @@ class Simulation:
         self,
         scenario: Scenario,
         *,
-        control_dt: float = 0.01,
+        control_dt: float = CONTROL_DT,
         object_jitter: float = 0.01,
         start_jitter_rad: float = 0.03,
         timestep: float | None = None,

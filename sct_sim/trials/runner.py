@@ -13,7 +13,6 @@ from dataclasses import dataclass, replace
 from functools import lru_cache
 from typing import Any
 
-import mujoco
 import numpy as np
 from threadpoolctl import threadpool_limits
 
@@ -51,7 +50,7 @@ def grasp_quat(sct: SharedControlTemplate, path: object = None) -> np.ndarray:
 def placement_checker(scenario: str) -> PlacementChecker:
     """The placement checker of a scenario's model (compiled once per process)."""
     sc = get_scenario(scenario)
-    return PlacementChecker(mujoco.MjModel.from_xml_path(str(sc.path)), sc.grasp_height)
+    return PlacementChecker.for_scenario(sc)
 
 
 @dataclass(frozen=True)
