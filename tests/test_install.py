@@ -45,7 +45,7 @@ def test_the_shipped_sct_files_and_demonstrations_load():
 
 
 def test_shipped_paths_are_shown_relative_to_the_data_root(tmp_path):
-    assert resources.shown_path(resources.DEFAULT_SCT) == "assets/sct/pick_cup_object.json"
+    assert resources.shown_path(resources.DEFAULT_SCT) == "assets/sct/pick_cup.json"
     outside = tmp_path / "mine.json"
     assert resources.shown_path(outside) == str(outside)
 

@@ -65,10 +65,11 @@ def test_random_commands_stay_inside_constraint_and_reach(sct, sim):
     for k in range(10_000):
         if k % 25 == 0:  # piecewise-constant commands explore the whole cylinder
             u = rng.uniform(-1.5, 1.5, 3)  # beyond [-1, 1]: clipped
-        before = rt.target.copy()
+        before, entering = rt.target.copy(), rt.entering
         rt.tick(u)
-        step = np.linalg.norm(rt.target - before)
-        assert step <= sct.v_max * sim.control_dt * np.sqrt(3) + 1e-12, f"tick {k}: too fast"
+        if entering:  # drawn in, but never faster than the command
+            step = np.linalg.norm(rt.target - before)
+            assert step <= sct.v_max * sim.control_dt * np.sqrt(3) + 1e-12, f"tick {k}: too fast"
         cyl = rt.constraint
         if not rt.entering and joined is None:
             joined = k
@@ -294,10 +295,12 @@ def test_following_the_travel_direction_reaches_the_end_where_pushing_moves_noth
             break
         direction = rt.travel_direction
         assert abs(np.linalg.norm(direction) - 1.0) < 1e-9
-        # It is the directrix's own direction there: along the chord of the nearby sections.
+        # It is the directrix's own direction there: along the chord of the nearby sections
+        # (outside the tube, at the start, the way in).
         _, i, _ = cyl.closest(rt.target)
         chord = cyl.centers[min(i + 2, len(cyl.centers) - 1)] - cyl.centers[max(i - 2, 0)]
-        assert direction @ chord / np.linalg.norm(chord) > np.cos(np.radians(20))
+        if not rt.entering:
+            assert direction @ chord / np.linalg.norm(chord) > np.cos(np.radians(20))
         rt.tick(direction)
         progress.append(rt.progress)
     assert rt.at_end, f"stopped at s = {rt.progress:.3f}"

@@ -11,8 +11,10 @@ measured TCP (or where the previous state ended), never at the TCP projected int
 If the tube does not contain it (an SCT used away from where it was learned, a correction that
 bent the path away from the arm), the runtime is in its *entry stage* (the paper's §VI hybrid
 states: a hand-coded stage before the learned constraint): the target moves only as the user
-pushes, and each push also draws it toward the tube by as much as it moved, at no more than the
-commanded speed, until the tube contains it. The orientation eases likewise from the arm's to
+pushes, and each push also draws it toward the directrix, at no more than the commanded speed,
+until the tube contains it. It is drawn to where the user is along the state: the directrix's
+start at a state's entry (so the paper's object-only SCT, moved with the cup, still leads into
+the table top at ``cup-center``, §V-B), the progress the target had before a bend after one. The orientation eases likewise from the arm's to
 the constraint's over the first :data:`ORIENTATION_BLEND_M` the target travels.
 
 The runtime drives anything with the :class:`sct_sim.sim.Simulation` interface
@@ -147,14 +149,22 @@ class Runtime:
         self.target = start
         self._start_quat = np.asarray(start_quat, dtype=float)
         self._travelled = 0.0
-        self.reload()
+        self.reload(progress=0.0)
 
-    def reload(self) -> None:
+    def reload(self, progress: float | None = None) -> None:
         """Re-place the active state's (possibly rebuilt) constraint at the object frame.
 
         The target stays where it is: if the new constraint does not contain it, the entry
-        stage begins (nothing moves until the user pushes)."""
+        stage begins (nothing moves until the user pushes), leading to the directrix at
+        ``progress`` (default: the target's progress along the constraint before the reload).
+        """
+        if progress is None:
+            progress = self.progress
         self.constraint: GeneralizedCylinder = self.state.constraint_in_world(self.frame_origin)
+        centers = self.constraint.centers
+        # Between two sections, not on one: a section at the start lies on the end plane.
+        i = min(int(round(progress * (len(centers) - 1))), len(centers) - 2)
+        self._way_in = 0.5 * (centers[i] + centers[i + 1])
         self.entering = not bool(self.constraint.contains(self.target))
         self.target_quat = self._orientation(self.target)
 
@@ -174,7 +184,7 @@ class Runtime:
             if moved == 0.0:
                 return
             free = before + step
-            way_in = self.constraint.project(free) - free
+            way_in = self._way_in - free
             gap = float(np.linalg.norm(way_in))
             delta = step if gap == 0.0 else step + way_in * (min(gap, moved) / gap)
             norm = float(np.linalg.norm(delta))
@@ -207,7 +217,7 @@ class Runtime:
         constraint lets the user move on from where they are. In the entry stage, the way
         into the constraint."""
         if self.entering:
-            way_in = self.constraint.project(self.target) - self.target
+            way_in = self._way_in - self.target
             norm = float(np.linalg.norm(way_in))
             if norm > 0.0:
                 return way_in / norm
