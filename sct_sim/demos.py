@@ -39,7 +39,7 @@ from pathlib import Path
 import numpy as np
 
 from sct_sim.errors import FileFormatError, InvalidInputError
-from sct_sim.fileio import atomic_savez
+from sct_sim.fileio import FileKind, atomic_savez
 
 FORMAT = "sct_sim.demos"
 VERSION = 1
@@ -50,6 +50,19 @@ SOURCES = ("scripted", "browser")
 MAX_ABS = 1e6
 #: Most demonstrations one file may claim to hold (a corrupt count must not loop for hours).
 MAX_DEMOS = 100_000
+
+
+def _holds_demos(path: Path) -> bool:
+    """Whether ``path`` is an ``.npz`` (a zip archive) with a ``meta`` record."""
+    try:
+        with zipfile.ZipFile(path) as z:
+            return "meta.npy" in z.namelist()
+    except (OSError, EOFError, ValueError, zipfile.BadZipFile):  # not a zip, or a broken one
+        return False
+
+
+#: What a demonstration output may replace (:func:`sct_sim.fileio.check_outputs`).
+DEMO_FILE = FileKind("a demonstration .npz file", _holds_demos)
 
 # field -> trailing shape (None: any width, fixed within a demo)
 _FIELDS: dict[str, tuple[int | None, ...]] = {

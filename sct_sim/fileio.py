@@ -1,12 +1,20 @@
-"""Atomic file writing: a crash or a full disk never leaves a half-written file behind."""
+"""Atomic file writing: a crash or a full disk never leaves a half-written file behind.
+
+And the one rule for every file a command writes (:func:`check_outputs`), checked before the
+command does any work: an output is never one of the command's inputs nor another of its
+outputs, never replaces a file of another kind, and its folder is writable.
+"""
 
 from __future__ import annotations
 
 import contextlib
 import io
+import json
 import os
+import stat
 import tempfile
-from collections.abc import Sequence
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -22,18 +30,18 @@ def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> Path:
     Raises:
         WriteError: naming ``path`` (not the temporary file) and the system's reason.
     """
-    path = Path(path)
+    return atomic_write_many([(path, data)])[0]
+
+
+def _stage(path: Path, data: bytes) -> str:
+    """Write ``data`` to a synced temporary file beside ``path``; returns its name."""
     if path.is_dir():
         raise WriteError(path, "is a directory")
     try:
-        return _write(path, data)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     except OSError as exc:
         raise WriteError(path, exc.strerror or type(exc).__name__) from exc
-
-
-def _write(path: Path, data: bytes) -> Path:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     try:
         # mkstemp makes the file private (0600); keep an existing file's mode, else 0644.
         os.fchmod(fd, path.stat().st_mode & 0o777 if path.exists() else 0o644)
@@ -41,12 +49,13 @@ def _write(path: Path, data: bytes) -> Path:
             f.write(data)
             f.flush()
             os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
+    except BaseException as exc:
         with contextlib.suppress(FileNotFoundError):
             os.unlink(tmp)
+        if isinstance(exc, OSError):
+            raise WriteError(path, exc.strerror or type(exc).__name__) from exc
         raise
-    return path
+    return tmp
 
 
 def atomic_write_text(path: str | os.PathLike, text: str) -> Path:
@@ -90,24 +99,148 @@ def check_writable(path: str | os.PathLike) -> Path:
 
 def atomic_write_many(items: Sequence[tuple[str | os.PathLike, bytes]]) -> list[Path]:
     """Write several files all or none: every temporary file is written (and synced) first, and
-    only when all of them are complete are they renamed into place."""
+    only when all of them are complete are they renamed into place.
+
+    Raises:
+        WriteError: naming the user's path (not a temporary file) and the system's reason.
+    """
     staged: list[tuple[str, Path]] = []
     try:
         for path, data in items:
             p = Path(path)
-            p.parent.mkdir(parents=True, exist_ok=True)
-            fd, tmp = tempfile.mkstemp(prefix=f".{p.name}.", suffix=".tmp", dir=p.parent)
-            staged.append((tmp, p))
-            os.fchmod(fd, p.stat().st_mode & 0o777 if p.exists() else 0o644)
-            with os.fdopen(fd, "wb") as f:
-                f.write(data)
-                f.flush()
-                os.fsync(f.fileno())
+            staged.append((_stage(p, data), p))
         for tmp, p in staged:
-            os.replace(tmp, p)
+            try:
+                os.replace(tmp, p)
+            except OSError as exc:
+                raise WriteError(p, exc.strerror or type(exc).__name__) from exc
     except BaseException:
         for tmp, _ in staged:
             with contextlib.suppress(FileNotFoundError):
                 os.unlink(tmp)
         raise
     return [p for _, p in staged]
+
+
+# ------------------------------------------------------------------------- output rule
+@dataclass(frozen=True)
+class FileKind:
+    """A kind of file a command writes: its name in messages (``"an SCT file"``) and
+    ``holds(path)``, whether an existing file is one (only such a file may be replaced)."""
+
+    name: str
+    holds: Callable[[Path], bool]
+
+
+#: Largest existing file whose content is parsed as JSON to tell its kind.
+MAX_SNIFF_BYTES = 512 * 1024 * 1024
+_NOT_JSON = object()
+
+
+def read_head(path: Path, size: int) -> bytes:
+    """The first ``size`` bytes of ``path`` (``b""`` if it cannot be read)."""
+    try:
+        with path.open("rb") as f:
+            return f.read(size)
+    except OSError:
+        return b""
+
+
+def _read_json(path: Path) -> object:
+    try:
+        if path.stat().st_size > MAX_SNIFF_BYTES:
+            return _NOT_JSON
+        return json.loads(path.read_bytes())
+    except (OSError, ValueError, RecursionError):
+        return _NOT_JSON
+
+
+def json_kind(name: str, test: Callable[[object], bool]) -> FileKind:
+    """A JSON file whose document passes ``test``."""
+    return FileKind(name, lambda p: (doc := _read_json(p)) is not _NOT_JSON and test(doc))
+
+
+def tagged_json_kind(name: str, fmt: str) -> FileKind:
+    """A JSON file of one of sct_sim's formats: its ``"format"`` entry is ``fmt``."""
+    return json_kind(name, lambda d: isinstance(d, dict) and d.get("format") == fmt)
+
+
+def csv_kind(name: str, fields: Sequence[str]) -> FileKind:
+    """A CSV file whose first line is the header ``fields``."""
+    header = ",".join(fields).encode()
+    return FileKind(name, lambda p: read_head(p, 4096).split(b"\n", 1)[0] == header)
+
+
+PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
+PNG_FILE = FileKind("a PNG image", lambda p: read_head(p, 8) == PNG_MAGIC)
+#: Any JSON document but a file of one of sct_sim's own formats (an SCT, a sweep spec).
+JSON_REPORT = json_kind(
+    "a JSON report",
+    lambda d: not (isinstance(d, dict) and str(d.get("format", "")).startswith("sct_sim.")),
+)
+
+PathArg = str | os.PathLike
+
+
+def _stat(path: Path) -> os.stat_result | None:
+    try:
+        return path.stat()
+    except OSError:
+        return None
+
+
+def _same(a: Path, sa: os.stat_result | None, b: Path, sb: os.stat_result | None) -> bool:
+    """Whether ``a`` and ``b`` name one file: the same inode (links of any kind), or, for a
+    file that does not exist yet, the same resolved path."""
+    if sa is not None and sb is not None:
+        return (sa.st_dev, sa.st_ino) == (sb.st_dev, sb.st_ino)
+    return os.path.realpath(a) == os.path.realpath(b)
+
+
+def check_outputs(
+    outputs: Iterable[tuple[str, PathArg | None, FileKind]],
+    inputs: Iterable[tuple[str, PathArg | None]] = (),
+) -> dict[str, Path]:
+    """The rule for every file a command writes, checked before the command does any work.
+
+    ``outputs`` are (flag, path or None if not asked for, kind); ``inputs`` (name, path or
+    None) are the files the command reads. An output must not be the same file as an input
+    or as another output (symbolic and hard links included), nor a directory or anything but
+    a regular file; an existing non-empty file is replaced only if it is of the output's kind;
+    and a file must be creatable in its folder (:func:`check_writable`). The outputs are then
+    written all or none with :func:`atomic_write_many` (or one with :func:`atomic_write_bytes`).
+
+    Returns:
+        The given outputs, by flag.
+
+    Raises:
+        InvalidInputError: One line naming the flag, the path and the problem.
+    """
+    read = [(name, Path(p)) for name, p in inputs if p is not None]
+    seen = [(f"the input {name} {p}", p, _stat(p)) for name, p in read]
+    chosen: dict[str, Path] = {}
+    for flag, path, kind in outputs:
+        if path is None:
+            continue
+        p = Path(path)
+        where = f"{flag} {p}"
+        try:
+            st: os.stat_result | None = os.stat(p)
+        except FileNotFoundError:
+            st = None
+        except OSError as exc:  # a symlink loop, a file used as a folder, a name too long
+            raise InvalidInputError(f"{where}: cannot write ({exc.strerror})") from None
+        for what, q, sq in seen:
+            if _same(p, st, q, sq):
+                raise InvalidInputError(f"{where}: is the same file as {what}")
+        if st is not None and not (stat.S_ISREG(st.st_mode) or stat.S_ISDIR(st.st_mode)):
+            raise InvalidInputError(f"{where}: is not a regular file; refusing to replace it")
+        try:
+            check_writable(p)
+        except InvalidInputError as exc:
+            raise InvalidInputError(f"{flag} {exc}") from None
+        if st is not None and st.st_size > 0 and not kind.holds(p):
+            raise InvalidInputError(f"{where}: refusing to replace a file that is not {kind.name}")
+        seen.append((f"the output {flag} {p}", p, st))
+        chosen[flag] = p
+    return chosen

@@ -7,11 +7,12 @@ import sys
 
 from sct_sim.commands.argtypes import finite_float, float_in, int_in
 from sct_sim.errors import InvalidInputError
+from sct_sim.fileio import check_outputs
 from sct_sim.sim import SCENARIOS
 from sct_sim.sim.placement import PlacementError
 from sct_sim.trials import DEFAULT_SCT, MAX_TRIALS, TrialConfig, format_table, run_trials
 from sct_sim.trials.executors import available_cpus
-from sct_sim.trials.output import check_outputs, write_outputs
+from sct_sim.trials.output import OUTPUT_KINDS, write_outputs
 from sct_sim.trials.runner import placement_checker
 from sct_sim.users import PRESETS
 
@@ -68,7 +69,12 @@ def capped_workers(args: argparse.Namespace, command: str) -> int:
 
 def run(args: argparse.Namespace) -> int:
     workers = capped_workers(args, "trials")
-    outputs = check_outputs({"json": args.out, "csv": args.csv, "png": args.plot})
+    wanted = {"json": args.out, "csv": args.csv, "png": args.plot}
+    flags = {"json": "--out", "csv": "--csv", "png": "--plot"}
+    check_outputs(
+        [(flags[k], p, OUTPUT_KINDS[k][0]) for k, p in wanted.items()],
+        [("--sct", None if args.no_sct else args.sct)],
+    )
     if args.object_pos:
         try:
             placement_checker(args.scenario).check(args.object_pos)
@@ -83,6 +89,6 @@ def run(args: argparse.Namespace) -> int:
     )
     results = run_trials(config, n=args.n, seed=args.seed, workers=workers)
     print(format_table(results))
-    for path in write_outputs(results, outputs):
+    for path in write_outputs(results, wanted):
         print(f"wrote {path}")
     return 0

@@ -45,11 +45,13 @@ import numpy as np
 
 from sct_sim.constraints import GeneralizedCylinder
 from sct_sim.errors import FileFormatError, InvalidInputError, SctSimError, check_int
-from sct_sim.fileio import atomic_write_text
+from sct_sim.fileio import atomic_write_text, tagged_json_kind
 from sct_sim.learning import KMP, RBF, Kernel, Matern, NullSpaceAction
 from sct_sim.sct.transitions import TRANSITIONS, LiftedAndHeld, Transition, UserTrigger
 
 FORMAT = "sct_sim.sct"
+#: What an SCT output may replace (:func:`sct_sim.fileio.check_outputs`).
+SCT_FILE = tagged_json_kind("an SCT file", FORMAT)
 VERSION = 1
 #: The gripper command a state holds.
 GripperMode = Literal["open", "closed"]
@@ -521,9 +523,13 @@ class SharedControlTemplate:
             created=_string(d, "created", ""),
         )
 
+    def to_json(self) -> str:
+        """The SCT file's text."""
+        return json.dumps(self.to_dict(), indent=1) + "\n"
+
     def save(self, path: str | Path) -> Path:
         """Write the SCT as JSON, atomically (a temporary file, then a rename)."""
-        return atomic_write_text(path, json.dumps(self.to_dict(), indent=1) + "\n")
+        return atomic_write_text(path, self.to_json())
 
     @classmethod
     def load(cls, path: str | Path) -> SharedControlTemplate:

@@ -1,8 +1,8 @@
 """What a run of trials writes: the printed table, JSON, CSV and a PNG figure.
 
 Files are written atomically (:mod:`sct_sim.fileio`); a run with several outputs checks them
-all before the trials start (:func:`check_outputs`) and writes all of them or none
-(:func:`write_outputs`).
+all before the trials start (:func:`sct_sim.fileio.check_outputs` with the kinds of
+:data:`OUTPUT_KINDS`) and writes all of them or none (:func:`write_outputs`).
 """
 
 from __future__ import annotations
@@ -15,8 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from sct_sim.errors import InvalidInputError
-from sct_sim.fileio import atomic_write_bytes, atomic_write_many, check_writable
+from sct_sim.fileio import PNG_FILE, atomic_write_bytes, atomic_write_many, csv_kind, json_kind
 from sct_sim.resources import shown_path
 from sct_sim.trials.judge import FAILURE_REASONS
 
@@ -142,85 +141,30 @@ def plot_png(results: dict[str, Any]) -> bytes:
 
 
 # ----------------------------------------------------------------------- output files
-PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
-
-
-def _head(path: Path, size: int) -> bytes:
-    with path.open("rb") as f:
-        return f.read(size)
-
-
-def is_results_json(path: Path) -> bool:
-    """True if ``path`` holds a trials results document (``config``, ``summary``, ``trials``)."""
-    if path.stat().st_size > 512 * 1024 * 1024:
-        return False
-    try:
-        doc = json.loads(path.read_text())
-    except (OSError, ValueError, RecursionError):
-        return False
-    return isinstance(doc, dict) and {"config", "summary", "trials"} <= doc.keys()
-
-
-def is_results_csv(path: Path) -> bool:
-    """True if ``path`` starts with the header of :func:`csv_bytes`."""
-    return _head(path, 4096).split(b"\n", 1)[0] == ",".join(CSV_FIELDS).encode()
-
-
-def is_png(path: Path) -> bool:
-    """True if ``path`` is a PNG file."""
-    return _head(path, 8) == PNG_MAGIC
-
-
-def check_output(path: str | Path, is_kind, kind: str) -> Path:
-    """Check that ``path`` can be written and, if it exists, holds a file of its kind (so an
-    SCT or a demo file is never overwritten by a result); returns it.
-
-    Raises:
-        InvalidInputError: Naming the path and what is wrong.
-    """
-    p = check_writable(path)
-    if p.exists() and not is_kind(p):
-        raise InvalidInputError(f"{p}: refusing to replace a file that is not {kind}")
-    return p
-
-
-#: Output kinds of ``sct-sim trials``: (check of an existing file, its description, renderer).
+#: Output kinds of ``sct-sim trials``: (what an existing file must be to be replaced, renderer).
 OUTPUT_KINDS = {
-    "json": (is_results_json, "a trials results JSON file", json_bytes),
-    "csv": (is_results_csv, "a trials results CSV file", csv_bytes),
-    "png": (is_png, "a PNG image", plot_png),
+    "json": (
+        json_kind(
+            "a trials results JSON file",
+            lambda d: isinstance(d, dict) and {"config", "summary", "trials"} <= d.keys(),
+        ),
+        json_bytes,
+    ),
+    "csv": (csv_kind("a trials results CSV file", CSV_FIELDS), csv_bytes),
+    "png": (PNG_FILE, plot_png),
 }
 
 
-def check_outputs(outputs: dict[str, str | Path | None]) -> dict[str, Path]:
-    """Check the requested outputs (kind -> path or None) before the trials start.
-
-    Raises:
-        InvalidInputError: On an unusable path, one that would replace a file of another
-            kind, or the same path given twice.
-    """
-    chosen = {k: Path(p) for k, p in outputs.items() if p}
-    resolved = [p.resolve() for p in chosen.values()]
-    if len(set(resolved)) < len(resolved):
-        raise InvalidInputError(
-            f"the same output path is given twice: {sorted(map(str, chosen.values()))}"
-        )
-    for kind, p in chosen.items():
-        is_kind, what, _ = OUTPUT_KINDS[kind]
-        check_output(p, is_kind, what)
-    return chosen
-
-
-def write_outputs(results: dict[str, Any], outputs: dict[str, Path]) -> list[Path]:
-    """Render every output first, then write them all or none."""
-    items = [(p, OUTPUT_KINDS[kind][2](results)) for kind, p in outputs.items()]
+def write_outputs(results: dict[str, Any], outputs: dict[str, str | Path | None]) -> list[Path]:
+    """Render every output asked for (kind -> path, or None) first, then write them all or
+    none."""
+    items = [(p, OUTPUT_KINDS[kind][1](results)) for kind, p in outputs.items() if p is not None]
     return atomic_write_many(items)
 
 
 __all__ = [
     "CSV_FIELDS",
-    "check_output",
-    "check_outputs",
+    "OUTPUT_KINDS",
     "csv_bytes",
     "format_table",
     "json_bytes",
