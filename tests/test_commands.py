@@ -221,7 +221,7 @@ def test_write_errors_name_the_users_path_not_the_temporary_file(demo_file, tmp_
     folder.mkdir()
     assert cli.main(["learn", str(demo_file), "--out", str(folder)]) == 2
     err = capsys.readouterr().err.strip()
-    assert err == f"sct-sim: error: {folder}: cannot write (is a directory)"
+    assert err == f"sct-sim: error: --out {folder}: is a directory"
 
 
 def test_a_directory_given_as_demos_is_said_to_be_one(tmp_path, capsys):

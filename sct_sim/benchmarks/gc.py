@@ -31,7 +31,7 @@ from tqdm import tqdm
 
 from sct_sim.benchmarks.kmp import synthetic_approach_demos
 from sct_sim.constraints import GeneralizedCylinder
-from sct_sim.fileio import atomic_write_text
+from sct_sim.fileio import JSON_REPORT, atomic_write_text, check_outputs
 from sct_sim.learning import KMP, align_demos, reference_distribution, spread_actions
 
 TICK_S = 1e-3  # 1 kHz control loop
@@ -151,6 +151,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    check_outputs([("--json", args.json, JSON_REPORT)])
     result = run_benchmark(repeats=5 if args.quick else 101)
     print(format_table(result))
     if args.json:

@@ -29,7 +29,7 @@ import numpy as np
 from threadpoolctl import threadpool_limits
 from tqdm import tqdm
 
-from sct_sim.fileio import atomic_write_bytes, atomic_write_text
+from sct_sim.fileio import JSON_REPORT, PNG_FILE, atomic_write_many, check_outputs
 from sct_sim.learning import KMP, align_demos, reference_distribution, spread_actions
 
 P_FRACTIONS = (None, 0.1, 0.2, 0.5, 1.0)  # None means P = 1
@@ -207,15 +207,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    check_outputs([("--json", args.json, JSON_REPORT), ("--png", args.png, PNG_FILE)])
     if args.quick:
         result = run_benchmark((50, 100), budget=0.02, min_repeats=3)
     else:
         result = run_benchmark((50, 100, 200, 400), budget=0.25, min_repeats=7)
     print(format_table(result))
-    if args.json:
-        atomic_write_text(args.json, json.dumps(result, indent=2) + "\n")
-        print(f"wrote {args.json}")
+    files = [(args.json, (json.dumps(result, indent=2) + "\n").encode())] if args.json else []
     if args.png:
-        atomic_write_bytes(args.png, plot(result))
-        print(f"wrote {args.png}")
+        files.append((args.png, plot(result)))
+    for path in atomic_write_many(files):  # all or none
+        print(f"wrote {path}")
     return 0

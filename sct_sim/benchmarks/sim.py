@@ -24,7 +24,7 @@ import mujoco
 import numpy as np
 from tqdm import tqdm
 
-from sct_sim.fileio import atomic_write_text
+from sct_sim.fileio import JSON_REPORT, atomic_write_text, check_outputs
 from sct_sim.sim import load_scenario
 from sct_sim.sim.scripted import densify, pick_waypoints
 
@@ -105,6 +105,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    check_outputs([("--json", args.json, JSON_REPORT)])
     result = run_benchmark(rounds=3, ticks=100) if args.quick else run_benchmark()
     print(format_table(result))
     if args.json:

@@ -26,7 +26,7 @@ from typing import Any
 from tqdm import tqdm
 
 from sct_sim.commands.argtypes import int_in
-from sct_sim.fileio import atomic_write_text
+from sct_sim.fileio import JSON_REPORT, atomic_write_text, check_outputs
 from sct_sim.trials import DEFAULT_SCT, TrialConfig, trial_seeds
 from sct_sim.trials.executors import Task, make_executor
 
@@ -124,10 +124,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from sct_sim.fileio import check_writable
-
-    if args.json:
-        check_writable(args.json)
+    check_outputs([("--json", args.json, JSON_REPORT)])
     if args.quick:
         result = run_benchmark(trials=2, rounds=1)
     else:

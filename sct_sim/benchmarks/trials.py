@@ -23,7 +23,7 @@ import time
 from tqdm import tqdm
 
 from sct_sim.benchmarks.sim import run_benchmark as bench_sim
-from sct_sim.fileio import atomic_write_text
+from sct_sim.fileio import JSON_REPORT, atomic_write_text, check_outputs
 from sct_sim.resources import DEFAULT_SCT
 from sct_sim.trials import TrialConfig, TrialRunner, trial_seeds
 
@@ -82,6 +82,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    check_outputs([("--json", args.json, JSON_REPORT)])
     result = run_benchmark(rounds=2, trials_per_round=1) if args.quick else run_benchmark()
     print(format_table(result))
     if args.json:

@@ -6,7 +6,8 @@ import argparse
 import json
 
 from sct_sim.commands.argtypes import finite_float, float_in, int_in
-from sct_sim.fileio import atomic_write_text
+from sct_sim.fileio import JSON_REPORT, atomic_write_many, check_outputs
+from sct_sim.sct.template import SCT_FILE
 from sct_sim.sim import SCENARIOS
 from sct_sim.users.adapt import adapt
 from sct_sim.users.corrector import CORRECTOR_PRESETS
@@ -37,11 +38,18 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    check_outputs(
+        [("--out", args.out, SCT_FILE), ("--report", args.report, JSON_REPORT)],
+        [("--sct", args.sct)],
+    )
     xy = tuple(args.object_pos) if args.object_pos else None
     sct, report = adapt(
         args.scenario, args.sct, args.user, args.seed, args.max_time, xy, progress=True
     )
-    path = sct.save(args.out)
+    files = [(args.out, sct.to_json().encode())]
+    if args.report:
+        files.append((args.report, (json.dumps(report, indent=1) + "\n").encode()))
+    path = atomic_write_many(files)[0]  # the SCT and its report, all or none
     state = "satisfied" if report["satisfied"] else "NOT satisfied (time limit)"
     print(
         f"{args.user} corrector on {args.scenario}: {state}; modulation time "
@@ -49,6 +57,4 @@ def run(args: argparse.Namespace) -> int:
         f"{report['n_strokes']} strokes, {report['n_commands']} commands, deformation "
         f"{report['deformation_pct']:.1f} % -> {path}"
     )
-    if args.report:
-        atomic_write_text(args.report, json.dumps(report, indent=1) + "\n")
     return 0

@@ -11,10 +11,11 @@ import numpy as np
 from sct_sim.commands.argtypes import float_in, int_in
 from sct_sim.demos import DemoSet
 from sct_sim.errors import DemoWarning, InvalidInputError
+from sct_sim.fileio import check_outputs
 from sct_sim.learning import KMP
 from sct_sim.learning.reference import COV_FLOOR, REG_COVAR
 from sct_sim.sct import learn_pick_sct
-from sct_sim.sct.template import MAX_ABS, MAX_N_POINTS, MAX_N_STD
+from sct_sim.sct.template import MAX_ABS, MAX_N_POINTS, MAX_N_STD, SCT_FILE
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -67,6 +68,7 @@ def containment(demo_set: DemoSet, sct) -> list[tuple[str, float]]:
 
 
 def run(args: argparse.Namespace) -> int:
+    check_outputs([("--out", args.out, SCT_FILE)], [("demos", args.demos)])
     demo_set = DemoSet.load(args.demos)
     samples = len(demo_set.demos) * args.n_points  # the GMM is fitted on the aligned samples
     if args.components > samples:

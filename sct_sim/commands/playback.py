@@ -8,7 +8,7 @@ import json
 from sct_sim.commands.argtypes import float_in
 from sct_sim.demos import DemoSet
 from sct_sim.errors import InvalidInputError
-from sct_sim.fileio import atomic_write_text
+from sct_sim.fileio import JSON_REPORT, PNG_FILE, atomic_write_many, check_outputs
 from sct_sim.sim import SCENARIOS, load_scenario
 from sct_sim.sim.recording import playback_states, playback_targets
 
@@ -35,6 +35,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    check_outputs(
+        [("--json", args.json, JSON_REPORT), ("--plot", args.plot, PNG_FILE)],
+        [("demos", args.demos)],
+    )
     demo_set = DemoSet.load(args.demos)
     if demo_set.scene not in SCENARIOS:
         raise InvalidInputError(
@@ -66,37 +70,32 @@ def run(args: argparse.Namespace) -> int:
     if all(rep.max_deviation == 0.0 for rep in reports.values()):
         print("the replay is bit-exact: the same targets on the same physics give the same "
               "states (deterministic MuJoCo and controller)")
+    files = []
     if args.json:
-        atomic_write_text(
-            args.json,
-            json.dumps(
-                {
-                    "mode": args.mode,
-                    "file": str(args.demos),
-                    "timestep_s": sim.model.opt.timestep,
-                    "max_deviation_m": {str(i): r.max_deviation for i, r in reports.items()},
-                    "final_deviation_m": {str(i): r.final_deviation for i, r in reports.items()},
-                    "lift_recorded_m": {str(i): r.lift_recorded for i, r in reports.items()},
-                    "lift_replayed_m": {str(i): r.lift_replayed for i, r in reports.items()},
-                },
-                indent=1,
-            ),
-        )
+        doc = {
+            "mode": args.mode,
+            "file": str(args.demos),
+            "timestep_s": sim.model.opt.timestep,
+            "max_deviation_m": {str(i): r.max_deviation for i, r in reports.items()},
+            "final_deviation_m": {str(i): r.final_deviation for i, r in reports.items()},
+            "lift_recorded_m": {str(i): r.lift_recorded for i, r in reports.items()},
+            "lift_replayed_m": {str(i): r.lift_replayed for i, r in reports.items()},
+        }
+        files.append((args.json, json.dumps(doc, indent=1).encode()))
     if args.plot:
-        _plot(reports, f"{args.mode} playback{physics}", args.plot)
-        print(f"wrote {args.plot}")
+        files.append((args.plot, _plot(reports, f"{args.mode} playback{physics}")))
+    for path in atomic_write_many(files):  # all or none
+        print(f"wrote {path}")
     return 0
 
 
-def _plot(reports, title: str, path: str) -> None:
+def _plot(reports, title: str) -> bytes:
     import io
 
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-
-    from sct_sim.fileio import atomic_write_bytes
 
     fig, ax = plt.subplots(figsize=(7, 3.2), dpi=100)
     for i, rep in reports.items():
@@ -111,4 +110,4 @@ def _plot(reports, title: str, path: str) -> None:
     buf = io.BytesIO()
     fig.savefig(buf, format="png")
     plt.close(fig)
-    atomic_write_bytes(path, buf.getvalue())
+    return buf.getvalue()

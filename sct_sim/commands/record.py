@@ -7,7 +7,9 @@ import argparse
 from tqdm import tqdm
 
 from sct_sim.commands.argtypes import int_in
+from sct_sim.demos import DEMO_FILE
 from sct_sim.errors import InvalidInputError
+from sct_sim.fileio import check_outputs
 from sct_sim.sim import SCENARIOS, load_scenario
 from sct_sim.sim.recording import record_scripted_demos
 
@@ -31,6 +33,7 @@ def run(args: argparse.Namespace) -> int:
         raise InvalidInputError(
             "only scripted recording is available from the command line: pass --scripted"
         )
+    check_outputs([("--out", args.out, DEMO_FILE)])
     sim = load_scenario(args.scenario)
     with tqdm(total=args.n, desc="recording", unit="demo") as bar:
         demos = record_scripted_demos(

@@ -14,6 +14,7 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 
 # ruff: noqa: E402
 from sct_sim.commands.argtypes import int_in
+from sct_sim.fileio import PNG_FILE, check_outputs
 from sct_sim.sim import SCENARIOS, Simulation, load_scenario
 from sct_sim.sim.render import render_frame, save_png
 
@@ -48,6 +49,7 @@ def _approach_to_grasp(sim: Simulation) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    check_outputs([("--out", args.out, PNG_FILE)])
     sim = load_scenario(args.scenario)
     keyframe = "home" if args.at == "home" else "rest"
     sim.reset(seed=args.seed, keyframe=keyframe, start_jitter=False)

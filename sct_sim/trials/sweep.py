@@ -36,7 +36,16 @@ import numpy as np
 from tqdm import tqdm
 
 from sct_sim.errors import FileFormatError, InvalidInputError
-from sct_sim.fileio import atomic_write_many, atomic_write_text, check_writable
+from sct_sim.fileio import (
+    JSON_REPORT,
+    FileKind,
+    atomic_write_many,
+    atomic_write_text,
+    check_outputs,
+    csv_kind,
+    read_head,
+    tagged_json_kind,
+)
 from sct_sim.sct import SharedControlTemplate
 from sct_sim.sim import get_scenario
 from sct_sim.trials.executors import Executor, Task
@@ -189,9 +198,23 @@ def check_out_dir(out: str | Path, spec: SweepSpec) -> Path:
                     f"{d}: holds a sweep with {k} {old.get(k)!r}, this one has {new[k]!r}; "
                     "a resume needs the same (or use another --out)"
                 )
-    for name in (RESULTS, SPEC, "summary.json"):
-        check_writable(d / name)
+    check_outputs(
+        [("--out", d / RESULTS, FileKind("a sweep results log", _is_results_log)),
+         ("--out", d / SPEC, tagged_json_kind("a sweep spec", SWEEP_FORMAT)),
+         ("--out", d / "summary.json", JSON_REPORT),
+         ("--out", d / "summary.csv", csv_kind("a sweep summary CSV", SUMMARY_FIELDS))],
+        [("--sct", s) for s in spec.scts],
+    )  # fmt: skip
     return d
+
+
+def _is_results_log(path: Path) -> bool:
+    """Whether the first line of ``path`` is a sweep trial record."""
+    try:
+        r = json.loads(read_head(path, 64 * 1024).split(b"\n", 1)[0])
+    except ValueError:
+        return False
+    return isinstance(r, dict) and _RECORD_KEYS <= r.keys()
 
 
 Key = tuple[str | None, str, float, float, int]
