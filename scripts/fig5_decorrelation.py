@@ -22,7 +22,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from sct_sim.benchmarks.kmp import synthetic_approach_demos  # noqa: E402
-from sct_sim.fileio import atomic_write_bytes, atomic_write_text  # noqa: E402
+from sct_sim.fileio import JSON_REPORT, PNG_FILE, atomic_write_many, check_outputs  # noqa: E402
 from sct_sim.learning import KMP, NullSpaceAction, align_demos, reference_distribution  # noqa: E402
 
 AXES = "xyz"
@@ -107,8 +107,8 @@ def main() -> int:
     parser.add_argument("--png", default="docs/fig5_decorrelation.png")
     parser.add_argument("--json", default="docs/fig5_decorrelation.json")
     args = parser.parse_args()
+    check_outputs([("--png", args.png, PNG_FILE), ("--json", args.json, JSON_REPORT)])
     result = compute()
-    atomic_write_bytes(args.png, figure(result))
     summary = {
         "s_hat": S_HAT,
         "xi_hat_amplitude": result["amplitude"],
@@ -118,7 +118,8 @@ def main() -> int:
             for a in result["actions"]
         ],
     }
-    atomic_write_text(args.json, json.dumps(summary, indent=2) + "\n")
+    atomic_write_many([(args.png, figure(result)),
+                       (args.json, (json.dumps(summary, indent=2) + "\n").encode())])
     for a in summary["actions"]:
         print(
             f"action on {a['axis']}: own-axis shift {1e3 * a['own_axis_shift_m']:.2f} mm, "

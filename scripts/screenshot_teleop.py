@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 from PIL import Image
 
+from sct_sim.fileio import PNG_FILE, check_outputs
 from sct_sim.ui import serve
 
 CHROMIUM = "/usr/bin/chromium"
@@ -33,6 +34,7 @@ def main() -> int:
     parser.add_argument("--out", default="docs/teleop.png")
     parser.add_argument("--push-s", type=float, default=3.2, help="seconds of '+z up' pushing")
     args = parser.parse_args()
+    check_outputs([("--out", args.out, PNG_FILE)])
     from playwright.sync_api import sync_playwright
 
     server, app, page = serve(port=0)

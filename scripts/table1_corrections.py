@@ -20,7 +20,7 @@ import json
 import numpy as np
 from tqdm import tqdm
 
-from sct_sim.fileio import atomic_write_text
+from sct_sim.fileio import JSON_REPORT, atomic_write_text, check_outputs
 from sct_sim.resources import DEFAULT_SCT
 from sct_sim.users import CORRECTOR_PRESETS
 from sct_sim.users.adapt import adapt
@@ -53,6 +53,7 @@ def main() -> None:
     parser.add_argument("--out", default="docs/table1_corrections.json")
     parser.add_argument("--max-time", type=float, default=300.0)
     args = parser.parse_args()
+    check_outputs([("--out", args.out, JSON_REPORT)], [("the shipped SCT", SCT)])
     rows = []
     jobs = [(sc, u) for sc in ("cup-center", "thermos") for u in CORRECTOR_PRESETS]
     for scenario, user in tqdm(jobs, desc="correctors"):
