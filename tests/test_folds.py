@@ -6,7 +6,7 @@ import numpy as np
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from sct_sim.resources import SHIPPED_SCT_DIR
+from sct_sim.resources import OBJECT_ONLY_SCT
 from sct_sim.sct import SharedControlTemplate
 from sct_sim.sct.correction import (
     FOLD_SCALE_M,
@@ -16,7 +16,7 @@ from sct_sim.sct.correction import (
     FoldCheck,
 )
 
-STATE = SharedControlTemplate.load(SHIPPED_SCT_DIR / "pick_cup_object.json").states[0]
+STATE = SharedControlTemplate.load(OBJECT_ONLY_SCT).states[0]
 LEARNED = STATE.fitted_kmp.predict_mean(STATE.inputs)
 CHECK = FoldCheck(LEARNED)
 

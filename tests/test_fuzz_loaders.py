@@ -1,8 +1,9 @@
 """Fuzzed loaders: mutated real SCT and demonstration files only ever give the project's error.
 
-Every mutation starts from a shipped file (assets/sct/pick_cup_object.json, assets/demos/pick_cup.npz)
-and changes it the way corruption, hand edits or another program would: truncation, a value
-of another type, huge and non-finite numbers, deep nesting, missing and extra keys, object
+Every mutation starts from a shipped file (assets/sct/pick_cup_object.json,
+assets/demos/pick_cup.npz) and changes it the way corruption, hand edits or another program
+would: truncation, a value of another type, huge and non-finite numbers, deep nesting, missing
+and extra keys, object
 arrays. The property: loading either succeeds or raises :class:`FileFormatError` with one line
 naming the file; nothing else (no OverflowError, RecursionError, numpy warning) comes out.
 The concrete cases of issue #14 follow the properties.

@@ -321,10 +321,10 @@ def test_far_points_project_into_the_cylinder(state):
     own place used to have a place with a nearer centre where it is outside, so contains()
     rejected what project() returned (5 % of points up to 15 cm around the shipped tubes,
     the worst 34 mm out). Every projection must be admissible, one point or many."""
-    from sct_sim.resources import SHIPPED_SCT_DIR
+    from sct_sim.resources import OBJECT_ONLY_SCT
     from sct_sim.sct import SharedControlTemplate
 
-    gc = SharedControlTemplate.load(SHIPPED_SCT_DIR / "pick_cup_object.json").states[state].constraint
+    gc = SharedControlTemplate.load(OBJECT_ONLY_SCT).states[state].constraint
     rng = np.random.default_rng(14)
     p = rng.uniform(gc.centers.min(0) - 0.15, gc.centers.max(0) + 0.15, (4000, 3))
     one = np.array([gc.project(x) for x in p])
@@ -341,11 +341,11 @@ def test_the_last_resort_pulls_in_towards_the_directrix(monkeypatch):
     """Without re-projection steps every far result comes from the bisection towards c(u):
     still admissible, and inside points are untouched."""
     from sct_sim.constraints import cylinder
-    from sct_sim.resources import SHIPPED_SCT_DIR
+    from sct_sim.resources import OBJECT_ONLY_SCT
     from sct_sim.sct import SharedControlTemplate
 
     monkeypatch.setattr(cylinder, "_REPROJECT", 0)
-    gc = SharedControlTemplate.load(SHIPPED_SCT_DIR / "pick_cup_object.json").states[0].constraint
+    gc = SharedControlTemplate.load(OBJECT_ONLY_SCT).states[0].constraint
     rng = np.random.default_rng(3)
     p = rng.uniform(gc.centers.min(0) - 0.15, gc.centers.max(0) + 0.15, (1500, 3))
     one = np.array([gc.project(x) for x in p])

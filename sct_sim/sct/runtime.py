@@ -14,8 +14,9 @@ states: a hand-coded stage before the learned constraint): the target moves only
 pushes, and each push also draws it toward the directrix, at no more than the commanded speed,
 until the tube contains it. It is drawn to where the user is along the state: the directrix's
 start at a state's entry (so the paper's object-only SCT, moved with the cup, still leads into
-the table top at ``cup-center``, §V-B), the progress the target had before a bend after one. The orientation eases likewise from the arm's to
-the constraint's over the first :data:`ORIENTATION_BLEND_M` the target travels.
+the table top at ``cup-center``, §V-B), the progress the target had before a bend after one.
+The orientation eases likewise from the arm's to the constraint's over the first
+:data:`ORIENTATION_BLEND_M` the target travels.
 
 The runtime drives anything with the :class:`sct_sim.sim.Simulation` interface
 (:class:`~sct_sim.sct.interfaces.SimulationView`: ``step``, ``tcp_pose``, ``object_pose``,
