@@ -125,7 +125,8 @@ def check_app(app: TeleopApp, where: str, res: Result) -> None:
             if not np.all(np.isfinite(arr)):
                 res.fail(res.violations, f"{where}: {name} is not finite")
         rt = app.runtime
-        if app.mode in ("teleop", "correction", "done") and np.all(np.isfinite(rt.target)):
+        in_mode = app.mode in ("teleop", "correction", "done")
+        if in_mode and not rt.entering and np.all(np.isfinite(rt.target)):
             if not rt.constraint.contains(rt.target, tol=CONTAIN_TOL):
                 dist = np.linalg.norm(rt.constraint.project(rt.target) - rt.target)
                 res.fail(res.violations, f"{where}: target {dist * 1e3:.3f} mm outside "

@@ -227,3 +227,21 @@ def test_write_errors_name_the_users_path_not_the_temporary_file(demo_file, tmp_
 def test_a_directory_given_as_demos_is_said_to_be_one(tmp_path, capsys):
     assert cli.main(["learn", str(tmp_path), "--out", str(tmp_path / "x.json")]) == 2
     assert "is a directory" in capsys.readouterr().err
+
+
+def test_learn_picks_the_frames_the_demonstrations_have(demo_file, tmp_path, capsys):
+    from sct_sim.resources import SHIPPED_DEMOS
+
+    one = tmp_path / "one.json"
+    assert cli.main(["learn", str(demo_file), "--out", str(one)]) == 0
+    assert "recorded at one placement: learned in the object frame only" in \
+        capsys.readouterr().out
+    assert not SharedControlTemplate.load(one).states[0].frames
+    assert cli.main(["learn", str(demo_file), "--out", str(tmp_path / "x.json"),
+                     "--frames", "start,object"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "a start frame has nothing to learn" in err[0]
+    many = tmp_path / "many.json"
+    assert cli.main(["learn", str(SHIPPED_DEMOS), "--out", str(many)]) == 0
+    assert [f.kind for f in SharedControlTemplate.load(many).states[0].frames] == [
+        "object", "start"]

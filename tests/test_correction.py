@@ -130,13 +130,17 @@ def test_commit_equals_preview_then_undo_restores(runtime, tmp_path):
         runtime.tick(runtime.correction.tangent())
     _push(runtime, [0.0, -1.0, 0.0], 60)  # across the path (sideways) wherever it runs
     preview = runtime.preview_constraint.centers.copy()
+    target = runtime.target.copy()
     record = runtime.leave_correction()
     assert record["modulation_time_s"] > 0 and record["n_commands"] > 0
     np.testing.assert_array_equal(runtime.constraint.centers, preview)
-    assert runtime.constraint.contains(runtime.target, tol=1e-9)  # target re-projected
+    np.testing.assert_array_equal(runtime.target, target)  # the bend moves no arm
+    assert runtime.entering != bool(runtime.constraint.contains(runtime.target, tol=1e-9))
     # The file keeps the actions: the loaded SCT rebuilds the same bent constraint.
     path = runtime.sct.save(tmp_path / "adapted.json")
     loaded = SharedControlTemplate.load(path)
+    if runtime.state.frames:  # a task-parameterised state: where the runtime entered it
+        loaded.states[0].situate(runtime.state.situation)
     np.testing.assert_array_equal(
         loaded.states[0].constraint.centers, runtime.state.constraint.centers
     )
@@ -147,9 +151,10 @@ def test_commit_equals_preview_then_undo_restores(runtime, tmp_path):
 
 
 def test_undo_leaves_the_target_inside_the_restored_constraint(runtime):
-    """Issue 14 (the soak's "after undo: target 17.099 mm outside the constraint"): undo
-    re-projects the target, and from deep inside a strong bend the restored tube is far away.
-    The projection of such a point must be inside the restored constraint."""
+    """Issue 14 (the soak's "after undo: target 17.099 mm outside the constraint"), and issue
+    25 (no motion without a command): from deep inside a strong bend the restored tube is far
+    away. Undo leaves the target where it is; outside the restored tube the entry stage leads
+    it back in, along the travel direction, only as the user pushes."""
     unbent = runtime.constraint
     runtime.enter_correction()
     runtime.correction.s_hat = 0.2  # near the start, where the approach curves most
@@ -169,7 +174,12 @@ def test_undo_leaves_the_target_inside_the_restored_constraint(runtime):
                 tried += 1
                 runtime.target = x
                 assert runtime.undo_correction()
-                assert runtime.constraint.contains(runtime.target), (i, a, side)
+                np.testing.assert_array_equal(runtime.target, x)
+                inside = bool(runtime.constraint.contains(x))
+                assert runtime.entering != inside, (i, a, side)
+                if not inside:  # the arrow points the way back in
+                    way = runtime.constraint.project(x) - x
+                    assert runtime.travel_direction @ way > 0, (i, a, side)
                 runtime.state.commit(correction)  # bend again for the next point
                 runtime.reload()
     assert tried > 100

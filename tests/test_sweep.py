@@ -12,14 +12,15 @@ import pytest
 
 from sct_sim.cli import main
 from sct_sim.errors import FileFormatError, InvalidInputError
+from sct_sim.resources import OBJECT_ONLY_SCT
 from sct_sim.sim import get_scenario
 from sct_sim.sim.placement import PlacementChecker, PlacementError
-from sct_sim.trials import DEFAULT_SCT, TrialConfig, wilson_interval
+from sct_sim.trials import TrialConfig, wilson_interval
 from sct_sim.trials.executors import PoolExecutor, SerialExecutor, Task
 from sct_sim.trials.maps import render_maps
 from sct_sim.trials.sweep import ResultsLog, grid_points
 
-SCT = str(DEFAULT_SCT)
+SCT = str(OBJECT_ONLY_SCT)  # the paper's SCT; the sweep machinery is what is tested
 PNG = b"\x89PNG\r\n\x1a\n"
 
 
@@ -159,7 +160,8 @@ def test_sweep_writes_results_summary_and_maps(swept, capsys):
         assert c["ci95"] == pytest.approx(list(wilson_interval(k, 1)))
         assert c["user"] == "expert" and c["y"] == -0.65
     assert summary["config"]["training_xy"]["assets/sct/pick_cup_object.json"] == [0.65, -0.65]
-    for name in ("baseline_expert.png", "pick_cup_expert.png", "pick_cup_expert_diff.png"):
+    for name in ("baseline_expert.png", "pick_cup_object_expert.png",
+                 "pick_cup_object_expert_diff.png"):
         assert (swept / name).read_bytes()[:8] == PNG
     assert (swept / "summary.csv").read_text().splitlines()[0].startswith("sct,user,x,y,n,")
 
@@ -203,9 +205,10 @@ def test_maps_show_the_difference(swept):
             for s in (None, "assets/sct/pick_cup_object.json") for x in xs for y in ys
         ]  # fmt: skip
         pngs = render_maps(summary)
-        assert set(pngs) == {"baseline_expert.png", "pick_cup_expert.png",
-                             "pick_cup_expert_diff.png"}  # fmt: skip
-        img = np.asarray(Image.open(BytesIO(pngs["pick_cup_expert_diff.png"])).convert("RGB"))
+        assert set(pngs) == {"baseline_expert.png", "pick_cup_object_expert.png",
+                             "pick_cup_object_expert_diff.png"}  # fmt: skip
+        diff = pngs["pick_cup_object_expert_diff.png"]
+        img = np.asarray(Image.open(BytesIO(diff)).convert("RGB"))
         r, b = img[..., 0].astype(int), img[..., 2].astype(int)
         return int(((b - r) > 50).sum()), int(((r - b) > 50).sum())
 

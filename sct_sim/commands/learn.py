@@ -15,6 +15,7 @@ from sct_sim.fileio import check_outputs
 from sct_sim.learning import KMP
 from sct_sim.learning.reference import COV_FLOOR, REG_COVAR
 from sct_sim.sct import learn_pick_sct
+from sct_sim.sct.learn import MIN_PLACEMENT_SPREAD_M, placement_spread
 from sct_sim.sct.template import MAX_ABS, MAX_N_POINTS, MAX_N_STD, SCT_FILE
 
 
@@ -46,10 +47,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="the GMM fit's diagonal regulariser, m² (scikit-learn's reg_covar)",
     )
     parser.add_argument(
-        "--frames", choices=FRAME_CHOICES, default="start,object",
+        "--frames", choices=("auto", *FRAME_CHOICES), default="auto",
         help="task frames of the approach: 'object' is the paper's object-only SCT (translated "
-             "with the object); 'start,object' also learns it from where the arm starts "
-             "(needs demonstrations at several placements: sct-sim record --placements)",
+             "with the object); 'start,object' also learns it from where the arm starts, which "
+             "needs demonstrations at several placements (sct-sim record --placements); 'auto' "
+             "takes 'start,object' when the demonstrations have them, else 'object'",
     )
     parser.add_argument(
         "--paper-alpha",
@@ -81,6 +83,19 @@ def containment(demo_set: DemoSet, sct) -> list[tuple[str, float]]:
     return out
 
 
+def _frames(demo_set: DemoSet, choice: str) -> tuple[str, ...]:
+    if choice != "auto":
+        return FRAME_CHOICES[choice]
+    if placement_spread(demo_set, "approach") >= MIN_PLACEMENT_SPREAD_M:
+        return FRAME_CHOICES["start,object"]
+    print(
+        "sct-sim learn: note: the demonstrations were recorded at one placement: learned in "
+        "the object frame only (record at several placements, sct-sim record --placements, "
+        "for an SCT that starts where the arm is)"
+    )
+    return FRAME_CHOICES["object"]
+
+
 def run(args: argparse.Namespace) -> int:
     check_outputs([("--out", args.out, SCT_FILE)], [("demos", args.demos)])
     demo_set = DemoSet.load(args.demos)
@@ -104,7 +119,7 @@ def run(args: argparse.Namespace) -> int:
             calibrate_alpha=not args.paper_alpha,
             cov_floor=args.cov_floor,
             reg_covar=args.reg_covar,
-            frames=FRAME_CHOICES[args.frames],
+            frames=_frames(demo_set, args.frames),
         )
     for w in caught:
         if issubclass(w.category, DemoWarning):

@@ -112,6 +112,22 @@ def check_demonstrations(demo_set: DemoSet, states: tuple[str, ...] | None = Non
                 )
 
 
+def placement_spread(demo_set: DemoSet, state: str) -> float:
+    """How far the demos' starts spread relative to the object at ``state``'s start, m: the
+    norm of the per-axis standard deviations (0 for a state the demos do not have)."""
+    if state not in demo_set.state_names:
+        return 0.0
+    phase = demo_set.state_names.index(state)
+    starts = []
+    for i, demo in enumerate(demo_set.demos):
+        try:
+            seg = demo.segment(phase)
+        except InvalidInputError as exc:
+            raise InvalidInputError(f"demo {i}: {exc}") from None
+        starts.append(demo.tcp_pos[seg.start] - demo.object_pose[seg.start, :3])
+    return float(np.linalg.norm(np.std(starts, axis=0)))
+
+
 def calibrated_alpha(kmp: KMP, s: np.ndarray, mu: np.ndarray, sigma: np.ndarray) -> float:
     """The covariance scale α of eq (2) that makes the KMP reproduce the reference spread.
 
@@ -196,10 +212,10 @@ def learn_state(
         quats.append(wxyz_to_xyzw(demo.tcp_quat[seg]))
     tp = "start" in frames
     if tp:
-        placement_spread = float(np.linalg.norm(np.std(starts, axis=0)))
-        if placement_spread < MIN_PLACEMENT_SPREAD_M:
+        spread_m = float(np.linalg.norm(np.std(starts, axis=0)))
+        if spread_m < MIN_PLACEMENT_SPREAD_M:
             raise InvalidInputError(
-                f"state {state!r}: the demonstrations start within {100 * placement_spread:.1f} "
+                f"state {state!r}: the demonstrations start within {100 * spread_m:.1f} "
                 f"cm of one another relative to the object (a start frame needs "
                 f"{100 * MIN_PLACEMENT_SPREAD_M:g} cm or more): recorded at one placement, a "
                 "start frame has nothing to learn; record at several (sct-sim record "

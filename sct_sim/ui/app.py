@@ -796,6 +796,8 @@ class TeleopApp:
     def _hint(self) -> str | None:
         """What to do next, when the constraint alone does not show it (caller holds the lock)."""
         rt = self.runtime
+        if self._shared_control() and rt.entering:
+            return "the arm is outside the constraint: push along the arrow to join it"
         if not self._shared_control() or not isinstance(rt.state.transition, UserTrigger):
             return None
         if not rt.at_end:
