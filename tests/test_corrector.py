@@ -105,6 +105,7 @@ def test_picks_the_smaller_fix():
     assert max(found, key=lambda p: p.s).direction[2] == 1  # its top is only just too low
 
 
+@pytest.mark.slow
 def test_expert_lifts_the_start_at_cup_center_in_a_few_strokes():
     """The moved cup needs the early part of the approach lifted (DESIGN §5): the expert does
     it pushing across the path (no push refused as a fold, none nullified into a slide), in a
@@ -127,6 +128,7 @@ def test_expert_lifts_the_start_at_cup_center_in_a_few_strokes():
     assert corrector.problems(runtime.preview_constraint.centers) == []
 
 
+@pytest.mark.slow
 def test_expert_raises_the_thermos_approach_into_a_ramp():
     """The thermos needs the end of the approach 12.5 cm higher: the expert bends it into a ramp
     up to the grasp height (no step before the object, nothing refused as a fold) in fewer
@@ -178,6 +180,7 @@ def test_shipped_adapted_scts_are_adapted(scenario, sct_file):
     assert corrector.problems(runtime.constraint.centers) == []
 
 
+@pytest.mark.slow
 def test_adapt_command(tmp_path, capsys):
     out, report = tmp_path / "a.json", tmp_path / "r.json"
     argv = ["adapt", "--scenario", "thermos", "--sct", str(ASSETS / "pick_cup.json"),
@@ -230,6 +233,7 @@ def test_corrector_sees_any_placement():
         assert {p.kind for p in corrector.problems(runtime.constraint.centers)} == want
 
 
+@pytest.mark.slow
 def test_adapt_object_pos(tmp_path):
     out, report = tmp_path / "a.json", tmp_path / "r.json"
     argv = ["adapt", "--scenario", "cup-edge", "--sct", str(ASSETS / "pick_cup.json"),

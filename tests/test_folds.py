@@ -3,6 +3,7 @@ FOLD_SCALE_M long turns back against the learned direction of travel, and a refu
 leaves the preview unchanged."""
 
 import numpy as np
+import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -71,6 +72,7 @@ def test_a_millimetre_kink_is_not_a_fold():
     assert not CHECK.folds(kinked).any()
 
 
+@pytest.mark.slow
 @settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(pushes=st.lists(push, min_size=1, max_size=6), gain=st.floats(0.05, 0.5),
        gamma=st.sampled_from([0.0, 0.5, 1.0]))

@@ -150,6 +150,7 @@ def test_inside_unchanged_outside_on_boundary_idempotent(seed, n):
         assert gc.contains(p[k], tol=0.0) == inside[k]
 
 
+@pytest.mark.slow
 @SETTINGS
 @given(st.integers(0, 2**32 - 1))
 def test_vertex_plane_points_meet_the_ellipsoid(seed):
@@ -247,6 +248,7 @@ def test_beyond_end_planes_is_clamped(seed):
             assert gc.closest(p)[0] == (0.0 if end == 0 else 1.0)
 
 
+@pytest.mark.slow
 @settings(max_examples=10, deadline=None)
 @given(st.integers(0, 2**32 - 1))
 def test_sweep_is_continuous(seed):

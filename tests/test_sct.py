@@ -57,6 +57,7 @@ def test_approach_funnels_toward_the_grasp(sct):
     np.testing.assert_allclose(end, [0.0, 0.0, 0.055], atol=0.01)
 
 
+@pytest.mark.slow
 def test_random_commands_stay_inside_constraint_and_reach(sct, sim):
     rng = np.random.default_rng(1)
     rt = Runtime(sim, sct)

@@ -5,6 +5,10 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import pytest
+
+#: The soak drives the whole teleop session for seconds of simulated time: the slow tier.
+pytestmark = pytest.mark.slow
 
 SCRIPT = Path(__file__).resolve().parents[1] / "scripts" / "soak.py"
 spec = importlib.util.spec_from_file_location("soak", SCRIPT)

@@ -116,6 +116,7 @@ def test_results_log_drops_a_torn_line_and_rejects_foreign_lines(tmp_path):
 
 
 # ----------------------------------------------------------------------- executors
+@pytest.mark.slow
 def test_executors_give_identical_records():
     """Same tasks, serial vs a 2-process pool: the records are the same, bit for bit."""
     tasks = [Task((sct, i), TrialConfig("cup-edge", "novice", sct, 3.0), seed, (0.68, -0.6))
@@ -142,6 +143,7 @@ def swept(tmp_path_factory):
     return out
 
 
+@pytest.mark.slow
 def test_sweep_writes_results_summary_and_maps(swept, capsys):
     lines = [json.loads(s) for s in (swept / "results.jsonl").read_text().splitlines()]
     # 3 grid points in x; 0.56 hangs over the near edge: skipped; 2 cells x (SCT + baseline).
@@ -164,6 +166,7 @@ def test_sweep_writes_results_summary_and_maps(swept, capsys):
     assert (swept / "summary.csv").read_text().splitlines()[0].startswith("sct,user,x,y,n,")
 
 
+@pytest.mark.slow
 def test_sweep_resumes_without_recomputing(swept, capsys):
     before = (swept / "results.jsonl").read_text()
     assert main([*SWEEP, "--out", str(swept)]) == 0
@@ -171,6 +174,7 @@ def test_sweep_resumes_without_recomputing(swept, capsys):
     assert (swept / "results.jsonl").read_text() == before  # nothing rerun, nothing appended
 
 
+@pytest.mark.slow
 def test_interrupted_sweep_resumes_where_it_stopped(swept, tmp_path, capsys):
     """Keep the first finished trial only (as if stopped after one): the rerun does the other
     three and ends with the same records as the uninterrupted sweep."""
@@ -186,6 +190,7 @@ def test_interrupted_sweep_resumes_where_it_stopped(swept, tmp_path, capsys):
     assert again[0] == full[0] and sorted(again) == sorted(full)
 
 
+@pytest.mark.slow
 def test_maps_show_the_difference(swept):
     """The difference map is blue where the SCT wins and red where it loses (RdBu)."""
     from io import BytesIO
@@ -257,6 +262,7 @@ def test_sweep_out_refuses_files_and_foreign_folders(tmp_path, capsys):
     assert "non-empty folder without sweep.json" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_sweep_resume_refuses_a_different_seed(swept, capsys):
     assert main([*SWEEP, "--seed", "5", "--out", str(swept)]) == 2
     assert "holds a sweep with seed 0" in capsys.readouterr().err
@@ -304,6 +310,7 @@ def test_sct_with_unexpected_state_names_fails_before_workers_start(tmp_path, ca
     assert len(err) == 1 and "state named 'approach'" in err[0] and str(bad) in err[0]
 
 
+@pytest.mark.slow
 def test_bench_sweep_smoke():
     from sct_sim.benchmarks.sweep import format_table, run_benchmark
 

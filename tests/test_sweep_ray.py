@@ -7,6 +7,7 @@ import json
 
 import pytest
 
+pytestmark = pytest.mark.ray
 ray = pytest.importorskip("ray")
 
 from sct_sim.cli import main  # noqa: E402

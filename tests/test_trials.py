@@ -119,6 +119,7 @@ def cli_run(tmp_path_factory):
     return d
 
 
+@pytest.mark.slow
 def test_cli_end_to_end(cli_run, capsys):
     res = json.loads((cli_run / "r.json").read_text())
     s, c = res["summary"], res["config"]
@@ -138,6 +139,7 @@ def test_cli_end_to_end(cli_run, capsys):
     assert (cli_run / "r.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
+@pytest.mark.slow
 def test_workers_do_not_change_results(cli_run, tmp_path):
     argv = ["trials", "--scenario", "cup-edge", "--n", "3", "--seed", "4", "--workers", "2",
             "--out", str(tmp_path / "r2.json")]  # fmt: skip
@@ -147,6 +149,7 @@ def test_workers_do_not_change_results(cli_run, tmp_path):
     assert two["trials"] == one["trials"] and two["summary"] == one["summary"]
 
 
+@pytest.mark.slow
 def test_one_trial_reruns_alone_from_its_seed(cli_run):
     first = json.loads((cli_run / "r.json").read_text())["trials"][1]
     assert TrialRunner(TrialConfig("cup-edge", "expert")).run(first["seed"]) == first
@@ -192,6 +195,7 @@ def test_bad_flags_are_named(args, message, flag_error):
     assert message in flag_error(main, ["trials", *args])
 
 
+@pytest.mark.slow
 def test_bench_trials_smoke():
     result = run_benchmark(rounds=1, trials_per_round=1, progress=False)
     for mode in ("sct", "no-sct"):

@@ -96,6 +96,7 @@ def test_hold_moves_the_target_until_released(app):
     np.testing.assert_array_equal(app.runtime.target, p1)
 
 
+@pytest.mark.slow
 def test_pilot_disconnect_mid_correction_discards_it(app):
     before = app.runtime.constraint.centers.copy()
     n_corr = len(app.runtime.state.corrections)
@@ -110,6 +111,7 @@ def test_pilot_disconnect_mid_correction_discards_it(app):
     np.testing.assert_allclose(app.runtime.constraint.centers, before)
 
 
+@pytest.mark.slow
 def test_commit_then_undo(app):
     before = app.runtime.constraint.centers.copy()
     v0 = app.geometry_version
@@ -139,6 +141,7 @@ def test_bad_joystick_input_never_stops_the_sim(app, bad):
     assert app.runtime.target[2] > p0[2]
 
 
+@pytest.mark.slow
 def test_save_writes_a_loadable_sct(app, tmp_path):
     bend(app)
     app.toggle_correction(PILOT)
@@ -326,6 +329,7 @@ def test_knob_command_is_clipped_offset_over_radius():
     assert np.isnan(knob_command([np.nan, 0.0, 0.0])[0])  # left for the sim thread to reject
 
 
+@pytest.mark.slow
 def test_cli_warns_for_a_non_default_host_and_prints_the_url():
     env = dict(os.environ, MUJOCO_GL="egl")
     proc = subprocess.Popen(
@@ -461,6 +465,7 @@ def test_an_unsaved_demo_survives_a_reload_and_keeps_its_scene(app, tmp_path):
     assert saved.scene == "cup-edge" and len(saved.demos[0]) == 6
 
 
+@pytest.mark.slow
 def test_a_scenario_switch_says_it_discarded_the_open_correction(app):
     bend(app)
     assert app.set_scenario(PILOT, "thermos")
@@ -469,6 +474,7 @@ def test_a_scenario_switch_says_it_discarded_the_open_correction(app):
     assert app.set_scenario(PILOT, "cup-edge") and app.notice == "loaded scenario cup-edge"
 
 
+@pytest.mark.slow
 def test_save_sct_never_replaces_a_file_that_is_not_an_sct(app, tmp_path):
     notes = tmp_path / "notes.json"
     notes.write_text('{"my": "notes"}')
@@ -502,6 +508,7 @@ def test_unusable_paths_are_one_line_notices(app, tmp_path, monkeypatch, bad):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["ok.npz"]
 
 
+@pytest.mark.slow
 def test_undo_shows_the_modulation_time_of_the_correction_before(app):
     bend(app)
     assert app.toggle_correction(PILOT)
@@ -520,6 +527,7 @@ def test_undo_shows_the_modulation_time_of_the_correction_before(app):
     assert app.snapshot().modulation_time_s is None
 
 
+@pytest.mark.slow
 def test_undo_in_correction_mode_discards_only_the_open_bend(app):
     bend(app)
     assert app.toggle_correction(PILOT)
@@ -535,6 +543,7 @@ def test_undo_in_correction_mode_discards_only_the_open_bend(app):
     assert len(app.sct.states[0].corrections) == 1
 
 
+@pytest.mark.slow
 def test_a_watcher_changes_nothing(app, tmp_path):
     bend(app)
     app.toggle_correction(PILOT)
