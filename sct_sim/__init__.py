@@ -1,6 +1,6 @@
 """sct_sim: learn and adapt Shared Control Templates (SCTs) from demonstrations, in MuJoCo.
 
-Layers (DESIGN.md §2), each importing only the ones above it:
+Layers (docs/design.md §2.2), each importing only the ones above it:
 
 * :mod:`sct_sim.learning` — kernels, DTW, GMM/GMR reference distribution, KMP, null-space actions.
 * :mod:`sct_sim.constraints` — generalized cylinders built from a KMP.

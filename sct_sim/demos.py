@@ -1,4 +1,4 @@
-"""Demonstration files (DESIGN.md §8).
+"""Demonstration files (docs/design.md §7.1).
 
 One ``.npz`` file holds a set of demonstrations recorded on one scene. It loads with
 ``np.load(path, allow_pickle=False)``: metadata is a JSON string stored as a 0-d unicode array,

@@ -27,7 +27,7 @@ def test_record_writes_labelled_demos(demo_file):
         assert d.phase[0] == 0 and d.phase[-1] == 1 and np.all(np.diff(d.phase) >= 0)
         assert d.object_pose[-1, 2] - d.object_pose[0, 2] > 0.10  # the teacher lifted the cup
         start_z = d.tcp_pos[0, 2]
-        assert start_z < 0.72  # the approach starts below the table top (DESIGN §5)
+        assert start_z < 0.72  # the approach starts below the table top (docs/design.md §5.1)
 
 
 def _inside_fractions(text):

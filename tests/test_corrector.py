@@ -107,8 +107,8 @@ def test_picks_the_smaller_fix():
 
 @pytest.mark.slow
 def test_expert_lifts_the_start_at_cup_center_in_a_few_strokes():
-    """The moved cup needs the early part of the approach lifted (DESIGN §5): the expert does
-    it pushing across the path (no push refused as a fold, none nullified into a slide), in a
+    """The moved cup needs the early part of the approach lifted (docs/design.md §5.1): the expert
+    does it pushing across the path (no push refused as a fold, none nullified into a slide), in a
     person's handful of strokes and without doubling the path."""
     runtime, corrector = _setup("cup-center")
     runtime.enter_correction()

@@ -1,4 +1,4 @@
-"""Generalized cylinder construction (paper §IV-A, DESIGN.md §3 "Generalized cylinder").
+"""Generalized cylinder construction (paper §IV-A, docs/design.md §3.9).
 
 Sections are checked against the ellipsoid equation and against the conditional-covariance
 (Schur complement) form of a central cut, both written here; the frame against the geometry of

@@ -1,4 +1,5 @@
-"""Kernels (DESIGN.md §3): closed forms, k(s, s) = 1, symmetry, positive semi-definiteness."""
+"""Kernels (docs/design.md §3.2): closed forms, k(s, s) = 1, symmetry, positive
+semi-definiteness."""
 
 import numpy as np
 import pytest

@@ -1,4 +1,5 @@
-"""DESIGN.md §2 dependency rule, as the README's layout table writes it, checked on the source.
+"""docs/design.md §2.2 dependency rule, as the README's layout table writes it, checked on the
+source.
 
 Every row of the table names a module or package of ``sct_sim`` and what it may not import; a
 module or package without a row fails, so a new one is documented before it lands.
@@ -66,7 +67,7 @@ def _violations(module: str) -> list[str]:
 def test_the_table_has_the_rooms_of_the_design():
     for room in ("learning", "constraints", "sct", "sim", "users", "trials", "ui", "cli"):
         assert f"sct_sim.{room}" in LAYOUT
-    assert {"mujoco", "mink", "viser"} <= LAYOUT["sct_sim.learning"]  # DESIGN §2
+    assert {"mujoco", "mink", "viser"} <= LAYOUT["sct_sim.learning"]  # docs/design.md §2.2
     assert {"mujoco", "mink", "viser"} <= LAYOUT["sct_sim.constraints"]
     assert "viser" in LAYOUT["sct_sim.sct"]
 

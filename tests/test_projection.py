@@ -1,4 +1,4 @@
-"""Projection onto the generalized cylinder (DESIGN.md §3 "Projection"), as properties.
+"""Projection onto the generalized cylinder (docs/design.md §3.10), as properties.
 
 Every check is computed here from the means and covariances (ellipsoid equation, plane through
 μ_i ⟂ t_i, brute-force distances) or is a property of the map (identity inside, idempotence,

@@ -1,4 +1,4 @@
-"""The MJCF scenes: geometry of DESIGN §5, keyframes, determinism, saved state."""
+"""The MJCF scenes: geometry of docs/design.md §5.1, keyframes, determinism, saved state."""
 
 import mujoco
 import numpy as np

@@ -12,7 +12,7 @@ from sct_sim.sct import Runtime, SharedControlTemplate, learn_pick_sct
 from sct_sim.sim import load_scenario
 from sct_sim.sim.recording import record_scripted_demos
 
-SHOULDER = np.array([0.2, -0.30, 0.70 + 0.31])  # arm base + shoulder height (DESIGN §5)
+SHOULDER = np.array([0.2, -0.30, 0.70 + 0.31])  # arm base + shoulder height (docs/design.md §5.1)
 REACH = 0.40 + 0.39 + 0.08 + 0.15  # upper arm + forearm + flange + gripper to TCP, generous
 
 

@@ -1,1 +1,2 @@
-"""Benchmarks run by ``sct-sim bench NAME`` (DESIGN.md §9); they print ratios from one run."""
+"""Benchmarks run by ``sct-sim bench NAME`` (docs/design.md §6.4); they print ratios from
+one run."""

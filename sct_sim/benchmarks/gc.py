@@ -1,4 +1,4 @@
-"""``sct-sim bench gc``: generalized-cylinder projection and rebuild times (DESIGN.md §9).
+"""``sct-sim bench gc``: generalized-cylinder projection and rebuild times (docs/design.md §6.4).
 
 The cylinder comes from a KMP (N = 100, paper hyper-parameters) fitted on the synthetic
 approach demonstrations of ``sct-sim bench kmp``. Measured in one run:

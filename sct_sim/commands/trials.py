@@ -1,4 +1,5 @@
-"""``sct-sim trials``: many randomized headless picks with a simulated user (DESIGN §1, §5)."""
+"""``sct-sim trials``: many randomized headless picks with a simulated user
+(docs/design.md §6.1)."""
 
 from __future__ import annotations
 

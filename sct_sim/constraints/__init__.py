@@ -1,6 +1,6 @@
 """Active constraints: the generalized cylinder derived from a KMP (paper §IV-A).
 
-numpy/scipy/trimesh only (DESIGN.md §2): nothing here imports the simulator or the viewer.
+numpy/scipy/trimesh only (docs/design.md §2.2): nothing here imports the simulator or the viewer.
 """
 
 from sct_sim.constraints.cylinder import GeneralizedCylinder

@@ -1,4 +1,5 @@
-"""Generalized cylinder active constraint derived from a KMP (paper §IV-A, DESIGN.md §3).
+"""Generalized cylinder active constraint derived from a KMP (paper §IV-A,
+docs/design.md §3.9, §3.10).
 
 The directrix Γ is the KMP expectation (1) at N equally spaced inputs s*_i; at every point μ*_i
 the covariance (2) defines the ellipsoid {x : (x − μ)ᵀ Σ⁻¹ (x − μ) ≤ c²}, c = n_std, and the

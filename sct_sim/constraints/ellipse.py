@@ -1,7 +1,7 @@
 """Exact closest point on the boundary of a 2-D ellipse given by a quadratic form.
 
-A cross-section of the generalized cylinder (DESIGN.md §3) is the ellipse {y : yᵀ Q y ≤ 1} with
-Q = Bᵀ Σ⁻¹ B / c² (2×2, symmetric positive definite). A point outside it is moved to the exact
+A cross-section of the generalized cylinder (docs/design.md §3.9) is the ellipse {y : yᵀ Q y ≤ 1}
+with Q = Bᵀ Σ⁻¹ B / c² (2×2, symmetric positive definite). A point outside it is moved to the exact
 closest boundary point, not scaled radially: radial scaling moves a point by more than needed
 and, on an elongated ellipse, in a direction far from the boundary normal, so a target pushed
 sideways would also slide along the section.

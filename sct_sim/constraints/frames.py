@@ -1,6 +1,6 @@
 """Tangents and a rotation-minimizing frame along a polyline (the cylinder's directrix Γ).
 
-The cross-sections of the generalized cylinder (DESIGN.md §3) are expressed in a per-point
+The cross-sections of the generalized cylinder (docs/design.md §3.9) are expressed in a per-point
 orthonormal basis [e1, e2] of the plane ⟂ tangent. A rotation-minimizing frame (no twist about
 the tangent between neighbours) makes the 2×2 section matrices of neighbouring points comparable,
 so that interpolating them along a segment is meaningful. It is computed with the double

@@ -1,7 +1,7 @@
 """Learning core: kernels, DTW alignment, GMM/GMR reference distribution, KMP, null-space actions.
 
-numpy/scipy/scikit-learn only (DESIGN.md §2): nothing here imports the simulator or the viewer.
-Typical pipeline::
+numpy/scipy/scikit-learn only (docs/design.md §2.2): nothing here imports the simulator or the
+viewer. Typical pipeline::
 
     aligned = align_demos(demos, n_samples=200)
     s, mu, sigma = reference_distribution(aligned.s, aligned.positions, n_points=100)

@@ -1,4 +1,4 @@
-"""Stationary kernels on the scalar input s (DESIGN.md §3, "Kernel").
+"""Stationary kernels on the scalar input s (docs/design.md §3.2).
 
 All kernels are normalized so that k(s, s) = 1, which makes the KMP prior covariance
 k** I_D of eq (2) the identity and lets far-from-data predictions fall back to α·I.

@@ -1,7 +1,7 @@
 """Kernelized Movement Primitive with soft null-space actions and via-points.
 
-Implements the paper's eqs (1), (2), (3), (5), (6), (7) (DESIGN.md §3). Notation: N reference
-points s_n ∈ [0, 1] with means μn ∈ R^D and covariances Σn; K = [k(s_i, s_j) I_D] (ND×ND),
+Implements the paper's eqs (1), (2), (3), (5), (6), (7) (docs/design.md §3.3–§3.8). Notation: N
+reference points s_n ∈ [0, 1] with means μn ∈ R^D and covariances Σn; K = [k(s_i, s_j) I_D] (ND×ND),
 Σ = blockdiag(Σ1 … ΣN), k* = [k(s*, s_1) I_D … k(s*, s_N) I_D] (D×ND).
 
 Every kernel block is a scalar times I_D (k* = k*_s ⊗ I_D), so queries never build the ND-wide

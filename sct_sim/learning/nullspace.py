@@ -1,4 +1,4 @@
-"""Soft null-space actions on a KMP (paper eqs 3, 5, 6, 7; DESIGN.md §3).
+"""Soft null-space actions on a KMP (paper eqs 3, 5, 6, 7; docs/design.md §3.4–§3.7).
 
 An action is a desired modulation ξ̂ ∈ R^D of the KMP mean at input ŝ. The KMP applies it
 through the soft null-space projector P(s*, ŝ) (see :meth:`sct_sim.learning.KMP.projector`);

@@ -1,4 +1,5 @@
-"""The SCT runtime: one control tick from a joystick command to the simulated arm (DESIGN §4).
+"""The SCT runtime: one control tick from a joystick command to the simulated arm
+(docs/design.md §4.2).
 
 Tick order: validate u (reject NaN/inf, clip to [−1, 1]) → target += v_max·u·dt → project the
 target into the active state's cylinder → orientation from the closest directrix point → the

@@ -1,4 +1,4 @@
-"""MuJoCo world, mink controller and scripted motions (DESIGN §5, §6).
+"""MuJoCo world, mink controller and scripted motions (docs/design.md §5.1, §5.2).
 
 Quaternions are MuJoCo's ``(w, x, y, z)`` everywhere in this package.
 """

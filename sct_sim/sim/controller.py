@@ -1,4 +1,4 @@
-"""Differential-IK controller of the arm (mink), DESIGN §6.
+"""Differential-IK controller of the arm (mink), docs/design.md §5.2.
 
 One tick turns a TCP target pose into joint position targets for the arm's position actuators:
 

@@ -1,4 +1,4 @@
-"""Recording demonstrations from the simulation, and playing them back (DESIGN §1, §8).
+"""Recording demonstrations from the simulation, and playing them back (docs/design.md §7.1).
 
 :class:`DemoRecorder` samples everything a :class:`~sct_sim.demos.Demo` holds after every
 control tick, whoever drives the arm (the scripted "kinesthetic" teacher here, or the browser).

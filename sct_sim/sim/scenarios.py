@@ -1,4 +1,4 @@
-"""The named scenarios (DESIGN §5): a scene file and where its object stands."""
+"""The named scenarios (docs/design.md §5.1): a scene file and where its object stands."""
 
 from __future__ import annotations
 

@@ -1,7 +1,7 @@
 """The simulated world: load a scenario, reset, step with a TCP target, observe.
 
-Conventions: world frame as in DESIGN §5 (origin on the floor under the seat centre, x forward,
-y left, z up), metres, seconds. Quaternions are MuJoCo's ``(w, x, y, z)``, unit norm.
+Conventions: world frame as in docs/design.md §5.1 (origin on the floor under the seat centre, x
+forward, y left, z up), metres, seconds. Quaternions are MuJoCo's ``(w, x, y, z)``, unit norm.
 
 Only :meth:`Simulation.reset` (and :meth:`Simulation.set_state`, which restores a saved state)
 write the physics configuration; :meth:`Simulation.step` moves the arm only through its

@@ -1,4 +1,4 @@
-"""Headless pick trials with simulated users (DESIGN §1, §5), one job per module:
+"""Headless pick trials with simulated users (docs/design.md §6), one job per module:
 
 * :mod:`~sct_sim.trials.judge`: the outcome judge (success and named failures);
 * :mod:`~sct_sim.trials.stats`: Wilson intervals, per-trial seeds, summaries;

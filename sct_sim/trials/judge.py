@@ -1,4 +1,4 @@
-"""The outcome judge: classifies a pick trial from per-tick samples (DESIGN §1, §5).
+"""The outcome judge: classifies a pick trial from per-tick samples (docs/design.md §6.1).
 
 * success: the object at least 0.10 m above its rest height, grasped (both fingers on it),
   continuously for 1 s, within the time limit;

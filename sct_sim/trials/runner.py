@@ -1,4 +1,5 @@
-"""One pick trial, run headless: reset, a simulated pilot drives, the judge decides (DESIGN §5).
+"""One pick trial, run headless: reset, a simulated pilot drives, the judge decides
+(docs/design.md §6.1).
 
 A trial resets the scenario (object and start-pose jitter from the trial's seed), lets a
 :class:`~sct_sim.users.Pilot` drive either the SCT runtime or the unconstrained baseline

@@ -1,4 +1,5 @@
-"""The browser teleop session without the browser: runtime, sim thread and handlers (DESIGN §7).
+"""The browser teleop session without the browser: runtime, sim thread and handlers
+(docs/design.md §8).
 
 :class:`TeleopApp` owns the simulation, the SCT runtime, the real-time sim thread and one
 method per control on the page. The page (:mod:`sct_sim.ui.page`) is a thin layer that calls

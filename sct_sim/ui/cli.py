@@ -1,4 +1,4 @@
-"""``sct-sim teleop``: the browser teleop session (DESIGN §1, §7).
+"""``sct-sim teleop``: the browser teleop session (docs/design.md §1, §8).
 
 Serves the page on http://127.0.0.1:8080 by default. viser itself would listen on every
 interface (0.0.0.0); this command binds to loopback unless ``--host`` asks otherwise, and then

@@ -1,7 +1,7 @@
 """The viser page of the teleop session: a thin layer over :class:`~sct_sim.ui.app.TeleopApp`.
 
-What is drawn (DESIGN §7): the MuJoCo scene (mjviser's :class:`ViserMujocoScene`), the active
-constraint's directrix (the KMP mean) as a line and its generalized cylinder as a translucent
+What is drawn (docs/design.md §8): the MuJoCo scene (mjviser's :class:`ViserMujocoScene`), the
+active constraint's directrix (the KMP mean) as a line and its generalized cylinder as a translucent
 mesh, the TCP target as a small frame with a green arrow along the directrix (the way the
 constraint lets the user move on), and in correction mode the red sphere at μ(ŝ) with the live
 bent mean and cylinder. Recording mode draws no constraint: it is off then. Body poses are sent

@@ -1,4 +1,4 @@
-"""Simulated users (DESIGN §2): people scripted for headless runs.
+"""Simulated users (docs/design.md §5.3): people scripted for headless runs.
 
 The pilot drives the pick with a 3D joystick like a person would; it sees the world through
 :func:`observe` (object and gripper poses only), so it works with any controller that has the

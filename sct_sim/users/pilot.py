@@ -1,4 +1,5 @@
-"""A simulated pilot: a person with a 3D joystick who wants to pick the object (DESIGN §1, §5).
+"""A simulated pilot: a person with a 3D joystick who wants to pick the object
+(docs/design.md §5.3).
 
 The pilot sees only what a person at the wheelchair sees: where the object stands and where the
 gripper is (its position and the direction it points), and it knows where on the object to grab
