@@ -62,3 +62,21 @@ def test_links_point_to_files_and_headings_that_exist():
             elif fragment and path.suffix == ".md" and fragment not in anchors(path):
                 missing.append(f"{page.relative_to(REPO)}: {target} (no such heading)")
     assert missing == []
+
+
+CITATION = re.compile(r"docs/design\.md((?:,? ?§\d+(?:\.\d+)?(?:–§\d+(?:\.\d+)?)?)+)")
+
+
+def test_design_citations_name_sections_that_exist():
+    """Every "docs/design.md §N" in the code names a numbered heading of docs/design.md."""
+    heads = re.findall(r"^#+ (\d+(?:\.\d+)?)\.? ", (DOCS / "design.md").read_text(), flags=re.M)
+    sections = set(heads)
+    cited, missing = 0, []
+    for folder in ("sct_sim", "scripts", "tests", "examples"):
+        for path in sorted((REPO / folder).rglob("*.py")):
+            for refs in CITATION.findall(path.read_text()):
+                for number in re.findall(r"§(\d+(?:\.\d+)?)", refs):
+                    cited += 1
+                    if number not in sections:
+                        missing.append(f"{path.relative_to(REPO)}: §{number}")
+    assert cited > 30 and missing == []
