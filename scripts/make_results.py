@@ -155,9 +155,10 @@ def trials_section(docs: Docs) -> str:
             ])
     out = ["## 1. Pick trials: the shipped SCT against no SCT", ""]
     out.append(
-        "The SCT learned on `cup-edge` (`assets/sct/pick_cup.json`) on each scenario, and the same "
-        "simulated pilots driving the TCP directly (`--no-sct`). Median s is the median time of "
-        "the successful trials."
+        "The shipped SCT (`assets/sct/pick_cup.json`: the approach learned in start and object "
+        "frames from demonstrations at six placements, design §3.12) on each scenario, and the "
+        "same simulated pilots driving the TCP directly (`--no-sct`). Median s is the median "
+        "time of the successful trials."
     )
     out += ["", table(
         ["scenario", "pilot", "shipped SCT", "CI 95 %", "median s", "failures",
@@ -184,7 +185,12 @@ def adapted_section(docs: Docs) -> str:
             if not docs.exists(name):
                 continue
             res = docs.load(name)
-            before = docs.load(trials_name(scenario, user, "sct"))["summary"]
+            unadapted = trials_name(scenario, user, "object")
+            if docs.exists(unadapted):
+                cmds.append(trials_command(docs.load(unadapted)["config"], unadapted, docs))
+            before = docs.load(unadapted if docs.exists(unadapted)
+                               else trials_name(scenario, user, "sct"))["summary"]
+            shipped = docs.load(trials_name(scenario, user, "sct"))["summary"]
             base = docs.load(trials_name(scenario, user, "nosct"))["summary"]
             s = res["summary"]
             cmds.append(trials_command(res["config"], name, docs))
@@ -192,19 +198,20 @@ def adapted_section(docs: Docs) -> str:
                 scenario, user, f"`{res['config']['sct']}`",
                 f"{before['successes']}/{before['n']}", f"{s['successes']}/{s['n']}",
                 ci(s["ci95"]), num(s["median_time_s"]), failures(s),
-                f"{base['successes']}/{base['n']}",
+                f"{shipped['successes']}/{shipped['n']}", f"{base['successes']}/{base['n']}",
             ])
-    out = ["## 2. Pick trials with the adapted SCTs", ""]
+    out = ["## 2. Pick trials with the adapted SCTs (the paper's §V-B)", ""]
     out.append(
         "The SCTs shipped in `assets/sct/` that the simulated expert corrector adapted to "
-        "`cup-center` and `thermos` (section 4 below), with the unadapted SCT's and the no-SCT "
-        "result of section 1 beside them."
+        "`cup-center` and `thermos` (section 4 below) from the paper's object-only SCT "
+        "(`assets/sct/pick_cup_object.json`); beside them that SCT unadapted, the shipped "
+        "start-and-object SCT and no SCT (section 1)."
     )
     out += ["", table(
-        ["scenario", "pilot", "adapted SCT", "unadapted", "adapted", "CI 95 %", "median s",
-         "failures", "no SCT"], rows), ""]
-    out += ["The first row's file:", "", code(cmds[0]), "",
-            "and likewise (`docs/trials_<scenario>_<pilot>_adapted.json`).", ""]
+        ["scenario", "pilot", "adapted SCT", "object-only, unadapted", "adapted", "CI 95 %",
+         "median s", "failures", "shipped SCT", "no SCT"], rows), ""]
+    out += ["The first row's files:", "", code("\n".join(cmds[:2])), "",
+            "and likewise (`docs/trials_<scenario>_<pilot>_{adapted,object}.json`).", ""]
     return "\n".join(out)
 
 
@@ -330,9 +337,10 @@ def table1_section(docs: Docs) -> str:
             str(r["n_refused"]), str(r["n_actions"]), num(r["deformation_pct"], 1),
             num(r["null_space_std_ratio"], 3), num(r["via_point_std_ratio"], 3),
         ])
-    out = ["## 4. Simulated Table I: correctors adapt the shipped SCT", ""]
+    out = ["## 4. Simulated Table I: correctors adapt the object-only SCT", ""]
     out.append(
-        "The simulated corrector of each preset adapts `assets/sct/pick_cup.json` to a scenario "
+        "The simulated corrector of each preset adapts `assets/sct/pick_cup_object.json` to a "
+        "scenario "
         "in correction mode (seed 0, 300 s limit). *Modulation* is the time with the stick "
         "deflected, *in mode* the whole time in correction mode; *deformation* is the bent "
         "directrix length over the learned one, minus 1 (paper §V-D). The last two columns are "

@@ -1,4 +1,4 @@
-"""No motion without a command (docs/design.md, the runtime's entry stage).
+"""No motion without a command (docs/design.md §4.2).
 
 A state starts where the arm is. Where the active constraint does not contain the TCP, the
 target moves only as the user pushes and is drawn into the tube as it goes.

@@ -1,4 +1,4 @@
-"""Task-parameterised references: the product of the frames' Gaussians (docs/design.md)."""
+"""Task-parameterised references: the product of the frames' Gaussians (design §3.12)."""
 
 from __future__ import annotations
 
@@ -97,3 +97,17 @@ def test_a_start_frame_from_one_placement_is_refused():
     demos = DemoSet.load(CUP_EDGE_DEMOS)
     with pytest.raises(InvalidInputError, match="one placement, a start frame has nothing"):
         learn_state(demos, "approach", frames=("start", "object"))
+
+
+def test_sample_reference_is_numpys_mean_and_covariance_per_input():
+    from sct_sim.learning.reference import sample_reference
+
+    rng = np.random.default_rng(3)
+    x = rng.normal(size=(6, 9, 3))
+    s, mu, sigma = sample_reference(x, cov_floor=1e-6)
+    np.testing.assert_allclose(s, np.linspace(0, 1, 9))
+    for n in range(9):
+        np.testing.assert_allclose(mu[n], x[:, n].mean(axis=0), atol=1e-12)
+        np.testing.assert_allclose(sigma[n], np.cov(x[:, n].T) + 1e-6 * np.eye(3), atol=1e-12)
+    with pytest.raises(InvalidInputError, match="H >= 2"):
+        sample_reference(x[:1])

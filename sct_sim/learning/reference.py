@@ -127,3 +127,37 @@ def gmr(
     second = np.einsum("nk,kab->nab", h, c_k) + np.einsum("nk,nka,nkb->nab", h, m_k, m_k)
     sigma = second - mu[:, :, None] * mu[:, None, :]
     return mu, 0.5 * (sigma + sigma.transpose(0, 2, 1))
+
+
+def sample_reference(
+    positions: ArrayLike, cov_floor: float = COV_FLOOR
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The aligned demonstrations' own mean and covariance at each of their N inputs.
+
+    An alternative to the GMM/GMR reference where the demonstrations' spread changes faster
+    along s than linear-Gaussian components can follow: demonstrations from several placements,
+    expressed in one task frame, spread by tens of centimetres until they meet at one point
+    (docs/design.md §3.12). Σn is the unbiased sample covariance over the H demonstrations plus
+    ``cov_floor``·I.
+
+    Args:
+        positions: (H, N, D) aligned demonstrations, H ≥ 2, at s_n = n / (N − 1).
+        cov_floor: ≥ 0, added to the diagonal of every Σn (units of ξ²).
+
+    Returns:
+        s_n (N,), μn (N, D), Σn (N, D, D).
+    """
+    x = np.asarray(positions, dtype=float)
+    if x.ndim != 3 or x.shape[0] < 2 or x.shape[1] < 2 or x.shape[2] == 0:
+        raise InvalidInputError(
+            f"positions: expected shape (H >= 2, N >= 2, D >= 1), got shape {x.shape}"
+        )
+    if not np.all(np.isfinite(x)):
+        raise InvalidInputError("positions: expected finite values, got NaN or inf")
+    if not (math.isfinite(cov_floor) and cov_floor >= 0.0):
+        raise InvalidInputError(f"cov_floor: expected a finite value >= 0, got {cov_floor!r}")
+    mu = x.mean(axis=0)
+    dev = x - mu
+    sigma = np.einsum("hni,hnj->nij", dev, dev) / (x.shape[0] - 1)
+    sigma += cov_floor * np.eye(x.shape[2])
+    return np.linspace(0.0, 1.0, x.shape[1]), mu, sigma

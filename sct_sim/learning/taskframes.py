@@ -5,7 +5,7 @@ keeps one reference distribution {s_n, μn⁽ᵖ⁾, Σn⁽ᵖ⁾} per frame p, 
 demonstrations expressed in that frame. Where the demonstrations agree in a frame (all of them
 start where the arm rested, all of them end at the grasp), that frame's Σ is small and its
 Gaussian dominates. For a new situation each frame's Gaussians are carried to where the frame
-now is and multiplied (docs/design.md, task-parameterised learning)::
+now is and multiplied (docs/design.md §3.12)::
 
     Σn = (Σ_p Σn⁽ᵖ⁾⁻¹)⁻¹,     μn = Σn Σ_p Σn⁽ᵖ⁾⁻¹ (μn⁽ᵖ⁾ + o⁽ᵖ⁾)
 

@@ -28,7 +28,7 @@ from scipy.spatial.transform import Rotation
 from sct_sim.demos import DemoSet
 from sct_sim.errors import DemoWarning, InvalidInputError
 from sct_sim.learning import KMP, align_demos, reference_distribution
-from sct_sim.learning.reference import COV_FLOOR, REG_COVAR
+from sct_sim.learning.reference import COV_FLOOR, REG_COVAR, sample_reference
 from sct_sim.learning.taskframes import FRAME_KINDS, FrameKind, FrameReference, fuse_frames
 from sct_sim.sct.quaternions import wxyz_to_xyzw
 from sct_sim.sct.template import Anchor, GripperMode, SctState, SharedControlTemplate
@@ -247,7 +247,14 @@ def learn_state(
     default_start = None
     if tp:
         in_frame = {"object": positions, "start": aligned.positions[..., 3:]}
-        frame_refs = tuple(FrameReference(k, *reference(in_frame[k])) for k in frames)
+        # Each frame's reference is the aligned demonstrations' own statistics, not a GMR:
+        # across placements a frame's spread falls from 15 cm to nothing within a tenth of s,
+        # which eight linear-Gaussian components blur into a 2 cm wide end (docs/design.md
+        # §9.14).
+        frame_refs = tuple(
+            FrameReference(k, *sample_reference(in_frame[k], cov_floor=cov_floor))
+            for k in frames
+        )
         default_start = np.mean(starts, axis=0)
         s, mu, sigma = fuse_frames(frame_refs, {"object": np.zeros(3), "start": default_start})
     else:

@@ -86,7 +86,7 @@ def person_approach(
     pre-grasp point, rising to cross the near edge (world ``x = edge_x``) just above the grasp
     height's table clearance, then moves level to the pre-grasp point and in to the grasp.
     Demonstrations made this way at several placements carry what a start frame and an object
-    frame each explain (docs/design.md, task-parameterised learning).
+    frame each explain (docs/design.md §3.12).
 
     Returns:
         Waypoints (gripper open): the edge crossing, the pre-grasp point, the grasp.

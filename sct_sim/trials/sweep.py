@@ -370,12 +370,15 @@ def summarize_sweep(
 
 def training_xy(path: str) -> list[float] | None:
     """Where the SCT's demonstrations had the object: its scene's placement (None if the SCT
-    names no known scene)."""
+    names no known scene, or was learned at several placements: a task-parameterised one)."""
     import mujoco
 
     from sct_sim.sim.placement import default_object_xy
 
-    scene = SharedControlTemplate.load(path).scene
+    sct = SharedControlTemplate.load(path)
+    if any(st.frames for st in sct.states):
+        return None
+    scene = sct.scene
     try:
         sc = get_scenario(scene)
     except InvalidInputError:
