@@ -18,9 +18,12 @@ from sct_sim.sim import load_scenario
 SCT_PATH = SHIPPED_SCT_DIR / "pick_cup_object.json"
 
 
-@pytest.fixture
-def runtime(shipped_sct):
-    return Runtime(load_scenario("cup-edge"), shipped_sct)
+@pytest.fixture(params=["pick_cup.json", "pick_cup_object.json"], ids=["shipped", "object"])
+def runtime(request):
+    """Correction mode on the shipped start-and-object SCT and on the paper's object-only one
+    (eqs 3-7 act on either KMP)."""
+    return Runtime(load_scenario("cup-edge"),
+                   SharedControlTemplate.load(SHIPPED_SCT_DIR / request.param))
 
 
 def test_arm_holds_still_in_correction_mode(runtime):
@@ -250,8 +253,10 @@ def test_stroke_bends_a_stretch_by_the_decay_profile(runtime, i):
     inside = np.abs(k) <= reach - 2
     expected = 0.05 * np.exp(-3.0 * np.abs(k[inside]) / reach)
     assert dx[i] == pytest.approx(0.05, rel=1e-6)
-    # (atol: at the start the projector is a few spacings wide, wider than the profile's cusp)
-    np.testing.assert_allclose(dx[inside], expected, atol=0.06 * 0.05)
+    # (atol: where the projector is a few spacings wide, wider than the profile's cusp, the
+    # cusp is rounded off: at the object-only SCT's start, and at the end of the task-
+    # parameterised one, whose demonstrations meet 6 mm wide instead of 0.5 mm)
+    np.testing.assert_allclose(dx[inside], expected, atol=0.08 * 0.05)
     assert np.argmax(dx) == i
     assert np.all(np.abs(dx[np.abs(k) == reach]) < 0.06 * 0.05)
     far = np.abs(k) > reach + 5

@@ -15,7 +15,7 @@ from conftest import follow_the_arrow
 from scipy.spatial.transform import Rotation
 
 from sct_sim.demos import DemoSet
-from sct_sim.resources import SHIPPED_DEMOS
+from sct_sim.resources import OBJECT_ONLY_SCT, SHIPPED_DEMOS
 from sct_sim.sct import SharedControlTemplate
 from sct_sim.ui import DEFAULT_SCT, TeleopApp
 from sct_sim.ui.page import KNOB_ANCHOR, KNOB_RADIUS, knob_command
@@ -149,6 +149,8 @@ def test_save_writes_a_loadable_sct(app, tmp_path):
     assert app.save(PILOT, str(path))
     back = SharedControlTemplate.load(path)
     assert len(back.states[0].corrections) == 1
+    if back.states[0].frames:  # task-parameterised: compared where the runtime entered it
+        back.states[0].situate(app.runtime.state.situation)
     np.testing.assert_allclose(back.states[0].constraint.centers,
                                app.runtime.state.constraint.centers, atol=1e-12)
     assert not app.save(WATCHER, str(tmp_path / "other.json"))
@@ -635,9 +637,11 @@ def test_a_grasp_on_nothing_is_reported_once_the_gripper_has_closed(app):
 
 
 def test_the_trials_judge_names_a_finger_on_the_table():
-    app = TeleopApp("cup-center")  # the unadapted SCT drives the fingers into the table
+    # The paper's object-only SCT, unadapted, leads the fingers into the table here.
+    app = TeleopApp("cup-center", OBJECT_ONLY_SCT)
     app.connect(PILOT)
-    snap = follow_the_constraint(app, lambda s: s.outcome is not None or s.hint is not None)
+    at_end = "at the grasp pose: press Grasp"  # (the entry stage's hint comes first)
+    snap = follow_the_constraint(app, lambda s: s.outcome is not None or s.hint == at_end)
     assert snap.outcome is not None and snap.outcome.startswith("a finger touched the table")
 
 
