@@ -11,6 +11,7 @@ from sct_sim.demos import DEMO_FILE
 from sct_sim.errors import InvalidInputError
 from sct_sim.fileio import check_outputs
 from sct_sim.sim import SCENARIOS, load_scenario
+from sct_sim.sim.placement import PlacementError, placement_checker
 from sct_sim.sim.recording import record_scripted_demos
 
 
@@ -40,6 +41,11 @@ def run(args: argparse.Namespace) -> int:
         )
     check_outputs([("--out", args.out, DEMO_FILE)])
     sim = load_scenario(args.scenario)
+    for xy in args.placements or ():
+        try:
+            placement_checker(args.scenario).check(xy)
+        except PlacementError as exc:
+            raise InvalidInputError(f"--placements: {exc}") from None
     with tqdm(total=args.n, desc="recording", unit="demo") as bar:
         demos = record_scripted_demos(
             sim, args.n, seed=args.seed, progress=lambda k: bar.update(1),

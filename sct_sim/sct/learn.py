@@ -76,13 +76,8 @@ def check_demonstrations(demo_set: DemoSet, states: tuple[str, ...] | None = Non
     for state in states:
         if state not in demo_set.state_names:
             continue  # learn_state names the missing state
-        phase = demo_set.state_names.index(state)
         counts = []
-        for i, demo in enumerate(demo_set.demos):
-            try:
-                seg = demo.segment(phase)
-            except InvalidInputError as exc:
-                raise InvalidInputError(f"demo {i}: {exc}") from None
+        for i, _, seg in _segments(demo_set, state):
             n = seg.stop - seg.start
             if n < MIN_STATE_SAMPLES:
                 raise InvalidInputError(
@@ -117,15 +112,20 @@ def placement_spread(demo_set: DemoSet, state: str) -> float:
     norm of the per-axis standard deviations (0 for a state the demos do not have)."""
     if state not in demo_set.state_names:
         return 0.0
+    starts = [demo.tcp_pos[seg.start] - demo.object_pose[seg.start, :3]
+              for _, demo, seg in _segments(demo_set, state)]
+    return float(np.linalg.norm(np.std(starts, axis=0)))
+
+
+def _segments(demo_set: DemoSet, state: str):
+    """(index, demo, slice of ``state``'s samples) per demonstration; a demo whose phases are
+    not contiguous is named in the error."""
     phase = demo_set.state_names.index(state)
-    starts = []
     for i, demo in enumerate(demo_set.demos):
         try:
-            seg = demo.segment(phase)
+            yield i, demo, demo.segment(phase)
         except InvalidInputError as exc:
             raise InvalidInputError(f"demo {i}: {exc}") from None
-        starts.append(demo.tcp_pos[seg.start] - demo.object_pose[seg.start, :3])
-    return float(np.linalg.norm(np.std(starts, axis=0)))
 
 
 def calibrated_alpha(kmp: KMP, s: np.ndarray, mu: np.ndarray, sigma: np.ndarray) -> float:
@@ -194,13 +194,8 @@ def learn_state(
         )
     gripper, transition, anchor = PICK_STATES[state]
     frames = _check_frames(frames) if anchor == "object" else ("object",)
-    phase = demo_set.state_names.index(state)
     paths, starts, quats = [], [], []
-    for i, demo in enumerate(demo_set.demos):
-        try:
-            seg = demo.segment(phase)
-        except InvalidInputError as exc:
-            raise InvalidInputError(f"demo {i}: {exc}") from None
+    for i, demo, seg in _segments(demo_set, state):
         if seg.stop - seg.start < MIN_STATE_SAMPLES:
             raise InvalidInputError(
                 f"demo {i}: state {state!r} has {seg.stop - seg.start} samples, fewer than "

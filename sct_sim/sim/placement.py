@@ -26,13 +26,14 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import lru_cache
 
 import mujoco
 import numpy as np
 
 from sct_sim.errors import InvalidInputError
 from sct_sim.sim.controller import ARM_JOINTS
-from sct_sim.sim.scenarios import Scenario
+from sct_sim.sim.scenarios import Scenario, get_scenario
 from sct_sim.sim.scripted import Waypoint, densify, person_approach
 from sct_sim.sim.simulation import Simulation
 
@@ -250,8 +251,15 @@ class PlacementChecker:
             raise PlacementError(f"object position ({x:g}, {y:g}) is impossible: {why}")
 
 
+@lru_cache(maxsize=8)
+def placement_checker(scenario: str) -> PlacementChecker:
+    """The placement checker of a named scenario, with its reach check (one per process)."""
+    return PlacementChecker.for_scenario(get_scenario(scenario))
+
+
 __all__ = [
     "CLEARANCE",
+    "placement_checker",
     "REACH_TOL",
     "PlacementChecker",
     "PlacementError",

@@ -16,7 +16,7 @@ import numpy as np
 
 from sct_sim.demos import Demo, DemoSet
 from sct_sim.errors import InvalidInputError
-from sct_sim.sim.placement import PlacementChecker, table_top
+from sct_sim.sim.placement import placement_checker, table_top
 from sct_sim.sim.scripted import Waypoint, densify, person_approach
 from sct_sim.sim.simulation import Simulation, SimUnstable
 
@@ -159,12 +159,13 @@ def record_scripted_demos(
     if placements is not None:
         if not placements:
             raise InvalidInputError("placements: expected at least one (x, y), got none")
-        checker = PlacementChecker.for_scenario(sim.scenario)
-        for xy in placements:
-            checker.check(xy)
+        checker = placement_checker(sim.scenario.name)
+        for place in placements:
+            checker.check(place)
     demos = []
     for k in range(n):
-        xy = None if placements is None else tuple(placements[k % len(placements)])
+        at = None if placements is None else placements[k % len(placements)]
+        xy = None if at is None else (float(at[0]), float(at[1]))
         demo = record_scripted_demo(sim, seed + k, object_xy=xy)
         lifted = demo.object_pose[-1, 2] - demo.object_pose[0, 2]
         if lifted < 0.10:

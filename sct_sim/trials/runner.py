@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
-from functools import lru_cache
 from typing import Any
 
 import numpy as np
@@ -21,7 +20,7 @@ from sct_sim.errors import InvalidInputError
 from sct_sim.resources import DEFAULT_SCT
 from sct_sim.sct import DirectTeleop, Runtime, SharedControlTemplate, xyzw_to_wxyz
 from sct_sim.sim import SimUnstable, get_scenario, load_scenario
-from sct_sim.sim.placement import PlacementChecker
+from sct_sim.sim.placement import placement_checker
 from sct_sim.trials.judge import OutcomeJudge, Sample
 from sct_sim.users import Pilot, get_preset, observe
 
@@ -45,13 +44,6 @@ def grasp_quat(sct: SharedControlTemplate, path: object = None) -> np.ndarray:
             f"this one has {names}"
         )
     return xyzw_to_wxyz(sct.state(GRASP_STATE).orientations[-1])
-
-
-@lru_cache(maxsize=8)
-def placement_checker(scenario: str) -> PlacementChecker:
-    """The placement checker of a scenario's model (compiled once per process)."""
-    sc = get_scenario(scenario)
-    return PlacementChecker.for_scenario(sc)
 
 
 @dataclass(frozen=True)
