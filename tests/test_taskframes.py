@@ -111,3 +111,26 @@ def test_sample_reference_is_numpys_mean_and_covariance_per_input():
         np.testing.assert_allclose(sigma[n], np.cov(x[:, n].T) + 1e-6 * np.eye(3), atol=1e-12)
     with pytest.raises(InvalidInputError, match="H >= 2"):
         sample_reference(x[:1])
+
+
+def test_a_bend_moves_with_the_object_frame_unchanged():
+    # Carrying the frames changes the fused mean, not the fused covariance, so a correction
+    # made at one placement bends the path by the same displacement at every other one.
+    from sct_sim.learning import NullSpaceAction
+
+    st = SharedControlTemplate.load(DEFAULT_SCT).state("approach")
+    near, far = np.array([-0.255, -0.003, -0.014]), np.array([-0.555, -0.253, -0.014])
+    bends = []
+    for start in (near, far):
+        st.corrections.clear()
+        st.correction_records.clear()
+        st.situate(start)
+        st.rebuild()
+        before, sigma = st.constraint.centers.copy(), st.sigma.copy()
+        st.commit([NullSpaceAction(0.6, [0.0, 0.0, 1e3]), NullSpaceAction(0.9, [1e4, 0.0, 0.0])])
+        bends.append(st.constraint.centers - before)
+        if start is near:
+            sigma_near = sigma
+    np.testing.assert_allclose(sigma, sigma_near, rtol=1e-12, atol=0.0)
+    assert np.abs(bends[0]).max() > 0.01  # a real bend
+    np.testing.assert_allclose(bends[1], bends[0], atol=1e-9)

@@ -350,10 +350,11 @@ class SctState:
     def situate(self, start_offset: np.ndarray) -> None:
         """Place a task-parameterised state for a TCP starting at ``start_offset`` from the
         object (object frame): the frames' product there becomes the reference, the KMP is
-        refitted and the corrections, kept in the object frame, are applied to it again. A
-        correction's actions (ŝ, ξ̂) are re-applied as they are, so a bend made near the object,
-        where the object frame dominates Σ, moves with the object unchanged. Does nothing for
-        an object-only state, or where the state already is."""
+        refitted and the corrections, kept in the object frame, are applied to it again. The
+        frames keep the world's axes, so moving them changes the fused μ but not the fused Σ,
+        hence not the projector of eq (3): a correction's actions (ŝ, ξ̂) bend the path by the
+        same displacement, in the object frame, wherever the state is situated. Does nothing
+        for an object-only state, or where the state already is."""
         if not self.frames:
             return
         offset = np.asarray(start_offset, dtype=float)
