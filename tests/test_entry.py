@@ -124,3 +124,18 @@ def test_a_task_parameterised_tube_starts_at_the_arm():
                 break
             rt.tick(rt.travel_direction)
         assert not rt.entering, xy
+
+
+def test_the_page_says_the_arm_is_outside_and_points_the_way_in():
+    from sct_sim.ui import TeleopApp
+
+    app = TeleopApp("cup-center", OBJECT_ONLY_SCT)
+    app.connect(1)
+    snap = app.snapshot()
+    assert snap.hint is not None and "outside the constraint" in snap.hint
+    rt = app.runtime
+    way = 0.5 * (rt.constraint.centers[0] + rt.constraint.centers[1]) - rt.target
+    assert snap.travel_direction @ (way / np.linalg.norm(way)) > 0.999
+    shipped = TeleopApp("cup-center")
+    shipped.connect(1)
+    assert shipped.snapshot().hint is None  # the shipped SCT's tube starts on the arm
