@@ -26,7 +26,6 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike
 from scipy.special import logsumexp
-from sklearn.mixture import GaussianMixture
 
 from sct_sim.errors import InvalidInputError, check_int
 
@@ -87,6 +86,10 @@ def reference_distribution(
         raise InvalidInputError(f"cov_floor: expected a finite value >= 0, got {cov_floor!r}")
     if not (math.isfinite(reg_covar) and reg_covar > 0.0):
         raise InvalidInputError(f"reg_covar: expected a finite value > 0, got {reg_covar!r}")
+
+    # Imported here: scikit-learn takes 2 s to import, and only learning fits a mixture (every
+    # other command reaches this module through the SCT package).
+    from sklearn.mixture import GaussianMixture
 
     gmm = GaussianMixture(
         n_components=n_components,
