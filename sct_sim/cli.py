@@ -16,6 +16,7 @@ import argparse
 import importlib
 import sys
 from collections.abc import Sequence
+from typing import NoReturn
 
 from sct_sim.errors import SctSimError
 
@@ -45,6 +46,14 @@ BENCHMARKS["sweep"] = (
 )
 
 
+class _OneLineParser(argparse.ArgumentParser):
+    """argparse with its errors on one line (``sct-sim trials: error: ...``), no usage block:
+    ``--help`` shows the usage."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(2, f"{self.prog}: error: {message.splitlines()[0]} (see --help)\n")
+
+
 class _DefaultsFormatter(argparse.ArgumentDefaultsHelpFormatter):
     """``--help`` ends each flag's text with its default, unless it has none to show (None,
     an off switch) or the text already says it."""
@@ -69,7 +78,7 @@ def _add_module_command(subparsers, name: str, module: str, help_text: str) -> N
 def build_parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
     """Build the parser; only the module of the chosen command is imported."""
     argv = list(sys.argv[1:] if argv is None else argv)
-    parser = argparse.ArgumentParser(
+    parser = _OneLineParser(
         prog="sct-sim",
         description="Learn, adapt and use Shared Control Templates in a MuJoCo simulation.",
     )

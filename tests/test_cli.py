@@ -76,3 +76,25 @@ def test_help_shows_the_defaults():
     parsers = dict(_every_parser())
     text = parsers["trials"].format_help()
     assert "(default: 50)" in text and "(default: None)" not in text
+
+
+@pytest.mark.parametrize("argv", [
+    ["trials", "--n", "x"],
+    ["trials", "--time-limit", "1e308"],
+    ["sweep", "--user", "expert", "--x", "0.6", "0.7", "--y", "-0.6", "-0.6", "--step", "0.1",
+     "--n", "1", "--out", "o", "--time-limit", "1e308"],
+    ["adapt", "--max-time", "1e308", "--out", "x.json"],
+    ["playback", "a.npz", "--timestep", "1e-12"],
+    ["record", "--scripted", "--n", "100000000", "--out", "a.npz"],
+    ["record", "--scripted", "--placements", "0.6", "--out", "a.npz"],
+    ["nosuch"],
+    ["bench", "nosuch"],
+])
+def test_argument_errors_are_one_line_and_bound_every_duration(argv, capsys):
+    # Durations and counts have upper bounds (nothing runs forever), and argparse's own errors
+    # are one line like every other (no usage block).
+    with pytest.raises(SystemExit) as exit_:
+        cli.main(argv)
+    assert exit_.value.code == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and ": error: " in err[0], err

@@ -162,13 +162,13 @@ def test_bad_arguments_one_line(argv, message, capsys, tmp_path, monkeypatch):
     ("argv", "message"),
     [
         (["record", "--scripted", "--n", "1", "--out", "x.npz"],
-         "argument --n: expected an integer >= 2, got 1"),
+         "argument --n: expected an integer in [2, 200], got 1"),
         (["record", "--scripted", "--seed", "-1", "--out", "x.npz"],
          "argument --seed: expected an integer >= 0, got -1"),
         (["trials", "--seed", "-3", "--n", "1"], "argument --seed: expected an integer >= 0"),
         (["render", "--seed", "-3", "--out", "x.png"], "argument --seed: expected an integer >= 0"),
         (["adapt", "--scenario", "cup-edge", "--sct", "x.json", "--out", "y.json",
-          "--max-time", "0"], "argument --max-time: expected a finite number > 0, got 0"),
+          "--max-time", "0"], "argument --max-time: expected a number in (0, 3600], got 0"),
     ],
 )
 def test_flags_out_of_range_are_named(argv, message, flag_error, tmp_path, monkeypatch):

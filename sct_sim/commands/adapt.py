@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 
-from sct_sim.commands.argtypes import finite_float, float_in, int_in
+from sct_sim.commands.argtypes import MAX_CORRECTION_S, finite_float, float_in, int_in
 from sct_sim.fileio import JSON_REPORT, atomic_write_many, check_outputs
 from sct_sim.sct.template import SCT_FILE
 from sct_sim.sim import SCENARIOS
@@ -31,7 +31,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="object position on the table (world frame, m); default: the scenario's, jittered",
     )
     parser.add_argument(
-        "--max-time", type=float_in(0.0), default=300.0,
+        "--max-time", type=float_in(0.0, MAX_CORRECTION_S), default=300.0,
         help="sim seconds the user may spend correcting",
     )
     parser.add_argument("--report", metavar="JSON", help="write the correction report as JSON")

@@ -10,6 +10,17 @@ import argparse
 import math
 from collections.abc import Callable
 
+# Upper bounds of durations and counts, so that no flag can ask for a run without end.
+#: A trial's time limit, s: a pick takes 5-15 s; ten minutes is more than any trial needs.
+MAX_TIME_LIMIT_S = 600.0
+#: Time a simulated corrector may spend in correction mode, s (the paper's people: 30-87 s).
+MAX_CORRECTION_S = 3600.0
+#: Finest physics timestep of a replay, s: 20 times finer than the scenes' 0.002 s (a 10 s
+#: demonstration is then 100 000 physics steps).
+MIN_TIMESTEP_S = 1e-4
+#: Demonstrations one ``record`` makes (each ~0.4 MB): learning needs a handful.
+MAX_DEMOS = 200
+
 
 def int_in(lo: int, hi: int | None = None) -> Callable[[str], int]:
     """An integer flag in [lo, hi] (no upper bound if hi is None)."""

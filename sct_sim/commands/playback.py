@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 
-from sct_sim.commands.argtypes import float_in
+from sct_sim.commands.argtypes import MIN_TIMESTEP_S, float_in
 from sct_sim.demos import DemoSet
 from sct_sim.errors import InvalidInputError
 from sct_sim.fileio import JSON_REPORT, PNG_FILE, atomic_write_many, check_outputs
@@ -25,7 +25,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument(
         "--timestep",
-        type=float_in(0.0, 0.01),
+        type=float_in(MIN_TIMESTEP_S, 0.01, lo_open=False),
         default=None,
         help="targets mode: physics timestep in s instead of the scene's 0.002 (a divisor of "
         "the 0.01 s control period), to see how much the recording depends on it",

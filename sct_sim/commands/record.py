@@ -6,7 +6,7 @@ import argparse
 
 from tqdm import tqdm
 
-from sct_sim.commands.argtypes import int_in, xy_pair
+from sct_sim.commands.argtypes import MAX_DEMOS, int_in, xy_pair
 from sct_sim.demos import DEMO_FILE
 from sct_sim.errors import InvalidInputError
 from sct_sim.fileio import check_outputs
@@ -22,7 +22,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="record with the scripted teacher (the only source on the command line)",
     )
     parser.add_argument("--scenario", default="cup-edge", help=f"one of {', '.join(SCENARIOS)}")
-    parser.add_argument("--n", type=int_in(2), default=5, help="number of demonstrations (>= 2)")
+    parser.add_argument(
+        "--n", type=int_in(2, MAX_DEMOS), default=5,
+        help=f"number of demonstrations (2..{MAX_DEMOS})",
+    )
     parser.add_argument(
         "--seed", type=int_in(0), default=0, help="seed of the first demonstration"
     )

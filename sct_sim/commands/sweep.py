@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from sct_sim.commands.argtypes import finite_float, float_in, int_in
+from sct_sim.commands.argtypes import MAX_TIME_LIMIT_S, finite_float, float_in, int_in
 from sct_sim.errors import InvalidInputError
 from sct_sim.sim import SCENARIOS
 from sct_sim.trials import MAX_TRIALS
@@ -59,7 +59,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--scenario", default="cup-edge", help=f"scene of the trials: {', '.join(SCENARIOS)}"
     )
     parser.add_argument(
-        "--time-limit", type=float_in(0.0), default=30.0, help="seconds per trial"
+        "--time-limit", type=float_in(0.0, MAX_TIME_LIMIT_S), default=30.0,
+        help="seconds per trial"
     )
 
 

@@ -6,7 +6,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from sct_sim.commands.argtypes import finite_float, float_in, int_in
+from sct_sim.commands.argtypes import MAX_TIME_LIMIT_S, finite_float, float_in, int_in
 from sct_sim.errors import InvalidInputError
 from sct_sim.fileio import check_outputs
 from sct_sim.sim import SCENARIOS
@@ -47,7 +47,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="fixed object position on the table (world frame, m); default: jittered placement",
     )
     parser.add_argument(
-        "--time-limit", type=float_in(0.0), default=30.0, help="seconds per trial"
+        "--time-limit", type=float_in(0.0, MAX_TIME_LIMIT_S), default=30.0,
+        help="seconds per trial"
     )
     parser.add_argument("--out", metavar="PATH", help="write the results as JSON")
     parser.add_argument("--csv", metavar="PATH", help="write one row per trial as CSV")
