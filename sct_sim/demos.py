@@ -38,7 +38,7 @@ from pathlib import Path
 
 import numpy as np
 
-from sct_sim.errors import FileFormatError, InvalidInputError
+from sct_sim.errors import FileFormatError, InvalidInputError, one_line
 from sct_sim.fileio import FileKind, atomic_savez
 
 FORMAT = "sct_sim.demos"
@@ -291,7 +291,7 @@ def _read_npz(path: Path) -> dict[str, np.ndarray]:
     # SyntaxError, tokenize.TokenError or TypeError.
     except (OSError, ValueError, EOFError, SyntaxError, TypeError, tokenize.TokenError,
             zipfile.BadZipFile, zlib.error) as exc:
-        reason = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        reason = one_line(exc)
         raise FileFormatError(
             f"{path}: not a readable .npz demonstration file ({reason})"
         ) from exc

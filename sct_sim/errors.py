@@ -39,6 +39,12 @@ class WriteError(SctSimError, OSError):
         self.strerror = reason
 
 
+def one_line(exc: BaseException) -> str:
+    """The first line of an exception's message, or its type's name if it has none: what a
+    one-line error or a page notice shows."""
+    return (str(exc) or type(exc).__name__).splitlines()[0]
+
+
 class DemoWarning(UserWarning):
     """Demonstrations that can be learned from but probably should not be (``sct-sim learn``
     prints these as one line each)."""

@@ -50,7 +50,7 @@ from typing import Any, Literal, cast, get_args
 import numpy as np
 
 from sct_sim.constraints import GeneralizedCylinder
-from sct_sim.errors import FileFormatError, InvalidInputError, SctSimError, check_int
+from sct_sim.errors import FileFormatError, InvalidInputError, SctSimError, check_int, one_line
 from sct_sim.fileio import atomic_write_text, tagged_json_kind
 from sct_sim.learning import KMP, RBF, Kernel, Matern, NullSpaceAction
 from sct_sim.learning.kmp import check_reference
@@ -667,13 +667,10 @@ class SharedControlTemplate:
         try:
             return cls.from_dict(data)
         except SctSimError as exc:
-            raise FileFormatError(f"{path}: {_one_line(exc)}") from exc
+            raise FileFormatError(f"{path}: {one_line(exc)}") from exc
         except (ArithmeticError, np.linalg.LinAlgError) as exc:
             # Values that pass every range check but make the KMP singular or overflow.
             raise FileFormatError(
-                f"{path}: its reference distribution cannot be fitted ({_one_line(exc)})"
+                f"{path}: its reference distribution cannot be fitted ({one_line(exc)})"
             ) from exc
 
-
-def _one_line(exc: BaseException) -> str:
-    return (str(exc) or type(exc).__name__).splitlines()[0]

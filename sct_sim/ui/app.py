@@ -33,7 +33,7 @@ import numpy as np
 
 from sct_sim.constraints import GeneralizedCylinder
 from sct_sim.demos import Demo, DemoSet
-from sct_sim.errors import InvalidInputError, SctSimError
+from sct_sim.errors import InvalidInputError, SctSimError, one_line
 from sct_sim.resources import DEFAULT_SCT
 from sct_sim.sct import (
     DirectTeleop,
@@ -177,8 +177,8 @@ def _user_path(text: str | Path) -> Path:
 
 def _reason(exc: BaseException) -> str:
     """One line saying why a file operation failed."""
-    text = getattr(exc, "strerror", None) or str(exc) or type(exc).__name__
-    return text.splitlines()[0]
+    strerror = getattr(exc, "strerror", None)
+    return strerror.splitlines()[0] if strerror else one_line(exc)
 
 
 def _is_sct(path: Path) -> bool:
@@ -446,7 +446,7 @@ class TeleopApp:
                 try:
                     u = check_command(self._command())
                 except (InvalidInputError, ValueError, TypeError) as exc:
-                    self.notice = f"joystick input ignored: {str(exc).splitlines()[0]}"
+                    self.notice = f"joystick input ignored: {one_line(exc)}"
                     self._knob, u = np.zeros(3), np.zeros(3)
                 driver.tick(u, trigger)
             except SimUnstable as exc:
@@ -456,7 +456,7 @@ class TeleopApp:
                     # drop it rather than keep a recording the user may save unawares.
                     self._recorder, self._direct = None, None
                     dropped = "; the recording was dropped"
-                self.notice = f"{str(exc).splitlines()[0]}; the scene was reset{dropped}"
+                self.notice = f"{one_line(exc)}; the scene was reset{dropped}"
                 self._reset_locked()
                 return True
             if self._direct is None:

@@ -47,6 +47,7 @@ import trimesh
 import viser
 from mjviser import ViserMujocoScene
 
+from sct_sim.errors import one_line
 from sct_sim.sim import SCENARIOS
 from sct_sim.ui.app import KEY_LEASE_S, STOP_TIMEOUT_S, ErrorLog, Snapshot, TeleopApp
 
@@ -557,7 +558,7 @@ class TeleopPage:
     def _report(self, exc: Exception) -> None:
         """Log a page error (first traceback of a kind, then rate-limited) and show it."""
         self.redraw_errors.report(exc)
-        reason = (str(exc) or type(exc).__name__).splitlines()[0]
+        reason = one_line(exc)
         with self.app.lock:
             self.app.notice = f"page error: {reason}"
 
