@@ -17,6 +17,25 @@ from sct_sim.trials.executors import RayExecutor, SerialExecutor, Task  # noqa: 
 SCT = str(DEFAULT_SCT)
 
 
+def test_a_ray_address_where_nothing_listens_is_one_line(tmp_path, capsys):
+    # Before any test starts a Ray in this process (the executor checks only the Ray it owns).
+    import socket
+    import time
+
+    assert not ray.is_initialized()
+    with socket.socket() as probe:  # a port that was free a moment ago: nothing listens
+        probe.bind(("127.0.0.1", 0))
+        port = probe.getsockname()[1]
+    start = time.monotonic()
+    argv = ["sweep", "--sct", SCT, "--user", "expert", "--x", "0.65", "0.65", "--y", "-0.65",
+            "-0.65", "--step", "0.1", "--n", "1", "--executor", "ray",
+            "--ray-address", f"127.0.0.1:{port}", "--out", str(tmp_path / "s")]
+    assert main(argv) == 2
+    assert time.monotonic() - start < 30.0
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "no Ray cluster answers there" in err[0], err
+
+
 @pytest.fixture(scope="module")
 def local_ray():
     ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
@@ -42,7 +61,7 @@ def test_tiny_sweep_through_local_ray(local_ray, tmp_path, capsys):
             "--workers", "2", "--out", str(out)]  # fmt: skip
     assert main(argv) == 0
     lines = [json.loads(s) for s in (out / "results.jsonl").read_text().splitlines()]
-    shipped = "assets/sct/pick_cup_object.json"
+    shipped = "assets/sct/pick_cup.json"
     assert sorted((r["sct"] or "", r["x"]) for r in lines) == [
         ("", 0.62), ("", 0.68), (shipped, 0.62), (shipped, 0.68)
     ]  # fmt: skip

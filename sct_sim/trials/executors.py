@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import logging
 import os
+import socket
 from collections import OrderedDict
 from collections.abc import Hashable, Iterable, Iterator
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
@@ -142,6 +143,29 @@ def _import_ray() -> Any:
     return ray
 
 
+#: Seconds to wait for a Ray head's port to answer before giving up (Ray itself retries for
+#: minutes against an address where nothing listens).
+RAY_CONNECT_TIMEOUT_S = 10.0
+
+
+def _check_reachable(address: str) -> None:
+    """Refuse a ``HOST:PORT`` cluster address whose port does not accept a connection, in one
+    line and within :data:`RAY_CONNECT_TIMEOUT_S`; other forms (``auto``, ``ray://``) are left
+    to Ray."""
+    host, sep, port = address.rpartition(":")
+    if not sep or not host or "://" in address or not port.isdigit():
+        return
+    try:
+        socket.create_connection((host.strip("[]"), int(port)),
+                                 timeout=RAY_CONNECT_TIMEOUT_S).close()
+    except OSError as exc:
+        reason = exc.strerror or type(exc).__name__
+        raise InvalidInputError(
+            f"--ray-address {address}: no Ray cluster answers there ({reason}); start one "
+            "with 'ray start --head --port=PORT'"
+        ) from None
+
+
 class RayExecutor:
     """Trials as Ray tasks (one CPU each).
 
@@ -164,6 +188,7 @@ class RayExecutor:
                 "logging_level": logging.WARNING,  # not Ray's start-up notices
             }
             if address:
+                _check_reachable(address)
                 ray.init(address=address, **kwargs)
             else:
                 ray.init(num_cpus=workers, **kwargs)
