@@ -187,7 +187,7 @@ def test_bad_arguments_give_one_clear_line(args, message, capsys):
     [
         (["--n", "0"], "argument --n: expected an integer in [1, 10000], got 0"),
         (["--n", "-3"], "argument --n: expected an integer in [1, 10000], got -3"),
-        (["--time-limit", "0"], "argument --time-limit: expected a finite number > 0, got 0"),
+        (["--time-limit", "0"], "argument --time-limit: expected a number in (0, 600], got 0"),
         (["--workers", "0"], "argument --workers: expected an integer >= 1, got 0"),
     ],
 )

@@ -106,8 +106,9 @@ def test_pilot_disconnect_mid_correction_discards_it(app):
     app.disconnect(PILOT)
     assert app.mode == "teleop" and app.pilot == WATCHER
     assert len(app.runtime.state.corrections) == n_corr
-    fresh = SharedControlTemplate.load(DEFAULT_SCT).states[0].constraint.centers
-    np.testing.assert_allclose(app.runtime.state.constraint.centers, fresh)
+    fresh = SharedControlTemplate.load(DEFAULT_SCT).states[0]
+    fresh.situate(app.runtime.state.situation)  # where the runtime entered it
+    np.testing.assert_allclose(app.runtime.state.constraint.centers, fresh.constraint.centers)
     np.testing.assert_allclose(app.runtime.constraint.centers, before)
 
 
