@@ -58,6 +58,27 @@ def shipped_sct(name: str) -> Path:
     return SHIPPED_SCT_DIR / f"{name}.json"
 
 
+def shipped_names(kind: str) -> list[str]:
+    """Stems of the shipped files of a kind: ``"sct"`` or ``"demos"``."""
+    suffix = ".json" if kind == "sct" else ".npz"
+    return sorted(p.stem for p in (ASSETS_DIR / kind).glob(f"*{suffix}"))
+
+
+def find_shipped(text: str, kind: str) -> str:
+    """``text`` if it names an existing file; else the shipped file it names, by its stem
+    (``pick_cup``), its name (``pick_cup.json``) or the repository path
+    (``assets/sct/pick_cup.json``, typed in another folder); else ``text`` unchanged, for the
+    loader to say that it is missing. ``kind`` is ``"sct"`` or ``"demos"``."""
+    typed = Path(text)
+    if typed.exists():
+        return text
+    suffix = ".json" if kind == "sct" else ".npz"
+    if typed.suffix not in ("", suffix) or typed.parent.as_posix() not in (".", f"assets/{kind}"):
+        return text
+    shipped = ASSETS_DIR / kind / f"{typed.stem}{suffix}"
+    return str(shipped) if shipped.is_file() else text
+
+
 def shown_path(path: str | Path) -> str:
     """``path`` relative to the data root if it is shipped data, else as given.
 

@@ -245,3 +245,26 @@ def test_learn_picks_the_frames_the_demonstrations_have(demo_file, tmp_path, cap
     assert cli.main(["learn", str(SHIPPED_DEMOS), "--out", str(many)]) == 0
     assert [f.kind for f in SharedControlTemplate.load(many).states[0].frames] == [
         "object", "start"]
+
+
+def test_shipped_files_are_found_by_name_from_any_folder(tmp_path, monkeypatch, capsys):
+    import json
+
+    monkeypatch.chdir(tmp_path)  # outside the checkout: no assets/ here
+    out = tmp_path / "t.json"
+    assert cli.main(["trials", "--sct", "pick_cup_object", "--n", "1", "--time-limit", "2",
+                     "--out", str(out)]) == 0
+    assert json.loads(out.read_text())["config"]["sct"] == "assets/sct/pick_cup_object.json"
+    assert cli.main(["trials", "--sct", "assets/sct/pick_thermos.json", "--scenario",
+                     "thermos", "--n", "1", "--time-limit", "2"]) == 0
+    capsys.readouterr()
+    assert cli.main(["trials", "--sct", "pick_cupp", "--n", "1"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "no such SCT file (shipped SCTs, by name: pick_cup," in err[0]
+    sct = tmp_path / "pick_cup.json"
+    assert cli.main(["learn", "pick_cup", "--out", str(sct)]) == 0  # the shipped demos
+    assert not SharedControlTemplate.load(sct).states[0].frames  # (the cup-edge ones)
+    # A file of one's own wins over a shipped name.
+    assert cli.main(["trials", "--sct", "pick_cup.json", "--n", "1", "--time-limit", "2",
+                     "--out", str(out)]) == 0
+    assert json.loads(out.read_text())["config"]["sct"] == "pick_cup.json"

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 
-from sct_sim.commands.argtypes import MAX_CORRECTION_S, finite_float, float_in, int_in
+from sct_sim.commands.argtypes import MAX_CORRECTION_S, finite_float, float_in, int_in, sct_file
 from sct_sim.fileio import JSON_REPORT, atomic_write_many, check_outputs
 from sct_sim.sct.template import SCT_FILE
 from sct_sim.sim import SCENARIOS
@@ -15,7 +15,10 @@ from sct_sim.users.corrector import CORRECTOR_PRESETS
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--scenario", required=True, help=f"one of {', '.join(SCENARIOS)}")
-    parser.add_argument("--sct", required=True, help="SCT file to adapt")
+    parser.add_argument(
+        "--sct", required=True, type=sct_file,
+        help="SCT file to adapt, or a shipped one by name (pick_cup_object, ...)",
+    )
     parser.add_argument("--out", required=True, help="adapted SCT file to write")
     parser.add_argument(
         "--user", default="expert", help=f"corrector preset: {', '.join(CORRECTOR_PRESETS)}"

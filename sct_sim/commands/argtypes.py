@@ -87,3 +87,17 @@ def xy_pair(text: str) -> tuple[float, float]:
         raise argparse.ArgumentTypeError(f"expected X,Y of two finite numbers, got {text!r}") \
             from None
     return x, y
+
+
+def sct_file(text: str) -> str:
+    """An SCT file: a path, or a shipped SCT by name (``pick_cup``, ``pick_thermos``)."""
+    from sct_sim.resources import find_shipped
+
+    return find_shipped(text, "sct")
+
+
+def demo_file(text: str) -> str:
+    """A demonstration file: a path, or shipped demonstrations by name (``pick_cup``)."""
+    from sct_sim.resources import find_shipped
+
+    return find_shipped(text, "demos")

@@ -8,7 +8,7 @@ import warnings
 
 import numpy as np
 
-from sct_sim.commands.argtypes import float_in, int_in
+from sct_sim.commands.argtypes import demo_file, float_in, int_in
 from sct_sim.demos import DemoSet
 from sct_sim.errors import DemoWarning, InvalidInputError
 from sct_sim.fileio import check_outputs
@@ -20,7 +20,10 @@ from sct_sim.sct.template import MAX_ABS, MAX_N_POINTS, MAX_N_STD, SCT_FILE
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("demos", help="demonstration .npz file (from sct-sim record)")
+    parser.add_argument(
+        "demos", type=demo_file,
+        help="demonstration .npz file (from sct-sim record), or shipped ones by name",
+    )
     parser.add_argument("--out", required=True, help="output SCT .json file")
     parser.add_argument("--object", default="cup", help="object the skill is for")
     parser.add_argument(

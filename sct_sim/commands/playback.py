@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 
-from sct_sim.commands.argtypes import MIN_TIMESTEP_S, float_in
+from sct_sim.commands.argtypes import MIN_TIMESTEP_S, demo_file, float_in
 from sct_sim.demos import DemoSet
 from sct_sim.errors import InvalidInputError
 from sct_sim.fileio import JSON_REPORT, PNG_FILE, atomic_write_many, check_outputs
@@ -14,7 +14,9 @@ from sct_sim.sim.recording import playback_states, playback_targets
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("demos", help="demonstration .npz file")
+    parser.add_argument(
+        "demos", type=demo_file, help="demonstration .npz file, or shipped ones by name"
+    )
     parser.add_argument("--demo", type=int, default=None, help="index of one demo (default: all)")
     parser.add_argument(
         "--mode",

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from sct_sim.commands.argtypes import MAX_TIME_LIMIT_S, finite_float, float_in, int_in
+from sct_sim.commands.argtypes import MAX_TIME_LIMIT_S, finite_float, float_in, int_in, sct_file
 from sct_sim.errors import InvalidInputError
 from sct_sim.sim import SCENARIOS
 from sct_sim.trials import MAX_TRIALS
@@ -21,7 +21,8 @@ from sct_sim.users import PRESETS
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
-        "--sct", metavar="PATH", action="append", default=[], help="SCT file (repeatable)"
+        "--sct", metavar="PATH", action="append", default=[], type=sct_file,
+        help="SCT file or shipped SCT name (repeatable)"
     )
     parser.add_argument(
         "--no-sct-baseline",

@@ -6,7 +6,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from sct_sim.commands.argtypes import MAX_TIME_LIMIT_S, finite_float, float_in, int_in
+from sct_sim.commands.argtypes import MAX_TIME_LIMIT_S, finite_float, float_in, int_in, sct_file
 from sct_sim.errors import InvalidInputError
 from sct_sim.fileio import check_outputs
 from sct_sim.sim import SCENARIOS
@@ -22,7 +22,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--scenario", default="cup-edge", help=f"one of {', '.join(SCENARIOS)}")
     which = parser.add_mutually_exclusive_group()
     which.add_argument(
-        "--sct", metavar="PATH", default=str(DEFAULT_SCT), help="SCT file (default: shipped)"
+        "--sct", metavar="PATH", default=str(DEFAULT_SCT), type=sct_file,
+        help="SCT file, or a shipped one by name (default: pick_cup)"
     )
     which.add_argument(
         "--no-sct",

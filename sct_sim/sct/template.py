@@ -650,7 +650,12 @@ class SharedControlTemplate:
         if path.is_dir():
             raise FileFormatError(f"{path}: is a directory, not an SCT file")
         if not path.is_file():
-            raise FileFormatError(f"{path}: no such SCT file")
+            from sct_sim.resources import shipped_names
+
+            raise FileFormatError(
+                f"{path}: no such SCT file (shipped SCTs, by name: "
+                f"{', '.join(shipped_names('sct'))})"
+            )
         try:
             data = json.loads(path.read_text(encoding="utf-8"))
         except OSError as exc:

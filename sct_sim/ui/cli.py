@@ -30,10 +30,14 @@ RESOLVE_TIMEOUT_S = 5.0
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    from sct_sim.commands.argtypes import sct_file
     from sct_sim.resources import DEFAULT_SCT
 
     parser.add_argument("--scenario", default="cup-edge", help=f"one of {', '.join(SCENARIOS)}")
-    parser.add_argument("--sct", default=str(DEFAULT_SCT), help="SCT file to execute")
+    parser.add_argument(
+        "--sct", default=str(DEFAULT_SCT), type=sct_file,
+        help="SCT file to execute, or a shipped one by name",
+    )
     parser.add_argument("--host", default="127.0.0.1", help="address to listen on")
     parser.add_argument("--port", type=int, default=8080, help="port (0: any free port)")
 
