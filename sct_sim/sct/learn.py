@@ -165,7 +165,9 @@ def learn_state(
         state: State name; its gripper mode, transition and anchor come from
             :data:`PICK_STATES`.
         n_points: N reference points (and directrix points).
-        n_components: GMM components. The paper uses 2; our demonstrations rise steeply and
+        n_components: GMM components of an object-frame state's reference (a task-parameterised
+            state takes its frames' references from the aligned demos). The paper uses 2; our
+            demonstrations rise steeply and
             then run level to the object, and two linear-Gaussian pieces misplace that corner
             by up to 5 cm, so the default is 8 (README "Learning" has the measurements).
         n_std: Cylinder size c in standard deviations (paper: 5).
@@ -207,7 +209,7 @@ def learn_state(
         quats.append(wxyz_to_xyzw(demo.tcp_quat[seg]))
     tp = "start" in frames
     if tp:
-        spread_m = float(np.linalg.norm(np.std(starts, axis=0)))
+        spread_m = placement_spread(demo_set, state)
         if spread_m < MIN_PLACEMENT_SPREAD_M:
             raise InvalidInputError(
                 f"state {state!r}: the demonstrations start within {100 * spread_m:.1f} "
@@ -232,12 +234,6 @@ def learn_state(
             "mm): the cylinder would be only the covariance floor wide; record demonstrations "
             "that vary the way a person's do"
         )
-    def reference(xi: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        return reference_distribution(
-            aligned.s, xi, n_points=n_points, n_components=n_components,
-            cov_floor=cov_floor, reg_covar=reg_covar,
-        )
-
     frame_refs: tuple[FrameReference, ...] = ()
     default_start = None
     if tp:
@@ -253,7 +249,10 @@ def learn_state(
         default_start = np.mean(starts, axis=0)
         s, mu, sigma = fuse_frames(frame_refs, {"object": np.zeros(3), "start": default_start})
     else:
-        s, mu, sigma = reference(positions)
+        s, mu, sigma = reference_distribution(
+            aligned.s, positions, n_points=n_points, n_components=n_components,
+            cov_floor=cov_floor, reg_covar=reg_covar,
+        )
     warped = np.stack([aligned.warp(h, q, interpolate=False) for h, q in enumerate(quats)])
     orientations = np.stack(
         [Rotation.from_quat(warped[:, m]).mean().as_quat() for m in range(n_points)]
