@@ -167,9 +167,9 @@ def learn_state(
         n_points: N reference points (and directrix points).
         n_components: GMM components of an object-frame state's reference (a task-parameterised
             state takes its frames' references from the aligned demos). The paper uses 2; our
-            demonstrations rise steeply and
-            then run level to the object, and two linear-Gaussian pieces misplace that corner
-            by up to 5 cm, so the default is 8 (README "Learning" has the measurements).
+            demonstrations rise steeply and then run level to the object, and two
+            linear-Gaussian pieces misplace that corner by up to 5 cm, so the default is 8
+            (docs/notes.md, "Learning", has the measurements).
         n_std: Cylinder size c in standard deviations (paper: 5).
         kmp: Hyper-parameters (paper's defaults if None).
         calibrate_alpha: Replace the KMP's α by :func:`calibrated_alpha`, so that the
