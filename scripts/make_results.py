@@ -111,6 +111,11 @@ def code(cmd: str) -> str:
     return f"```bash\n{cmd}\n```"
 
 
+def frac(summary: dict[str, Any]) -> str:
+    """``successes/n`` of a trials summary."""
+    return f"{summary['successes']}/{summary['n']}"
+
+
 def machine(m: dict[str, str] | None) -> str:
     if not m:
         return ""
@@ -148,9 +153,9 @@ def trials_section(docs: Docs) -> str:
                 cells.append(res)
             sct, base = (r["summary"] for r in cells)
             rows.append([
-                scenario, user, f"{sct['successes']}/{sct['n']}", ci(sct["ci95"]),
+                scenario, user, frac(sct), ci(sct["ci95"]),
                 num(sct["median_time_s"]), failures(sct),
-                f"{base['successes']}/{base['n']}", ci(base["ci95"]),
+                frac(base), ci(base["ci95"]),
                 num(base["median_time_s"]), failures(base),
             ])
     out = ["## 1. Pick trials: the shipped SCT against no SCT", ""]
@@ -196,9 +201,9 @@ def adapted_section(docs: Docs) -> str:
             cmds.append(trials_command(res["config"], name, docs))
             rows.append([
                 scenario, user, f"`{res['config']['sct']}`",
-                f"{before['successes']}/{before['n']}", f"{s['successes']}/{s['n']}",
+                frac(before), frac(s),
                 ci(s["ci95"]), num(s["median_time_s"]), failures(s),
-                f"{shipped['successes']}/{shipped['n']}", f"{base['successes']}/{base['n']}",
+                frac(shipped), frac(base),
             ])
     out = ["## 2. Pick trials with the adapted SCTs (the paper's §V-B)", ""]
     out.append(
@@ -280,7 +285,7 @@ def sweep_section(docs: Docs) -> str:
                         b += c["ci95"][0] > base["ci95"][1]
                         w += c["ci95"][1] < base["ci95"][0]
                 better, worse = str(b), str(w)
-            rows.append([label[arm], user, str(t["cells"]), f"{t['successes']}/{t['n']}",
+            rows.append([label[arm], user, str(t["cells"]), frac(t),
                          ci(t["ci95"]), better, worse])
     out += ["Pooled over the placements (*better* / *worse*: cells where the SCT's interval lies "
             "wholly above / below the baseline's):", "",
@@ -302,7 +307,7 @@ def sweep_section(docs: Docs) -> str:
                     row.append("–")
                     continue
                 fails = ", ".join(f"{short.get(k, k)} {v}" for k, v in c["failures"].items() if v)
-                row.append(f"{c['successes']}/{c['n']}" + (f" ({fails})" if fails else ""))
+                row.append(frac(c) + (f" ({fails})" if fails else ""))
             rows.append(row)
         out += [f"Pilot `{user}`:", "",
                 table(["placement (x, y)"] + [label[a] for a in arms], rows), ""]

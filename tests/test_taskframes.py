@@ -134,3 +134,13 @@ def test_a_bend_moves_with_the_object_frame_unchanged():
     np.testing.assert_allclose(sigma, sigma_near, rtol=1e-12, atol=0.0)
     assert np.abs(bends[0]).max() > 0.01  # a real bend
     np.testing.assert_allclose(bends[1], bends[0], atol=1e-9)
+
+
+def test_a_start_frame_needs_enough_demonstrations():
+    # Each frame's covariance is estimated from the demos at each input: from 3 it would be flat.
+    from sct_sim.resources import SHIPPED_DEMOS
+
+    demos = DemoSet.load(SHIPPED_DEMOS)
+    few = DemoSet(demos.demos[:4], demos.scene)  # four placements, well spread
+    with pytest.raises(InvalidInputError, match="needs at least 5 demonstrations"):
+        learn_state(few, "approach", frames=("start", "object"))

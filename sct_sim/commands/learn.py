@@ -15,7 +15,7 @@ from sct_sim.fileio import check_outputs
 from sct_sim.learning import KMP
 from sct_sim.learning.reference import COV_FLOOR, REG_COVAR
 from sct_sim.sct import learn_pick_sct
-from sct_sim.sct.learn import MIN_PLACEMENT_SPREAD_M, placement_spread
+from sct_sim.sct.learn import MIN_PLACEMENT_SPREAD_M, MIN_TASK_FRAME_DEMOS, placement_spread
 from sct_sim.sct.template import MAX_ABS, MAX_N_POINTS, MAX_N_STD, SCT_FILE
 
 
@@ -89,12 +89,16 @@ def containment(demo_set: DemoSet, sct) -> list[tuple[str, float]]:
 def _frames(demo_set: DemoSet, choice: str) -> tuple[str, ...]:
     if choice != "auto":
         return FRAME_CHOICES[choice]
-    if placement_spread(demo_set, "approach") >= MIN_PLACEMENT_SPREAD_M:
+    if placement_spread(demo_set, "approach") < MIN_PLACEMENT_SPREAD_M:
+        why = "were recorded at one placement"
+    elif len(demo_set.demos) < MIN_TASK_FRAME_DEMOS:
+        why = f"are fewer than {MIN_TASK_FRAME_DEMOS}"
+    else:
         return FRAME_CHOICES["start,object"]
     print(
-        "sct-sim learn: note: the demonstrations were recorded at one placement: learned in "
-        "the object frame only (record at several placements, sct-sim record --placements, "
-        "for an SCT that starts where the arm is)"
+        f"sct-sim learn: note: the demonstrations {why}: learned in the object frame only "
+        f"(record {MIN_TASK_FRAME_DEMOS} or more at several placements, sct-sim record "
+        "--placements, for an SCT that starts where the arm is)"
     )
     return FRAME_CHOICES["object"]
 

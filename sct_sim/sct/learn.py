@@ -60,6 +60,11 @@ MIN_SPREAD_M = 1e-3
 #: object's give 1-2 cm at one placement; there the start and object frames carry the same
 #: information, and their product would count it twice (a tube narrower than the demos).
 MIN_PLACEMENT_SPREAD_M = 0.05
+#: Fewest demonstrations a start frame is learned from. Each frame's covariance at an input is
+#: estimated from the H demonstrations there, so it has rank H − 1 at most: with fewer than 4
+#: the tube is flat in some direction (the covariance floor wide), and 5 is the fewest that
+#: leaves one more sample than the three dimensions need.
+MIN_TASK_FRAME_DEMOS = 5
 
 
 def check_demonstrations(demo_set: DemoSet, states: tuple[str, ...] | None = None) -> None:
@@ -217,6 +222,13 @@ def learn_state(
                 f"{100 * MIN_PLACEMENT_SPREAD_M:g} cm or more): recorded at one placement, a "
                 "start frame has nothing to learn; record at several (sct-sim record "
                 "--placements) or learn in the object frame only (--frames object)"
+            )
+        if len(demo_set.demos) < MIN_TASK_FRAME_DEMOS:
+            raise InvalidInputError(
+                f"state {state!r}: a start frame needs at least {MIN_TASK_FRAME_DEMOS} "
+                f"demonstrations (each frame's covariance is estimated from them at every "
+                f"input), got {len(demo_set.demos)}; record more or learn in the object frame "
+                "only (--frames object)"
             )
         # Aligned on both frames at once: in the object frame alone the demos from far
         # placements differ most at the start, in the start frame alone at the end.
