@@ -4,7 +4,7 @@ Two ways to the same constraint:
 
 1. step by step with the learning core (DTW, GMM/GMR, KMP, generalized cylinder), which is
    what ``sct_sim.sct.learn_state`` does for each state, and one null-space push on the result;
-2. in one call, ``learn_pick_sct``, which is what ``sct-sim learn`` runs.
+2. in one call, ``learn_sct``, which is what ``sct-sim learn`` runs.
 
     python examples/01_learn_and_look.py [--plot out/tube.png] [--small]
 """
@@ -19,7 +19,7 @@ from sct_sim.constraints import GeneralizedCylinder
 from sct_sim.demos import DemoSet
 from sct_sim.learning import KMP, align_demos, reference_distribution, spread_actions
 from sct_sim.resources import SHIPPED_DEMOS
-from sct_sim.sct import learn_pick_sct
+from sct_sim.sct import learn_sct
 from sct_sim.sct.learn import calibrated_alpha
 
 parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -70,7 +70,7 @@ print(f"push up at s = 0.3: the mean rises by up to {100 * shift[:, 2].max():.1f
       f"the sections are cut from is unchanged: {same_cov}")
 
 # --- In one call: both states, as `sct-sim learn` does (then sct.save("pick.json")).
-sct = learn_pick_sct(demo_set, n_points=n_points)
+sct = learn_sct(demo_set, n_points=n_points)
 for state in sct.states:
     c = state.constraint
     print(f"state {state.name:8s}: alpha {state.kmp.alpha:.2f}, length {100 * c.length:.1f} cm, "

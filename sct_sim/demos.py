@@ -20,10 +20,13 @@ field           shape       meaning
 ``phase``       (T,)        index into ``meta["state_names"]`` (e.g. 0 approach, 1 lift)
 ``mj_state``    (T, S)      ``Simulation.state()``: MuJoCo's ``mjSTATE_INTEGRATION`` state, the IK
                             configuration (7) and the object's rest height, for exact playback
+``site_pos``    (T, 3K)     positions of the K sites named in ``meta["site_names"]`` (e.g. the
+                            mouth a drink is carried to), world frame; optional (K = 0)
 =============== =========== ==========================================================
 
 ``meta`` holds ``format`` (``"sct_sim.demos"``), ``version``, ``scene``, ``created`` (ISO 8601),
-``source`` (``"scripted"`` or ``"browser"``), ``state_names`` and ``n_demos``.
+``source`` (``"scripted"`` or ``"browser"``), ``state_names``, ``n_demos`` and optionally
+``site_names``.
 """
 
 from __future__ import annotations
@@ -78,7 +81,10 @@ _FIELDS: dict[str, tuple[int | None, ...]] = {
     "command": (3,),
     "phase": (),
     "mj_state": (None,),
+    "site_pos": (None,),
 }
+#: Fields a file may lack (written before they existed): they load empty (width 0).
+_OPTIONAL = ("site_pos",)
 
 
 @dataclass
@@ -97,11 +103,24 @@ class Demo:
     command: np.ndarray
     phase: np.ndarray
     mj_state: np.ndarray
+    site_pos: np.ndarray | None = None
 
     def __post_init__(self) -> None:
+        if self.site_pos is None:
+            self.site_pos = np.zeros((np.shape(self.time)[0] if np.ndim(self.time) else 0, 0))
         for f in fields(self):
             dtype = np.int64 if f.name == "phase" else np.float64
             setattr(self, f.name, np.asarray(getattr(self, f.name), dtype=dtype))
+
+    def site(self, site_names: tuple[str, ...], name: str) -> np.ndarray:
+        """(T, 3) positions of one recorded site, given the set's ``site_names``."""
+        if name not in site_names:
+            raise InvalidInputError(
+                f"the demonstrations record no site {name!r} (they record "
+                f"{list(site_names) or 'none'})"
+            )
+        k = site_names.index(name)
+        return self.site_pos[:, 3 * k : 3 * k + 3]
 
     def __len__(self) -> int:
         return int(self.time.shape[0])
@@ -124,7 +143,7 @@ class Demo:
                 )
             if not np.all(np.isfinite(arr)):
                 raise InvalidInputError(f"{where}: '{name}' contains NaN or inf")
-            if name != "mj_state" and np.abs(arr).max() > MAX_ABS:
+            if name != "mj_state" and arr.size and np.abs(arr).max() > MAX_ABS:
                 raise InvalidInputError(f"{where}: '{name}' has a value beyond ±{MAX_ABS:g}")
         if np.any(np.diff(self.time) <= 0):
             raise InvalidInputError(f"{where}: 'time' is not strictly increasing")
@@ -152,6 +171,7 @@ class DemoSet:
     scene: str
     source: str = "scripted"
     state_names: tuple[str, ...] = ("approach", "lift")
+    site_names: tuple[str, ...] = ()
     created: str = field(
         default_factory=lambda: _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
     )
@@ -174,6 +194,11 @@ class DemoSet:
                     f"demo {i}: qpos/mj_state widths {w} differ from demo 0's {widths}"
                 )
             widths = w
+            if demo.site_pos.shape[1] != 3 * len(self.site_names):
+                raise InvalidInputError(
+                    f"demo {i}: 'site_pos' has {demo.site_pos.shape[1]} columns, expected 3 per "
+                    f"site of {list(self.site_names)}"
+                )
 
     def save(self, path: str | Path) -> Path:
         """Validate and write the set atomically as ``.npz``."""
@@ -186,6 +211,7 @@ class DemoSet:
             "source": self.source,
             "state_names": list(self.state_names),
             "n_demos": len(self.demos),
+            "site_names": list(self.site_names),
         }
         arrays: dict[str, np.ndarray] = {"meta": np.array(json.dumps(meta))}
         for i, demo in enumerate(self.demos):
@@ -229,6 +255,10 @@ class DemoSet:
                 )
             text = {k: meta[k] for k in ("scene", "source", "created")}
             names = meta["state_names"]
+            sites = meta.get("site_names", [])
+            if not isinstance(sites, list) or not all(isinstance(s, str) for s in sites):
+                raise InvalidInputError(f"meta 'site_names' must be a list of names, got "
+                                        f"{sites!r:.40}")
             for key, value in [*text.items(), *(("state_names", v) for v in
                                                   (names if isinstance(names, list) else [0]))]:
                 if not isinstance(value, str):
@@ -237,7 +267,10 @@ class DemoSet:
             for i in range(n):
                 arrays = {}
                 for name in _FIELDS:
-                    arr = data[f"demo{i}.{name}"]
+                    key = f"demo{i}.{name}"
+                    if name in _OPTIONAL and key not in data:
+                        continue
+                    arr = data[key]
                     kinds = "iu" if name == "phase" else "iuf"
                     if arr.dtype.kind not in kinds:
                         what = "integers" if name == "phase" else "numbers"
@@ -251,6 +284,7 @@ class DemoSet:
                 scene=text["scene"],
                 source=text["source"],
                 state_names=tuple(names),
+                site_names=tuple(sites),
                 created=text["created"],
             )
             out.validate()

@@ -12,7 +12,7 @@ import pytest
 from sct_sim import cli
 from sct_sim.demos import Demo, DemoSet
 from sct_sim.errors import DemoWarning, InvalidInputError
-from sct_sim.sct import learn_pick_sct
+from sct_sim.sct import learn_sct
 from sct_sim.sct.learn import MAX_LENGTH_RATIO, MIN_STATE_SAMPLES, check_demonstrations
 
 DEMO_FILE = Path(__file__).resolve().parents[1] / "assets" / "demos" / "pick_cup.npz"
@@ -39,7 +39,7 @@ def _shorten_approach(demo: Demo, keep: int) -> Demo:
 def test_identical_demos_are_refused(demo_set):
     copies = DemoSet([copy.deepcopy(demo_set.demos[0]) for _ in range(5)], demo_set.scene)
     with pytest.raises(InvalidInputError, match=r"copies of one another .* below 1 mm"):
-        learn_pick_sct(copies)
+        learn_sct(copies)
 
 
 def test_nearly_identical_demos_are_refused_but_real_spread_is_not(demo_set):
@@ -51,7 +51,7 @@ def test_nearly_identical_demos_are_refused_but_real_spread_is_not(demo_set):
         d.tcp_pos = d.tcp_pos + rng.normal(0.0, 1e-4, d.tcp_pos.shape)
         noisy.append(d)
     with pytest.raises(InvalidInputError, match="copies of one another"):
-        learn_pick_sct(DemoSet(noisy, demo_set.scene))
+        learn_sct(DemoSet(noisy, demo_set.scene))
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         check_demonstrations(demo_set)  # no warning for real demonstrations
@@ -63,7 +63,7 @@ def test_too_few_samples_are_refused_with_the_threshold(demo_set, keep):
     with pytest.raises(InvalidInputError,
                        match=rf"demo 0: state 'approach' has {keep} samples, fewer than "
                              rf"{MIN_STATE_SAMPLES}"):
-        learn_pick_sct(DemoSet(demos, demo_set.scene))
+        learn_sct(DemoSet(demos, demo_set.scene))
     # exactly at the threshold it is accepted by the check
     ok = [_shorten_approach(demo_set.demos[1], MIN_STATE_SAMPLES), *demo_set.demos[1:]]
     with warnings.catch_warnings(record=True):

@@ -127,7 +127,7 @@ def test_a_symlink_loop_as_an_output_is_one_line(command, files, monkeypatch, ca
 
 def test_learn_onto_its_own_input_leaves_it_byte_identical(files, monkeypatch, capsys):
     before = (files / "d.npz").read_bytes()
-    monkeypatch.setattr("sct_sim.commands.learn.learn_pick_sct", _no_work)
+    monkeypatch.setattr("sct_sim.commands.learn.learn_sct", _no_work)
     assert cli.main(["learn", "d.npz", "--out", "d.npz"]) == 2
     line = "sct-sim: error: --out d.npz: is the same file as the input demos d.npz"
     assert _error(capsys) == line

@@ -8,7 +8,7 @@ import pytest
 
 from sct_sim.errors import FileFormatError, InvalidInputError
 from sct_sim.learning import NullSpaceAction
-from sct_sim.sct import Runtime, SharedControlTemplate, learn_pick_sct
+from sct_sim.sct import Runtime, SharedControlTemplate, learn_sct
 from sct_sim.sim import load_scenario
 from sct_sim.sim.recording import record_scripted_demos
 
@@ -24,7 +24,7 @@ def demos():
 @pytest.fixture(scope="module")
 def sct_file(demos, tmp_path_factory):
     path = tmp_path_factory.mktemp("sct") / "pick.json"
-    learn_pick_sct(demos, source="test").save(path)
+    learn_sct(demos, source="test").save(path)
     return path
 
 
@@ -268,7 +268,7 @@ def test_too_few_demonstrations(demos):
 
     one = DemoSet(demos=demos.demos[:1], scene="cup-edge")
     with pytest.raises(InvalidInputError, match="at least 2 demonstrations"):
-        learn_pick_sct(one)
+        learn_sct(one)
 
 
 def test_direct_teleop_moves_the_target_without_constraint(sim):

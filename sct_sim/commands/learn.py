@@ -14,8 +14,9 @@ from sct_sim.errors import DemoWarning, InvalidInputError
 from sct_sim.fileio import check_outputs
 from sct_sim.learning import KMP
 from sct_sim.learning.reference import COV_FLOOR, REG_COVAR
-from sct_sim.sct import learn_pick_sct
-from sct_sim.sct.learn import MIN_PLACEMENT_SPREAD_M, MIN_TASK_FRAME_DEMOS, placement_spread
+from sct_sim.sct import learn_sct
+from sct_sim.sct.learn import MIN_TASK_FRAME_DEMOS, anchor_origin, auto_frames
+from sct_sim.sct.skills import skill_for
 from sct_sim.sct.template import MAX_ABS, MAX_N_POINTS, MAX_N_STD, SCT_FILE
 
 
@@ -68,15 +69,15 @@ FRAME_CHOICES = {"object": ("object",), "start,object": ("start", "object")}
 
 
 def containment(demo_set: DemoSet, sct) -> list[tuple[str, float]]:
-    """Fraction of each state's demonstration samples inside its learned cylinder, each demo's
-    path in its own object frame (a task-parameterised state situated at the demo's start)."""
+    """Fraction of each learned state's demonstration samples inside its cylinder, each demo's
+    path in its own anchor frame (a task-parameterised state situated at the demo's start)."""
     out = []
-    for state in sct.states:
+    for state in sct.learned_states:
         phase = demo_set.state_names.index(state.name)
         inside = total = 0
         for demo in demo_set.demos:
             seg = demo.segment(phase)
-            path = demo.tcp_pos[seg] - demo.object_pose[seg.start, :3]
+            path = demo.tcp_pos[seg] - anchor_origin(demo_set, demo, seg.start, state.anchor)
             state.situate(path[0])
             inside += int(np.count_nonzero(state.constraint.contains(path)))
             total += len(path)
@@ -86,26 +87,25 @@ def containment(demo_set: DemoSet, sct) -> list[tuple[str, float]]:
     return out
 
 
-def _frames(demo_set: DemoSet, choice: str) -> tuple[str, ...]:
+def _frames(demo_set: DemoSet, choice: str) -> tuple[str, ...] | str:
     if choice != "auto":
         return FRAME_CHOICES[choice]
-    if placement_spread(demo_set, "approach") < MIN_PLACEMENT_SPREAD_M:
-        why = "were recorded at one placement"
-    elif len(demo_set.demos) < MIN_TASK_FRAME_DEMOS:
-        why = f"are fewer than {MIN_TASK_FRAME_DEMOS}"
-    else:
-        return FRAME_CHOICES["start,object"]
-    print(
-        f"sct-sim learn: note: the demonstrations {why}: learned in the object frame only "
-        f"(record {MIN_TASK_FRAME_DEMOS} or more at several placements, sct-sim record "
-        "--placements, for an SCT that starts where the arm is)"
-    )
-    return FRAME_CHOICES["object"]
+    for spec in skill_for(demo_set.state_names).learned:
+        why = auto_frames(demo_set, spec)[1]
+        if why is not None:
+            print(
+                f"sct-sim learn: note: the demonstrations of state {spec.name!r} {why}: learned "
+                f"in the {'anchor' if spec.anchor != 'object' else 'object'} frame only "
+                f"(record {MIN_TASK_FRAME_DEMOS} or more at several placements, sct-sim record "
+                "--placements, for an SCT that starts where the arm is)"
+            )
+    return "auto"
 
 
 def run(args: argparse.Namespace) -> int:
     check_outputs([("--out", args.out, SCT_FILE)], [("demos", args.demos)])
     demo_set = DemoSet.load(args.demos)
+    skill_for(demo_set.state_names)  # a one-line error before anything is fitted
     samples = len(demo_set.demos) * args.n_points  # the GMM is fitted on the aligned samples
     if args.components > samples:
         raise InvalidInputError(
@@ -114,7 +114,7 @@ def run(args: argparse.Namespace) -> int:
         )
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", DemoWarning)
-        sct = learn_pick_sct(
+        sct = learn_sct(
             demo_set,
             object_kind=args.object,
             v_max=args.v_max,
@@ -136,7 +136,7 @@ def run(args: argparse.Namespace) -> int:
     path = sct.save(args.out)
     print(f"learned SCT '{sct.name}' from {len(demo_set.demos)} demonstrations -> {path}")
     print(f"{'state':<10} {'alpha':>7} {'length m':>9} {'semi-axes m (start/end)':>24} inside")
-    for (name, frac), state in zip(containment(demo_set, sct), sct.states, strict=True):
+    for (name, frac), state in zip(containment(demo_set, sct), sct.learned_states, strict=True):
         c = state.constraint
         axes = f"{c.semi_axes[0, 0]:.3f}/{c.semi_axes[-1, 0]:.3f}"
         print(f"{name:<10} {state.kmp.alpha:7.2f} {c.length:9.3f} {axes:>24} {frac:6.1%}")

@@ -4,26 +4,40 @@ May import numpy, scipy, :mod:`sct_sim.learning` and :mod:`sct_sim.constraints`;
 :mod:`sct_sim.ui`. The runtime drives a simulation through its public methods only.
 """
 
-from sct_sim.sct.learn import PICK_STATES, learn_pick_sct, learn_state
+from sct_sim.sct.learn import learn_sct, learn_state
 from sct_sim.sct.quaternions import wxyz_to_xyzw, xyzw_to_wxyz
 from sct_sim.sct.runtime import DirectTeleop, Runtime, check_command
+from sct_sim.sct.skills import SKILLS, LearnedSpec, Skill, skill_for
 from sct_sim.sct.template import Anchor, GripperMode, SctState, SharedControlTemplate
-from sct_sim.sct.transitions import LiftedAndHeld, Transition, UserTrigger
+from sct_sim.sct.tilt import TiltState
+from sct_sim.sct.transitions import (
+    LiftedAndHeld,
+    Reached,
+    TiltedAndBack,
+    Transition,
+    UserTrigger,
+)
 
 __all__ = [
+    "SKILLS",
     "Anchor",
     "DirectTeleop",
     "GripperMode",
+    "LearnedSpec",
     "LiftedAndHeld",
-    "PICK_STATES",
+    "Reached",
     "Runtime",
     "SctState",
     "SharedControlTemplate",
+    "Skill",
+    "TiltState",
+    "TiltedAndBack",
     "Transition",
     "UserTrigger",
     "check_command",
-    "learn_pick_sct",
+    "learn_sct",
     "learn_state",
+    "skill_for",
     "wxyz_to_xyzw",
     "xyzw_to_wxyz",
 ]

@@ -25,6 +25,22 @@ class WorldView(Protocol):
         """Both fingers on the object."""
         ...
 
+    def tilt_deg(self) -> float:
+        """Tilt of the object's axis from vertical, degrees."""
+        ...
+
+    def site_pos(self, name: str) -> np.ndarray:
+        """World position of a named site of the scene (e.g. ``"mouth"``)."""
+        ...
+
+    def rim_point(self, toward: np.ndarray) -> np.ndarray:
+        """The point of the object's top rim nearest ``toward`` (world frame)."""
+        ...
+
+    def rim_distance(self, site: str) -> float:
+        """Distance from a named site to the nearest point of the object's rim, m."""
+        ...
+
 
 class SimulationView(WorldView, Protocol):
     """What the runtime drives: a simulation stepped with TCP targets."""

@@ -1,13 +1,14 @@
 """Learning an SCT from demonstrations (paper §IV-A, §V-A).
 
-Per state: cut each demonstration to the state's samples, express the TCP path in the object
-frame (the object's position when the state starts), align the demos with DTW, fit a GMM on
+Each learned state of the demonstrations' skill (:mod:`sct_sim.sct.skills`): cut each
+demonstration to the state's samples, express the TCP path in the state's anchor frame (the
+object's position when the state starts, or the anchor site's, e.g. the mouth), align the demos with DTW, fit a GMM on
 (s, ξ) and condition it at N inputs (GMR), fit the KMP and derive the cylinder. The TCP
 orientation of each reference point is the mean of the aligned demo orientations there.
 
 With ``frames=("start", "object")`` an object-anchored state is task-parameterised
 (:mod:`sct_sim.learning.taskframes`): the path is expressed in both frames, the demos are aligned
-on both at once, and each frame gets its own GMR reference; the KMP is fitted on their product
+on both at once, and each frame gets the aligned demos' own mean and covariance; the KMP is fitted on their product
 wherever the state is entered. The paper learns in the object frame only (``("object",)``).
 
 Degenerate demonstrations are refused or warned about before anything is fitted
@@ -20,6 +21,7 @@ duplicates.
 from __future__ import annotations
 
 import warnings
+from dataclasses import replace
 from typing import cast
 
 import numpy as np
@@ -31,14 +33,9 @@ from sct_sim.learning import KMP, align_demos, reference_distribution
 from sct_sim.learning.reference import COV_FLOOR, REG_COVAR, sample_reference
 from sct_sim.learning.taskframes import FRAME_KINDS, FrameKind, FrameReference, fuse_frames
 from sct_sim.sct.quaternions import wxyz_to_xyzw
-from sct_sim.sct.template import Anchor, GripperMode, SctState, SharedControlTemplate
-from sct_sim.sct.transitions import LiftedAndHeld, Transition, UserTrigger
-
-#: Gripper, transition and anchor of the states of the pick skill (paper §V-A).
-PICK_STATES: dict[str, tuple[GripperMode, Transition, Anchor]] = {
-    "approach": ("open", UserTrigger(), "object"),
-    "lift": ("closed", LiftedAndHeld(height=0.10, hold_s=1.0), "entry"),
-}
+from sct_sim.sct.skills import LearnedSpec, skill_for
+from sct_sim.sct.template import SctState, SharedControlTemplate, anchor_site
+from sct_sim.sct.tilt import TiltState
 
 
 #: Fewest samples one state of a demonstration may have. Demos are recorded at the 100 Hz
@@ -77,7 +74,8 @@ def check_demonstrations(demo_set: DemoSet, states: tuple[str, ...] | None = Non
         DemoWarning: a demo's state is :data:`MAX_LENGTH_RATIO` times longer or shorter than
             the median's; two demos are exact duplicates.
     """
-    states = tuple(PICK_STATES) if states is None else states
+    states = tuple(s.name for s in skill_for(demo_set.state_names).learned) if states is None \
+        else states
     for state in states:
         if state not in demo_set.state_names:
             continue  # learn_state names the missing state
@@ -112,14 +110,37 @@ def check_demonstrations(demo_set: DemoSet, states: tuple[str, ...] | None = Non
                 )
 
 
-def placement_spread(demo_set: DemoSet, state: str) -> float:
-    """How far the demos' starts spread relative to the object at ``state``'s start, m: the
+def placement_spread(demo_set: DemoSet, state: str, anchor: str = "object") -> float:
+    """How far the demos' starts spread relative to the anchor at ``state``'s start, m: the
     norm of the per-axis standard deviations (0 for a state the demos do not have)."""
     if state not in demo_set.state_names:
         return 0.0
-    starts = [demo.tcp_pos[seg.start] - demo.object_pose[seg.start, :3]
+    starts = [demo.tcp_pos[seg.start] - anchor_origin(demo_set, demo, seg.start, anchor)
               for _, demo, seg in _segments(demo_set, state)]
     return float(np.linalg.norm(np.std(starts, axis=0)))
+
+
+def anchor_origin(demo_set: DemoSet, demo, sample: int, anchor: str) -> np.ndarray:
+    """The state frame's origin in one demonstration at ``sample``: the object's position, or
+    the anchor site's (an entry-anchored state is learned relative to the object too: only
+    its shape matters, the runtime puts its start at the entry)."""
+    site = anchor_site(anchor)
+    if site is None:
+        return demo.object_pose[sample, :3]
+    return demo.site(demo_set.site_names, site)[sample]
+
+
+def auto_frames(demo_set: DemoSet, spec: LearnedSpec) -> tuple[tuple[str, ...], str | None]:
+    """The task frames ``frames="auto"`` learns a state in, and why not a start frame (None
+    when it has one): a start frame needs demonstrations at several placements
+    (:data:`MIN_PLACEMENT_SPREAD_M`) and :data:`MIN_TASK_FRAME_DEMOS` of them."""
+    if spec.anchor == "entry":
+        return ("object",), None
+    if placement_spread(demo_set, spec.name, spec.anchor) < MIN_PLACEMENT_SPREAD_M:
+        return ("object",), "were recorded at one placement"
+    if len(demo_set.demos) < MIN_TASK_FRAME_DEMOS:
+        return ("object",), f"are fewer than {MIN_TASK_FRAME_DEMOS}"
+    return ("start", "object"), None
 
 
 def _segments(demo_set: DemoSet, state: str):
@@ -162,13 +183,15 @@ def learn_state(
     cov_floor: float = COV_FLOOR,
     reg_covar: float = REG_COVAR,
     frames: tuple[FrameKind, ...] = ("object",),
+    spec: LearnedSpec | None = None,
 ) -> SctState:
     """Learn one state's reference distribution, KMP, cylinder and orientation table.
 
     Args:
         demo_set: Demonstrations whose ``phase`` labels include ``state``.
-        state: State name; its gripper mode, transition and anchor come from
-            :data:`PICK_STATES`.
+        state: State name; its gripper mode, transition and anchor come from ``spec``, by
+            default the learned state of that name of the demonstrations' skill
+            (:func:`~sct_sim.sct.skills.skill_for`).
         n_points: N reference points (and directrix points).
         n_components: GMM components of an object-frame state's reference (a task-parameterised
             state takes its frames' references from the aligned demos). The paper uses 2; our
@@ -184,13 +207,18 @@ def learn_state(
             :func:`~sct_sim.learning.reference_distribution` for both and why they exist).
         frames: Task frames of an object-anchored state: ``("object",)`` (the paper) or
             ``("start", "object")`` (task-parameterised; needs demonstrations at several
-            placements). A state anchored at its entry ignores them.
+            placements). A state anchored at its entry ignores them. "object" is the state's
+            anchor frame: the object's, or the anchor site's.
+        spec: The state's definition (see ``state``).
 
     Raises:
         InvalidInputError: ... or a start frame asked of demonstrations from one placement.
     """
-    if state not in PICK_STATES:
-        raise InvalidInputError(f"unknown state {state!r}; known: {list(PICK_STATES)}")
+    if spec is None:
+        found = skill_for(demo_set.state_names).spec(state)
+        if not isinstance(found, LearnedSpec):
+            raise InvalidInputError(f"state {state!r} is hand-coded: there is nothing to learn")
+        spec = found
     if state not in demo_set.state_names:
         raise InvalidInputError(
             f"the demonstrations have no state {state!r} (they have {list(demo_set.state_names)})"
@@ -199,8 +227,8 @@ def learn_state(
         raise InvalidInputError(
             f"learning needs at least 2 demonstrations, got {len(demo_set.demos)}"
         )
-    gripper, transition, anchor = PICK_STATES[state]
-    frames = _check_frames(frames) if anchor == "object" else ("object",)
+    anchor = spec.anchor
+    frames = _check_frames(frames) if anchor != "entry" else ("object",)
     paths, starts, quats = [], [], []
     for i, demo, seg in _segments(demo_set, state):
         if seg.stop - seg.start < MIN_STATE_SAMPLES:
@@ -208,13 +236,13 @@ def learn_state(
                 f"demo {i}: state {state!r} has {seg.stop - seg.start} samples, fewer than "
                 f"{MIN_STATE_SAMPLES} (0.1 s at 100 Hz): too short to learn from"
             )
-        origin = demo.object_pose[seg.start, :3]
+        origin = anchor_origin(demo_set, demo, seg.start, anchor)
         paths.append(demo.tcp_pos[seg] - origin)
         starts.append(demo.tcp_pos[seg.start] - origin)
         quats.append(wxyz_to_xyzw(demo.tcp_quat[seg]))
     tp = "start" in frames
     if tp:
-        spread_m = placement_spread(demo_set, state)
+        spread_m = placement_spread(demo_set, state, anchor)
         if spread_m < MIN_PLACEMENT_SPREAD_M:
             raise InvalidInputError(
                 f"state {state!r}: the demonstrations start within {100 * spread_m:.1f} "
@@ -274,8 +302,8 @@ def learn_state(
         kmp = KMP(kmp.kernel, kmp.lambda1, kmp.lambda2, calibrated_alpha(kmp, s, mu, sigma))
     return SctState(
         name=state,
-        gripper=gripper,
-        transition=transition,
+        gripper=spec.gripper,
+        transition=spec.transition,
         s=s,
         mu=mu,
         sigma=sigma,
@@ -299,28 +327,43 @@ def _check_frames(frames: tuple[str, ...]) -> tuple[FrameKind, ...]:
     return cast(tuple[FrameKind, ...], tuple(sorted(frames, key=FRAME_KINDS.index)))
 
 
-def learn_pick_sct(
+def learn_sct(
     demo_set: DemoSet,
     *,
     object_kind: str = "cup",
     v_max: float = 0.10,
     source: str = "",
+    frames: tuple[FrameKind, ...] | str = "auto",
     **kwargs,
 ) -> SharedControlTemplate:
-    """Learn the two-state pick SCT (approach, lift) from labelled demonstrations.
+    """Learn the SCT of the skill the demonstrations' phases name
+    (:data:`~sct_sim.sct.skills.SKILLS`: pick = approach, lift; drink = approach, lift, carry,
+    tilt, return): each learned state from its samples, each hand-coded state as the skill
+    defines it.
 
     Args:
-        demo_set: Demonstrations labelled with phases ``approach`` and ``lift``.
+        demo_set: Labelled demonstrations.
         object_kind: Object the skill is for.
         v_max: Input mapping gain, m/s at full deflection.
         source: Provenance string stored in the file (e.g. the demo file path).
+        frames: Task frames of every state anchored at the object or a site, or ``"auto"``:
+            a start frame for each such state whose demonstrations allow one
+            (:func:`auto_frames`).
         **kwargs: Passed to :func:`learn_state`.
     """
     demo_set.validate()
+    skill = skill_for(demo_set.state_names)
     check_demonstrations(demo_set)
-    states = [learn_state(demo_set, name, **kwargs) for name in PICK_STATES]
+    states: list[SctState | TiltState] = []
+    for spec in skill.states:
+        if not isinstance(spec, LearnedSpec):
+            states.append(replace(spec))  # the SCT owns its copy
+            continue
+        chosen = auto_frames(demo_set, spec)[0] if frames == "auto" else frames
+        states.append(learn_state(demo_set, spec.name, spec=spec,
+                                  frames=cast(tuple[FrameKind, ...], chosen), **kwargs))
     return SharedControlTemplate(
-        name="pick",
+        name=skill.name,
         object_kind=object_kind,
         states=states,
         v_max=v_max,

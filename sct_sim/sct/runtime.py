@@ -23,6 +23,10 @@ The runtime drives anything with the :class:`sct_sim.sim.Simulation` interface
 (:class:`~sct_sim.sct.interfaces.SimulationView`: ``step``, ``tcp_pose``, ``object_pose``,
 ``lift_height``, ``grasped``, ``control_dt``, ``time``); it does not import the simulator, so it
 can be tested and reused on its own.
+
+Hand-coded states (:class:`~sct_sim.sct.tilt.TiltState`) have no learned constraint: there
+:attr:`Runtime.constraint` is None and the state's own motion (:class:`~sct_sim.sct.tilt.TiltMotion`)
+turns the command into the target.
 """
 
 from __future__ import annotations
@@ -36,7 +40,8 @@ from sct_sim.errors import InvalidInputError
 from sct_sim.sct.correction import CorrectionSession, CorrectionSettings, deformation_pct
 from sct_sim.sct.interfaces import SimulationView
 from sct_sim.sct.quaternions import xyzw_to_wxyz
-from sct_sim.sct.template import SctState, SharedControlTemplate
+from sct_sim.sct.template import SctState, SharedControlTemplate, anchor_site
+from sct_sim.sct.tilt import TiltMotion, TiltState
 
 
 def check_command(u: Any) -> np.ndarray:
@@ -123,9 +128,15 @@ class Runtime:
 
     # ------------------------------------------------------------------ state machine
     @property
-    def state(self) -> SctState:
+    def state(self) -> SctState | TiltState:
         """The active state."""
         return self.sct.states[self.state_index]
+
+    @property
+    def learned(self) -> SctState | None:
+        """The active state if it has a learned constraint, else None."""
+        state = self.state
+        return state if isinstance(state, SctState) else None
 
     def reset(self) -> None:
         """Start from the first state at the simulation's current pose (call after sim.reset)."""
@@ -138,19 +149,31 @@ class Runtime:
         self._enter_state(0, pos, quat)
 
     def _enter_state(self, index: int, start: np.ndarray, start_quat: np.ndarray) -> None:
+        previous = self.sct.states[self.state_index].gripper if index > 0 else "open"
         self.state_index = index
         self._entered_at = self.sim.time
+        self._settle = self.state.gripper != previous  # hold still while the gripper moves
         self._held_since = None
         start = np.asarray(start, dtype=float)
-        object_pos = self.sim.object_pose()[0]
-        self.state.situate(start - object_pos)
-        if self.state.anchor == "entry":
-            self.frame_origin = start - self.state.constraint.centers[0]
-        else:
-            self.frame_origin = object_pos
         self.target = start
         self._start_quat = np.asarray(start_quat, dtype=float)
         self._travelled = 0.0
+        state = self.state
+        if isinstance(state, TiltState):
+            self.constraint = None
+            self.frame_origin = start.copy()
+            self.entering = False
+            self._tilt: TiltMotion | None = TiltMotion(state, self.sim, start, self._start_quat)
+            self.target_quat = self._start_quat.copy()
+            return
+        self._tilt = None
+        site = anchor_site(state.anchor)
+        anchor_pos = self.sim.object_pose()[0] if site is None else self.sim.site_pos(site)
+        state.situate(start - anchor_pos)
+        if state.anchor == "entry":
+            self.frame_origin = start - state.constraint.centers[0]
+        else:
+            self.frame_origin = anchor_pos
         self.reload(progress=0.0)
 
     def reload(self, progress: float | None = None) -> None:
@@ -159,10 +182,14 @@ class Runtime:
         The target stays where it is: if the new constraint does not contain it, the entry
         stage begins (nothing moves until the user pushes), leading to the directrix at
         ``progress`` (default: the target's progress along the constraint before the reload).
+        Does nothing in a hand-coded state.
         """
+        state = self.learned
+        if state is None:
+            return
         if progress is None:
             progress = self.progress
-        self.constraint: GeneralizedCylinder = self.state.constraint_in_world(self.frame_origin)
+        self.constraint: GeneralizedCylinder | None = state.constraint_in_world(self.frame_origin)
         centers = self.constraint.centers
         # Between two sections, not on one: a section at the start lies on the end plane.
         i = min(int(round(progress * (len(centers) - 1))), len(centers) - 2)
@@ -171,6 +198,7 @@ class Runtime:
         self.target_quat = self._orientation(self.target)
 
     def _orientation(self, p: np.ndarray) -> np.ndarray:
+        assert self.constraint is not None and isinstance(self.state, SctState)
         learned = xyzw_to_wxyz(self.constraint.orientation(p, self.state.orientations))
         w = min(1.0, self._travelled / ORIENTATION_BLEND_M)
         return learned if w >= 1.0 else _slerp(self._start_quat, learned, w)
@@ -178,6 +206,7 @@ class Runtime:
     def _move(self, step: np.ndarray) -> None:
         """Move the target by the user's ``step``: inside the tube, project the moved target
         into it; in the entry stage, also draw it toward the tube (module docstring)."""
+        assert self.constraint is not None
         before = self.target
         if not self.entering:
             self.target = self.constraint.project(before + step)
@@ -202,22 +231,41 @@ class Runtime:
 
     @property
     def progress(self) -> float:
-        """Where the target is along the active directrix: s ∈ [0, 1] (1 at its end)."""
+        """Where the target is along the active directrix: s ∈ [0, 1] (1 at its end); in a
+        tilt, the angle as a fraction of the largest."""
+        if self._tilt is not None:
+            return self._tilt.progress
+        assert self.constraint is not None
         return float(self.constraint.closest(self.target)[0])
+
+    @property
+    def tilt_deg(self) -> float | None:
+        """The commanded tilt in a tilt state, degrees; None in other states."""
+        return None if self._tilt is None else self._tilt.angle_deg
+
+    @property
+    def holding(self) -> bool:
+        """False in a tilt state whose last command was ignored because nothing is held."""
+        return self._tilt is None or self._tilt.held
 
     @property
     def at_end(self) -> bool:
         """True once the target is at the end of the active constraint (within
         :data:`END_REACHED_M`): the end plane stops it, so pushing on along the path moves
-        nothing. At the end of the approach this is the grasp pose."""
+        nothing. At the end of the approach this is the grasp pose. Never in a hand-coded
+        state."""
+        if self.constraint is None:
+            return False
         remaining = (1.0 - self.progress) * self.constraint.length
         return remaining <= END_REACHED_M
 
     @property
-    def travel_direction(self) -> np.ndarray:
+    def travel_direction(self) -> np.ndarray | None:
         """Unit direction of the directrix at the target, toward its end: the way the
         constraint lets the user move on from where they are. In the entry stage, the way
-        into the constraint."""
+        into the constraint. None in a hand-coded state."""
+        if self.constraint is None:
+            return None
         if self.entering:
             way_in = self._way_in - self.target
             norm = float(np.linalg.norm(way_in))
@@ -238,11 +286,21 @@ class Runtime:
         """Pause shared control and start bending the active state's constraint.
 
         ŝ starts where the target is along the directrix. Does nothing if already correcting.
+
+        Raises:
+            InvalidInputError: The active state is hand-coded: it has no learned constraint
+                to bend (nothing changes).
         """
         if self.correction is not None:
             return
+        state = self.learned
+        if state is None or self.constraint is None:
+            raise InvalidInputError(
+                f"state {self.state.name!r} is hand-coded: it has no learned constraint to "
+                "correct"
+            )
         s_hat = float(self.constraint.closest(self.target)[0])
-        self.correction = CorrectionSession(self.state, s_hat, self.correction_settings)
+        self.correction = CorrectionSession(state, s_hat, self.correction_settings)
 
     def leave_correction(self, commit: bool = True) -> dict[str, Any] | None:
         """End correction mode; with ``commit`` the actions become part of the state.
@@ -258,6 +316,7 @@ class Runtime:
         if session is None or not commit or not session.actions:
             return None
         actions = session.actions
+        state = session.state
         record = {
             "state": self.state.name,
             "modulation_time_s": session.modulation_time,
@@ -267,8 +326,8 @@ class Runtime:
             "n_refused": session.n_refused,
             "n_actions": len(actions),
         }
-        self.state.commit(actions, record)
-        record["deformation_pct"] = deformation_pct(self.state)
+        state.commit(actions, record)
+        record["deformation_pct"] = deformation_pct(state)
         self.reload()
         return record
 
@@ -284,10 +343,11 @@ class Runtime:
             if not session.actions:
                 return False
             self.correction = CorrectionSession(
-                self.state, session.s_hat, self.correction_settings
+                session.state, session.s_hat, self.correction_settings
             )
             return True
-        if not self.state.undo():
+        state = self.learned
+        if state is None or not state.undo():
             return False
         self.reload()
         return True
@@ -295,12 +355,14 @@ class Runtime:
     @property
     def last_correction(self) -> dict[str, Any] | None:
         """The record of the active state's last committed correction, None if none."""
-        records = self.state.correction_records
+        state = self.learned
+        records = state.correction_records if state is not None else []
         return records[-1] if records else None
 
     @property
-    def preview_constraint(self) -> GeneralizedCylinder:
-        """The live (possibly bent) constraint in the world frame."""
+    def preview_constraint(self) -> GeneralizedCylinder | None:
+        """The live (possibly bent) constraint in the world frame (None in a hand-coded
+        state)."""
         if self.correction is None:
             return self.constraint
         return self.correction.preview.transformed(np.eye(3), self.frame_origin)
@@ -314,9 +376,11 @@ class Runtime:
 
     @property
     def deformation_pct(self) -> float:
-        """Deformation of the active state's (preview) constraint, percent."""
+        """Deformation of the active state's (preview) constraint, percent (0 in a hand-coded
+        state)."""
         if self.correction is None:
-            return deformation_pct(self.state)
+            state = self.learned
+            return 0.0 if state is None else deformation_pct(state)
         return 100.0 * (self.correction.length / self.state.original_length - 1.0)
 
     # ------------------------------------------------------------------ the tick
@@ -336,8 +400,12 @@ class Runtime:
             self.correction.tick(u, dt)
             self.sim.step(self.target, self.target_quat, self._gripper_closed())
             return
-        settling = self.sim.time - self._entered_at < self.close_time and self.state_index > 0
-        if not self.done and not settling:
+        settling = self._settle and self.sim.time - self._entered_at < self.close_time
+        if self.done or settling:
+            pass
+        elif self._tilt is not None:
+            self.target, self.target_quat = self._tilt.move(u, dt)
+        else:
             self._move(self.sct.v_max * dt * u)
         self.sim.step(self.target, self.target_quat, self._gripper_closed())
         self._check_transition(trigger)

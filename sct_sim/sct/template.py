@@ -27,8 +27,14 @@ File format (JSON, written atomically)::
                  "reference": {"s": [N], "mu": [N][3], "sigma": [N][3][3]},
                  "cylinder": {"n_points", "n_std"},
                  "orientation": {"convention": "xyzw", "quaternions": [n_points][4]},
-                 "decorrelate": true, "anchor": "object"|"entry",
+                 "decorrelate": true, "anchor": "object"|"entry"|"site:<name>",
                  "corrections": [[{"s_hat", "xi_hat": [3]}, ...], ...]}, ...]}
+
+A state's ``"transition"`` is any condition of :mod:`sct_sim.sct.transitions` in its own file
+form (``user_trigger``, ``lifted``, ``reached``, ``tilted``). A learned state may carry
+``"input_mapping": {"type": "translation"}`` (the default). A hand-coded state has a
+``"kind"`` (``"tilt"``: :class:`sct_sim.sct.tilt.TiltState`, its own entries) instead of
+the learned entries.
 
 A task-parameterised state (sct_sim.learning.taskframes) has, instead of ``"reference"``,
 ``"frames": [{"type": "object"|"start", "reference": {"s", "mu", "sigma"}}, ...]`` and
@@ -55,7 +61,8 @@ from sct_sim.fileio import atomic_write_text, tagged_json_kind
 from sct_sim.learning import KMP, RBF, Kernel, Matern, NullSpaceAction
 from sct_sim.learning.kmp import check_reference
 from sct_sim.learning.taskframes import FRAME_KINDS, FrameKind, FrameReference, fuse_frames
-from sct_sim.sct.transitions import TRANSITIONS, LiftedAndHeld, Transition, UserTrigger
+from sct_sim.sct.tilt import TiltState
+from sct_sim.sct.transitions import Transition, check_transition, transition_from_dict
 
 FORMAT = "sct_sim.sct"
 #: What an SCT output may replace (:func:`sct_sim.fileio.check_outputs`).
@@ -63,10 +70,28 @@ SCT_FILE = tagged_json_kind("an SCT file", FORMAT)
 VERSION = 1
 #: The gripper command a state holds.
 GripperMode = Literal["open", "closed"]
-#: Where a state's object frame is put when it is entered (see :class:`SctState`).
-Anchor = Literal["object", "entry"]
+#: Where a state's frame is put when it is entered (see :class:`SctState`): ``"object"``,
+#: ``"entry"`` or ``"site:<name>"`` (a site of the scene, e.g. ``"site:mouth"``).
+Anchor = str
 GRIPPER_MODES: tuple[GripperMode, ...] = get_args(GripperMode)
-ANCHORS: tuple[Anchor, ...] = get_args(Anchor)
+ANCHORS: tuple[str, ...] = ("object", "entry", "site:<name>")
+#: The prefix of an anchor at a named site of the scene.
+SITE_ANCHOR = "site:"
+
+
+def anchor_site(anchor: str) -> str | None:
+    """The site a ``"site:<name>"`` anchor names, None for the other anchors."""
+    return anchor[len(SITE_ANCHOR):] if anchor.startswith(SITE_ANCHOR) else None
+
+
+def check_anchor(state: str, anchor: object) -> None:
+    """A one-line error unless ``anchor`` is ``"object"``, ``"entry"`` or ``"site:<name>"``."""
+    ok = isinstance(anchor, str) and (anchor in ("object", "entry") or (
+        anchor.startswith(SITE_ANCHOR) and len(anchor) > len(SITE_ANCHOR)))
+    if not ok:
+        raise InvalidInputError(
+            f"state {state!r}: anchor must be one of {ANCHORS}, got {anchor!r:.60}"
+        )
 #: Directrix points N allowed. The paper uses 100; the KMP solves a 3N × 3N system, so 1000
 #: points (sub-millimetre spacing on a 0.5 m path, a 72 MB matrix, ~1 s) is the useful limit.
 MAX_N_POINTS = 1000
@@ -192,16 +217,6 @@ def _kernel_from_dict(d: Any, where: str) -> Matern | RBF:
     raise InvalidInputError(f"{where}.type: must be 'matern' or 'rbf', got {kind!r}")
 
 
-def _transition_from_dict(d: Any, where: str) -> Transition:
-    kind = _entry(d, "type", where)
-    if kind == LiftedAndHeld.type:
-        return LiftedAndHeld(height=_number(d, "height", where, 0.0, lo_open=True),
-                             hold_s=_number(d, "hold_s", where, 0.0))
-    if kind == UserTrigger.type:
-        return UserTrigger()
-    raise InvalidInputError(f"{where}.type: must be one of {tuple(TRANSITIONS)}, got {kind!r}")
-
-
 def _choice(d: Any, key: str, where: str, choices: tuple[str, ...]) -> str:
     v = _string(d, key, where)
     if v not in choices:
@@ -229,10 +244,11 @@ class SctState:
         correction_records: One record per correction (same order; what the correction took:
             modulation time, strokes, ...; ``{}`` if unknown), saved with it.
         anchor: Where the object frame's origin is put when the state is entered:
-            ``"object"``, the object's position (approach), or ``"entry"``, so that the
+            ``"object"``, the object's position (approach); ``"entry"``, so that the
             directrix starts at the TCP target the previous state ended with (lift: the
             motion is learned relative to the grasp, so a grasp made higher on a taller
-            object lifts just as far).
+            object lifts just as far); or ``"site:<name>"``, a site of the scene (the carry
+            to the mouth: ``"site:mouth"``). "Object frame" below means this anchor's frame.
         frames: For a task-parameterised state, its references in each task frame; ``s``,
             ``mu`` and ``sigma`` are then their product where the state is situated
             (:meth:`situate`), expressed in the object frame, and whatever is passed for them
@@ -266,20 +282,13 @@ class SctState:
                 f"state {self.name!r}: n_std must be a number in (0, {MAX_N_STD:g}], "
                 f"got {self.n_std!r}"
             )
-        if self.anchor not in ANCHORS:
-            raise InvalidInputError(
-                f"state {self.name!r}: anchor must be one of {ANCHORS}, got {self.anchor!r}"
-            )
+        check_anchor(self.name, self.anchor)
         if self.gripper not in GRIPPER_MODES:
             raise InvalidInputError(
                 f"state {self.name!r}: gripper must be one of {GRIPPER_MODES}, got "
                 f"{self.gripper!r}"
             )
-        if not isinstance(self.transition, UserTrigger | LiftedAndHeld):
-            raise InvalidInputError(
-                f"state {self.name!r}: transition must be a UserTrigger or a LiftedAndHeld, "
-                f"got {self.transition!r}"
-            )
+        check_transition(self.name, self.transition)
         self.orientations = np.asarray(self.orientations, dtype=float)
         if self.orientations.shape != (self.n_points, 4):
             raise InvalidInputError(
@@ -318,10 +327,10 @@ class SctState:
         kinds = [f.kind for f in self.frames]
         if len(set(kinds)) != len(kinds):
             raise InvalidInputError(f"state {self.name!r}: frames repeat a kind: {kinds}")
-        if self.anchor != "object":
+        if self.anchor == "entry":
             raise InvalidInputError(
-                f"state {self.name!r}: a task-parameterised state is anchored at the object, "
-                f"got anchor {self.anchor!r}"
+                f"state {self.name!r}: a task-parameterised state is anchored at the object or "
+                f"a site, got anchor {self.anchor!r}"
             )
         start = np.asarray(self.default_start if self.default_start is not None else [],
                            dtype=float)
@@ -477,6 +486,12 @@ class SctState:
         k = _entry(d, "kmp", where)
         kw, cw = f"{where}.kmp", f"{where}.cylinder"
         ow = f"{where}.orientation"
+        mapping = d.get("input_mapping", {"type": "translation"}) if isinstance(d, dict) else None
+        if not isinstance(mapping, dict) or mapping.get("type") != "translation":
+            raise InvalidInputError(
+                f"{where}.input_mapping: a learned state maps the joystick to a translation "
+                f"({{\"type\": \"translation\"}}), got {mapping!r:.60}"
+            )
         orientation = _entry(d, "orientation", where)
         if _entry(orientation, "convention", ow) != "xyzw":
             raise InvalidInputError(
@@ -520,7 +535,8 @@ class SctState:
         return cls(
             name=_string(d, "name", where),
             gripper=cast(GripperMode, _choice(d, "gripper", where, GRIPPER_MODES)),
-            transition=_transition_from_dict(_entry(d, "transition", where), f"{where}.transition"),
+            transition=transition_from_dict(_entry(d, "transition", where),
+                                            f"{where}.transition"),
             s=s,
             mu=mu,
             sigma=sigma,
@@ -534,7 +550,7 @@ class SctState:
             n_points=n_points,
             n_std=_number(cylinder, "n_std", cw, 0.0, MAX_N_STD, lo_open=True),
             decorrelate=decorrelate,
-            anchor=cast(Anchor, _choice(d, "anchor", where, ANCHORS)),
+            anchor=_string(d, "anchor", where),
             corrections=corrections,
             correction_records=records,
             frames=tuple(frames),
@@ -553,6 +569,23 @@ def _ref_from_dict(d: Any, where: str) -> tuple[np.ndarray, np.ndarray, np.ndarr
     return s, _array(ref, "mu", rw, (len(s), 3)), _array(ref, "sigma", rw, (len(s), 3, 3))
 
 
+#: Hand-coded state classes by their file ``"kind"``.
+HAND_CODED: dict[str, type[TiltState]] = {TiltState.kind: TiltState}
+
+
+def _state_from_dict(d: Any, where: str) -> SctState | TiltState:
+    kind = d.get("kind", "learned") if isinstance(d, dict) else "learned"
+    if kind == "learned":
+        return SctState.from_dict(d, where)
+    if kind not in HAND_CODED:
+        raise InvalidInputError(
+            f"{where}.kind: must be 'learned' or one of {tuple(HAND_CODED)}, got {kind!r:.40}"
+        )
+    transition = transition_from_dict(_entry(d, "transition", where), f"{where}.transition")
+    _string(d, "name", where)
+    return HAND_CODED[kind].from_dict(d, where, transition)
+
+
 @dataclass
 class SharedControlTemplate:
     """A learned SCT: an ordered list of states and the input mapping they share.
@@ -560,7 +593,8 @@ class SharedControlTemplate:
     Attributes:
         name: Skill name, e.g. ``"pick"``.
         object_kind: The object the skill is for (``"cup"``, ``"thermos"``).
-        states: The states in execution order.
+        states: The states in execution order: learned (:class:`SctState`) or hand-coded
+            (:class:`~sct_sim.sct.tilt.TiltState`).
         v_max: Input mapping gain, m/s of TCP speed at full joystick deflection.
         scene: Scenario the demonstrations were recorded on.
         source: Where the SCT came from (demo file, or the SCT it was adapted from).
@@ -569,7 +603,7 @@ class SharedControlTemplate:
 
     name: str
     object_kind: str
-    states: list[SctState]
+    states: list[SctState | TiltState]
     v_max: float = 0.10
     scene: str = ""
     source: str = ""
@@ -586,7 +620,12 @@ class SharedControlTemplate:
         if not (math.isfinite(self.v_max) and self.v_max > 0):
             raise InvalidInputError(f"v_max must be a finite speed > 0, got {self.v_max!r}")
 
-    def state(self, name: str) -> SctState:
+    @property
+    def learned_states(self) -> list[SctState]:
+        """The states with a learned constraint, in order."""
+        return [s for s in self.states if isinstance(s, SctState)]
+
+    def state(self, name: str) -> SctState | TiltState:
         """Look a state up by name."""
         for st in self.states:
             if st.name == name:
@@ -623,7 +662,7 @@ class SharedControlTemplate:
         return cls(
             name=_string(d, "name", ""),
             object_kind=_string(d, "object", ""),
-            states=[SctState.from_dict(s, f"states[{i}]") for i, s in enumerate(states)],
+            states=[_state_from_dict(s, f"states[{i}]") for i, s in enumerate(states)],
             v_max=_number(mapping, "v_max", "input_mapping", 0.0, lo_open=True),
             scene=_string(d, "scene", ""),
             source=_string(d, "source", ""),

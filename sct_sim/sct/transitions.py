@@ -2,14 +2,15 @@
 
 Each condition is a small frozen class with its own check and its own file form
 (``{"type": ...}`` plus its parameters, see :mod:`sct_sim.sct.template`). A check is pure: the
-runtime keeps the one piece of memory a condition needs (since when it has held) and passes it
-back in on the next tick.
+runtime keeps the one piece of memory a condition needs (e.g. since when it has held) and
+passes it back in on the next tick: ``check(world, trigger, memo) -> (fired, memo)``, the memo
+None when a state is entered.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from typing import Any, ClassVar
 
 from sct_sim.errors import InvalidInputError
@@ -51,9 +52,8 @@ class LiftedAndHeld:
     type: ClassVar[str] = "lifted"
 
     def __post_init__(self) -> None:
-        ok = all(isinstance(v, int | float) and math.isfinite(v) for v in (self.height,
-                                                                          self.hold_s))
-        if not (ok and self.height > 0 and self.hold_s >= 0):
+        _check_numbers(self.type, height=self.height, hold_s=self.hold_s)
+        if not (self.height > 0 and self.hold_s >= 0):
             raise InvalidInputError(
                 "a 'lifted' transition needs a finite height > 0 and hold_s >= 0, got "
                 f"height={self.height!r}, hold_s={self.hold_s!r}"
@@ -73,10 +73,130 @@ class LiftedAndHeld:
         return {"type": self.type, "height": self.height, "hold_s": self.hold_s}
 
 
+def _check_numbers(kind: str, **values: float) -> None:
+    """Every value a finite number, or a one-line error naming the condition and the values."""
+    if not all(isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
+               for v in values.values()):
+        shown = ", ".join(f"{k}={v!r}" for k, v in values.items())
+        raise InvalidInputError(f"a {kind!r} transition needs finite numbers, got {shown}")
+
+
+@dataclass(frozen=True)
+class Reached:
+    """Fires once the held object's rim has been within ``radius`` of a scene site for
+    ``hold_s`` seconds without a break (the cup brought to the mouth).
+
+    Attributes:
+        site: Name of the site (``"mouth"``).
+        radius: Distance from the site to the nearest point of the object's rim, m (> 0).
+        hold_s: Time it must stay there, s (>= 0).
+    """
+
+    site: str
+    radius: float
+    hold_s: float
+    type: ClassVar[str] = "reached"
+
+    def __post_init__(self) -> None:
+        _check_numbers(self.type, radius=self.radius, hold_s=self.hold_s)
+        if not (isinstance(self.site, str) and self.site and self.radius > 0
+                and self.hold_s >= 0):
+            raise InvalidInputError(
+                f"a 'reached' transition needs a site name, radius > 0 and hold_s >= 0, got "
+                f"site={self.site!r}, radius={self.radius!r}, hold_s={self.hold_s!r}"
+            )
+
+    def check(
+        self, world: WorldView, trigger: bool, held_since: float | None
+    ) -> tuple[bool, float | None]:
+        """(fired, held since): the time the rim has been near the site (object grasped)
+        since, or None when it is not."""
+        if not (world.grasped() and world.rim_distance(self.site) <= self.radius):
+            return False, None
+        since = world.time if held_since is None else held_since
+        return world.time - since >= self.hold_s - _CLOCK_EPS, since
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"type": self.type, "site": self.site, "radius": self.radius,
+                "hold_s": self.hold_s}
+
+
+@dataclass(frozen=True)
+class TiltedAndBack:
+    """Fires once the held object has been tilted at least ``angle_deg`` for ``hold_s``
+    seconds without a break and then brought back to within ``upright_deg`` of upright (a
+    sip taken: the state that tilts hands over only once the cup can be carried again).
+
+    Attributes:
+        angle_deg: Tilt from vertical that counts as pouring, degrees, in (0, 180).
+        hold_s: Time it must be held, s (>= 0).
+        upright_deg: Tilt below which the object counts as upright again, in (0, angle_deg).
+    """
+
+    angle_deg: float
+    hold_s: float
+    upright_deg: float
+    type: ClassVar[str] = "tilted"
+
+    def __post_init__(self) -> None:
+        _check_numbers(self.type, angle_deg=self.angle_deg, hold_s=self.hold_s,
+                       upright_deg=self.upright_deg)
+        if not (0 < self.upright_deg < self.angle_deg < 180 and self.hold_s >= 0):
+            raise InvalidInputError(
+                "a 'tilted' transition needs 0 < upright_deg < angle_deg < 180 and hold_s >= 0, "
+                f"got angle_deg={self.angle_deg!r}, hold_s={self.hold_s!r}, "
+                f"upright_deg={self.upright_deg!r}"
+            )
+
+    def check(
+        self, world: WorldView, trigger: bool, memo: float | bool | None
+    ) -> tuple[bool, float | bool | None]:
+        """(fired, memo): the memo is None (not tilted), the time the tilt has been held
+        since, or True once it was held long enough."""
+        tilt = world.tilt_deg()
+        if memo is True:
+            return tilt <= self.upright_deg and world.grasped(), True
+        if tilt < self.angle_deg or not world.grasped():
+            return False, None
+        since = world.time if memo is None else float(memo)
+        return False, True if world.time - since >= self.hold_s - _CLOCK_EPS else since
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"type": self.type, "angle_deg": self.angle_deg, "hold_s": self.hold_s,
+                "upright_deg": self.upright_deg}
+
+
 #: A state's transition condition.
-Transition = UserTrigger | LiftedAndHeld
+Transition = UserTrigger | LiftedAndHeld | Reached | TiltedAndBack
 #: The condition classes by their file name (``"type"``).
-TRANSITIONS: dict[str, type[UserTrigger] | type[LiftedAndHeld]] = {
-    UserTrigger.type: UserTrigger,
-    LiftedAndHeld.type: LiftedAndHeld,
+TRANSITIONS: dict[str, type[Transition]] = {
+    c.type: c for c in (UserTrigger, LiftedAndHeld, Reached, TiltedAndBack)
 }
+
+
+def check_transition(state: str, transition: object) -> None:
+    """A one-line error unless ``transition`` is one of the condition classes."""
+    if not isinstance(transition, tuple(TRANSITIONS.values())):
+        raise InvalidInputError(
+            f"state {state!r}: transition must be one of "
+            f"{', '.join(c.__name__ for c in TRANSITIONS.values())}, got {transition!r:.80}"
+        )
+
+
+def transition_from_dict(d: Any, where: str) -> Transition:
+    """Read a condition's file form ``{"type": ..., parameters}``; one-line errors name the
+    entry by ``where``."""
+    if not isinstance(d, dict):
+        raise InvalidInputError(f"{where}: expected an object, got {type(d).__name__}")
+    kind = d.get("type")
+    cls = TRANSITIONS.get(kind) if isinstance(kind, str) else None
+    if cls is None:
+        raise InvalidInputError(f"{where}.type: must be one of {tuple(TRANSITIONS)}, got {kind!r}")
+    params = [f.name for f in fields(cls)]
+    missing = [p for p in params if p not in d]
+    if missing:
+        raise InvalidInputError(f"missing entry '{where}.{missing[0]}'")
+    try:
+        return cls(**{p: d[p] for p in params})
+    except InvalidInputError as exc:
+        raise InvalidInputError(f"{where}: {exc}") from None

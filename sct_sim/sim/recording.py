@@ -30,8 +30,9 @@ class DemoRecorder:
     ``sim.step`` appends the state reached and the target and command that led there.
     """
 
-    def __init__(self, sim: Simulation) -> None:
+    def __init__(self, sim: Simulation, site_names: Sequence[str] = ()) -> None:
         self.sim = sim
+        self.site_names = tuple(site_names)
         self._rows: dict[str, list[np.ndarray]] = {k: [] for k in Demo.__dataclass_fields__}
         pos, quat = sim.tcp_pose()
         self.record(pos, quat, 0.0, np.zeros(3), APPROACH)
@@ -61,6 +62,7 @@ class DemoRecorder:
             "command": np.asarray(command, dtype=float),
             "phase": int(phase),
             "mj_state": sim.state(),
+            "site_pos": np.concatenate([np.zeros(0), *(sim.site_pos(n) for n in self.site_names)]),
         }
         if self._rows["time"] and row["time"] <= self._rows["time"][-1]:
             raise InvalidInputError("record() must be called once after every sim.step()")
