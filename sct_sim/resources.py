@@ -51,6 +51,17 @@ SHIPPED_DEMOS: Path = ASSETS_DIR / "demos" / "pick_cup_placements.npz"
 OBJECT_ONLY_SCT: Path = SHIPPED_SCT_DIR / "pick_cup_object.json"
 #: The ``cup-edge`` demonstrations that :data:`OBJECT_ONLY_SCT` was learned from.
 CUP_EDGE_DEMOS: Path = ASSETS_DIR / "demos" / "pick_cup.npz"
+#: The drinking SCT (approach, lift, carry to the mouth, tilt, return), learned from
+#: :data:`DRINK_DEMOS`: the default of the ``drink`` scenarios.
+DRINK_SCT: Path = SHIPPED_SCT_DIR / "drink_cup.json"
+#: Scripted drinking demonstrations at several cup placements and head positions.
+DRINK_DEMOS: Path = ASSETS_DIR / "demos" / "drink_cup.npz"
+
+
+def default_sct(task: str) -> Path:
+    """The shipped SCT a scenario's task runs by default: the drink SCT for ``"drink"``, else
+    the pick SCT (:data:`DEFAULT_SCT`)."""
+    return DRINK_SCT if task == "drink" else DEFAULT_SCT
 
 
 def shipped_sct(name: str) -> Path:

@@ -34,12 +34,13 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 from sct_sim.constraints import GeneralizedCylinder
 from sct_sim.errors import InvalidInputError
 from sct_sim.sct.correction import CorrectionSession, CorrectionSettings, deformation_pct
 from sct_sim.sct.interfaces import SimulationView
-from sct_sim.sct.quaternions import xyzw_to_wxyz
+from sct_sim.sct.quaternions import wxyz_to_xyzw, xyzw_to_wxyz
 from sct_sim.sct.template import SctState, SharedControlTemplate, anchor_site
 from sct_sim.sct.tilt import TiltMotion, TiltState
 
@@ -430,45 +431,66 @@ class Runtime:
 class DirectTeleop:
     """Teleoperation without an SCT: the joystick drives the TCP directly (the baseline).
 
-    Same tick interface as :class:`Runtime`: ``v = v_max · u`` moves the target, the
-    orientation stays fixed (the demonstrations' grasp orientation), the trigger toggles the
-    gripper, and nothing constrains the target. Used for the no-SCT baseline of the trials and
-    for recording demonstrations from the browser.
+    Same tick interface as :class:`Runtime`: ``v = v_max · u`` moves the target, the trigger
+    toggles the gripper, and nothing constrains the target. The orientation stays fixed (the
+    demonstrations' grasp orientation) unless the user presses the *mode* button (``switch``):
+    the usual assistive-arm interface (e.g. Kinova's) then maps the stick to a rotation about
+    the TCP, ``ω = angular_speed · u`` about the world axes, until the next press. Used for
+    the no-SCT baselines of the trials and for recording demonstrations from the browser.
 
     Args:
         sim: A reset simulation.
-        orientation: Fixed TCP orientation (w, x, y, z).
+        orientation: Initial TCP orientation (w, x, y, z).
         v_max: m/s at full deflection.
+        angular_speed: rad/s at full deflection in rotation mode.
+
+    Attributes:
+        mode: ``"translation"`` or ``"rotation"``.
+        switches: Mode switches so far.
     """
 
     def __init__(
-        self, sim: SimulationView, orientation: np.ndarray, v_max: float = 0.10
+        self, sim: SimulationView, orientation: np.ndarray, v_max: float = 0.10,
+        angular_speed: float = np.radians(30.0),
     ) -> None:
         q = np.asarray(orientation, dtype=float)
         if q.shape != (4,) or not np.all(np.isfinite(q)) or np.linalg.norm(q) < 1e-9:
             raise InvalidInputError(f"orientation must be a (w, x, y, z) quaternion, got {q}")
         self.sim = sim
-        self.target_quat = q / np.linalg.norm(q)
+        self.orientation = q / np.linalg.norm(q)
         self.v_max = float(v_max)
+        self.angular_speed = float(angular_speed)
         self.reset()
 
     def reset(self) -> None:
-        """Start at the measured TCP position, gripper open."""
+        """Start at the measured TCP position, gripper open, translation mode."""
         self.target = self.sim.tcp_pose()[0]
+        self.target_quat = self.orientation.copy()
         self.closed = False
         self.done = False
+        self.mode = "translation"
+        self.switches = 0
         self.events: list[tuple[float, str, str]] = []
 
     @property
     def state_name(self) -> str:
         return "closed" if self.closed else "open"
 
-    def tick(self, u: Any, trigger: bool = False) -> None:
-        """One control period; ``trigger`` toggles the gripper."""
+    def tick(self, u: Any, trigger: bool = False, switch: bool = False) -> None:
+        """One control period; ``trigger`` toggles the gripper, ``switch`` the stick's mode."""
         u = check_command(u)
         if trigger:
             self.closed = not self.closed
             self.events.append((self.sim.time, "open" if self.closed else "closed",
                                 self.state_name))
-        self.target = self.target + self.v_max * self.sim.control_dt * u
+        if switch:
+            self.mode = "rotation" if self.mode == "translation" else "translation"
+            self.switches += 1
+        dt = self.sim.control_dt
+        if self.mode == "translation":
+            self.target = self.target + self.v_max * dt * u
+        else:
+            turn = Rotation.from_rotvec(self.angular_speed * dt * u)
+            q = turn * Rotation.from_quat(wxyz_to_xyzw(self.target_quat))
+            self.target_quat = xyzw_to_wxyz(q.as_quat())
         self.sim.step(self.target, self.target_quat, self.closed)

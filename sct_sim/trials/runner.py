@@ -1,5 +1,5 @@
-"""One pick trial, run headless: reset, a simulated pilot drives, the judge decides
-(docs/design.md §6.1).
+"""One trial, run headless: reset, a simulated pilot drives, the judge decides
+(docs/design.md §6.1; a drinking scenario's trial: :mod:`sct_sim.trials.drink_trial`).
 
 A trial resets the scenario (object and start-pose jitter from the trial's seed), lets a
 :class:`~sct_sim.users.Pilot` drive either the SCT runtime or the unconstrained baseline
@@ -17,12 +17,14 @@ import numpy as np
 from threadpoolctl import threadpool_limits
 
 from sct_sim.errors import InvalidInputError
-from sct_sim.resources import DEFAULT_SCT
+from sct_sim.resources import DEFAULT_SCT, default_sct
 from sct_sim.sct import DirectTeleop, Runtime, SharedControlTemplate, xyzw_to_wxyz
 from sct_sim.sim import SimUnstable, get_scenario, load_scenario
 from sct_sim.sim.placement import placement_checker
+from sct_sim.trials.drink_trial import present_quat, run_drink_trial
 from sct_sim.trials.judge import OutcomeJudge, Sample
 from sct_sim.users import Pilot, get_preset, observe
+from sct_sim.users.drink_pilot import DrinkPilot
 
 #: The SCT state whose last orientation the baseline holds (the demonstrations' grasp).
 GRASP_STATE = "approach"
@@ -54,7 +56,8 @@ class TrialConfig:
         scenario: Scenario name.
         user: Pilot preset name.
         sct: SCT file to drive through, or None for the baseline (direct teleoperation with the
-            orientation and speed of :data:`DEFAULT_SCT`).
+            orientation and speed of the scenario's shipped SCT, :func:`default_sct`; for a
+            drink, with the mode button that switches the stick to rotations).
         time_limit: Trial length, s.
         object_xy: Fixed object (x, y), or None for the scenario's placement with jitter.
     """
@@ -74,8 +77,17 @@ class TrialConfig:
             raise InvalidInputError(
                 f"time limit must be a finite number > 0 s, got {self.time_limit}"
             )
-        path = self.sct if self.sct is not None else DEFAULT_SCT
-        grasp_quat(SharedControlTemplate.load(path), path)
+        path = self.sct if self.sct is not None else default_sct(get_scenario(self.scenario).task)
+        sct = SharedControlTemplate.load(path)
+        grasp_quat(sct, path)
+        task = get_scenario(self.scenario).task
+        if sct.name != task:
+            raise InvalidInputError(
+                f"{path}: an SCT for the {sct.name!r} skill cannot run the {task!r} task of "
+                f"scenario {self.scenario!r}"
+            )
+        if task == "drink":
+            present_quat(sct)
         if self.object_xy is not None:
             placement_checker(self.scenario).check(self.object_xy)
 
@@ -98,10 +110,15 @@ class TrialRunner:
     def _load(self, config: TrialConfig) -> None:
         self.config = config
         self.sim = load_scenario(config.scenario)
-        path = config.sct if config.sct else DEFAULT_SCT
+        path = config.sct if config.sct else default_sct(get_scenario(config.scenario).task)
         self.sct = SharedControlTemplate.load(path)
         self.grasp_quat = grasp_quat(self.sct, path)
-        self.pilot = Pilot.from_preset(config.user, self.sim.scenario.grasp_height)
+        height = self.sim.scenario.grasp_height
+        self.pilot: Pilot = (
+            DrinkPilot.from_preset(config.user, height, present_quat=present_quat(self.sct),
+                                   mode_switching=config.sct is None)
+            if self.sim.scenario.task == "drink" else Pilot.from_preset(config.user, height)
+        )
 
     def run(self, seed: int, object_xy: tuple[float, float] | None = None) -> dict[str, Any]:
         """One trial; returns its record (see :func:`~sct_sim.trials.run_trials` for the
@@ -124,6 +141,10 @@ class TrialRunner:
         else:
             ctl = Runtime(sim, self.sct)
         self.pilot.reset([seed, 1])
+        if isinstance(self.pilot, DrinkPilot):
+            record = run_drink_trial(sim, ctl, self.pilot, cfg.time_limit)
+            return {"seed": int(seed), **record,
+                    "object_xy": [round(float(v), 6) for v in start_xy]}
         judge = OutcomeJudge(time_limit=cfg.time_limit)
         prev = sim.tcp_pose()[0]
         path = max_lift = max_tilt = 0.0

@@ -261,6 +261,10 @@ class Pilot:
         self._pending: deque[tuple[float, np.ndarray, bool]] = deque()
         self._command = np.zeros(3)
         self._recent: deque[tuple[float, np.ndarray]] = deque()
+        #: Set by a decision that presses a second button (a mode switch), delivered like
+        #: the trigger: once, after the reaction delay, as :attr:`switch_pressed`.
+        self._switch_decided = False
+        self.switch_pressed = False
 
     # ------------------------------------------------------------------ the person
     def __call__(self, obs: Observation) -> tuple[np.ndarray, bool]:
@@ -268,17 +272,19 @@ class Pilot:
         p = self.params
         t = float(obs.time)
         if t >= self._next_decision - _EPS:
+            self._switch_decided = False
             u, press = self._decide(obs)
-            self._pending.append((t + p.delay_s, u, press))
+            self._pending.append((t + p.delay_s, u, press, self._switch_decided))
             period = 1.0 / p.rate_hz
             if not np.isfinite(self._next_decision):
                 self._next_decision = t
             while self._next_decision <= t + _EPS:
                 self._next_decision += period
-        pressed = False
+        pressed = self.switch_pressed = False
         while self._pending and self._pending[0][0] <= t + _EPS:
-            _, self._command, press = self._pending.popleft()
+            _, self._command, press, switch = self._pending.popleft()
             pressed = pressed or press
+            self.switch_pressed = self.switch_pressed or switch
         return self._command.copy(), pressed
 
     def _decide(self, obs: Observation) -> tuple[np.ndarray, bool]:

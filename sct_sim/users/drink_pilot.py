@@ -1,0 +1,320 @@
+"""A simulated person who drinks: reach, grasp, lift, carry the cup to their mouth, tilt it,
+take a sip, bring it back (docs/design.md §5.4).
+
+The person is the pick's :class:`~sct_sim.users.pilot.Pilot` (same rates, reaction delay,
+noise, drift, saturation, quantization and misjudgement, same approach and grasp) who goes on
+after the grasp. They know where their own mouth is (to within ``mouth_std``), see the cup's
+rim and feel its tilt, and read the page's status line (:attr:`DrinkObservation.state`), which
+names the SCT's state and so tells them when the stick tilts the cup.
+
+With the SCT, after the grasp the person pushes up (*lift*), then toward their mouth with
+the rim (*carry*), pulls the stick back to tip the cup once the page says *tilt* (the
+hand-coded state's mapping: ``tilt_command``), holds it for ``sip_s``, pushes it back upright,
+then pushes the cup away toward ``return_goal`` and presses *Next* once the page says the
+path ends there (:attr:`DrinkObservation.at_end`).
+
+Without an SCT (``mode_switching=True``) they drive the usual assistive-arm interface
+(:class:`~sct_sim.sct.DirectTeleop` with its mode button): the stick translates the gripper or,
+after a press of the mode button, rotates it about its own centre. Every switch costs the
+person ``switch_s`` (finding the button, pressing it, checking the mode took): the stick is
+released meanwhile. To drink they translate to in front of their face, switch, turn the cup's
+free side toward them (``present_quat``), switch, bring the rim to the mouth, switch, tip it
+(the rim moves as the cup turns about the gripper, so they correct it afterwards in
+translation), sip, tip back, switch, and move it away.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from sct_sim.errors import InvalidInputError
+from sct_sim.users.pilot import Observation, Pilot, PilotParams, get_preset
+
+_EPS = 1e-9
+
+
+@dataclass(frozen=True)
+class DrinkObservation(Observation):
+    """What the drinking person sees at one instant, besides the pick's view.
+
+    Attributes:
+        object_quat: The cup's orientation (w, x, y, z).
+        mouth_pos: Where the mouth is (3,).
+        rim_pos: The point of the cup's rim nearest the mouth (3,).
+        tilt_deg: The cup's tilt from upright, degrees.
+        state: The SCT state the page names, None without an SCT.
+    """
+
+    object_quat: np.ndarray = field(default_factory=lambda: np.array([1.0, 0.0, 0.0, 0.0]))
+    mouth_pos: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    rim_pos: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    tilt_deg: float = 0.0
+    state: str | None = None
+
+
+def observe_drink(sim, at_end: bool = False, state: str | None = None) -> DrinkObservation:
+    """The drinking person's view of a simulation with a ``mouth`` site."""
+    tcp_pos, tcp_quat = sim.tcp_pose()
+    obj_pos, obj_quat = sim.object_pose()
+    mouth = sim.site_pos("mouth")
+    return DrinkObservation(sim.time, obj_pos, tcp_pos, tcp_quat, bool(at_end), obj_quat,
+                            mouth, sim.rim_point(mouth), sim.tilt_deg(), state)
+
+
+@dataclass(frozen=True)
+class DrinkParams:
+    """What the drinking person does after the grasp.
+
+    Attributes:
+        lift: Height to lift the cup before carrying it, m.
+        mouth_std: Standard deviation per axis of the person's misjudgement of their mouth, m.
+        at_mouth_tol: The rim counts as at the mouth within this (what the person aims at), m.
+        tilt_goal_deg: Tilt the person tips the cup to, degrees.
+        sip_s: Time the person holds the tilt, s.
+        upright_tol_deg: The cup counts as upright again below this, degrees.
+        return_offset: Where the person brings the cup back to, from the mouth (3,), m.
+        return_tol: The return goal counts as reached within this, m.
+        tilt_command: The stick deflection that tips the cup in the SCT's tilt state.
+        switch_s: Time one mode switch costs (without an SCT), s.
+        angle_gain_rad: Orientation error below which the person eases off full rotation, rad.
+        angle_tol_rad: The cup's orientation counts as presented within this, rad.
+    """
+
+    lift: float = 0.07
+    mouth_std: float = 0.004
+    at_mouth_tol: float = 0.015
+    tilt_goal_deg: float = 38.0
+    sip_s: float = 1.5
+    upright_tol_deg: float = 3.0
+    return_offset: tuple[float, float, float] = (0.20, -0.05, -0.12)
+    return_tol: float = 0.03
+    tilt_command: tuple[float, float, float] = (-1.0, 0.0, 0.0)
+    switch_s: float = 0.8
+    angle_gain_rad: float = 0.3
+    angle_tol_rad: float = 0.08
+
+    def __post_init__(self) -> None:
+        for name in ("lift", "mouth_std", "at_mouth_tol", "tilt_goal_deg", "sip_s",
+                     "upright_tol_deg", "return_tol", "switch_s", "angle_gain_rad",
+                     "angle_tol_rad"):
+            v = getattr(self, name)
+            if not (np.isfinite(v) and v >= 0):
+                raise InvalidInputError(f"drink {name} must be a finite number >= 0, got {v!r}")
+
+
+#: How long a mode switch takes each preset, s: an expert knows the button, a novice looks
+#: for it and checks the mode, an EMG user needs a dedicated co-contraction (about 1.5 s).
+DRINK_PRESETS: dict[str, DrinkParams] = {
+    "expert": DrinkParams(switch_s=0.7),
+    "novice": DrinkParams(switch_s=1.2, mouth_std=0.006, at_mouth_tol=0.02),
+    "low-bandwidth": DrinkParams(switch_s=1.5, at_mouth_tol=0.02),
+}
+
+
+def _quat_error(q_goal: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """Rotation vector (world frame) that turns ``q`` into ``q_goal`` (both w, x, y, z)."""
+    w1, v1 = q_goal[0], q_goal[1:]
+    w0, v0 = q[0], -q[1:]  # conjugate of q
+    w = w1 * w0 - v1 @ v0
+    v = w1 * v0 + w0 * v1 + np.cross(v1, v0)
+    if w < 0:
+        w, v = -w, -v
+    n = float(np.linalg.norm(v))
+    return np.zeros(3) if n < 1e-12 else v / n * 2.0 * np.arctan2(n, w)
+
+
+class DrinkPilot(Pilot):
+    """A simulated person who drinks (module docstring).
+
+    Args:
+        grasp_height: Height above the cup's base where the person grabs it, m.
+        params: The person's joystick characteristics (:data:`~sct_sim.users.PRESETS`).
+        drink: What they do after the grasp (:data:`DRINK_PRESETS`).
+        present_quat: The gripper orientation that turns the cup's free side to the mouth
+            (needed only with ``mode_switching``).
+        mode_switching: Drive the baseline's translation / rotation modes.
+        seed: Seed of the first :meth:`reset`.
+
+    Attributes:
+        phase: The pick's phases, then ``lift``, ``carry``, ``tilt``, ``sip``, ``untilt``,
+            ``return`` and ``done``; without an SCT also ``turn`` (presenting the cup).
+        mode: The baseline's stick mode as the person believes it, ``"translation"`` or
+            ``"rotation"``.
+    """
+
+    PHASES = ("approach", "in", "closing", "lift", "carry", "turn", "tilt", "sip", "untilt",
+              "return", "done")
+
+    def __init__(
+        self,
+        grasp_height: float,
+        params: PilotParams | None = None,
+        drink: DrinkParams | None = None,
+        present_quat: np.ndarray | None = None,
+        mode_switching: bool = False,
+        seed: int | Sequence[int] = 0,
+    ) -> None:
+        self.drink = drink if drink is not None else DrinkParams()
+        self.mode_switching = bool(mode_switching)
+        if self.mode_switching and present_quat is None:
+            raise InvalidInputError("a mode-switching drinker needs the orientation that "
+                                    "presents the cup (present_quat)")
+        self.present_quat = None if present_quat is None else np.asarray(present_quat, float)
+        super().__init__(grasp_height, params, seed)
+
+    @classmethod
+    def from_preset(cls, name: str, grasp_height: float, seed: int = 0,  # type: ignore[override]
+                    present_quat: np.ndarray | None = None, mode_switching: bool = False,
+                    **overrides) -> DrinkPilot:
+        """A drinker with a named preset's joystick and drinking characteristics."""
+        return cls(grasp_height, replace(get_preset(name), **overrides),
+                   DRINK_PRESETS[name] if name in DRINK_PRESETS else DrinkParams(),
+                   present_quat, mode_switching, seed)
+
+    def reset(self, seed: int | Sequence[int]) -> None:
+        super().reset(seed)
+        self.mouth_offset = self.drink.mouth_std * self.rng.normal(size=3)
+        self.mode = "translation"
+        self.switches = 0
+        self._switch_until = -np.inf
+        self._phase_since = 0.0
+        self._rim_fixed = False
+        self._rest_z: float | None = None
+
+    # ------------------------------------------------------------------ the person
+    def command(self, obs: DrinkObservation) -> tuple[np.ndarray, bool, bool]:
+        """The joystick command, the grasp / next button and the mode button for this tick."""
+        u, press = self(obs)
+        return u, press, self.switch_pressed
+
+    def _decide(self, obs: Observation) -> tuple[np.ndarray, bool]:
+        assert isinstance(obs, DrinkObservation)
+        if self._rest_z is None:
+            self._rest_z = float(obs.object_pos[2])
+        if self.phase in ("approach", "in", "closing"):
+            u, press = super()._decide(obs)
+            if self.phase != "lift":
+                return u, press
+            self._enter("lift")
+        return self._after_grasp(obs)
+
+    def _enter(self, phase: str) -> None:
+        super()._enter(phase)
+        self._phase_since = -np.inf
+
+    def _switch_to(self, mode: str, t: float) -> bool:
+        """Press the mode button once if the stick is not in ``mode``; True while switching
+        (the stick released)."""
+        if t < self._switch_until - _EPS:
+            return True
+        if self.mode == mode:
+            return False
+        self.mode = mode
+        self.switches += 1
+        self._switch_until = t + self.drink.switch_s
+        self._switch_decided = True
+        return True
+
+    def _after_grasp(self, obs: DrinkObservation) -> tuple[np.ndarray, bool]:
+        d, t = self.drink, float(obs.time)
+        mouth = np.asarray(obs.mouth_pos, dtype=float) + self.mouth_offset
+        rim = np.asarray(obs.rim_pos, dtype=float)
+        tcp = np.asarray(obs.tcp_pos, dtype=float)
+        zero = np.zeros(3)
+        if not np.isfinite(self._phase_since):
+            self._phase_since = t
+        stalled = self._stalled(t, tcp)
+        if self.phase == "lift":
+            assert self._rest_z is not None
+            if obs.object_pos[2] - self._rest_z >= d.lift or stalled:
+                self._enter("carry")
+            else:
+                return self._imperfect(np.array([0.0, 0.0, self.params.lift_command])), False
+        if self.phase == "carry":
+            if self.mode_switching and not self._rim_fixed and self._needs_turn(obs):
+                # First to in front of the face, where the cup can be turned.
+                goal = mouth + np.array([0.12, -0.05, -0.03])
+                if np.linalg.norm(goal - tcp) < 2 * self.params.waypoint_tol or stalled:
+                    self._enter("turn")
+                else:
+                    return self._translate(goal - tcp, t), False
+            else:
+                near = np.linalg.norm(mouth - rim) < d.at_mouth_tol
+                if (obs.state == "tilt") if not self.mode_switching else (near or (
+                        stalled and np.linalg.norm(mouth - rim) < 2 * d.at_mouth_tol)):
+                    self._enter("tilt")
+                else:
+                    return self._translate(mouth - rim, t), False
+        if self.phase == "turn":
+            err = _quat_error(self.present_quat, np.asarray(obs.tcp_quat, dtype=float))
+            if np.linalg.norm(err) < d.angle_tol_rad:
+                self._rim_fixed = True
+                self._enter("carry")
+                return self._translate(zero, t), False
+            return self._rotate(err, t), False
+        if self.phase == "tilt":
+            if obs.tilt_deg >= d.tilt_goal_deg:
+                self._enter("sip")
+            elif self.mode_switching:
+                return self._rotate(self._tilt_axis(obs) * 1.0, t, full=True), False
+            else:
+                return self._imperfect(np.array(d.tilt_command)), False
+        if self.phase == "sip":
+            if self.mode_switching and np.linalg.norm(mouth - rim) > d.at_mouth_tol * 1.5 \
+                    and t - self._phase_since < 0.5 * d.sip_s + 4.0:
+                # The rim moved as the cup turned about the gripper: bring it back.
+                return self._translate(mouth - rim, t), False
+            if t - self._phase_since >= d.sip_s - _EPS and obs.tilt_deg >= d.tilt_goal_deg - 15:
+                self._enter("untilt")
+            elif obs.tilt_deg < d.tilt_goal_deg - 8:
+                self._enter("tilt")
+            else:
+                return self._hold(t), False
+        if self.phase == "untilt":
+            if obs.tilt_deg <= d.upright_tol_deg:
+                self._enter("return")
+            elif self.mode_switching:
+                return self._rotate(-self._tilt_axis(obs), t, full=True), False
+            else:
+                return self._imperfect(-np.array(d.tilt_command)), False
+        if self.phase == "return":
+            goal = mouth + np.array(d.return_offset)
+            if not self.mode_switching and obs.at_end and obs.state == "return":
+                self._enter("done")
+                return zero, True
+            if self.mode_switching and np.linalg.norm(goal - tcp) < d.return_tol:
+                self._enter("done")
+            else:
+                return self._translate(goal - tcp, t), False
+        return self._hold(t), False
+
+    # ------------------------------------------------------------------ helpers
+    def _needs_turn(self, obs: DrinkObservation) -> bool:
+        err = _quat_error(self.present_quat, np.asarray(obs.tcp_quat, dtype=float))
+        return float(np.linalg.norm(err)) >= self.drink.angle_tol_rad
+
+    def _tilt_axis(self, obs: DrinkObservation) -> np.ndarray:
+        """The world axis that tips the cup's top toward the mouth (rotation mode's stick)."""
+        toward = np.asarray(obs.mouth_pos, float) - np.asarray(obs.object_pos, float)
+        toward[2] = 0.0
+        toward /= max(float(np.linalg.norm(toward)), 1e-9)
+        axis = np.cross([0.0, 0.0, 1.0], toward)
+        return axis
+
+    def _hold(self, t: float) -> np.ndarray:
+        """Hands off the stick (the noise of a hand resting on it stays)."""
+        return self._imperfect(np.zeros(3) - self.bias_vector)
+
+    def _translate(self, error: np.ndarray, t: float) -> np.ndarray:
+        if self.mode_switching and self._switch_to("translation", t):
+            return np.zeros(3)
+        return self._imperfect(np.asarray(error, float) / self.params.gain_distance)
+
+    def _rotate(self, error: np.ndarray, t: float, full: bool = False) -> np.ndarray:
+        if self._switch_to("rotation", t):
+            return np.zeros(3)
+        raw = np.asarray(error, float) / (1.0 if full else self.drink.angle_gain_rad)
+        return self._imperfect(raw)
