@@ -21,7 +21,8 @@ def _fk(model: mujoco.MjModel, qpos: np.ndarray) -> mujoco.MjData:
 
 
 def test_scenarios_listed():
-    assert set(SCENARIOS) == {"cup-edge", "cup-center", "thermos"}
+    # The pick scenarios first (the trials and docs list them in this order), then the drink's.
+    assert list(SCENARIOS) == ["cup-edge", "cup-center", "thermos", "drink", "drink-head-forward"]
 
 
 def test_unknown_scenario_lists_valid_names():

@@ -1,4 +1,5 @@
-"""The named scenarios (docs/design.md §5.1): a scene file and where its object stands."""
+"""The named scenarios (docs/design.md §5.1): a scene file, where its object stands and, in the
+drinking scenes, where the seated person's head is."""
 
 from __future__ import annotations
 
@@ -20,6 +21,13 @@ class Scenario:
         grasp_height: Height above the object's base where the gripper closes for a grasp
             that holds (the TCP height of the nominal grasp), metres.
         description: One line for help texts.
+        rim_radius: Radius of the object's top rim circle, m (where a drink is taken from).
+        object_height: Height of that rim above the object's base, m.
+        head_offset: Added to the mocap head's keyframe position at reset, m (scenes with a
+            ``head`` body only).
+        head_jitter: Half-width of the uniform per-axis jitter of the head at reset, m, drawn
+            from the reset's seed after every other draw (so scenes without a head draw
+            exactly what they drew before heads existed).
     """
 
     name: str
@@ -27,6 +35,10 @@ class Scenario:
     object_kind: str
     grasp_height: float
     description: str
+    rim_radius: float = 0.038
+    object_height: float = 0.10
+    head_offset: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    head_jitter: float = 0.0
 
     @property
     def path(self) -> Path:
@@ -38,6 +50,13 @@ class Scenario:
 CUP_GRASP_HEIGHT = 0.055
 #: Thermos grasp: on the narrow body, well above the 0.12 m foot.
 THERMOS_GRASP_HEIGHT = 0.19
+#: The cup's rim (the top of its 0.038 m x 0.10 m cylinder) and the thermos's (the top of its
+#: 0.04 m body, 0.25 m up), as in the scene files.
+CUP_RIM_RADIUS, CUP_HEIGHT = 0.038, 0.10
+THERMOS_RIM_RADIUS, THERMOS_HEIGHT = 0.04, 0.25
+#: How far the seated person's head moves between resets of the drinking scenarios, m per axis
+#: (half-width): people do not sit exactly the same way twice.
+DRINK_HEAD_JITTER = 0.01
 
 SCENARIOS: dict[str, Scenario] = {
     s.name: s
@@ -48,6 +67,8 @@ SCENARIOS: dict[str, Scenario] = {
             "cup",
             CUP_GRASP_HEIGHT,
             "cup 0.10 m behind the table's near edge, as in the demonstrations",
+            CUP_RIM_RADIUS,
+            CUP_HEIGHT,
         ),
         Scenario(
             "cup-center",
@@ -55,6 +76,8 @@ SCENARIOS: dict[str, Scenario] = {
             "cup",
             CUP_GRASP_HEIGHT,
             "cup moved 0.25 m toward the table centre (+x)",
+            CUP_RIM_RADIUS,
+            CUP_HEIGHT,
         ),
         Scenario(
             "thermos",
@@ -62,6 +85,29 @@ SCENARIOS: dict[str, Scenario] = {
             "thermos",
             THERMOS_GRASP_HEIGHT,
             "0.25 m thermos at the cup-edge place; its wide foot allows only a high grasp",
+            THERMOS_RIM_RADIUS,
+            THERMOS_HEIGHT,
+        ),
+        Scenario(
+            "drink",
+            "drink.xml",
+            "cup",
+            CUP_GRASP_HEIGHT,
+            "the cup-edge cup with a person in the chair, to be brought to the mouth",
+            CUP_RIM_RADIUS,
+            CUP_HEIGHT,
+            head_jitter=DRINK_HEAD_JITTER,
+        ),
+        Scenario(
+            "drink-head-forward",
+            "drink.xml",
+            "cup",
+            CUP_GRASP_HEIGHT,
+            "as drink, the person's head 0.05 m further forward",
+            CUP_RIM_RADIUS,
+            CUP_HEIGHT,
+            head_offset=(0.05, 0.0, 0.0),
+            head_jitter=DRINK_HEAD_JITTER,
         ),
     )
 }
