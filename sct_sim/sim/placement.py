@@ -210,6 +210,8 @@ class PlacementChecker:
         name = self.model.body(int(self.model.geom_bodyid[g])).name
         if name == "wheelchair":
             return "the wheelchair"
+        if name in ("person", "head"):
+            return "the person"
         if name == "link0":
             return "the arm's base"
         return f"the arm ({name})"

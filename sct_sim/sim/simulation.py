@@ -52,7 +52,8 @@ class SimUnstable(SctSimError, RuntimeError):
 class Contacts:
     """Which groups of geoms touch right now.
 
-    ``finger`` means any gripper geom (fingers, pads, palm); ``arm`` means the arm links.
+    ``finger`` means any gripper geom (fingers, pads, palm); ``arm`` means the arm links;
+    ``person`` the seated person's body and head (scenes without a person never touch it).
     """
 
     finger_table: bool
@@ -61,6 +62,9 @@ class Contacts:
     finger_wheelchair: bool
     left_finger_object: bool
     right_finger_object: bool
+    finger_person: bool = False
+    arm_person: bool = False
+    object_person: bool = False
 
     @property
     def grasped(self) -> bool:
@@ -126,6 +130,11 @@ class Simulation:
         self._grip_act = m.actuator("gripper").id
         self._finger_qadr = [m.joint(n).qposadr[0] for n in ("finger_left", "finger_right")]
         self._tcp = m.site("tcp").id
+        # The seated person: a static body `person` and a mocap body `head`, in the drinking
+        # scenes only; everything below works without them.
+        names = {m.body(b).name for b in range(m.nbody)}
+        person_bodies = tuple(b for b in ("person", "head") if b in names)
+        self._head_mocap = int(m.body_mocapid[m.body("head").id]) if "head" in names else -1
         obj_joint = m.joint("object")
         self._obj_qadr = obj_joint.qposadr[0]
         self._obj_body = m.body("object").id
@@ -146,6 +155,7 @@ class Simulation:
             "object": body_geoms("object"),
             "left": body_geoms("finger_left"),
             "right": body_geoms("finger_right"),
+            "person": body_geoms(*person_bodies),
         }
         # One bit per group and geom, as a Python list: contacts() loops over the few active
         # contacts in Python, which is faster than numpy for ncon ~ 10.
@@ -171,10 +181,13 @@ class Simulation:
     ) -> None:
         """Put the arm at a keyframe and the object on the table.
 
-        Deterministic for a given argument set: the same seed gives the same state.
+        Deterministic for a given argument set: the same seed gives the same state. In a scene
+        with a mocap ``head`` the head is put at its keyframe position plus the scenario's
+        ``head_offset`` and a uniform jitter of ``head_jitter`` per axis, drawn after the other
+        draws so that scenes without a head draw what they always did.
 
         Args:
-            seed: Seed of the jitter (object (x, y) and yaw; arm joints).
+            seed: Seed of the jitter (object (x, y) and yaw; arm joints; head).
             object_xy: Explicit object (x, y) on the table, world frame; jitter is not added.
                 ``None`` uses the scene's placement plus a uniform jitter of
                 ``object_jitter``.
@@ -207,6 +220,11 @@ class Simulation:
             d.qpos[a : a + 2] = xy
         yaw = rng.uniform(-np.pi, np.pi)
         d.qpos[a + 3 : a + 7] = [np.cos(yaw / 2), 0.0, 0.0, np.sin(yaw / 2)]
+        if self._head_mocap >= 0:
+            jitter = self.scenario.head_jitter
+            # mj_resetDataKeyframe has put the head at the keyframe's mpos.
+            d.mocap_pos[self._head_mocap] += np.asarray(self.scenario.head_offset, dtype=float)
+            d.mocap_pos[self._head_mocap] += rng.uniform(-jitter, jitter, size=3)
         mujoco.mj_forward(m, d)
         self.object_rest_z = float(d.qpos[a + 2])
         self.controller.reset(arm_q)
@@ -303,6 +321,59 @@ class Simulation:
         """Tilt of the object's axis from vertical, degrees."""
         return _quat_tilt_deg(self.data.qpos[self._obj_qadr + 3 : self._obj_qadr + 7])
 
+    def site_pos(self, name: str) -> np.ndarray:
+        """World position (3,) of the named site (``tcp``, ``object``, ``mouth``, ...)."""
+        m = self.model
+        try:
+            site = m.site(name).id
+        except KeyError:
+            valid = ", ".join(m.site(i).name for i in range(m.nsite))
+            raise InvalidInputError(f"unknown site {name!r}; valid sites: {valid}") from None
+        return self.data.site_xpos[site].copy()
+
+    def rim_point(self, toward: np.ndarray) -> np.ndarray:
+        """The point of the object's top rim nearest to the world point ``toward``, (3,).
+
+        The rim is the circle of radius ``scenario.rim_radius`` about the object's z axis at
+        ``scenario.object_height`` above its base (the object frame's origin). A point on the
+        axis itself is equally near every rim point; the one along the object's x axis is
+        returned then.
+        """
+        p = np.asarray(toward, dtype=float)
+        if p.shape != (3,) or not np.all(np.isfinite(p)):
+            raise InvalidInputError(f"toward must be 3 finite numbers, got {toward!r}")
+        rot = self.data.xmat[self._obj_body].reshape(3, 3)
+        axis = rot[:, 2]
+        centre = self.object_pose()[0] + self.scenario.object_height * axis
+        radial = (p - centre) - ((p - centre) @ axis) * axis
+        norm = float(np.linalg.norm(radial))
+        direction = radial / norm if norm > 1e-9 else rot[:, 0]
+        return centre + self.scenario.rim_radius * direction
+
+    def rim_distance(self, site: str = "mouth") -> float:
+        """Distance from a site (the mouth by default) to the nearest point of the rim, m."""
+        p = self.site_pos(site)
+        return float(np.linalg.norm(p - self.rim_point(p)))
+
+    def person_force(self) -> float:
+        """Total normal contact force on the person's geoms from everything else, N.
+
+        Sums ``mj_contactForce``'s normal component over the current contacts between a person
+        geom and any other geom (the arm, the gripper, the object): what the person feels; a
+        drink must keep it low (docs/design.md §5.1). Zero in scenes without a person.
+        """
+        m, d = self.model, self.data
+        bit = self._bit["person"]
+        bits = self._geom_bits
+        total = 0.0
+        force = np.zeros(6)
+        for i in range(d.ncon):
+            g1, g2 = int(d.contact.geom1[i]), int(d.contact.geom2[i])
+            if bool(bits[g1] & bit) != bool(bits[g2] & bit):
+                mujoco.mj_contactForce(m, d, i, force)
+                total += abs(float(force[0]))
+        return total
+
     def contacts(self) -> Contacts:
         """Which geom groups are in contact now (from the last physics step)."""
         d = self.data
@@ -321,11 +392,15 @@ class Simulation:
             finger_wheelchair=touch("finger", "wheelchair"),
             left_finger_object=touch("left", "object"),
             right_finger_object=touch("right", "object"),
+            finger_person=touch("finger", "person"),
+            arm_person=touch("arm", "person"),
+            object_person=touch("object", "person"),
         )
 
     def geom_ids(self, group: str) -> np.ndarray:
         """Geom ids of a group: ``finger`` (palm, fingers, pads), ``arm``, ``table``,
-        ``wheelchair``, ``object``, ``left`` / ``right`` (one finger each)."""
+        ``wheelchair``, ``object``, ``left`` / ``right`` (one finger each), ``person`` (body
+        and head; empty in scenes without a person)."""
         try:
             return self._groups[group].copy()
         except KeyError:
