@@ -443,6 +443,9 @@ class DirectTeleop:
         orientation: Initial TCP orientation (w, x, y, z).
         v_max: m/s at full deflection.
         angular_speed: rad/s at full deflection in rotation mode.
+        leash_m: If given, the target stays within this distance of the measured TCP, as on
+            an arm driven by velocity commands: where the arm cannot follow (a joint limit,
+            the person's body) the target waits instead of running away.
 
     Attributes:
         mode: ``"translation"`` or ``"rotation"``.
@@ -452,6 +455,7 @@ class DirectTeleop:
     def __init__(
         self, sim: SimulationView, orientation: np.ndarray, v_max: float = 0.10,
         angular_speed: float = np.radians(30.0),
+        leash_m: float | None = None,
     ) -> None:
         q = np.asarray(orientation, dtype=float)
         if q.shape != (4,) or not np.all(np.isfinite(q)) or np.linalg.norm(q) < 1e-9:
@@ -460,6 +464,7 @@ class DirectTeleop:
         self.orientation = q / np.linalg.norm(q)
         self.v_max = float(v_max)
         self.angular_speed = float(angular_speed)
+        self.leash_m = leash_m
         self.reset()
 
     def reset(self) -> None:
@@ -489,6 +494,12 @@ class DirectTeleop:
         dt = self.sim.control_dt
         if self.mode == "translation":
             self.target = self.target + self.v_max * dt * u
+            if self.leash_m is not None:
+                tcp = self.sim.tcp_pose()[0]
+                away = self.target - tcp
+                dist = float(np.linalg.norm(away))
+                if dist > self.leash_m:
+                    self.target = tcp + away * (self.leash_m / dist)
         else:
             turn = Rotation.from_rotvec(self.angular_speed * dt * u)
             q = turn * Rotation.from_quat(wxyz_to_xyzw(self.target_quat))

@@ -1,5 +1,5 @@
 """The skills an SCT can be learned for: their states in order, and what each state is
-(docs/design.md §4.3).
+(docs/design.md §4.4).
 
 A skill is data, not code: each state is either learned from the demonstrations (a
 :class:`LearnedSpec`: gripper, transition, anchor) or hand-coded (a state object such as

@@ -1,5 +1,5 @@
 """A hand-coded SCT state: tilt the held object about its rim, driven by one joystick axis
-(docs/design.md §4.3).
+(docs/design.md §4.4).
 
 The paper's outlook (§VI) asks for hybrid templates in which some states are learned and
 others hand-coded. Drinking needs one: once the cup's rim is at the mouth, the user tips the

@@ -1,4 +1,4 @@
-"""The outcome judge of a drinking trial (docs/design.md §6.3).
+"""The outcome judge of a drinking trial (docs/design.md §6.6).
 
 * success: the cup was *drunk from* — its rim within :data:`MOUTH_RADIUS_M` of the mouth while
   tilted at least :data:`DRINK_TILT_DEG` for :data:`DRINK_HOLD_S` without a break — and then

@@ -1,4 +1,4 @@
-"""One drinking trial, run headless (docs/design.md §6.3): a
+"""One drinking trial, run headless (docs/design.md §6.6): a
 :class:`~sct_sim.users.drink_pilot.DrinkPilot` drives the drink SCT's runtime, or without an
 SCT the mode-switching baseline (:class:`~sct_sim.sct.DirectTeleop` with its mode button), and
 :class:`~sct_sim.trials.drink_judge.DrinkJudge` decides.

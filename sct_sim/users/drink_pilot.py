@@ -10,7 +10,7 @@ names the SCT's state and so tells them when the stick tilts the cup.
 With the SCT, after the grasp the person pushes up (*lift*), then toward their mouth with
 the rim (*carry*), pulls the stick back to tip the cup once the page says *tilt* (the
 hand-coded state's mapping: ``tilt_command``), holds it for ``sip_s``, pushes it back upright,
-then pushes the cup away toward ``return_goal`` and presses *Next* once the page says the
+then pushes the cup back to where they lifted it and presses *Next* once the page says the
 path ends there (:attr:`DrinkObservation.at_end`).
 
 Without an SCT (``mode_switching=True``) they drive the usual assistive-arm interface
@@ -75,10 +75,11 @@ class DrinkParams:
         tilt_goal_deg: Tilt the person tips the cup to, degrees.
         sip_s: Time the person holds the tilt, s.
         upright_tol_deg: The cup counts as upright again below this, degrees.
-        return_offset: Where the person brings the cup back to, from the mouth (3,), m.
         return_tol: The return goal counts as reached within this, m.
         tilt_command: The stick deflection that tips the cup in the SCT's tilt state.
         switch_s: Time one mode switch costs (without an SCT), s.
+        turn_point: Where (without an SCT) the person turns the cup's free side toward
+            themselves: from the mouth, (out of the face, to their left, up), m.
         angle_gain_rad: Orientation error below which the person eases off full rotation, rad.
         angle_tol_rad: The cup's orientation counts as presented within this, rad.
     """
@@ -89,10 +90,10 @@ class DrinkParams:
     tilt_goal_deg: float = 38.0
     sip_s: float = 1.5
     upright_tol_deg: float = 3.0
-    return_offset: tuple[float, float, float] = (0.20, -0.05, -0.12)
     return_tol: float = 0.03
     tilt_command: tuple[float, float, float] = (-1.0, 0.0, 0.0)
     switch_s: float = 0.8
+    turn_point: tuple[float, float, float] = (0.45, 0.10, 0.0)
     angle_gain_rad: float = 0.3
     angle_tol_rad: float = 0.08
 
@@ -112,6 +113,18 @@ DRINK_PRESETS: dict[str, DrinkParams] = {
     "novice": DrinkParams(switch_s=1.2, mouth_std=0.006, at_mouth_tol=0.02),
     "low-bandwidth": DrinkParams(switch_s=1.5, at_mouth_tol=0.02),
 }
+
+
+def _pointing(quat: np.ndarray) -> np.ndarray:
+    """The gripper's z axis (its pointing direction) for a (w, x, y, z) quaternion."""
+    w, x, y, z = quat
+    return np.array([2.0 * (x * z + w * y), 2.0 * (y * z - w * x), 1.0 - 2.0 * (x * x + y * y)])
+
+
+def _in_face_frame(offset: tuple[float, float, float]) -> np.ndarray:
+    """An offset (out of the face, to the person's left, up) in the world: the person sits
+    facing +x."""
+    return np.asarray(offset, dtype=float)
 
 
 def _quat_error(q_goal: np.ndarray, q: np.ndarray) -> np.ndarray:
@@ -163,6 +176,10 @@ class DrinkPilot(Pilot):
             raise InvalidInputError("a mode-switching drinker needs the orientation that "
                                     "presents the cup (present_quat)")
         self.present_quat = None if present_quat is None else np.asarray(present_quat, float)
+        # The yaw to turn the gripper to, counter-clockwise from the grasp's (the way the arm
+        # can turn it in front of the person, as the demonstrations do).
+        self._present_yaw = 0.0 if present_quat is None else float(
+            np.arctan2(*_pointing(self.present_quat)[1::-1])) % (2 * np.pi)
         super().__init__(grasp_height, params, seed)
 
     @classmethod
@@ -181,8 +198,10 @@ class DrinkPilot(Pilot):
         self.switches = 0
         self._switch_until = -np.inf
         self._phase_since = 0.0
-        self._rim_fixed = False
         self._rest_z: float | None = None
+        self._lifted_at = np.zeros(3)
+        self._turned = False
+        self._last_yaw: float | None = None
 
     # ------------------------------------------------------------------ the person
     def command(self, obs: DrinkObservation) -> tuple[np.ndarray, bool, bool]:
@@ -230,13 +249,14 @@ class DrinkPilot(Pilot):
         if self.phase == "lift":
             assert self._rest_z is not None
             if obs.object_pos[2] - self._rest_z >= d.lift or stalled:
+                self._lifted_at = tcp.copy()  # where the cup goes back to
                 self._enter("carry")
             else:
                 return self._imperfect(np.array([0.0, 0.0, self.params.lift_command])), False
         if self.phase == "carry":
-            if self.mode_switching and not self._rim_fixed and self._needs_turn(obs):
-                # First to in front of the face, where the cup can be turned.
-                goal = mouth + np.array([0.12, -0.05, -0.03])
+            if self.mode_switching and not self._turned:
+                # First out in front of the face, where the cup can be turned.
+                goal = mouth + _in_face_frame(d.turn_point)
                 if np.linalg.norm(goal - tcp) < 2 * self.params.waypoint_tol or stalled:
                     self._enter("turn")
                 else:
@@ -249,12 +269,13 @@ class DrinkPilot(Pilot):
                 else:
                     return self._translate(mouth - rim, t), False
         if self.phase == "turn":
-            err = _quat_error(self.present_quat, np.asarray(obs.tcp_quat, dtype=float))
-            if np.linalg.norm(err) < d.angle_tol_rad:
-                self._rim_fixed = True
+            yaw = self._yaw(np.asarray(obs.tcp_quat, dtype=float))
+            remaining = self._present_yaw - yaw
+            if abs(remaining) < d.angle_tol_rad or (stalled and t - self._phase_since > 2.0):
+                self._turned = True
                 self._enter("carry")
                 return self._translate(zero, t), False
-            return self._rotate(err, t), False
+            return self._rotate(np.array([0.0, 0.0, remaining]), t), False
         if self.phase == "tilt":
             if obs.tilt_deg >= d.tilt_goal_deg:
                 self._enter("sip")
@@ -281,7 +302,7 @@ class DrinkPilot(Pilot):
             else:
                 return self._imperfect(-np.array(d.tilt_command)), False
         if self.phase == "return":
-            goal = mouth + np.array(d.return_offset)
+            goal = self._lifted_at
             if not self.mode_switching and obs.at_end and obs.state == "return":
                 self._enter("done")
                 return zero, True
@@ -292,9 +313,15 @@ class DrinkPilot(Pilot):
         return self._hold(t), False
 
     # ------------------------------------------------------------------ helpers
-    def _needs_turn(self, obs: DrinkObservation) -> bool:
-        err = _quat_error(self.present_quat, np.asarray(obs.tcp_quat, dtype=float))
-        return float(np.linalg.norm(err)) >= self.drink.angle_tol_rad
+    def _yaw(self, quat: np.ndarray) -> float:
+        """The gripper's pointing yaw, unwrapped continuously from the first reading (a person
+        keeps track of which way they have turned it)."""
+        w, x, y, z = quat
+        yaw = float(np.arctan2(2.0 * (y * z - w * x), 2.0 * (x * z + w * y)))
+        if self._last_yaw is not None:
+            yaw = self._last_yaw + (yaw - self._last_yaw + np.pi) % (2 * np.pi) - np.pi
+        self._last_yaw = yaw
+        return yaw
 
     def _tilt_axis(self, obs: DrinkObservation) -> np.ndarray:
         """The world axis that tips the cup's top toward the mouth (rotation mode's stick)."""
