@@ -21,6 +21,8 @@
   </default>
 
   <worldbody>
+    <!-- drink: from the front, over the table: the person, the arm, the cup at the mouth. -->
+    <camera name="drink" pos="1.65 -0.12 1.55" xyaxes="-0.132 0.991 0 -0.359 -0.048 0.932" fovy="45"/>
     <body name="object" pos="0.65 -0.65 0.72">
       <freejoint name="object"/>
       <!-- Cup: radius 0.038 m, height 0.10 m, 0.2 kg. -->

@@ -24,12 +24,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", required=True, help="PNG file to write")
     parser.add_argument("--width", type=int, default=640, help="image width, pixels")
     parser.add_argument("--height", type=int, default=480, help="image height, pixels")
-    parser.add_argument("--camera", default="overview", help="named camera (overview, side)")
+    parser.add_argument(
+        "--camera", default="overview", help="named camera: overview, side (drink scenes: drink)"
+    )
     parser.add_argument(
         "--at",
         default="rest",
-        choices=("rest", "home", "grasp"),
-        help="arm at a keyframe, or at the grasp after the scripted approach (default rest)",
+        choices=("rest", "home", "grasp", "drink"),
+        help="arm at a keyframe, at the grasp after the scripted approach, or (scenes with a "
+        "person) holding the cup tipped at the mouth in the scripted drink (default rest)",
     )
     parser.add_argument(
         "--seed", type=int_in(0), default=0, help="seed of the reset (object and arm jitter)"
@@ -48,6 +51,18 @@ def _approach_to_grasp(sim: Simulation) -> None:
         sim.step(pos[-1], quat[-1], False)
 
 
+def _drink_to_the_mouth(sim: Simulation) -> None:
+    """Run the nominal scripted drink until the cup is tipped at the mouth."""
+    from sct_sim.sim.scripted_drink import DrinkVariation, drink_plan
+
+    variation = DrinkVariation()
+    pos, quat, closed, phases = drink_plan(sim, variation)
+    for i in range(len(pos)):
+        sim.step(pos[i], quat[i], bool(closed[i]))
+        if phases[i] == "tilt" and sim.tilt_deg() >= variation.tilt_deg - 1.0:
+            return
+
+
 def run(args: argparse.Namespace) -> int:
     check_outputs([("--out", args.out, PNG_FILE)])
     sim = load_scenario(args.scenario)
@@ -55,6 +70,8 @@ def run(args: argparse.Namespace) -> int:
     sim.reset(seed=args.seed, keyframe=keyframe, start_jitter=False)
     if args.at == "grasp":
         _approach_to_grasp(sim)
+    elif args.at == "drink":
+        _drink_to_the_mouth(sim)
     save_png(render_frame(sim, args.width, args.height, args.camera), args.out)
     print(f"wrote {args.out} ({args.width}x{args.height}, {args.scenario}, camera {args.camera})")
     return 0
