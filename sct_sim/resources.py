@@ -51,11 +51,11 @@ SHIPPED_DEMOS: Path = ASSETS_DIR / "demos" / "pick_cup_placements.npz"
 OBJECT_ONLY_SCT: Path = SHIPPED_SCT_DIR / "pick_cup_object.json"
 #: The ``cup-edge`` demonstrations that :data:`OBJECT_ONLY_SCT` was learned from.
 CUP_EDGE_DEMOS: Path = ASSETS_DIR / "demos" / "pick_cup.npz"
-#: The drinking SCT (approach, lift, carry to the mouth, tilt, return), learned from
-#: :data:`DRINK_DEMOS`: the default of the ``drink`` scenarios.
+#: The drinking SCT (approach, lift, carry to the mouth, tilt, return): the default of the
+#: ``drink`` scenarios. Its twelve scripted demonstrations (six placements, the head jittered)
+#: are 22 MB, too large to ship; ``sct-sim record --scripted --scenario drink`` remakes them
+#: in 30 s (README, "A second skill: drinking").
 DRINK_SCT: Path = SHIPPED_SCT_DIR / "drink_cup.json"
-#: Scripted drinking demonstrations at several cup placements and head positions.
-DRINK_DEMOS: Path = ASSETS_DIR / "demos" / "drink_cup.npz"
 
 
 def default_sct(task: str) -> Path:

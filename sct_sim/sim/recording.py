@@ -18,9 +18,15 @@ from sct_sim.demos import Demo, DemoSet
 from sct_sim.errors import InvalidInputError
 from sct_sim.sim.placement import placement_checker, table_top
 from sct_sim.sim.scripted import Waypoint, densify, person_approach
+from sct_sim.sim.scripted_drink import PHASES as DRINK_PHASES
+from sct_sim.sim.scripted_drink import drink_plan, varied_drink
 from sct_sim.sim.simulation import Simulation, SimUnstable
 
 APPROACH, LIFT = 0, 1
+#: The site a drink is carried to, recorded with every sample of a drink.
+MOUTH_SITE = "mouth"
+#: A scripted drink whose rim stays farther than this from the mouth failed, m.
+DRINK_REACH_M = 0.03
 
 
 class DemoRecorder:
@@ -140,6 +146,45 @@ def record_scripted_demo(
     return rec.finish()
 
 
+def record_scripted_drink(
+    sim: Simulation,
+    seed: int,
+    on_step: Callable[[], None] | None = None,
+    object_xy: tuple[float, float] | None = None,
+) -> Demo:
+    """Reset ``sim`` with ``seed`` (the head jittered by the scenario, the cup at ``object_xy``
+    if given) and record one varied scripted drink (:mod:`sct_sim.sim.scripted_drink`), the
+    mouth's position with every sample.
+
+    Phases as :data:`~sct_sim.sim.scripted_drink.PHASES`; as in the pick, the approach ends
+    when the gripper is commanded closed.
+
+    Raises:
+        InvalidInputError: The teacher failed (the cup slipped, or its rim did not come within
+            3 cm of the mouth): nothing to learn from.
+    """
+    sim.reset(seed=seed, object_xy=object_xy)
+    variation = varied_drink(np.random.default_rng(seed))
+    pos, quat, closed, phases = drink_plan(sim, variation)
+    rec = DemoRecorder(sim, site_names=(MOUTH_SITE,))
+    approach, lift = DRINK_PHASES.index("approach"), DRINK_PHASES.index("lift")
+    slipped, closest = False, np.inf
+    for p, q, c, name in zip(pos, quat, closed, phases, strict=True):
+        sim.step(p, q, bool(c))
+        phase = DRINK_PHASES.index(name)
+        rec.record(p, q, float(c), np.zeros(3), lift if (c and phase == approach) else phase)
+        if name in ("lift", "carry", "tilt"):
+            slipped = slipped or not sim.grasped()
+            closest = min(closest, sim.rim_distance(MOUTH_SITE))
+        if on_step is not None:
+            on_step()
+    if slipped or closest > DRINK_REACH_M:
+        why = "the cup slipped" if slipped else (
+            f"its rim came only {100 * closest:.1f} cm near the mouth")
+        raise InvalidInputError(f"scripted drink (seed {seed}) failed: {why}")
+    return rec.finish()
+
+
 def record_scripted_demos(
     sim: Simulation,
     n: int,
@@ -147,7 +192,8 @@ def record_scripted_demos(
     progress: Callable[[int], None] | None = None,
     placements: Sequence[tuple[float, float]] | None = None,
 ) -> DemoSet:
-    """``n`` varied scripted picks on ``sim``'s scenario, seeds ``seed … seed + n − 1``.
+    """``n`` varied scripted picks on ``sim``'s scenario (drinks on a drinking scenario), seeds
+    ``seed … seed + n − 1``.
 
     With ``placements``, demonstration k puts the object at ``placements[k % len]`` (each is
     checked like a trial's); otherwise at the scene's placement with its jitter.
@@ -164,10 +210,16 @@ def record_scripted_demos(
         checker = placement_checker(sim.scenario.name)
         for place in placements:
             checker.check(place)
+    drink = sim.scenario.task == "drink"
     demos = []
     for k in range(n):
         at = None if placements is None else placements[k % len(placements)]
         xy = None if at is None else (float(at[0]), float(at[1]))
+        if drink:
+            demos.append(record_scripted_drink(sim, seed + k, object_xy=xy))
+            if progress is not None:
+                progress(k + 1)
+            continue
         demo = record_scripted_demo(sim, seed + k, object_xy=xy)
         lifted = demo.object_pose[-1, 2] - demo.object_pose[0, 2]
         if lifted < 0.10:
@@ -177,6 +229,9 @@ def record_scripted_demos(
         demos.append(demo)
         if progress is not None:
             progress(k + 1)
+    if drink:
+        return DemoSet(demos=demos, scene=sim.scenario.name, source="scripted",
+                       state_names=DRINK_PHASES, site_names=(MOUTH_SITE,))
     return DemoSet(demos=demos, scene=sim.scenario.name, source="scripted")
 
 

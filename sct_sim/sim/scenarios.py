@@ -25,6 +25,8 @@ class Scenario:
         object_height: Height of that rim above the object's base, m.
         head_offset: Added to the mocap head's keyframe position at reset, m (scenes with a
             ``head`` body only).
+        task: What a pilot does in the scenario: ``"pick"`` (grasp and lift the object) or
+            ``"drink"`` (bring the cup to the person's mouth, tilt it, bring it back).
         head_jitter: Half-width of the uniform per-axis jitter of the head at reset, m, drawn
             from the reset's seed after every other draw (so scenes without a head draw
             exactly what they drew before heads existed).
@@ -39,6 +41,7 @@ class Scenario:
     object_height: float = 0.10
     head_offset: tuple[float, float, float] = (0.0, 0.0, 0.0)
     head_jitter: float = 0.0
+    task: str = "pick"
 
     @property
     def path(self) -> Path:
@@ -97,6 +100,7 @@ SCENARIOS: dict[str, Scenario] = {
             CUP_RIM_RADIUS,
             CUP_HEIGHT,
             head_jitter=DRINK_HEAD_JITTER,
+            task="drink",
         ),
         Scenario(
             "drink-head-forward",
@@ -108,6 +112,7 @@ SCENARIOS: dict[str, Scenario] = {
             CUP_HEIGHT,
             head_offset=(0.05, 0.0, 0.0),
             head_jitter=DRINK_HEAD_JITTER,
+            task="drink",
         ),
     )
 }

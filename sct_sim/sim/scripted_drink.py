@@ -10,7 +10,8 @@ The physical half of a drinking skill, for demonstrations (docs/design.md §5.1)
   (its yaw), which turns the cup about its own axis;
 * ``tilt`` — about that rim point, so that the rim stays at the mouth and the top tips toward
   the person; held; back upright;
-* ``return`` — back along the carry's curve, out and down, to the lift's end pose.
+* ``return`` — back along the carry's last span, out of the face, to its via point 0.5 m in
+  front of it (fixed relative to the mouth, so the same movement at every placement).
 
 **Why the gripper ends up where it does.** The arm's shoulder (its second joint, at
 (0.2, −0.30, 1.01)) is only about 0.37 m from the mouth, and the LWR's elbow bends at most 120°:
@@ -283,8 +284,11 @@ def drink_waypoints(
         out.append((Waypoint(pos, quat, closed=True), "tilt"))
     out.append((Waypoint(at_mouth, q_mouth, closed=True, dwell=0.3), "tilt"))
 
-    back = [Waypoint(w.pos, w.quat, closed=True) for w in carry[-2::-1]]
-    back.append(Waypoint(lifted.pos, lifted.quat, closed=True, dwell=0.5))
+    # Back along the carry's last span to its via point in front of the face: a pose fixed
+    # relative to the mouth, so that the return is the same movement at every placement.
+    front_knot = 2 * curve_samples - 1  # carry[k] is curve[k + 1]
+    back = [Waypoint(w.pos, w.quat, closed=True) for w in carry[-2:front_knot:-1]]
+    back.append(Waypoint(carry[front_knot].pos, carry[front_knot].quat, closed=True, dwell=0.5))
     out += [(w, "return") for w in back]
     return out
 

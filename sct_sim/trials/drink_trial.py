@@ -10,21 +10,13 @@ from typing import Any
 
 import numpy as np
 
-from sct_sim.sct import DirectTeleop, Runtime, SharedControlTemplate, xyzw_to_wxyz
+from sct_sim.sct import DirectTeleop, Runtime
 from sct_sim.sim import SimUnstable
 from sct_sim.trials.drink_judge import DrinkJudge, DrinkSample
 from sct_sim.users.drink_pilot import DrinkPilot, observe_drink
 
-#: The SCT state whose last orientation presents the cup at the mouth.
-PRESENT_STATE = "carry"
 #: The site a cup is brought to.
 MOUTH = "mouth"
-
-
-def present_quat(sct: SharedControlTemplate) -> np.ndarray:
-    """The demonstrations' orientation at the mouth (w, x, y, z): the carry's last one."""
-    state = sct.state(PRESENT_STATE)
-    return xyzw_to_wxyz(state.orientations[-1])  # type: ignore[union-attr]
 
 
 def run_drink_trial(sim, ctl: Runtime | DirectTeleop, pilot: DrinkPilot,
@@ -40,7 +32,8 @@ def run_drink_trial(sim, ctl: Runtime | DirectTeleop, pilot: DrinkPilot,
     while outcome is None:
         at_end = shared and ctl.at_end
         state = ctl.state.name if shared and not ctl.done else None
-        u, press, switch = pilot.command(observe_drink(sim, at_end, state))
+        arrow = ctl.travel_direction if shared and not ctl.done and not at_end else None
+        u, press, switch = pilot.command(observe_drink(sim, at_end, state, arrow))
         try:
             if shared:
                 ctl.tick(u, press)

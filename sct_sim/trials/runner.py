@@ -21,11 +21,14 @@ from sct_sim.resources import DEFAULT_SCT, default_sct
 from sct_sim.sct import DirectTeleop, Runtime, SharedControlTemplate, xyzw_to_wxyz
 from sct_sim.sim import SimUnstable, get_scenario, load_scenario
 from sct_sim.sim.placement import placement_checker
-from sct_sim.trials.drink_trial import present_quat, run_drink_trial
+from sct_sim.trials.drink_trial import run_drink_trial
 from sct_sim.trials.judge import OutcomeJudge, Sample
 from sct_sim.users import Pilot, get_preset, observe
 from sct_sim.users.drink_pilot import DrinkPilot
 
+#: The drink baseline's target stays this near the measured TCP, m: two ticks of the arm's
+#: fastest motion, enough for it to follow at full speed.
+DRINK_LEASH_M = 0.03
 #: The SCT state whose last orientation the baseline holds (the demonstrations' grasp).
 GRASP_STATE = "approach"
 
@@ -86,8 +89,6 @@ class TrialConfig:
                 f"{path}: an SCT for the {sct.name!r} skill cannot run the {task!r} task of "
                 f"scenario {self.scenario!r}"
             )
-        if task == "drink":
-            present_quat(sct)
         if self.object_xy is not None:
             placement_checker(self.scenario).check(self.object_xy)
 
@@ -115,8 +116,7 @@ class TrialRunner:
         self.grasp_quat = grasp_quat(self.sct, path)
         height = self.sim.scenario.grasp_height
         self.pilot: Pilot = (
-            DrinkPilot.from_preset(config.user, height, present_quat=present_quat(self.sct),
-                                   mode_switching=config.sct is None)
+            DrinkPilot.from_preset(config.user, height, mode_switching=config.sct is None)
             if self.sim.scenario.task == "drink" else Pilot.from_preset(config.user, height)
         )
 
@@ -137,7 +137,11 @@ class TrialRunner:
         sim.reset(seed=seed, object_xy=object_xy if object_xy is not None else cfg.object_xy)
         start_xy = sim.object_pose()[0][:2]
         if cfg.sct is None:
-            ctl: Runtime | DirectTeleop = DirectTeleop(sim, self.grasp_quat, self.sct.v_max)
+            # The drink's baseline drives near the person and the joint limits: a leash keeps
+            # its target from running away where the arm cannot follow.
+            leash = DRINK_LEASH_M if sim.scenario.task == "drink" else None
+            ctl: Runtime | DirectTeleop = DirectTeleop(sim, self.grasp_quat, self.sct.v_max,
+                                                       leash_m=leash)
         else:
             ctl = Runtime(sim, self.sct)
         self.pilot.reset([seed, 1])

@@ -7,20 +7,22 @@ after the grasp. They know where their own mouth is (to within ``mouth_std``), s
 rim and feel its tilt, and read the page's status line (:attr:`DrinkObservation.state`), which
 names the SCT's state and so tells them when the stick tilts the cup.
 
-With the SCT, after the grasp the person pushes up (*lift*), then toward their mouth with
-the rim (*carry*), pulls the stick back to tip the cup once the page says *tilt* (the
+With the SCT the person follows the page's arrow to the grasp and presses *Grasp* when the page
+says the gripper is there (the pick's rule), then pushes up (*lift*), then along the arrow
+(*carry*: the way to the mouth the arm can go, which curves out in front of the person), pulls the stick back to tip the cup once the page says *tilt* (the
 hand-coded state's mapping: ``tilt_command``), holds it for ``sip_s``, pushes it back upright,
-then pushes the cup back to where they lifted it and presses *Next* once the page says the
-path ends there (:attr:`DrinkObservation.at_end`).
+then along the arrow away from the face and presses *Next* once the page says the path ends
+(:attr:`DrinkObservation.at_end`).
 
 Without an SCT (``mode_switching=True``) they drive the usual assistive-arm interface
 (:class:`~sct_sim.sct.DirectTeleop` with its mode button): the stick translates the gripper or,
 after a press of the mode button, rotates it about its own centre. Every switch costs the
 person ``switch_s`` (finding the button, pressing it, checking the mode took): the stick is
-released meanwhile. To drink they translate to in front of their face, switch, turn the cup's
-free side toward them (``present_quat``), switch, bring the rim to the mouth, switch, tip it
-(the rim moves as the cup turns about the gripper, so they correct it afterwards in
-translation), sip, tip back, switch, and move it away.
+released meanwhile. To drink they go the way they have learned their arm can go
+(``route``): to each stop in translation, switch, turn the cup toward its final yaw there,
+switch; then bring the rim to the mouth, switch, tip it (the cup turns about the gripper, so
+the rim moves and they bring it back in translation, two more switches), sip, tip it back,
+switch, and move it away to the last stop.
 """
 
 from __future__ import annotations
@@ -31,6 +33,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from sct_sim.errors import InvalidInputError
+from sct_sim.sim.scripted_drink import MOUTH_YAW_DEG
 from sct_sim.users.pilot import Observation, Pilot, PilotParams, get_preset
 
 _EPS = 1e-9
@@ -46,6 +49,8 @@ class DrinkObservation(Observation):
         rim_pos: The point of the cup's rim nearest the mouth (3,).
         tilt_deg: The cup's tilt from upright, degrees.
         state: The SCT state the page names, None without an SCT.
+        arrow: The page's arrow: the way the constraint goes on from the target (unit), None
+            where it ends or without an SCT.
     """
 
     object_quat: np.ndarray = field(default_factory=lambda: np.array([1.0, 0.0, 0.0, 0.0]))
@@ -53,15 +58,18 @@ class DrinkObservation(Observation):
     rim_pos: np.ndarray = field(default_factory=lambda: np.zeros(3))
     tilt_deg: float = 0.0
     state: str | None = None
+    arrow: np.ndarray | None = None
 
 
-def observe_drink(sim, at_end: bool = False, state: str | None = None) -> DrinkObservation:
-    """The drinking person's view of a simulation with a ``mouth`` site."""
+def observe_drink(sim, at_end: bool = False, state: str | None = None,
+                  arrow: np.ndarray | None = None) -> DrinkObservation:
+    """The drinking person's view of a simulation with a ``mouth`` site, and of the page
+    (``at_end``, ``state`` and ``arrow`` from the runtime)."""
     tcp_pos, tcp_quat = sim.tcp_pose()
     obj_pos, obj_quat = sim.object_pose()
     mouth = sim.site_pos("mouth")
     return DrinkObservation(sim.time, obj_pos, tcp_pos, tcp_quat, bool(at_end), obj_quat,
-                            mouth, sim.rim_point(mouth), sim.tilt_deg(), state)
+                            mouth, sim.rim_point(mouth), sim.tilt_deg(), state, arrow)
 
 
 @dataclass(frozen=True)
@@ -78,8 +86,11 @@ class DrinkParams:
         return_tol: The return goal counts as reached within this, m.
         tilt_command: The stick deflection that tips the cup in the SCT's tilt state.
         switch_s: Time one mode switch costs (without an SCT), s.
-        turn_point: Where (without an SCT) the person turns the cup's free side toward
-            themselves: from the mouth, (out of the face, to their left, up), m.
+        route: Without an SCT, the stops on the way to the mouth, each (TCP offset from the
+            mouth, m; the gripper's yaw to turn to there, degrees counter-clockwise from +x,
+            unwrapped): the person has learned which way their arm can go (the demonstrations'
+            via points, :mod:`sct_sim.sim.scripted_drink`), and turns the cup at each stop;
+            the last one is also where they bring it back to.
         angle_gain_rad: Orientation error below which the person eases off full rotation, rad.
         angle_tol_rad: The cup's orientation counts as presented within this, rad.
     """
@@ -93,7 +104,11 @@ class DrinkParams:
     return_tol: float = 0.03
     tilt_command: tuple[float, float, float] = (-1.0, 0.0, 0.0)
     switch_s: float = 0.8
-    turn_point: tuple[float, float, float] = (0.45, 0.10, 0.0)
+    route: tuple[tuple[tuple[float, float, float], float], ...] = (
+        ((0.755, -0.38, 0.085), 52.0),  # up at the person's front right
+        ((0.50, 0.13, -0.03), 140.0),  # in front of the face
+        ((0.18, 0.0, -0.045), 180.0 + MOUTH_YAW_DEG),  # close in front of the mouth
+    )
     angle_gain_rad: float = 0.3
     angle_tol_rad: float = 0.08
 
@@ -115,30 +130,6 @@ DRINK_PRESETS: dict[str, DrinkParams] = {
 }
 
 
-def _pointing(quat: np.ndarray) -> np.ndarray:
-    """The gripper's z axis (its pointing direction) for a (w, x, y, z) quaternion."""
-    w, x, y, z = quat
-    return np.array([2.0 * (x * z + w * y), 2.0 * (y * z - w * x), 1.0 - 2.0 * (x * x + y * y)])
-
-
-def _in_face_frame(offset: tuple[float, float, float]) -> np.ndarray:
-    """An offset (out of the face, to the person's left, up) in the world: the person sits
-    facing +x."""
-    return np.asarray(offset, dtype=float)
-
-
-def _quat_error(q_goal: np.ndarray, q: np.ndarray) -> np.ndarray:
-    """Rotation vector (world frame) that turns ``q`` into ``q_goal`` (both w, x, y, z)."""
-    w1, v1 = q_goal[0], q_goal[1:]
-    w0, v0 = q[0], -q[1:]  # conjugate of q
-    w = w1 * w0 - v1 @ v0
-    v = w1 * v0 + w0 * v1 + np.cross(v1, v0)
-    if w < 0:
-        w, v = -w, -v
-    n = float(np.linalg.norm(v))
-    return np.zeros(3) if n < 1e-12 else v / n * 2.0 * np.arctan2(n, w)
-
-
 class DrinkPilot(Pilot):
     """A simulated person who drinks (module docstring).
 
@@ -146,8 +137,6 @@ class DrinkPilot(Pilot):
         grasp_height: Height above the cup's base where the person grabs it, m.
         params: The person's joystick characteristics (:data:`~sct_sim.users.PRESETS`).
         drink: What they do after the grasp (:data:`DRINK_PRESETS`).
-        present_quat: The gripper orientation that turns the cup's free side to the mouth
-            (needed only with ``mode_switching``).
         mode_switching: Drive the baseline's translation / rotation modes.
         seed: Seed of the first :meth:`reset`.
 
@@ -166,30 +155,21 @@ class DrinkPilot(Pilot):
         grasp_height: float,
         params: PilotParams | None = None,
         drink: DrinkParams | None = None,
-        present_quat: np.ndarray | None = None,
         mode_switching: bool = False,
         seed: int | Sequence[int] = 0,
     ) -> None:
         self.drink = drink if drink is not None else DrinkParams()
         self.mode_switching = bool(mode_switching)
-        if self.mode_switching and present_quat is None:
-            raise InvalidInputError("a mode-switching drinker needs the orientation that "
-                                    "presents the cup (present_quat)")
-        self.present_quat = None if present_quat is None else np.asarray(present_quat, float)
-        # The yaw to turn the gripper to, counter-clockwise from the grasp's (the way the arm
-        # can turn it in front of the person, as the demonstrations do).
-        self._present_yaw = 0.0 if present_quat is None else float(
-            np.arctan2(*_pointing(self.present_quat)[1::-1])) % (2 * np.pi)
         super().__init__(grasp_height, params, seed)
 
     @classmethod
     def from_preset(cls, name: str, grasp_height: float, seed: int = 0,  # type: ignore[override]
-                    present_quat: np.ndarray | None = None, mode_switching: bool = False,
+                    mode_switching: bool = False,
                     **overrides) -> DrinkPilot:
         """A drinker with a named preset's joystick and drinking characteristics."""
         return cls(grasp_height, replace(get_preset(name), **overrides),
                    DRINK_PRESETS[name] if name in DRINK_PRESETS else DrinkParams(),
-                   present_quat, mode_switching, seed)
+                   mode_switching, seed)
 
     def reset(self, seed: int | Sequence[int]) -> None:
         super().reset(seed)
@@ -197,10 +177,10 @@ class DrinkPilot(Pilot):
         self.mode = "translation"
         self.switches = 0
         self._switch_until = -np.inf
-        self._phase_since = 0.0
+        self._phase_since: float | None = None
         self._rest_z: float | None = None
         self._lifted_at = np.zeros(3)
-        self._turned = False
+        self._stop = 0  # the next stop of the route
         self._last_yaw: float | None = None
 
     # ------------------------------------------------------------------ the person
@@ -213,6 +193,12 @@ class DrinkPilot(Pilot):
         assert isinstance(obs, DrinkObservation)
         if self._rest_z is None:
             self._rest_z = float(obs.object_pos[2])
+        if self.phase in ("approach", "in") and obs.arrow is not None:
+            # "Push along the arrow": with an SCT the person follows the page's arrow to the
+            # grasp (the learned path may first turn where they would not have gone), and
+            # aims themselves once it ends there.
+            self._stalled(float(obs.time), np.asarray(obs.tcp_pos, dtype=float))
+            return self._imperfect(np.asarray(obs.arrow, dtype=float)), False
         if self.phase in ("approach", "in", "closing"):
             u, press = super()._decide(obs)
             if self.phase != "lift":
@@ -222,7 +208,13 @@ class DrinkPilot(Pilot):
 
     def _enter(self, phase: str) -> None:
         super()._enter(phase)
-        self._phase_since = -np.inf
+        self._phase_since = None  # set by the phase's first decision
+
+    def _in_phase(self, t: float) -> float:
+        """How long the current phase has lasted at decision time ``t``, s."""
+        if self._phase_since is None:
+            self._phase_since = t
+        return t - self._phase_since
 
     def _switch_to(self, mode: str, t: float) -> bool:
         """Press the mode button once if the stick is not in ``mode``; True while switching
@@ -243,8 +235,6 @@ class DrinkPilot(Pilot):
         rim = np.asarray(obs.rim_pos, dtype=float)
         tcp = np.asarray(obs.tcp_pos, dtype=float)
         zero = np.zeros(3)
-        if not np.isfinite(self._phase_since):
-            self._phase_since = t
         stalled = self._stalled(t, tcp)
         if self.phase == "lift":
             assert self._rest_z is not None
@@ -254,9 +244,10 @@ class DrinkPilot(Pilot):
             else:
                 return self._imperfect(np.array([0.0, 0.0, self.params.lift_command])), False
         if self.phase == "carry":
-            if self.mode_switching and not self._turned:
-                # First out in front of the face, where the cup can be turned.
-                goal = mouth + _in_face_frame(d.turn_point)
+            if self.mode_switching and self._stop < len(d.route):
+                # The way the person has learned their arm can go: to each stop of the route,
+                # then turn the cup there (the arm cannot turn it anywhere).
+                goal = mouth + np.asarray(d.route[self._stop][0], dtype=float)
                 if np.linalg.norm(goal - tcp) < 2 * self.params.waypoint_tol or stalled:
                     self._enter("turn")
                 else:
@@ -266,13 +257,15 @@ class DrinkPilot(Pilot):
                 if (obs.state == "tilt") if not self.mode_switching else (near or (
                         stalled and np.linalg.norm(mouth - rim) < 2 * d.at_mouth_tol)):
                     self._enter("tilt")
+                elif obs.arrow is not None:  # "carry: push along the arrow"
+                    return self._imperfect(np.asarray(obs.arrow, float)), False
                 else:
                     return self._translate(mouth - rim, t), False
         if self.phase == "turn":
             yaw = self._yaw(np.asarray(obs.tcp_quat, dtype=float))
-            remaining = self._present_yaw - yaw
-            if abs(remaining) < d.angle_tol_rad or (stalled and t - self._phase_since > 2.0):
-                self._turned = True
+            remaining = np.radians(d.route[self._stop][1]) - yaw
+            if abs(remaining) < d.angle_tol_rad or (stalled and self._in_phase(t) > 2.0):
+                self._stop += 1
                 self._enter("carry")
                 return self._translate(zero, t), False
             return self._rotate(np.array([0.0, 0.0, remaining]), t), False
@@ -284,11 +277,13 @@ class DrinkPilot(Pilot):
             else:
                 return self._imperfect(np.array(d.tilt_command)), False
         if self.phase == "sip":
+            sipping = self._in_phase(t)
             if self.mode_switching and np.linalg.norm(mouth - rim) > d.at_mouth_tol * 1.5 \
-                    and t - self._phase_since < 0.5 * d.sip_s + 4.0:
+                    and sipping < 0.5 * d.sip_s + 4.0:
                 # The rim moved as the cup turned about the gripper: bring it back.
+                self._phase_since = t  # the sip starts once it is back
                 return self._translate(mouth - rim, t), False
-            if t - self._phase_since >= d.sip_s - _EPS and obs.tilt_deg >= d.tilt_goal_deg - 15:
+            if sipping >= d.sip_s - _EPS and obs.tilt_deg >= d.tilt_goal_deg - 15:
                 self._enter("untilt")
             elif obs.tilt_deg < d.tilt_goal_deg - 8:
                 self._enter("tilt")
@@ -302,12 +297,14 @@ class DrinkPilot(Pilot):
             else:
                 return self._imperfect(-np.array(d.tilt_command)), False
         if self.phase == "return":
-            goal = self._lifted_at
+            goal = mouth + np.asarray(d.route[-1][0], dtype=float)  # away from the face
             if not self.mode_switching and obs.at_end and obs.state == "return":
                 self._enter("done")
                 return zero, True
             if self.mode_switching and np.linalg.norm(goal - tcp) < d.return_tol:
                 self._enter("done")
+            elif obs.arrow is not None:
+                return self._imperfect(np.asarray(obs.arrow, float)), False
             else:
                 return self._translate(goal - tcp, t), False
         return self._hold(t), False
