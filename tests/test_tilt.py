@@ -136,11 +136,14 @@ def test_tilt_turns_about_the_rim_toward_the_mouth():
     toward = world.mouth - world.obj
     toward[2] = 0
     assert axis @ toward > 0.0
-    # Tilting back returns exactly to the start.
-    for _ in range(200):
+    # Tilting back returns exactly to the start, and goes at most upright_deg past it.
+    for _ in range(100):
         pos, quat = motion.move(-u, 0.01)
-    assert motion.angle_deg == 0.0
-    np.testing.assert_allclose(pos, start, atol=1e-12)
+    assert motion.angle_deg == pytest.approx(0.0, abs=1e-9)
+    np.testing.assert_allclose(pos, start, atol=1e-9)
+    for _ in range(200):
+        motion.move(-u, 0.01)
+    assert motion.angle_deg == -state.upright_deg
 
 
 def test_tilt_is_limited_away_from_the_mouth_and_ignored_without_a_grasp():

@@ -11,10 +11,12 @@ from sct_sim.errors import InvalidInputError
 from sct_sim.fileio import check_outputs
 from sct_sim.sim import SCENARIOS
 from sct_sim.sim.placement import PlacementError
-from sct_sim.trials import DEFAULT_SCT, MAX_TRIALS, TrialConfig, format_table, run_trials
+from sct_sim.resources import default_sct
+from sct_sim.sim.scenarios import get_scenario
+from sct_sim.trials import MAX_TRIALS, TrialConfig, format_table, run_trials
 from sct_sim.trials.executors import available_cpus
 from sct_sim.trials.output import OUTPUT_KINDS, write_outputs
-from sct_sim.trials.runner import placement_checker
+from sct_sim.trials.runner import TIME_LIMITS, placement_checker
 from sct_sim.users import PRESETS
 
 
@@ -22,13 +24,16 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--scenario", default="cup-edge", help=f"one of {', '.join(SCENARIOS)}")
     which = parser.add_mutually_exclusive_group()
     which.add_argument(
-        "--sct", metavar="PATH", default=str(DEFAULT_SCT), type=sct_file,
-        help="SCT file, or a shipped one by name (default: pick_cup)"
+        "--sct", metavar="PATH", type=sct_file,
+        help="SCT file, or a shipped one by name (default: the scenario's task's, pick_cup or "
+             "drink_cup)"
     )
     which.add_argument(
         "--no-sct",
         action="store_true",
-        help="baseline: the pilot drives the gripper directly, without the SCT's constraint",
+        help="baseline: the pilot drives the gripper directly, without the SCT's constraint "
+             "(on a drinking scenario with the usual mode button: the stick translates or "
+             "rotates)",
     )
     parser.add_argument(
         "--n", type=int_in(1, MAX_TRIALS), default=50, help=f"number of trials (1..{MAX_TRIALS})"
@@ -48,8 +53,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="fixed object position on the table (world frame, m); default: jittered placement",
     )
     parser.add_argument(
-        "--time-limit", type=float_in(0.0, MAX_TIME_LIMIT_S), default=30.0,
-        help="seconds per trial"
+        "--time-limit", type=float_in(0.0, MAX_TIME_LIMIT_S),
+        help="seconds per trial (default: 30 for a pick, 90 for a drink)"
     )
     parser.add_argument("--out", metavar="PATH", help="write the results as JSON")
     parser.add_argument("--csv", metavar="PATH", help="write one row per trial as CSV")
@@ -74,6 +79,7 @@ def run(args: argparse.Namespace) -> int:
     workers = capped_workers(args, "trials")
     wanted = {"json": args.out, "csv": args.csv, "png": args.plot}
     flags = {"json": "--out", "csv": "--csv", "png": "--plot"}
+    get_scenario(args.scenario)  # a one-line error before anything else
     check_outputs(
         [(flags[k], p, OUTPUT_KINDS[k][0]) for k, p in wanted.items()],
         [("--sct", None if args.no_sct else args.sct)],
@@ -83,11 +89,12 @@ def run(args: argparse.Namespace) -> int:
             placement_checker(args.scenario).check(args.object_pos)
         except PlacementError as exc:
             raise InvalidInputError(f"--object-pos: {exc}") from None
+    task = get_scenario(args.scenario).task
     config = TrialConfig(
         scenario=args.scenario,
         user=args.user,
-        sct=None if args.no_sct else args.sct,
-        time_limit=args.time_limit,
+        sct=None if args.no_sct else (args.sct or str(default_sct(task))),
+        time_limit=args.time_limit if args.time_limit is not None else TIME_LIMITS[task],
         object_xy=tuple(args.object_pos) if args.object_pos else None,
     )
     results = run_trials(config, n=args.n, seed=args.seed, workers=workers)

@@ -86,8 +86,10 @@ SKILLS: dict[str, Skill] = {
             LearnedSpec("lift", "closed", LiftedAndHeld(height=0.05, hold_s=0.3), "entry"),
             LearnedSpec("carry", "closed", Reached(MOUTH, radius=0.03, hold_s=0.5),
                         f"site:{MOUTH}"),
+            # At most 45°: beyond it the full cup turns in the fingers (a novice's overshoot
+            # to 50° slipped 15° and went on tipping on the way back).
             TiltState("tilt", TiltedAndBack(angle_deg=30.0, hold_s=1.0, upright_deg=5.0),
-                      site=MOUTH),
+                      site=MOUTH, max_deg=45.0),
             LearnedSpec("return", "closed", UserTrigger(), "entry"),
         )),
     )

@@ -11,7 +11,8 @@ a person does not already know, so the state is a rotation written down:
   site, so that a positive angle tips the object's top toward the site about that rim point
   (which stays where it is);
 * one joystick component drives the angle, ``θ̇ = direction · rate · u[axis]``, clipped to
-  ``[0, max_deg]``; the other components are ignored;
+  ``[−upright_deg, max_deg]`` (a little past the start, so that a cup that turned in the
+  fingers can be righted); the other components are ignored;
 * orientation is part of the constraint: beyond ``upright_deg`` the angle grows only while
   the rim is within ``region_m`` of the site (the cup never pours away from the mouth);
 * nothing held, nothing tilts: without a grasp the command is ignored.
@@ -189,10 +190,12 @@ class TiltMotion:
             limit = st.max_deg
             if self.world.rim_distance(st.site) > st.region_m:
                 limit = max(st.upright_deg, min(self.angle_deg, st.max_deg))  # never more
-            self.angle_deg = float(np.clip(angle, 0.0, limit))
+            # Down to −upright_deg: a cup that turned in the fingers is righted by tipping
+            # the hand a little past where it started.
+            self.angle_deg = float(np.clip(angle, -st.upright_deg, limit))
         return self.pose()
 
     @property
     def progress(self) -> float:
-        """The angle as a fraction of the state's largest tilt."""
-        return self.angle_deg / self.state.max_deg
+        """The angle as a fraction of the state's largest tilt (0 at or before the start)."""
+        return max(0.0, self.angle_deg) / self.state.max_deg

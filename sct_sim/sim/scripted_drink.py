@@ -49,6 +49,9 @@ from sct_sim.sim.placement import table_top
 from sct_sim.sim.scripted import Waypoint, densify, gripper_quat, person_approach
 from sct_sim.sim.simulation import Simulation
 
+#: The approach runs straight in, lined up with the cup, for this far before the grasp, m
+#: (where the table allows: never before the near edge's crossing).
+LINE_UP_M = 0.16
 #: The drink's phases, in order.
 PHASES: tuple[str, ...] = ("approach", "lift", "carry", "tilt", "return")
 
@@ -93,7 +96,7 @@ class DrinkVariation:
     front: tuple[float, float, float] = (0.50, 0.13, -0.03)
     front_yaw_deg: float = -40.0
     mouth_yaw_deg: float = MOUTH_YAW_DEG
-    rim_gap: float = 0.005
+    rim_gap: float = 0.012
     tilt_deg: float = 38.0
     hold: float = 1.5
     speed: float = 0.15
@@ -244,7 +247,12 @@ def drink_waypoints(
     nominal = person_approach(start_pos, obj, grasp_height, edge_x)
     spread = (np.asarray(v.crossing), np.asarray(v.pre_grasp), np.zeros(3))
     approach = [Waypoint(w.pos + d, w.quat) for w, d in zip(nominal, spread, strict=True)]
-    grasp = approach[-1]
+    cross, pre, grasp = approach
+    # Lined up with the cup well before it: a person carrying a full cup to their face grasps
+    # it squarely, so the straight run in is long, and the fingers never brush it on the way.
+    line_x = max(cross.pos[0] + 0.01, grasp.pos[0] - LINE_UP_M)
+    if line_x < pre.pos[0] - 0.01:
+        approach.insert(1, Waypoint(np.array([line_x, pre.pos[1], pre.pos[2]]), pre.quat))
     out = [(w, "approach") for w in approach]
     out.append((Waypoint(grasp.pos, grasp.quat, closed=True, dwell=0.6), "approach"))
     lifted = Waypoint(grasp.pos + np.array([0.0, 0.0, v.lift]), grasp.quat, closed=True, dwell=0.3)

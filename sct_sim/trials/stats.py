@@ -55,18 +55,21 @@ def trial_seeds(seed: int, n: int) -> list[int]:
 
 def summarize(trials: Sequence[dict[str, Any]]) -> dict[str, Any]:
     """The summary block: counts, success rate with its Wilson 95 % interval, median time of
-    the successful trials (None without any), failures per reason."""
+    the successful trials (None without any), failures per reason (the pick's reasons always,
+    a drink's own ones such as ``spilled`` when they occur)."""
     n = len(trials)
     k = sum(t["success"] for t in trials)
     times = [t["time_s"] for t in trials if t["success"]]
     lo, hi = wilson_interval(k, n)
+    seen = [t["reason"] for t in trials if t["reason"] != "success"]
+    reasons = [*FAILURE_REASONS, *sorted(set(seen) - set(FAILURE_REASONS))]
     return {
         "n": n,
         "successes": k,
         "success_rate": k / n,
         "ci95": [lo, hi],
         "median_time_s": statistics.median(times) if times else None,
-        "failures": {r: sum(t["reason"] == r for t in trials) for r in FAILURE_REASONS},
+        "failures": {r: sum(t["reason"] == r for t in trials) for r in reasons},
     }
 
 

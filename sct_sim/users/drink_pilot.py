@@ -86,6 +86,10 @@ class DrinkParams:
         return_tol: The return goal counts as reached within this, m.
         tilt_command: The stick deflection that tips the cup in the SCT's tilt state.
         switch_s: Time one mode switch costs (without an SCT), s.
+        tilt_step_deg: Without an SCT, the person tips the cup this much at a time, re-aiming
+            the rim between steps, degrees.
+        step_tol_deg: A tilt step counts as done within this of its angle, degrees.
+        lip_gap: Where the person brings the rim: this far in front of the lips, m.
         route: Without an SCT, the stops on the way to the mouth, each (TCP offset from the
             mouth, m; the gripper's yaw to turn to there, degrees counter-clockwise from +x,
             unwrapped): the person has learned which way their arm can go (the demonstrations'
@@ -104,6 +108,9 @@ class DrinkParams:
     return_tol: float = 0.03
     tilt_command: tuple[float, float, float] = (-1.0, 0.0, 0.0)
     switch_s: float = 0.8
+    tilt_step_deg: float = 12.0
+    step_tol_deg: float = 2.0
+    lip_gap: float = 0.008
     route: tuple[tuple[tuple[float, float, float], float], ...] = (
         ((0.755, -0.38, 0.085), 52.0),  # up at the person's front right
         ((0.50, 0.13, -0.03), 140.0),  # in front of the face
@@ -115,6 +122,7 @@ class DrinkParams:
     def __post_init__(self) -> None:
         for name in ("lift", "mouth_std", "at_mouth_tol", "tilt_goal_deg", "sip_s",
                      "upright_tol_deg", "return_tol", "switch_s", "angle_gain_rad",
+                     "tilt_step_deg", "step_tol_deg", "lip_gap",
                      "angle_tol_rad"):
             v = getattr(self, name)
             if not (np.isfinite(v) and v >= 0):
@@ -181,6 +189,8 @@ class DrinkPilot(Pilot):
         self._rest_z: float | None = None
         self._lifted_at = np.zeros(3)
         self._stop = 0  # the next stop of the route
+        self._aiming = False  # re-aiming the rim between tilt steps (without an SCT)
+        self._step_goal: float | None = None
         self._last_yaw: float | None = None
 
     # ------------------------------------------------------------------ the person
@@ -232,6 +242,8 @@ class DrinkPilot(Pilot):
     def _after_grasp(self, obs: DrinkObservation) -> tuple[np.ndarray, bool]:
         d, t = self.drink, float(obs.time)
         mouth = np.asarray(obs.mouth_pos, dtype=float) + self.mouth_offset
+        # Where the person brings the rim: just in front of the lips, not into them.
+        aim = mouth + np.array([d.lip_gap, 0.0, 0.0])
         rim = np.asarray(obs.rim_pos, dtype=float)
         tcp = np.asarray(obs.tcp_pos, dtype=float)
         zero = np.zeros(3)
@@ -253,14 +265,14 @@ class DrinkPilot(Pilot):
                 else:
                     return self._translate(goal - tcp, t), False
             else:
-                near = np.linalg.norm(mouth - rim) < d.at_mouth_tol
+                near = np.linalg.norm(aim - rim) < d.at_mouth_tol
                 if (obs.state == "tilt") if not self.mode_switching else (near or (
-                        stalled and np.linalg.norm(mouth - rim) < 2 * d.at_mouth_tol)):
+                        stalled and np.linalg.norm(aim - rim) < 2 * d.at_mouth_tol)):
                     self._enter("tilt")
                 elif obs.arrow is not None:  # "carry: push along the arrow"
                     return self._imperfect(np.asarray(obs.arrow, float)), False
                 else:
-                    return self._translate(mouth - rim, t), False
+                    return self._translate(aim - rim, t), False
         if self.phase == "turn":
             yaw = self._yaw(np.asarray(obs.tcp_quat, dtype=float))
             remaining = np.radians(d.route[self._stop][1]) - yaw
@@ -273,16 +285,16 @@ class DrinkPilot(Pilot):
             if obs.tilt_deg >= d.tilt_goal_deg:
                 self._enter("sip")
             elif self.mode_switching:
-                return self._rotate(self._tilt_axis(obs) * 1.0, t, full=True), False
+                return self._tilt_in_steps(obs, aim, rim, +1.0, t), False
             else:
                 return self._imperfect(np.array(d.tilt_command)), False
         if self.phase == "sip":
             sipping = self._in_phase(t)
-            if self.mode_switching and np.linalg.norm(mouth - rim) > d.at_mouth_tol * 1.5 \
+            if self.mode_switching and np.linalg.norm(aim - rim) > d.at_mouth_tol * 1.5 \
                     and sipping < 0.5 * d.sip_s + 4.0:
                 # The rim moved as the cup turned about the gripper: bring it back.
                 self._phase_since = t  # the sip starts once it is back
-                return self._translate(mouth - rim, t), False
+                return self._translate(aim - rim, t), False
             if sipping >= d.sip_s - _EPS and obs.tilt_deg >= d.tilt_goal_deg - 15:
                 self._enter("untilt")
             elif obs.tilt_deg < d.tilt_goal_deg - 8:
@@ -293,7 +305,7 @@ class DrinkPilot(Pilot):
             if obs.tilt_deg <= d.upright_tol_deg:
                 self._enter("return")
             elif self.mode_switching:
-                return self._rotate(-self._tilt_axis(obs), t, full=True), False
+                return self._tilt_in_steps(obs, aim, rim, -1.0, t), False
             else:
                 return self._imperfect(-np.array(d.tilt_command)), False
         if self.phase == "return":
@@ -310,6 +322,37 @@ class DrinkPilot(Pilot):
         return self._hold(t), False
 
     # ------------------------------------------------------------------ helpers
+    def _tilt_in_steps(self, obs: DrinkObservation, aim: np.ndarray, rim: np.ndarray,
+                       sign: float, t: float) -> np.ndarray:
+        """Without an SCT: tip the cup (``sign`` +1) or back (−1) by ``tilt_step_deg`` at a
+        time in rotation mode, easing off near each step's angle (upright is 0°: the tilt
+        the person sees has no sign, and past it the cup tips the other way), and bring the
+        rim back to the lips in translation mode between steps (the cup turns about the
+        gripper, so each step moves the rim)."""
+        d = self.drink
+        if self._aiming:
+            if np.linalg.norm(aim - rim) >= d.at_mouth_tol:
+                return self._translate(aim - rim, t)
+            self._aiming = False
+        if self._step_goal is None:
+            self._step_goal = max(0.0, obs.tilt_deg + sign * d.tilt_step_deg)
+        remaining = sign * (self._step_goal - obs.tilt_deg)
+        if remaining <= d.step_tol_deg:
+            self._aiming, self._step_goal = True, None
+            return self._translate(aim - rim, t)
+        axis = self._tilt_axis(obs) if sign > 0 else self._upright_axis(obs)
+        return self._rotate(axis * np.radians(remaining), t)
+
+    @staticmethod
+    def _upright_axis(obs: DrinkObservation) -> np.ndarray:
+        """The world axis that turns the cup's axis straight back up (the person sees which
+        way it leans, whatever way it was tipped)."""
+        w, x, y, z = np.asarray(obs.object_quat, dtype=float)
+        cup_axis = np.array([2 * (x * z + w * y), 2 * (y * z - w * x), 1 - 2 * (x * x + y * y)])
+        axis = np.cross(cup_axis, [0.0, 0.0, 1.0])
+        norm = float(np.linalg.norm(axis))
+        return axis / norm if norm > 1e-9 else np.zeros(3)
+
     def _yaw(self, quat: np.ndarray) -> float:
         """The gripper's pointing yaw, unwrapped continuously from the first reading (a person
         keeps track of which way they have turned it)."""
