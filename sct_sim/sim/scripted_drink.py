@@ -49,6 +49,9 @@ from sct_sim.sim.placement import table_top
 from sct_sim.sim.scripted import Waypoint, densify, gripper_quat, person_approach
 from sct_sim.sim.simulation import Simulation
 
+#: Gap the drink leaves between the rim and the lips, m: the cup leans a few degrees in a
+#: novice's fingers, and 5 mm let its side touch the face.
+RIM_GAP_M = 0.012
 #: The approach runs straight in, lined up with the cup, for this far before the grasp, m
 #: (where the table allows: never before the near edge's crossing).
 LINE_UP_M = 0.16
@@ -96,7 +99,7 @@ class DrinkVariation:
     front: tuple[float, float, float] = (0.50, 0.13, -0.03)
     front_yaw_deg: float = -40.0
     mouth_yaw_deg: float = MOUTH_YAW_DEG
-    rim_gap: float = 0.012
+    rim_gap: float = RIM_GAP_M
     tilt_deg: float = 38.0
     hold: float = 1.5
     speed: float = 0.15
@@ -170,7 +173,7 @@ def mouth_pose(
     object_height: float,
     face_dir: tuple[float, float, float] | np.ndarray = FACE_DIR,
     yaw_deg: float = MOUTH_YAW_DEG,
-    rim_gap: float = 0.005,
+    rim_gap: float = RIM_GAP_M,
     tilt_deg: float = 0.0,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """TCP pose (position, quaternion) that puts the rim's person-side point ``rim_gap`` in
