@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import statistics
 import math
 import sys
 import textwrap
@@ -452,6 +453,42 @@ def bench_section(docs: Docs) -> str:
     return "\n".join(out)
 
 
+def drink_section(docs: Docs) -> str:
+    """Drinking trials: the shipped drink SCT against mode switching, and with the head 5 cm
+    forward (docs/trials_drink*_<pilot>_{sct,nosct}.json)."""
+    rows, cmds = [], []
+    for user in USERS:
+        sct_name, base_name = (trials_name("drink", user, k) for k in ("sct", "nosct"))
+        fwd_name = trials_name("drink-head-forward", user, "sct")
+        sct, base, fwd = (docs.load(n) for n in (sct_name, base_name, fwd_name))
+        for name, res in ((sct_name, sct), (base_name, base), (fwd_name, fwd)):
+            cmds.append(trials_command(res["config"], name, docs))
+        switches = [t["mode_switches"] for t in base["trials"] if t["success"]]
+        s, b, f = sct["summary"], base["summary"], fwd["summary"]
+        rows.append([
+            user, frac(s), ci(s["ci95"]), num(s["median_time_s"]), failures(s),
+            frac(b), ci(b["ci95"]), num(b["median_time_s"]),
+            num(statistics.median(switches), 0) if switches else "–", failures(b),
+            frac(f), ci(f["ci95"]),
+        ])
+    out = ["## 7. Drinking trials: the drink SCT against mode switching", ""]
+    out.append(
+        "The shipped drink SCT (`assets/sct/drink_cup.json`: approach, lift, a carry learned "
+        "between the lift's end and the mouth, the hand-coded tilt, return; design §4.4) and, "
+        "without it, the usual assistive-arm interface with a mode button (design §5.4), on "
+        "`drink` (the cup at the cup-edge place, the head jittered 1 cm), and the unadapted SCT "
+        "with the person's head 5 cm forward (`drink-head-forward`). A success is a sip (rim "
+        "within 3 cm of the mouth, tipped ≥ 30° for 1 s) and the cup brought back (design §6.6). "
+        "Median s over the successes; switches: the baseline's median mode switches."
+    )
+    out += ["", table(
+        ["pilot", "drink SCT", "CI 95 %", "median s", "failures", "mode switching",
+         "CI 95 %", "median s", "switches", "failures", "head 5 cm fwd", "CI 95 %"], rows), ""]
+    out += ["The first row's files:", "", code("\n".join(cmds[:3])), "",
+            "and likewise for the other pilots.", ""]
+    return "\n".join(out)
+
+
 def fig5_section(docs: Docs) -> str:
     f5 = docs.load("fig5_decorrelation.json")
     rows = [[a["axis"], f"{1e3 * a['own_axis_shift_m']:.1f}", f"{1e3 * a['leak_plain_m']:.1f}",
@@ -477,7 +514,8 @@ def render(root: Path = DOCS) -> tuple[str, set[str]]:
     """docs/results.md's text, and the names (relative to ``root``) of the files it read."""
     docs = Docs(root)
     parts = [HEADER, trials_section(docs), adapted_section(docs), fig5_section(docs),
-             table1_section(docs), sweep_section(docs), bench_section(docs)]
+             table1_section(docs), sweep_section(docs), bench_section(docs),
+             drink_section(docs)]
     text = "\n".join(p.rstrip("\n") + "\n" for p in parts)
     return wrap(text), docs.used
 

@@ -113,10 +113,15 @@ def test_the_shipped_drink_sct_is_the_default_of_the_drink_scenarios():
     assert sct.state("tilt").max_deg <= 45.0  # the cup turns in the fingers beyond
 
 
-def test_an_sct_of_another_skill_is_refused_in_one_line(capsys):
+def test_an_sct_of_another_skill_is_refused_in_one_line(capsys, tmp_path):
     assert main(["trials", "--scenario", "drink", "--sct", "pick_cup", "--n", "1"]) == 2
     err = capsys.readouterr().err.strip()
     assert "the 'pick' skill cannot run the 'drink' task" in err and "\n" not in err
+    out = tmp_path / "a.json"
+    assert main(["adapt", "--scenario", "cup-edge", "--sct", "drink_cup", "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "the 'drink' skill cannot be adapted on the 'pick' task" in err and "\n" not in err
+    assert not out.exists()
 
 
 def test_demonstrations_of_no_skill_are_refused_in_one_line(drink_demos, tmp_path, capsys):

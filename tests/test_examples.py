@@ -26,7 +26,7 @@ def run(name: str, *argv: str, cwd: Path) -> str:
 
 def test_every_example_is_tested():
     tested = {"01_learn_and_look.py", "02_headless_runtime.py", "03_adapt.py",
-              "04_sweep_ray.py", "05_custom_page.py"}  # fmt: skip
+              "04_sweep_ray.py", "05_custom_page.py", "06_drink.py"}  # fmt: skip
     assert {p.name for p in EXAMPLES.glob("*.py")} == tested
 
 
@@ -63,3 +63,10 @@ def test_04_sweep_ray(tmp_path):
 def test_05_custom_page(tmp_path):
     out = run("05_custom_page.py", cwd=tmp_path)
     assert "open http://127.0.0.1:" in out and "raised the mean at s-hat by 0.9" in out
+
+
+def test_06_drink(tmp_path):
+    out = run("06_drink.py", "--user", "expert", "--seed", "3", cwd=tmp_path).splitlines()
+    assert out[3].startswith("tilt      hand-coded: stick -x tips the cup toward the mouth")
+    assert "anchored at 'site:mouth'" in out[2]
+    assert out[-1].startswith("drink SCT: success at ") and "0 mode switches" in out[-1]

@@ -192,6 +192,7 @@ def test_a_learned_state_with_another_input_mapping_is_refused(tmp_path):
 
 def test_the_skill_comes_from_the_phase_labels():
     assert skill_for(("approach", "lift")).name == "pick"
+    assert skill_for(("lift", "approach")).name == "pick"  # the labels' order is free
     assert skill_for(("approach", "lift", "carry", "tilt", "return")).name == "drink"
     with pytest.raises(InvalidInputError, match="no skill's states .*pick: approach, lift"):
         skill_for(("approach", "carry"))

@@ -16,6 +16,8 @@ from sct_sim.trials.sweep import (
     grid_points,
     run_sweep,
 )
+from sct_sim.sim.scenarios import get_scenario
+from sct_sim.trials.runner import TIME_LIMITS
 from sct_sim.users import PRESETS
 
 
@@ -60,8 +62,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--scenario", default="cup-edge", help=f"scene of the trials: {', '.join(SCENARIOS)}"
     )
     parser.add_argument(
-        "--time-limit", type=float_in(0.0, MAX_TIME_LIMIT_S), default=30.0,
-        help="seconds per trial"
+        "--time-limit", type=float_in(0.0, MAX_TIME_LIMIT_S),
+        help="seconds per trial (default: 30 for a pick, 90 for a drink)"
     )
 
 
@@ -86,7 +88,8 @@ def run(args: argparse.Namespace) -> int:
         ys=tuple(ys),
         n=args.n,
         seed=args.seed,
-        time_limit=args.time_limit,
+        time_limit=args.time_limit if args.time_limit is not None else
+        TIME_LIMITS[get_scenario(args.scenario).task],
     )
     spec.validate()  # everything the user typed is checked before a worker or Ray starts
     check_out_dir(args.out, spec)

@@ -97,14 +97,15 @@ SKILLS: dict[str, Skill] = {
 
 
 def skill_for(state_names: Sequence[str]) -> Skill:
-    """The skill whose states the demonstrations are labelled with.
+    """The skill whose states the demonstrations are labelled with (in any order: the labels
+    are an index table; the skill gives the order).
 
     Raises:
-        InvalidInputError: No skill has exactly these states in this order.
+        InvalidInputError: No skill has exactly these states.
     """
     names = tuple(state_names)
     for skill in SKILLS.values():
-        if skill.state_names == names:
+        if sorted(skill.state_names) == sorted(names):
             return skill
     known = "; ".join(f"{k.name}: {', '.join(k.state_names)}" for k in SKILLS.values())
     raise InvalidInputError(

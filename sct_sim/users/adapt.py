@@ -51,6 +51,11 @@ def adapt(
         raise InvalidInputError(f"seed must be >= 0, got {seed}")
     sct = SharedControlTemplate.load(sct_path)
     sim = load_scenario(scenario)
+    if sct.name != sim.scenario.task:
+        raise InvalidInputError(
+            f"{sct_path}: an SCT for the {sct.name!r} skill cannot be adapted on the "
+            f"{sim.scenario.task!r} task of scenario {scenario!r}"
+        )
     sim.reset(seed=seed, object_xy=object_xy)
     runtime = Runtime(sim, sct, correction=CORRECTION_SETTINGS)
     corrector = Corrector(
