@@ -359,7 +359,7 @@ def test_cli_defaults_bind_loopback_and_reject_a_bad_scenario():
 
     args = build_parser(["teleop"]).parse_args(["teleop"])
     assert (args.host, args.port, args.scenario) == ("127.0.0.1", 8080, "cup-edge")
-    assert args.sct == str(DEFAULT_SCT)
+    assert args.sct is None  # the scenario's task's shipped SCT (test_ui_drink.py)
     assert main(["teleop", "--scenario", "moon"]) == 2
 
 

@@ -115,7 +115,7 @@ class Session:
         n = len(self.app.clients)
         start = time.monotonic()
         tab.goto(self.url)
-        tab.get_by_role("button", name="Grasp / next state").wait_for(timeout=TIMEOUT_MS)
+        tab.get_by_role("button", name="Grasp / next").wait_for(timeout=TIMEOUT_MS)
         wait_until(lambda: len(self.app.clients) > n, what="the client to connect")
         PAGE_LOAD_S["panel usable"].append(time.monotonic() - start)
         wait_until(lambda: canvas_drawn(tab), TIMEOUT_MS / 1000, "the scene to be drawn")
@@ -307,7 +307,7 @@ def test_dragging_the_knob_drives_and_releasing_it_springs_back(s):
 def test_grasp_moves_the_state_machine(s):
     s.reset()
     assert s.app.runtime.state.name == "approach"
-    s.click(s.tab, "Grasp / next state")
+    s.click(s.tab, "Grasp / next")
     wait_until(lambda: s.app.runtime.state.name == "lift", what="the lift state")
 
 
@@ -431,7 +431,7 @@ def test_the_page_shows_the_way_the_grasp_pose_and_the_pick(s):
     drive_along_the_arrow(app, lambda snap: snap.hint is not None)
     s.tab.get_by_text("at the grasp pose: press Grasp").wait_for(timeout=TIMEOUT_MS)
     wait_until(lambda: not page.arrow.visible, 5.0, "the arrow to hide at the end")
-    s.click(s.tab, "Grasp / next state")
+    s.click(s.tab, "Grasp / next")
     wait_until(lambda: app.runtime.state.name == "lift", what="the lift state")
     drive_along_the_arrow(app, lambda snap: snap.outcome is not None)
     app.set_command(app.pilot, np.zeros(3))
@@ -496,7 +496,7 @@ def test_second_page_watches_until_handed_over_and_its_disconnect_discards(s, se
     try:
         tab2.get_by_text("You are watching").wait_for(timeout=TIMEOUT_MS)
         target = app.runtime.target.copy()
-        for name in ("+z up", "Enter correction mode", "Grasp / next state"):
+        for name in ("+z up", "Enter correction mode", "Grasp / next"):
             assert s.button(tab2, name).is_disabled(), name  # a watcher's buttons send nothing
         # Its knob still sends: the app receives the command and ignores it.
         n = app.refused_inputs
@@ -541,7 +541,7 @@ def test_a_new_browser_is_shown_the_scene_once_it_has_drawn_its_panel(s, monkeyp
     try:
         tab = ctx.new_page()
         tab.goto(s.url)
-        tab.get_by_role("button", name="Grasp / next state").wait_for(timeout=TIMEOUT_MS)
+        tab.get_by_role("button", name="Grasp / next").wait_for(timeout=TIMEOUT_MS)
         tab.get_by_text("You are watching").wait_for(timeout=TIMEOUT_MS)
         assert not canvas_drawn(tab)
         release.set()

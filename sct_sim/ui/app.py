@@ -34,7 +34,7 @@ import numpy as np
 from sct_sim.constraints import GeneralizedCylinder
 from sct_sim.demos import Demo, DemoSet
 from sct_sim.errors import InvalidInputError, SctSimError, one_line
-from sct_sim.resources import DEFAULT_SCT
+from sct_sim.resources import default_sct, shown_path
 from sct_sim.sct import (
     DirectTeleop,
     Runtime,
@@ -43,10 +43,21 @@ from sct_sim.sct import (
     xyzw_to_wxyz,
 )
 from sct_sim.sct.correction import CorrectionSettings
+from sct_sim.sct.skills import SKILLS, Skill
+from sct_sim.sct.template import anchor_site
+from sct_sim.sct.tilt import TiltState
 from sct_sim.sct.transitions import UserTrigger
-from sct_sim.sim import SCENARIOS, SimUnstable, load_scenario
+from sct_sim.sim import SCENARIOS, SimUnstable, get_scenario, load_scenario
 from sct_sim.sim.recording import APPROACH, LIFT, DemoRecorder
 from sct_sim.trials import Outcome, OutcomeJudge, Sample
+from sct_sim.trials.drink_judge import (
+    MAX_FACE_FORCE_N,
+    MOUTH_REGION_M,
+    SPILL_TILT_DEG,
+    DrinkJudge,
+    DrinkSample,
+)
+from sct_sim.trials.runner import DRINK_LEASH_M
 
 #: How long one hold-button message keeps its axis deflected, s. The button's release ends it
 #: at once (:meth:`TeleopApp.release`); the lease only bounds a lost release, and it is long
@@ -70,6 +81,33 @@ OUTCOME_NOTICES = {
     "finger_table_contact": "a finger touched the table at {t:.1f} s; press Reset to try again",
     "knocked_over": "the object was knocked over at {t:.1f} s; press Reset to try again",
     "dropped": "the object was dropped at {t:.1f} s; press Reset to try again",
+}
+#: The same for a drink (the drink trials' judge, :mod:`sct_sim.trials.drink_judge`).
+DRINK_NOTICES = {
+    "success": "drunk and brought back in {t:.1f} s",
+    "finger_table_contact": OUTCOME_NOTICES["finger_table_contact"],
+    "face_contact": f"pressed on the face: more than {MAX_FACE_FORCE_N:g} N at {{t:.1f}} s; "
+                    "press Reset to try again",
+    "knocked_over": "the cup was knocked over at {t:.1f} s; press Reset to try again",
+    "spilled": f"spilled: the cup tipped beyond {SPILL_TILT_DEG:g}° farther than "
+               f"{100 * MOUTH_REGION_M:g} cm from the mouth at {{t:.1f}} s; "
+               "press Reset to try again",
+    "dropped": "the cup was dropped at {t:.1f} s; press Reset to try again",
+}
+#: Each task's outcome notices, by the judge's reason.
+NOTICES = {"pick": OUTCOME_NOTICES, "drink": DRINK_NOTICES}
+#: What to do in a state whose constraint does not show it alone, by (skill, state). The
+#: pick's states have none: its arrow and its end say it all.
+STATE_HINTS = {
+    ("drink", "lift"): "lift: push up",
+    ("drink", "carry"): "carry: push along the arrow toward your mouth",
+    ("drink", "return"): "return: push along the arrow, press Next at its end",
+}
+#: How a joystick component and sign read to the user: (what to do, the axis's label).
+STICK_WORDS = {
+    (0, +1): ("push forward", "+x"), (0, -1): ("pull back", "−x"),
+    (1, +1): ("push left", "+y"), (1, -1): ("push right", "−y"),
+    (2, +1): ("push up", "+z"), (2, -1): ("push down", "−z"),
 }
 #: A repeating error is summarised in one line at most this often, s (its traceback is logged
 #: once): a persistent tick error must not print a traceback 100 times a second.
@@ -160,6 +198,10 @@ class Snapshot:
     hint: str | None = None
     travel_direction: np.ndarray | None = None
     names: dict[int, str] | None = None
+    tilt_deg: float | None = None  # the commanded tilt in a hand-coded tilt state
+    has_constraint: bool = True  # False in a hand-coded state: nothing to draw
+    stick_mode: str | None = None  # "translation" or "rotation" while recording
+    recording_phase: str | None = None  # the phase being recorded
 
 
 #: What a path typed into the page can raise before any file is touched: ``~nosuchuser/x``
@@ -190,26 +232,70 @@ def _is_sct(path: Path) -> bool:
     return True
 
 
-def _write_demo(demo: Demo, scene: str, text: str | Path) -> tuple[bool, str]:
-    """Save ``demo`` to a browser demo file (appending to one of the same scene).
+def _write_demo(new: DemoSet, text: str | Path) -> tuple[bool, str]:
+    """Save the browser demo set ``new`` (one demonstration) to a file, appending to a browser
+    demo file of the same scene and phases.
 
     Returns:
         Whether it was written, and the one-line notice to show.
     """
     path: Path | str = str(text).strip() or "(no path)"
-    demos = [demo]
+    demos = list(new.demos)
     try:
         path = _user_path(text)
         if path.exists():
             old = DemoSet.load(path)
-            if old.scene != scene or old.source != "browser":
-                return False, (f"{path} holds {old.source} demos of {old.scene}; "
-                               "not overwritten, choose another path")
-            demos = [*old.demos, demo]
-        DemoSet(demos=demos, scene=scene, source="browser").save(path)
+            same = (old.scene, old.source, old.state_names, old.site_names) == (
+                new.scene, "browser", new.state_names, new.site_names)
+            if not same:
+                return False, (f"{path} holds {old.source} demos of {old.scene} "
+                               f"({', '.join(old.state_names)}); not overwritten, choose "
+                               "another path")
+            demos = [*old.demos, *demos]
+        DemoSet(demos=demos, scene=new.scene, source="browser", state_names=new.state_names,
+                site_names=new.site_names).save(path)
     except PATH_ERRORS as exc:
         return False, f"could not save the demonstration to {path}: {_reason(exc)}"
-    return True, f"saved demonstration {len(demos)} to {path}"
+    return True, f"saved demonstration {len(demos)} to {path}{_missing_phases(new)}"
+
+
+def _missing_phases(demos: DemoSet) -> str:
+    """The notice's tail naming the phases a recording lacks (learning needs every one)."""
+    seen = set(np.unique(demos.demos[-1].phase).tolist())
+    missing = [n for k, n in enumerate(demos.state_names) if k not in seen]
+    return f" (phases not recorded: {', '.join(missing)})" if missing else ""
+
+
+def _task(scenario: str) -> str:
+    """The task of a scenario ("pick" or "drink"); InvalidInputError for an unknown name."""
+    return get_scenario(scenario).task
+
+
+def check_skill(sct: SharedControlTemplate, path: str | Path, scenario: str) -> None:
+    """Raise a one-line InvalidInputError unless the SCT's skill is the scenario's task."""
+    task = _task(scenario)
+    if sct.name != task:
+        raise InvalidInputError(
+            f"{shown_path(path)}: an SCT for the {sct.name!r} skill cannot run the {task!r} "
+            f"task of scenario {scenario!r} (its shipped SCT: {shown_path(default_sct(task))})"
+        )
+
+
+def tilt_hint(state: TiltState) -> str:
+    """The tilt's hint, in the words of its joystick mapping (its axis and direction)."""
+    tip, label = STICK_WORDS[(state.axis, int(state.direction))]
+    back, _ = STICK_WORDS[(state.axis, -int(state.direction))]
+    return f"{state.name}: {tip} ({label}) to tip the cup, {back} to bring it upright"
+
+
+def skill_sites(skill: Skill) -> tuple[str, ...]:
+    """The scene sites a skill's states are placed at (recorded with every sample)."""
+    sites: list[str] = []
+    for spec in skill.states:
+        site = spec.site if isinstance(spec, TiltState) else anchor_site(spec.anchor)
+        if site is not None and site not in sites:
+            sites.append(site)
+    return tuple(sites)
 
 
 class TeleopApp:
@@ -217,7 +303,8 @@ class TeleopApp:
 
     Args:
         scenario: Scenario name (see :data:`sct_sim.sim.SCENARIOS`).
-        sct_path: SCT file to load (default: the shipped pick SCT).
+        sct_path: SCT file to load (default: the shipped SCT of the scenario's task,
+            :func:`~sct_sim.resources.default_sct`). Its skill must be the scenario's task.
         seed: Seed of every reset (the same start each time).
         correction: Settings of correction mode.
 
@@ -237,12 +324,19 @@ class TeleopApp:
     def __init__(
         self,
         scenario: str = "cup-edge",
-        sct_path: str | Path = DEFAULT_SCT,
+        sct_path: str | Path | None = None,
         seed: int = 0,
         correction: CorrectionSettings | None = None,
     ) -> None:
         self.lock = threading.RLock()
+        if sct_path is None:
+            sct_path = default_sct(_task(scenario))
         self.sct = SharedControlTemplate.load(sct_path)
+        check_skill(self.sct, sct_path, scenario)
+        # The SCT's corrections when it was loaded or last saved: a switch to another task's
+        # SCT is refused while they are not the ones it has (unsaved work).
+        self._saved = self._corrections()
+        self._switch = False  # the mode button, for the next tick of free teleoperation
         self.seed = int(seed)
         self.correction_settings = correction
         self.clients: list[int] = []
@@ -259,7 +353,7 @@ class TeleopApp:
         self._stop = threading.Event()
         self.names: dict[int, str] = {}  # client id -> "browser k", k in order of arrival
         self._arrivals = 0
-        self._unsaved: tuple[Demo, str] | None = None  # (demo, the scene it was recorded on)
+        self._unsaved: DemoSet | None = None  # a recorded demo (with its scene and phases)
         self.tick_errors = ErrorLog("simulation error")
         self._load(scenario)
 
@@ -273,11 +367,13 @@ class TeleopApp:
         self.sim = load_scenario(scenario, control_dt=0.01)
         self.sim.reset(seed=self.seed)
         self.scenario = scenario
+        self.task = _task(scenario)
         self.runtime = Runtime(self.sim, self.sct, correction=self.correction_settings)
         self._direct: DirectTeleop | None = None
         self._recorder: DemoRecorder | None = None
+        self._skill: Skill = SKILLS[self.task]
         self._phase = APPROACH
-        self._trigger = False
+        self._trigger = self._switch = False
         self._playback: Demo | None = None
         self._playback_index = 0
         self._playing = False
@@ -287,8 +383,10 @@ class TeleopApp:
         self._bump_geometry()
 
     def _new_attempt(self) -> None:
-        """Start judging a new pick (after a load or a reset) as the trials do."""
-        self._judge = OutcomeJudge(time_limit=NO_TIME_LIMIT_S)
+        """Start judging a new attempt (after a load or a reset) as the trials do."""
+        drink = self.task == "drink"
+        self._judge: OutcomeJudge | DrinkJudge = (DrinkJudge if drink else OutcomeJudge)(
+            time_limit=NO_TIME_LIMIT_S)
         self.outcome: Outcome | None = None
         self._events_seen = 0
         self._grasp_check_at: float | None = None  # sim time to check that the grasp holds
@@ -429,6 +527,39 @@ class TeleopApp:
             self._trigger = True
             return True
 
+    def switch_mode(self, client: int) -> bool:
+        """The mode button of free teleoperation (recording): the next tick switches the stick
+        between translating and rotating the gripper (:class:`~sct_sim.sct.DirectTeleop`)."""
+        with self.lock:
+            if not self.is_pilot(client):
+                return False
+            if self._direct is None:
+                self.notice = "the mode button works while recording (free teleoperation)"
+                return False
+            self._switch = True
+            return True
+
+    def next_phase(self, client: int) -> bool:
+        """While recording: label the samples from now on with the skill's next phase (the
+        gripper's first close ends the approach; this advances the phases after it)."""
+        with self.lock:
+            if not self.is_pilot(client):
+                return False
+            names = self._skill.state_names
+            if self._recorder is None:
+                self.notice = "Next phase works while recording a demonstration"
+                return False
+            if self._phase == APPROACH:
+                self.notice = (f"the {names[0]} ends with the grasp: close the gripper "
+                               "(Grasp / next) first")
+                return False
+            if self._phase >= len(names) - 1:
+                self.notice = f"{names[-1]} is the last phase: Stop & save demo ends it"
+                return False
+            self._phase += 1
+            self.notice = f"recording the {names[self._phase]} phase"
+            return True
+
     # ------------------------------------------------------------------ sim thread
     def step_once(self) -> bool:
         """One control period of the current mode; False if the sim is paused (playback)."""
@@ -441,14 +572,17 @@ class TeleopApp:
                     self._playing = k < len(self._playback) - 1
                 return False
             trigger, self._trigger = self._trigger, False
-            driver: Runtime | DirectTeleop = self._direct or self.runtime
+            switch, self._switch = self._switch, False
             try:
                 try:
                     u = check_command(self._command())
                 except (InvalidInputError, ValueError, TypeError) as exc:
                     self.notice = f"joystick input ignored: {one_line(exc)}"
                     self._knob, u = np.zeros(3), np.zeros(3)
-                driver.tick(u, trigger)
+                if self._direct is not None:
+                    self._direct.tick(u, trigger, switch)
+                else:
+                    self.runtime.tick(u, trigger)
             except SimUnstable as exc:
                 dropped = ""
                 if self._recorder is not None:
@@ -460,21 +594,24 @@ class TeleopApp:
                 self._reset_locked()
                 return True
             if self._direct is None:
-                self._judge_pick()
+                self._judge_attempt()
             if self._recorder is not None and self._direct is not None:
-                if self._direct.closed:
-                    self._phase = LIFT  # 0 before the first gripper close, 1 after
+                if self._direct.closed and self._phase == APPROACH:
+                    self._phase = LIFT  # the first gripper close ends the approach
                 d = self._direct
                 self._recorder.record(d.target, d.target_quat, float(d.closed), u, self._phase)
             self._check_geometry()
             return True
 
-    def _judge_pick(self) -> None:
-        """Tell the user how the pick goes, with the trials' judgement (one notice each)."""
+    def _judge_attempt(self) -> None:
+        """Tell the user how the pick or drink goes, with the trials' judgement of the task
+        (one notice each)."""
         rt, sim = self.runtime, self.sim
         if len(rt.events) > self._events_seen:  # a transition: does the new state grip?
             self._events_seen = len(rt.events)
-            if not rt.done and rt.state.gripper == "closed":
+            closes = not rt.done and rt.state.gripper == "closed" and rt.state_index > 0 \
+                and rt.sct.states[rt.state_index - 1].gripper == "open"
+            if closes:
                 self._grasp_check_at = rt.events[-1][0] + rt.close_time
         if self._grasp_check_at is not None and sim.time >= self._grasp_check_at - 1e-9:
             self._grasp_check_at = None  # the fingers have had the runtime's close time
@@ -483,12 +620,21 @@ class TeleopApp:
                                "object between the fingers before Grasp")
         if self.outcome is not None:
             return
-        sample = Sample(sim.time, sim.lift_height(), sim.grasped(), sim.tilt_deg(),
-                        sim.contacts().finger_table)
-        outcome = self._judge.update(sample)
-        if outcome is not None and outcome.reason in OUTCOME_NOTICES:
+        outcome = self._judge.update(self._sample())  # type: ignore[arg-type]
+        notices = NOTICES[self.task]
+        if outcome is not None and outcome.reason in notices:
             self.outcome = outcome
-            self.notice = OUTCOME_NOTICES[outcome.reason].format(t=outcome.time)
+            self.notice = notices[outcome.reason].format(t=outcome.time)
+
+    def _sample(self) -> Sample | DrinkSample:
+        """What the task's judge looks at after this tick."""
+        sim = self.sim
+        finger_table = sim.contacts().finger_table
+        if self.task == "drink":
+            return DrinkSample(sim.time, sim.lift_height(), sim.grasped(), sim.tilt_deg(),
+                               float(sim.rim_distance("mouth")), float(sim.person_force()),
+                               finger_table)
+        return Sample(sim.time, sim.lift_height(), sim.grasped(), sim.tilt_deg(), finger_table)
 
     def start(self) -> None:
         """Run the sim in a background thread, paced by the wall clock."""
@@ -532,7 +678,11 @@ class TeleopApp:
                 return False
             rt = self.runtime
             if rt.correction is None:
-                rt.enter_correction()
+                try:
+                    rt.enter_correction()
+                except InvalidInputError as exc:  # a hand-coded state has nothing to bend
+                    self.notice = one_line(exc)
+                    return False
                 self._trigger = False
                 self.notice = "correction mode: slide along the path, push across it to bend"
             else:
@@ -567,7 +717,7 @@ class TeleopApp:
         self.sim.reset(seed=self.seed)
         self.runtime.reset()
         self._new_attempt()
-        self._knob, self._leases, self._trigger = np.zeros(3), {}, False
+        self._knob, self._leases, self._trigger, self._switch = np.zeros(3), {}, False, False
         self._check_geometry()
 
     def reset(self, client: int) -> bool:
@@ -588,6 +738,7 @@ class TeleopApp:
         with self.lock:
             if not self.is_pilot(client):
                 return False
+            owner, saved = self.sct, self._corrections()
             sct = copy.deepcopy(self.sct)
             extra = " (the open correction is not included)" if self.mode == "correction" else ""
         target: Path | str = str(path).strip() or "(no path)"
@@ -602,10 +753,52 @@ class TeleopApp:
             notice, ok = f"could not save the SCT to {target}: {_reason(exc)}", False
         with self.lock:
             self.notice = notice
+            if ok and self.sct is owner:  # (not if another task's SCT came meanwhile)
+                self._saved = saved
         return ok
 
+    def _corrections(self) -> tuple[tuple[Any, ...], ...]:
+        """Every state's committed corrections (caller holds the lock)."""
+        return tuple(tuple(getattr(state, "corrections", ())) for state in self.sct.states)
+
+    @property
+    def unsaved_corrections(self) -> bool:
+        """True if the SCT's corrections are not the ones it was loaded or last saved with
+        (a commit undone again leaves none unsaved)."""
+        with self.lock:
+            now, saved = self._corrections(), self._saved
+            return len(now) != len(saved) or any(
+                len(a) != len(b) or any(x is not y for x, y in zip(a, b, strict=True))
+                for a, b in zip(now, saved, strict=True))
+
+    def _sct_for(self, name: str) -> str | None:
+        """Before loading scenario ``name``: swap in its task's shipped SCT if the task differs
+        (caller holds the lock). A swap is refused while the SCT has unsaved corrections.
+
+        Returns:
+            None if refused (the notice says why), else what the notice adds ("" for a
+            same-task scenario: the SCT is kept with its corrections).
+        """
+        task = _task(name)
+        if task == self.task:
+            return ""
+        path = default_sct(task)
+        if self.unsaved_corrections:
+            self.notice = (f"the {self.sct.name} SCT has unsaved corrections: save it (Files, "
+                           f"Save SCT) before loading {name}, which runs the {task} SCT")
+            return None
+        try:
+            sct = SharedControlTemplate.load(path)
+        except SctSimError as exc:
+            self.notice = f"cannot load {name}: {one_line(exc)}"
+            return None
+        self.sct = sct
+        self._saved = self._corrections()
+        return f" with the shipped {task} SCT {shown_path(path)}"
+
     def set_scenario(self, client: int, name: str) -> bool:
-        """Load another scenario (ends recording and playback; keeps the SCT)."""
+        """Load another scenario (ends playback). One of the same task keeps the SCT; one of
+        another task runs that task's shipped SCT, refused while corrections are unsaved."""
         with self.lock:
             if not self.is_pilot(client):
                 return False
@@ -615,8 +808,11 @@ class TeleopApp:
                 self.notice = f"unknown scenario {name!r}; valid: {', '.join(SCENARIOS)}"
                 return False
             dropped = self.runtime.correction is not None
+            with_sct = self._sct_for(name)
+            if with_sct is None:
+                return False
             self._load(name)
-            self.notice = f"loaded scenario {name}" + (
+            self.notice = f"loaded scenario {name}{with_sct}" + (
                 "; the open correction was discarded" if dropped else "")
             return True
 
@@ -624,19 +820,26 @@ class TeleopApp:
     def start_recording(self, client: int) -> bool:
         """Reset the arm and record free teleoperation (no constraint) as a demonstration.
 
-        The TCP keeps the orientation the SCT's approach ends with; the trigger toggles the
-        gripper; the phase label is 0 before the first close and 1 after.
+        The TCP starts with the orientation the SCT's approach ends with; the mode button
+        (:meth:`switch_mode`) turns the stick to rotating it and back; the trigger toggles
+        the gripper. The phase label follows the scenario's skill: its first state until the
+        first close, its second after, and :meth:`next_phase` moves on through the rest. A
+        drink's target is leashed to the TCP, as in the drink trials' baseline, and the
+        samples record where the skill's sites (the mouth) are.
         """
         with self.lock:
             if not self.is_pilot(client) or self._busy("recording", "playback", "correction"):
                 return False
             self.sim.reset(seed=self.seed)
             grasp = xyzw_to_wxyz(self.sct.states[0].orientations[-1])
-            self._direct = DirectTeleop(self.sim, grasp, v_max=self.sct.v_max)
-            self._recorder = DemoRecorder(self.sim)
+            leash = DRINK_LEASH_M if self.task == "drink" else None
+            self._direct = DirectTeleop(self.sim, grasp, v_max=self.sct.v_max, leash_m=leash)
+            self._recorder = DemoRecorder(self.sim, site_names=skill_sites(self._skill))
             self._phase = APPROACH
             self._knob, self._leases, self._trigger = np.zeros(3), {}, False
-            self.notice = "recording: drive freely, grasp toggles the gripper"
+            self._switch = False
+            more = ", Next phase moves on" if len(self._skill.states) > 2 else ""
+            self.notice = f"recording: drive freely, grasp toggles the gripper{more}"
             return True
 
     def stop_recording(self, client: int, path: str | Path) -> bool:
@@ -652,7 +855,9 @@ class TeleopApp:
             if self._recorder is not None:
                 recorder, self._recorder, self._direct = self._recorder, None, None
                 try:
-                    self._unsaved = (recorder.finish(), self.scenario)
+                    self._unsaved = DemoSet(
+                        demos=[recorder.finish()], scene=self.scenario, source="browser",
+                        state_names=self._skill.state_names, site_names=recorder.site_names)
                 except InvalidInputError as exc:
                     self.notice = f"nothing recorded: {exc}"
                     self._reset_locked()
@@ -664,7 +869,7 @@ class TeleopApp:
             # Taken out while the file is written (outside the lock), so a second click
             # cannot append it twice; put back for a retry if the write fails.
             unsaved, self._unsaved = self._unsaved, None
-        ok, notice = _write_demo(*unsaved, path)
+        ok, notice = _write_demo(unsaved, path)
         with self.lock:
             if not ok and self._unsaved is None:
                 self._unsaved = unsaved
@@ -702,7 +907,11 @@ class TeleopApp:
                 return False
             if self._playback is not None:
                 self.stop_playback(client)
+            with_sct = ""
             if demos.scene != self.scenario:
+                with_sct = self._sct_for(demos.scene)
+                if with_sct is None:
+                    return False
                 self._load(demos.scene)
             demo = demos.demos[index]
             if demo.mj_state.shape[1] != self.sim.state_size:
@@ -712,7 +921,8 @@ class TeleopApp:
             self._playback = demo
             self._trigger = False
             self.seek(client, 0)
-            self.notice = f"playback of demo {index} from {path}: {len(demo)} samples"
+            self.notice = (f"playback of demo {index} from {path}: {len(demo)} samples"
+                           + (f"; {demos.scene} runs{with_sct}" if with_sct else ""))
             return True
 
     def seek(self, client: int, index: int) -> bool:
@@ -780,11 +990,16 @@ class TeleopApp:
                 playback_length=0 if self._playback is None else len(self._playback),
                 playing=self._playing,
                 recorded_samples=0 if self._recorder is None else len(self._recorder),
-                outcome=None if self.outcome is None else OUTCOME_NOTICES[
+                outcome=None if self.outcome is None else NOTICES[self.task][
                     self.outcome.reason].format(t=self.outcome.time),
                 hint=self._hint(),
                 travel_direction=self._travel_direction(),
                 names=dict(self.names),
+                tilt_deg=None if self._direct else rt.tilt_deg,
+                has_constraint=rt.preview_constraint is not None,
+                stick_mode=self._direct.mode if self._direct else None,
+                recording_phase=None if self._recorder is None else
+                self._skill.state_names[self._phase],
             )
 
     def _shared_control(self) -> bool:
@@ -797,16 +1012,19 @@ class TeleopApp:
     def _hint(self) -> str | None:
         """What to do next, when the constraint alone does not show it (caller holds the lock)."""
         rt = self.runtime
-        if self._shared_control() and rt.entering:
+        if not self._shared_control():
+            return None
+        state = rt.state
+        if isinstance(state, TiltState):  # hand-coded: no constraint, no arrow
+            return tilt_hint(state) if rt.holding else "nothing held to tilt"
+        if rt.entering:
             return "the arm is outside the constraint: push along the arrow to join it"
-        if not self._shared_control() or not isinstance(rt.state.transition, UserTrigger):
-            return None
-        if not rt.at_end:
-            return None
-        following = rt.sct.states[rt.state_index + 1 :]
-        if following and rt.state.gripper == "open" and following[0].gripper == "closed":
-            return "at the grasp pose: press Grasp"
-        return f"at the end of the {rt.state.name} constraint: press Grasp / next state"
+        if isinstance(state.transition, UserTrigger) and rt.at_end:
+            following = rt.sct.states[rt.state_index + 1 :]
+            if following and state.gripper == "open" and following[0].gripper == "closed":
+                return "at the grasp pose: press Grasp"
+            return f"at the end of the {state.name} constraint: press Grasp / next"
+        return STATE_HINTS.get((rt.sct.name, state.name))
 
     def _travel_direction(self) -> np.ndarray | None:
         """The way along the constraint from the target (the page's arrow), if it goes on."""
@@ -814,7 +1032,8 @@ class TeleopApp:
             return None
         return self.runtime.travel_direction
 
-    def display_constraint(self) -> tuple[int, GeneralizedCylinder]:
-        """The constraint to draw (the live bent one while correcting) and its version."""
+    def display_constraint(self) -> tuple[int, GeneralizedCylinder | None]:
+        """The constraint to draw (the live bent one while correcting; None in a hand-coded
+        state) and its version."""
         with self.lock:
             return self.geometry_version, self.runtime.preview_constraint

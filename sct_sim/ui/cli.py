@@ -31,12 +31,12 @@ RESOLVE_TIMEOUT_S = 5.0
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     from sct_sim.commands.argtypes import sct_file
-    from sct_sim.resources import DEFAULT_SCT
 
     parser.add_argument("--scenario", default="cup-edge", help=f"one of {', '.join(SCENARIOS)}")
     parser.add_argument(
-        "--sct", default=str(DEFAULT_SCT), type=sct_file,
-        help="SCT file to execute, or a shipped one by name",
+        "--sct", default=None, type=sct_file,
+        help="SCT file to execute, or a shipped one by name; its skill must be the scenario's "
+        "task (default: the task's shipped SCT, pick_cup or drink_cup)",
     )
     parser.add_argument("--host", default="127.0.0.1", help="address to listen on")
     parser.add_argument("--port", type=int, default=8080, help="port (0: any free port)")
@@ -98,21 +98,22 @@ def serve(
     ``port=0`` picks a free port (``server.get_port()`` tells which). Stop with
     ``page.close(); app.stop(); server.stop()``.
 
+    ``sct_path=None`` runs the shipped SCT of the scenario's task.
+
     Raises:
-        InvalidInputError: Unknown scenario, or an address that cannot be listened on
-            (:func:`check_address`).
+        InvalidInputError: Unknown scenario, an SCT of another skill than the scenario's task,
+            or an address that cannot be listened on (:func:`check_address`).
     """
     if scenario not in SCENARIOS:
         raise InvalidInputError(
             f"unknown scenario {scenario!r}; valid scenarios: {', '.join(SCENARIOS)}"
         )
+    from sct_sim.ui.app import TeleopApp
+
+    app = TeleopApp(scenario, sct_path)  # before binding: a wrong SCT is the first error
     check_address(host, port)
     import viser
 
-    from sct_sim.resources import DEFAULT_SCT
-    from sct_sim.ui.app import TeleopApp
-
-    app = TeleopApp(scenario, DEFAULT_SCT if sct_path is None else sct_path)
     server = viser.ViserServer(host=host, port=port, verbose=False)
     if port != 0 and server.get_port() != port:
         # Taken between the check and viser's bind: viser moved on to another port.

@@ -90,6 +90,8 @@ ARROW_COLOR = (20, 170, 60)
 ARROW_LENGTH = 0.08
 ARROW_TOLERANCE = 0.02
 
+#: The button (and hotkey command) that grasps or goes on to the next state.
+GRASP_LABEL = "Grasp / next"
 #: (label, axis, sign, hotkey) of the hold buttons and hotkeys; +x is forward, +y left.
 AXES = (
     ("+x forward", 0, +1.0, "I"),
@@ -141,8 +143,9 @@ def _fmt(x: float | None, unit: str = "", digits: int = 2) -> str:
 def status_markdown(s: Snapshot) -> str:
     """The status panel's text."""
     tcp = ", ".join(f"{v:+.3f}" for v in s.tcp_pos)
+    state = s.state if s.tilt_deg is None else f"{s.state} {s.tilt_deg:.0f}°"
     lines = [
-        f"**mode** {s.mode} · **state** {s.state} · **scenario** {s.scenario}",
+        f"**mode** {s.mode} · **state** {state} · **scenario** {s.scenario}",
         f"**ŝ** {_fmt(s.s_hat)} · **deformation** {s.deformation_pct:.1f} % · "
         f"**modulation time** {_fmt(s.modulation_time_s, ' s', 1)}",
         f"**sim time** {s.sim_time:.1f} s · **TCP** ({tcp}) m",
@@ -152,7 +155,10 @@ def status_markdown(s: Snapshot) -> str:
     if s.hint:
         lines.append(f"**next** {s.hint}")
     if s.mode == "recording":
-        lines.append(f"**recorded** {s.recorded_samples} samples")
+        line = f"**recorded** {s.recorded_samples} samples"
+        if s.recording_phase is not None:
+            line += f" · **phase** {s.recording_phase} · **stick** {s.stick_mode}"
+        lines.append(line)
     if s.mode == "playback":
         lines.append(f"**sample** {s.playback_index + 1} / {s.playback_length}")
     if s.notice:
@@ -198,7 +204,14 @@ class BrowserPanel:
                 self._control(page.bind_axis(gui.add_button(label), axis, sign))
             # Not in `controls`: enabled for the pilot only where grasping is possible (show).
             self.grasp = self._button(
-                gui, "Grasp / next state", app.trigger, control=False, color="green"
+                gui, GRASP_LABEL, app.trigger, control=False, color="green"
+            )
+            # Free teleoperation's (recording's) own buttons, enabled only then (show).
+            self.stick_mode = self._button(
+                gui, "Mode: translation", app.switch_mode, control=False, disabled=True
+            )
+            self.next_phase = self._button(
+                gui, "Next phase", app.next_phase, control=False, disabled=True
             )
             self.correct = self._button(
                 gui, "Enter correction mode", app.toggle_correction, color="red"
@@ -270,6 +283,11 @@ class BrowserPanel:
         self._set("correct", label, lambda v: setattr(self.correct, "label", v))
         no_grasp = not steering or s.mode in ("correction", "playback", "done")
         self._set("grasp", no_grasp, lambda v: setattr(self.grasp, "disabled", v))
+        recording = steering and s.mode == "recording"
+        self._set("free", recording, lambda v: (setattr(self.stick_mode, "disabled", not v),
+                                                setattr(self.next_phase, "disabled", not v)))
+        label = f"Mode: {s.stick_mode or 'translation'}"
+        self._set("stick_mode", label, lambda v: setattr(self.stick_mode, "label", v))
         if self.scenario.value != s.scenario:
             self.scenario.value = s.scenario  # follow a reload; undo a pick that was refused
         playback = s.mode == "playback"
@@ -317,7 +335,9 @@ class TeleopPage:
         self.cylinder: viser.MeshHandle | None = None
         self.mean: viser.LineSegmentsHandle | None = None
         self._mj: ViserMujocoScene | None = None
-        self._drawn: dict[str, Any] = {"scene": -1, "geometry": -1, "constraint_visible": True}
+        self._drawn: dict[str, Any] = {
+            "scene": -1, "geometry": -1, "constraint_visible": True, "has_constraint": True,
+        }
         self._last_mesh = 0.0
         self._last_status = 0.0
         self._last_xpos: np.ndarray | None = None
@@ -402,6 +422,11 @@ class TeleopPage:
 
     def _draw_constraint(self) -> None:
         version, cyl = self.app.display_constraint()
+        self._drawn["has_constraint"] = cyl is not None
+        if cyl is None:  # a hand-coded state: nothing to draw (_show_constraint hides it)
+            self._drawn["geometry"] = version
+            self._last_mesh = time.monotonic()
+            return
         mesh = cyl.to_trimesh(n_around=24)
         vertices = np.asarray(mesh.vertices, dtype=np.float32)
         faces = np.asarray(mesh.faces, dtype=np.uint32)
@@ -428,7 +453,8 @@ class TeleopPage:
         self._last_mesh = time.monotonic()
 
     def _show_constraint(self, visible: bool) -> None:
-        """Recording mode turns the constraint off, so the page does not draw it then."""
+        """Recording mode turns the constraint off, and a hand-coded state has none, so the
+        page does not draw it then."""
         if visible == self._drawn["constraint_visible"]:
             return
         self._drawn["constraint_visible"] = visible
@@ -461,8 +487,12 @@ class TeleopPage:
             gui.add_command(f"Move {label}", hotkey=key).on_trigger(
                 lambda e, a=axis, s=sign: app.hold(e.client_id, a, s, KEY_LEASE_S)
             )
-        gui.add_command("Grasp / next state", hotkey="G").on_trigger(
-            lambda e: app.trigger(e.client_id)
+        gui.add_command(GRASP_LABEL, hotkey="G").on_trigger(lambda e: app.trigger(e.client_id))
+        gui.add_command("Mode: translation / rotation (recording)", hotkey="M").on_trigger(
+            lambda e: app.switch_mode(e.client_id)
+        )
+        gui.add_command("Next phase (recording)", hotkey="N").on_trigger(
+            lambda e: app.next_phase(e.client_id)
         )
         gui.add_command("Toggle correction mode", hotkey="C").on_trigger(
             lambda e: app.toggle_correction(e.client_id)
@@ -588,11 +618,11 @@ class TeleopPage:
             self.sphere.position = point
         if self.sphere.visible != (point is not None):
             self.sphere.visible = point is not None
-        self._show_constraint(snap.mode != "recording")
         if snap.geometry_version != self._drawn["geometry"] and (
             force or now - self._last_mesh >= MESH_PERIOD_S
         ):
             self._draw_constraint()
+        self._show_constraint(snap.mode != "recording" and self._drawn["has_constraint"])
         if force or now - self._last_status >= STATUS_PERIOD_S:
             with self._clients_lock:
                 panels = list(self.panels.values())
