@@ -407,6 +407,44 @@ def test_scenario_reload_rebuilds_the_scene(s):
     wait_until(lambda: page.drawn_scene == app.scene_version, what="the cup scene")
 
 
+def test_the_drinks_tilt_shows_its_angle_and_no_constraint(s):
+    """The drink scenario runs the drink SCT; its hand-coded tilt has no cylinder, mean or
+    arrow, and the status names the state with its angle as the pilot pulls the stick."""
+    import re
+
+    s.reset()
+    app, page = s.app, s.page
+    assert app.set_scenario(s.pilot, "drink"), app.notice
+    try:
+        wait_until(lambda: page.drawn_scene == app.scene_version, 60.0, "the drink scene")
+        s.tab.get_by_text("with the shipped drink SCT").wait_for(timeout=TIMEOUT_MS)
+        wait_until(lambda: page.cylinder.visible, 5.0, "the approach's constraint")
+
+        def grasp_then_tilt(snap):
+            if snap.hint == "at the grasp pose: press Grasp":
+                app.trigger(app.pilot)
+            return snap.state == "tilt"
+
+        with app.lock:  # faster than real time: the sim thread waits meanwhile
+            follow_the_arrow(app, app.pilot, grasp_then_tilt, app.step_once)
+            app.set_command(app.pilot, np.zeros(3))
+        s.tab.get_by_text("tilt: pull back (−x) to tip the cup").wait_for(timeout=TIMEOUT_MS)
+        wait_until(lambda: not page.cylinder.visible and not page.mean.visible, 5.0,
+                   "the constraint to be hidden in the tilt")
+        assert not page.arrow.visible
+        s.hold(s.tab, "-x back", lambda: app.runtime.tilt_deg > 15.0)
+        shown = app.runtime.tilt_deg
+        assert app.runtime.state.name == "tilt" and 15.0 < shown <= 60.0
+        s.tab.get_by_text(re.compile(f"state tilt {shown:.0f}°")).first.wait_for(
+            timeout=TIMEOUT_MS)
+        assert not page.cylinder.visible and not page.mean.visible
+    finally:
+        app.set_command(app.pilot, np.zeros(3))
+        assert app.set_scenario(s.pilot, "cup-edge"), app.notice
+        wait_until(lambda: page.drawn_scene == app.scene_version, 60.0, "the cup scene")
+        wait_until(lambda: page.cylinder.visible, 5.0, "the pick's constraint")
+
+
 def drive_along_the_arrow(app, until):
     """Steer as a person following the page's arrow would (through the app, for speed)."""
 
