@@ -38,6 +38,7 @@ from sct_sim.resources import default_sct, shown_path
 from sct_sim.sct import (
     DirectTeleop,
     Runtime,
+    SctState,
     SharedControlTemplate,
     check_command,
     xyzw_to_wxyz,
@@ -831,7 +832,8 @@ class TeleopApp:
             if not self.is_pilot(client) or self._busy("recording", "playback", "correction"):
                 return False
             self.sim.reset(seed=self.seed)
-            grasp = xyzw_to_wxyz(self.sct.states[0].orientations[-1])
+            first = next(st for st in self.sct.states if isinstance(st, SctState))
+            grasp = xyzw_to_wxyz(first.orientations[-1])  # where the approach ends
             leash = DRINK_LEASH_M if self.task == "drink" else None
             self._direct = DirectTeleop(self.sim, grasp, v_max=self.sct.v_max, leash_m=leash)
             self._recorder = DemoRecorder(self.sim, site_names=skill_sites(self._skill))
@@ -907,7 +909,7 @@ class TeleopApp:
                 return False
             if self._playback is not None:
                 self.stop_playback(client)
-            with_sct = ""
+            with_sct: str | None = ""
             if demos.scene != self.scenario:
                 with_sct = self._sct_for(demos.scene)
                 if with_sct is None:

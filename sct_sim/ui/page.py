@@ -4,7 +4,8 @@ What is drawn (docs/design.md §8): the MuJoCo scene (mjviser's :class:`ViserMuj
 active constraint's directrix (the KMP mean) as a line and its generalized cylinder as a translucent
 mesh, the TCP target as a small frame with a green arrow along the directrix (the way the
 constraint lets the user move on), and in correction mode the red sphere at μ(ŝ) with the live
-bent mean and cylinder. Recording mode draws no constraint: it is off then. Body poses are sent
+bent mean and cylinder. Recording mode draws no constraint: it is off then; nor does a
+hand-coded state (the drink's tilt), which has none. Body poses are sent
 at ~30 Hz; the cylinder only when the app's ``geometry_version`` changes, at most every
 :data:`MESH_PERIOD_S`. A new browser draws its panel first and is shown the 3-D scene once it
 has drawn a frame (:meth:`TeleopPage._show_scene_when_drawn`): software WebGL would otherwise
@@ -284,8 +285,7 @@ class BrowserPanel:
         no_grasp = not steering or s.mode in ("correction", "playback", "done")
         self._set("grasp", no_grasp, lambda v: setattr(self.grasp, "disabled", v))
         recording = steering and s.mode == "recording"
-        self._set("free", recording, lambda v: (setattr(self.stick_mode, "disabled", not v),
-                                                setattr(self.next_phase, "disabled", not v)))
+        self._set("free", recording, self._enable_free_teleop)
         label = f"Mode: {s.stick_mode or 'translation'}"
         self._set("stick_mode", label, lambda v: setattr(self.stick_mode, "label", v))
         if self.scenario.value != s.scenario:
@@ -300,6 +300,11 @@ class BrowserPanel:
                 self.timeline.value = s.playback_index
         if self.playing.value != s.playing:
             self.playing.value = s.playing
+
+    def _enable_free_teleop(self, on: bool) -> None:
+        """The recording's own buttons: the stick's mode and the next phase."""
+        self.stick_mode.disabled = not on
+        self.next_phase.disabled = not on
 
     def _enable(self, steering: bool) -> None:
         for handle in self.controls:
