@@ -115,7 +115,7 @@ class Session:
         n = len(self.app.clients)
         start = time.monotonic()
         tab.goto(self.url)
-        tab.get_by_role("button", name="Grasp / next state").wait_for(timeout=TIMEOUT_MS)
+        tab.get_by_role("button", name="Grasp / next").wait_for(timeout=TIMEOUT_MS)
         wait_until(lambda: len(self.app.clients) > n, what="the client to connect")
         PAGE_LOAD_S["panel usable"].append(time.monotonic() - start)
         wait_until(lambda: canvas_drawn(tab), TIMEOUT_MS / 1000, "the scene to be drawn")
@@ -307,7 +307,7 @@ def test_dragging_the_knob_drives_and_releasing_it_springs_back(s):
 def test_grasp_moves_the_state_machine(s):
     s.reset()
     assert s.app.runtime.state.name == "approach"
-    s.click(s.tab, "Grasp / next state")
+    s.click(s.tab, "Grasp / next")
     wait_until(lambda: s.app.runtime.state.name == "lift", what="the lift state")
 
 
@@ -407,6 +407,44 @@ def test_scenario_reload_rebuilds_the_scene(s):
     wait_until(lambda: page.drawn_scene == app.scene_version, what="the cup scene")
 
 
+def test_the_drinks_tilt_shows_its_angle_and_no_constraint(s):
+    """The drink scenario runs the drink SCT; its hand-coded tilt has no cylinder, mean or
+    arrow, and the status names the state with its angle as the pilot pulls the stick."""
+    import re
+
+    s.reset()
+    app, page = s.app, s.page
+    assert app.set_scenario(s.pilot, "drink"), app.notice
+    try:
+        wait_until(lambda: page.drawn_scene == app.scene_version, 60.0, "the drink scene")
+        s.tab.get_by_text("with the shipped drink SCT").wait_for(timeout=TIMEOUT_MS)
+        wait_until(lambda: page.cylinder.visible, 5.0, "the approach's constraint")
+
+        def grasp_then_tilt(snap):
+            if snap.hint == "at the grasp pose: press Grasp":
+                app.trigger(app.pilot)
+            return snap.state == "tilt"
+
+        with app.lock:  # faster than real time: the sim thread waits meanwhile
+            follow_the_arrow(app, app.pilot, grasp_then_tilt, app.step_once)
+            app.set_command(app.pilot, np.zeros(3))
+        s.tab.get_by_text("tilt: pull back (−x) to tip the cup").wait_for(timeout=TIMEOUT_MS)
+        wait_until(lambda: not page.cylinder.visible and not page.mean.visible, 5.0,
+                   "the constraint to be hidden in the tilt")
+        assert not page.arrow.visible
+        s.hold(s.tab, "-x back", lambda: app.runtime.tilt_deg > 15.0)
+        shown = app.runtime.tilt_deg
+        assert app.runtime.state.name == "tilt" and 15.0 < shown <= 60.0
+        s.tab.get_by_text(re.compile(f"state tilt {shown:.0f}°")).first.wait_for(
+            timeout=TIMEOUT_MS)
+        assert not page.cylinder.visible and not page.mean.visible
+    finally:
+        app.set_command(app.pilot, np.zeros(3))
+        assert app.set_scenario(s.pilot, "cup-edge"), app.notice
+        wait_until(lambda: page.drawn_scene == app.scene_version, 60.0, "the cup scene")
+        wait_until(lambda: page.cylinder.visible, 5.0, "the pick's constraint")
+
+
 def drive_along_the_arrow(app, until):
     """Steer as a person following the page's arrow would (through the app, for speed)."""
 
@@ -431,7 +469,7 @@ def test_the_page_shows_the_way_the_grasp_pose_and_the_pick(s):
     drive_along_the_arrow(app, lambda snap: snap.hint is not None)
     s.tab.get_by_text("at the grasp pose: press Grasp").wait_for(timeout=TIMEOUT_MS)
     wait_until(lambda: not page.arrow.visible, 5.0, "the arrow to hide at the end")
-    s.click(s.tab, "Grasp / next state")
+    s.click(s.tab, "Grasp / next")
     wait_until(lambda: app.runtime.state.name == "lift", what="the lift state")
     drive_along_the_arrow(app, lambda snap: snap.outcome is not None)
     app.set_command(app.pilot, np.zeros(3))
@@ -496,7 +534,7 @@ def test_second_page_watches_until_handed_over_and_its_disconnect_discards(s, se
     try:
         tab2.get_by_text("You are watching").wait_for(timeout=TIMEOUT_MS)
         target = app.runtime.target.copy()
-        for name in ("+z up", "Enter correction mode", "Grasp / next state"):
+        for name in ("+z up", "Enter correction mode", "Grasp / next"):
             assert s.button(tab2, name).is_disabled(), name  # a watcher's buttons send nothing
         # Its knob still sends: the app receives the command and ignores it.
         n = app.refused_inputs
@@ -541,7 +579,7 @@ def test_a_new_browser_is_shown_the_scene_once_it_has_drawn_its_panel(s, monkeyp
     try:
         tab = ctx.new_page()
         tab.goto(s.url)
-        tab.get_by_role("button", name="Grasp / next state").wait_for(timeout=TIMEOUT_MS)
+        tab.get_by_role("button", name="Grasp / next").wait_for(timeout=TIMEOUT_MS)
         tab.get_by_text("You are watching").wait_for(timeout=TIMEOUT_MS)
         assert not canvas_drawn(tab)
         release.set()
