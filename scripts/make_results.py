@@ -489,6 +489,20 @@ def drink_section(docs: Docs) -> str:
     return "\n".join(out)
 
 
+def readme_drink_rows(docs: Docs) -> list[str]:
+    """The README's drinking table rows (tests/test_results_doc.py keeps them the data's)."""
+    rows = []
+    for user in USERS:
+        s, b = (docs.load(trials_name("drink", user, k)) for k in ("sct", "nosct"))
+        switches = [t["mode_switches"] for t in b["trials"] if t["success"]]
+        rows.append(
+            f"| `{user}` | {frac(s['summary'])} | {num(s['summary']['median_time_s'], 1)} | "
+            f"{frac(b['summary'])} | {num(b['summary']['median_time_s'], 1)} | "
+            f"{num(statistics.median(switches), 0) if switches else '–'} |"
+        )
+    return rows
+
+
 def fig5_section(docs: Docs) -> str:
     f5 = docs.load("fig5_decorrelation.json")
     rows = [[a["axis"], f"{1e3 * a['own_axis_shift_m']:.1f}", f"{1e3 * a['leak_plain_m']:.1f}",

@@ -80,3 +80,16 @@ def test_design_citations_name_sections_that_exist():
                     if number not in sections:
                         missing.append(f"{path.relative_to(REPO)}: §{number}")
     assert cited > 30 and missing == []
+
+
+def test_the_readme_drink_table_is_the_data():
+    """The README quotes the drinking trials; its numbers must be docs/'s."""
+    lines = (REPO / "README.md").read_text(encoding="utf-8").splitlines()
+    start = lines.index(DRINK_HEADER)
+    rows = [line for line in lines[start + 2:] if line.startswith("|")]
+    rows = rows[: len(make_results.USERS)]
+    assert [r.split("|")[1].strip() for r in rows] == [f"`{u}`" for u in make_results.USERS]
+    assert rows == make_results.readme_drink_rows(make_results.Docs(DOCS))
+
+
+DRINK_HEADER = "| pilot | drink SCT | median s | mode switching | median s | switches |"

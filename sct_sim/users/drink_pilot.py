@@ -27,6 +27,7 @@ switch, and move it away to the last stop.
 
 from __future__ import annotations
 
+from collections import deque
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 
@@ -192,6 +193,7 @@ class DrinkPilot(Pilot):
         self._aiming = False  # re-aiming the rim between tilt steps (without an SCT)
         self._step_goal: float | None = None
         self._last_yaw: float | None = None
+        self._turns: deque[tuple[float, float]] = deque()  # (t, yaw) while turning
 
     # ------------------------------------------------------------------ the person
     def command(self, obs: DrinkObservation) -> tuple[np.ndarray, bool, bool]:
@@ -276,7 +278,7 @@ class DrinkPilot(Pilot):
         if self.phase == "turn":
             yaw = self._yaw(np.asarray(obs.tcp_quat, dtype=float))
             remaining = np.radians(d.route[self._stop][1]) - yaw
-            if abs(remaining) < d.angle_tol_rad or (stalled and self._in_phase(t) > 2.0):
+            if abs(remaining) < d.angle_tol_rad or self._turn_stalled(t, yaw):
                 self._stop += 1
                 self._enter("carry")
                 return self._translate(zero, t), False
@@ -353,6 +355,19 @@ class DrinkPilot(Pilot):
         norm = float(np.linalg.norm(axis))
         return axis / norm if norm > 1e-9 else np.zeros(3)
 
+    def _turn_stalled(self, t: float, yaw: float) -> bool:
+        """The gripper has turned less than ``angle_tol_rad`` over the last ``2 settle_s`` of
+        rotation mode (the arm can turn it no further here): the person goes on."""
+        if self.mode != "rotation" or t < self._switch_until:
+            self._turns.clear()
+            return False
+        self._turns.append((t, yaw))
+        window = 2.0 * self.params.settle_s
+        while len(self._turns) > 1 and self._turns[1][0] <= t - window + _EPS:
+            self._turns.popleft()
+        t0, yaw0 = self._turns[0]
+        return t - t0 >= window - _EPS and abs(yaw - yaw0) < self.drink.angle_tol_rad
+
     def _yaw(self, quat: np.ndarray) -> float:
         """The gripper's pointing yaw, unwrapped continuously from the first reading (a person
         keeps track of which way they have turned it)."""
@@ -377,6 +392,7 @@ class DrinkPilot(Pilot):
 
     def _translate(self, error: np.ndarray, t: float) -> np.ndarray:
         if self.mode_switching and self._switch_to("translation", t):
+            self._recent.clear()  # a stick at rest while switching is not a stalled arm
             return np.zeros(3)
         return self._imperfect(np.asarray(error, float) / self.params.gain_distance)
 
