@@ -19,8 +19,8 @@ from __future__ import annotations
 
 import argparse
 import json
-import statistics
 import math
+import statistics
 import sys
 import textwrap
 from pathlib import Path

@@ -67,6 +67,11 @@ WEIGHTS = {
 GARBAGE = ([np.nan, 0.0, 0.0], [0.0, np.inf, 0.0], [1.0, 2.0], "up", None, [np.nan] * 3)
 
 
+def _n_corrections(state) -> int:
+    """Committed corrections of a state; a hand-coded state (the drink's tilt) has none."""
+    return len(getattr(state, "corrections", ()))
+
+
 def _malloc_trim() -> Callable[[int], int] | None:
     try:
         return ctypes.CDLL("libc.so.6").malloc_trim  # glibc
@@ -214,10 +219,10 @@ class HeadlessSoak:
         elif name == "commit":
             if app.mode == "correction":
                 state = app.runtime.state
-                n = len(state.corrections)
+                n = _n_corrections(state)
                 had = bool(app.runtime.correction.actions)
                 app.toggle_correction(p)
-                if len(state.corrections) != n + had:
+                if _n_corrections(state) != n + had:
                     self.res.fail(self.res.violations, "commit did not add the correction")
         elif name == "discard":
             if app.mode == "correction":
@@ -226,9 +231,9 @@ class HeadlessSoak:
         elif name == "undo":
             if app.mode not in ("correction", "recording", "playback"):
                 state = app.runtime.state
-                n = len(state.corrections)
+                n = _n_corrections(state)
                 done = app.undo(p)
-                if len(state.corrections) != n - done:
+                if _n_corrections(state) != n - done:
                     self.res.fail(self.res.violations, "undo did not drop one correction")
         elif name == "reset":
             app.reset(p)
@@ -262,10 +267,10 @@ class HeadlessSoak:
             correcting = app.mode == "correction"
             who = p if correcting or rng.random() < 0.5 else self.watcher()
             if who is not None:
-                n = len(app.runtime.state.corrections)
+                n = _n_corrections(app.runtime.state)
                 app.disconnect(who)
                 if correcting and who == p:
-                    if app.mode == "correction" or len(app.runtime.state.corrections) != n:
+                    if app.mode == "correction" or _n_corrections(app.runtime.state) != n:
                         self.res.fail(self.res.violations,
                                       "a pilot leaving mid-correction did not discard it")
         else:
@@ -274,11 +279,11 @@ class HeadlessSoak:
     def save_sct(self, p: int) -> None:
         path = self.folder / "sct.json"
         with self.app.lock:
-            want = [len(s.corrections) for s in self.app.sct.states]
+            want = [len(s.corrections) for s in self.app.sct.learned_states]
         if self.app.save(p, str(path)):
             back = SharedControlTemplate.load(path)
             self.res.files_checked += 1
-            if [len(s.corrections) for s in back.states] != want:
+            if [len(s.corrections) for s in back.learned_states] != want:
                 self.res.fail(self.res.violations, "the saved SCT lost corrections")
 
     def stop_record(self, p: int) -> None:
@@ -305,7 +310,7 @@ class HeadlessSoak:
             return {"event": name, "sim_s": self.ticks * app.sim.control_dt,
                     "scenario": app.scenario, "mode": app.mode, "state": rt.state_index,
                     "target": rt.target.tolist(), "frame_origin": rt.frame_origin.tolist(),
-                    "corrections": [len(s.corrections) for s in app.sct.states]}
+                    "corrections": [len(s.corrections) for s in app.sct.learned_states]}
 
     def dump(self) -> None:
         """Write the event history, the failures and the SCT as it is now to dump_dir."""

@@ -260,7 +260,8 @@ def test_shipped_files_are_found_by_name_from_any_folder(tmp_path, monkeypatch, 
     capsys.readouterr()
     assert cli.main(["trials", "--sct", "pick_cupp", "--n", "1"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and "no such SCT file (shipped SCTs, by name: drink_cup, pick_cup," in err[0]
+    assert len(err) == 1
+    assert "no such SCT file (shipped SCTs, by name: drink_cup, pick_cup," in err[0]
     sct = tmp_path / "pick_cup.json"
     assert cli.main(["learn", "pick_cup", "--out", str(sct)]) == 0  # the shipped demos
     assert not SharedControlTemplate.load(sct).states[0].frames  # (the cup-edge ones)

@@ -267,3 +267,29 @@ def test_drink_judge_names_the_failures(bad, reason):
 def test_drink_judge_times_out():
     out = _judge([UP] * 200, time_limit=1.0)
     assert out.reason == "timeout" and out.time == pytest.approx(1.0)
+
+
+@pytest.mark.parametrize("change, message", [
+    ({"kind": [1]}, r"states\[3\]\.kind: must be"),
+    ({"input_mapping": {"type": "tilt", "axis": 1.0, "direction": -1, "rate_dps": 30,
+                        "max_deg": 45}}, "axis must be 0, 1 or 2"),
+    ({"input_mapping": {"type": "tilt", "axis": 0, "direction": True, "rate_dps": 30,
+                        "max_deg": 45}}, "direction must be"),
+    ({"input_mapping": {"type": "tilt", "axis": 0, "direction": -1, "rate_dps": 30,
+                        "max_deg": 25}}, "could never hand over"),
+    ({"transition": {"type": "tilted", "angle_deg": 30, "hold_s": 10 ** 400,
+                     "upright_deg": 5}}, "finite numbers within"),
+    ({"gripper": "open"}, r"states\[3\]\.gripper: a tilt state holds the object"),
+])
+def test_corrupt_tilt_entries_are_named_in_one_line(change, message):
+    d = dict(TiltState("tilt", max_deg=45.0).to_dict(), **change)
+    with pytest.raises(InvalidInputError, match=message) as info:
+        _state_from_dict(d, "states[3]")
+    assert "\n" not in str(info.value)
+
+
+@pytest.mark.parametrize("kwargs", [{"leash_m": -0.03}, {"leash_m": float("nan")},
+                                    {"angular_speed": float("nan")}, {"v_max": 0.0}])
+def test_direct_teleop_refuses_bad_settings(kwargs):
+    with pytest.raises(InvalidInputError, match="must be a finite number > 0"):
+        DirectTeleop(Arm(), np.array([1.0, 0, 0, 0]), **kwargs)

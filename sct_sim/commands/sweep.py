@@ -7,8 +7,10 @@ import argparse
 from sct_sim.commands.argtypes import MAX_TIME_LIMIT_S, finite_float, float_in, int_in, sct_file
 from sct_sim.errors import InvalidInputError
 from sct_sim.sim import SCENARIOS
+from sct_sim.sim.scenarios import get_scenario
 from sct_sim.trials import MAX_TRIALS
 from sct_sim.trials.executors import EXECUTORS, make_executor
+from sct_sim.trials.runner import TIME_LIMITS
 from sct_sim.trials.sweep import (
     SweepSpec,
     check_out_dir,
@@ -16,8 +18,6 @@ from sct_sim.trials.sweep import (
     grid_points,
     run_sweep,
 )
-from sct_sim.sim.scenarios import get_scenario
-from sct_sim.trials.runner import TIME_LIMITS
 from sct_sim.users import PRESETS
 
 

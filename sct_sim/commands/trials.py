@@ -9,9 +9,9 @@ import sys
 from sct_sim.commands.argtypes import MAX_TIME_LIMIT_S, finite_float, float_in, int_in, sct_file
 from sct_sim.errors import InvalidInputError
 from sct_sim.fileio import check_outputs
+from sct_sim.resources import default_sct
 from sct_sim.sim import SCENARIOS
 from sct_sim.sim.placement import PlacementError
-from sct_sim.resources import default_sct
 from sct_sim.sim.scenarios import get_scenario
 from sct_sim.trials import MAX_TRIALS, TrialConfig, format_table, run_trials
 from sct_sim.trials.executors import available_cpus

@@ -2,14 +2,16 @@
 
 Each learned state of the demonstrations' skill (:mod:`sct_sim.sct.skills`): cut each
 demonstration to the state's samples, express the TCP path in the state's anchor frame (the
-object's position when the state starts, or the anchor site's, e.g. the mouth), align the demos with DTW, fit a GMM on
-(s, ξ) and condition it at N inputs (GMR), fit the KMP and derive the cylinder. The TCP
-orientation of each reference point is the mean of the aligned demo orientations there.
+object's position when the state starts, or the anchor site's, e.g. the mouth), align the demos
+with DTW, fit a GMM on (s, ξ) and condition it at N inputs (GMR), fit the KMP and derive the
+cylinder. The TCP orientation of each reference point is the mean of the aligned demo
+orientations there.
 
 With ``frames=("start", "object")`` an object-anchored state is task-parameterised
-(:mod:`sct_sim.learning.taskframes`): the path is expressed in both frames, the demos are aligned
-on both at once, and each frame gets the aligned demos' own mean and covariance; the KMP is fitted on their product
-wherever the state is entered. The paper learns in the object frame only (``("object",)``).
+(:mod:`sct_sim.learning.taskframes`): the path is expressed in both frames, the demos are
+aligned on both at once, and each frame gets the aligned demos' own mean and covariance; the KMP
+is fitted on their product wherever the state is entered. The paper learns in the object frame
+only (``("object",)``).
 
 Degenerate demonstrations are refused or warned about before anything is fitted
 (:func:`check_demonstrations`): a state shorter than :data:`MIN_STATE_SAMPLES`, demos whose
@@ -36,7 +38,6 @@ from sct_sim.sct.quaternions import wxyz_to_xyzw
 from sct_sim.sct.skills import LearnedSpec, skill_for
 from sct_sim.sct.template import SctState, SharedControlTemplate, anchor_site
 from sct_sim.sct.tilt import TiltState
-
 
 #: Fewest samples one state of a demonstration may have. Demos are recorded at the 100 Hz
 #: control rate, so 10 samples are 0.1 s: shorter than a person's reaction time (~0.2 s), so

@@ -21,12 +21,13 @@ The orientation eases likewise from the arm's to the constraint's over the first
 
 The runtime drives anything with the :class:`sct_sim.sim.Simulation` interface
 (:class:`~sct_sim.sct.interfaces.SimulationView`: ``step``, ``tcp_pose``, ``object_pose``,
-``lift_height``, ``grasped``, ``control_dt``, ``time``); it does not import the simulator, so it
+``lift_height``, ``grasped``, ``tilt_deg``, ``site_pos``, ``rim_point``, ``rim_distance``,
+``control_dt``, ``time``); it does not import the simulator, so it
 can be tested and reused on its own.
 
 Hand-coded states (:class:`~sct_sim.sct.tilt.TiltState`) have no learned constraint: there
-:attr:`Runtime.constraint` is None and the state's own motion (:class:`~sct_sim.sct.tilt.TiltMotion`)
-turns the command into the target.
+:attr:`Runtime.constraint` is None and the state's own motion
+(:class:`~sct_sim.sct.tilt.TiltMotion`) turns the command into the target.
 """
 
 from __future__ import annotations
@@ -98,10 +99,11 @@ class Runtime:
         state_index: Index of the active state in ``sct.states``.
         target: The current projected TCP target (3,), world frame.
         target_quat: The current TCP target orientation (w, x, y, z).
-        constraint: The active state's cylinder in the world frame.
-        frame_origin: Origin of the active state's frame in the world: the object position
-            when the state was entered, or for an ``"entry"``-anchored state the point that
-            puts the directrix start at the target the previous state ended with.
+        constraint: The active state's cylinder in the world frame; None in a hand-coded state.
+        frame_origin: Origin of the active state's frame in the world: the object's (or for a
+            ``"site:<name>"`` anchor the site's) position when the state was entered, for an
+            ``"entry"``-anchored state the point that puts the directrix start at the target
+            the previous state ended with; in a hand-coded state the entry target.
         done: True once the last state's transition condition held.
         entering: True while the target is outside the active constraint (the entry stage,
             see the module docstring).
@@ -460,11 +462,15 @@ class DirectTeleop:
         q = np.asarray(orientation, dtype=float)
         if q.shape != (4,) or not np.all(np.isfinite(q)) or np.linalg.norm(q) < 1e-9:
             raise InvalidInputError(f"orientation must be a (w, x, y, z) quaternion, got {q}")
+        for name, value in (("v_max", v_max), ("angular_speed", angular_speed),
+                            ("leash_m", 1.0 if leash_m is None else leash_m)):
+            if not (np.isfinite(value) and value > 0):
+                raise InvalidInputError(f"{name} must be a finite number > 0, got {value!r}")
         self.sim = sim
         self.orientation = q / np.linalg.norm(q)
         self.v_max = float(v_max)
         self.angular_speed = float(angular_speed)
-        self.leash_m = leash_m
+        self.leash_m = None if leash_m is None else float(leash_m)
         self.reset()
 
     def reset(self) -> None:

@@ -577,7 +577,7 @@ def _state_from_dict(d: Any, where: str) -> SctState | TiltState:
     kind = d.get("kind", "learned") if isinstance(d, dict) else "learned"
     if kind == "learned":
         return SctState.from_dict(d, where)
-    if kind not in HAND_CODED:
+    if not isinstance(kind, str) or kind not in HAND_CODED:
         raise InvalidInputError(
             f"{where}.kind: must be 'learned' or one of {tuple(HAND_CODED)}, got {kind!r:.40}"
         )

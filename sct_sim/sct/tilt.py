@@ -20,7 +20,6 @@ a person does not already know, so the state is a rotation written down:
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 from typing import Any, ClassVar, Protocol
 
@@ -29,7 +28,7 @@ from scipy.spatial.transform import Rotation
 
 from sct_sim.errors import InvalidInputError
 from sct_sim.sct.quaternions import wxyz_to_xyzw, xyzw_to_wxyz
-from sct_sim.sct.transitions import Transition, TiltedAndBack, check_transition
+from sct_sim.sct.transitions import TiltedAndBack, Transition, check_transition, finite_number
 
 
 class TiltWorld(Protocol):
@@ -81,25 +80,32 @@ class TiltState:
         check_transition(self.name, self.transition)
         if not (isinstance(self.site, str) and self.site):
             raise InvalidInputError(f"state {self.name!r}: site must be a name, got {self.site!r}")
-        if self.axis not in (0, 1, 2) or isinstance(self.axis, bool):
+        if type(self.axis) is not int or self.axis not in (0, 1, 2):
             raise InvalidInputError(
-                f"state {self.name!r}: input axis must be 0, 1 or 2, got {self.axis!r}"
+                f"state {self.name!r}: input axis must be 0, 1 or 2, got {self.axis!r:.30}"
             )
-        if self.direction not in (-1, 1):
+        if not finite_number(self.direction) or self.direction not in (-1, 1):
             raise InvalidInputError(
-                f"state {self.name!r}: input direction must be +1 or -1, got {self.direction!r}"
+                f"state {self.name!r}: input direction must be +1 or -1, got "
+                f"{self.direction!r:.30}"
             )
+        self.direction = float(self.direction)
         numbers = {"rate_dps": self.rate_dps, "max_deg": self.max_deg,
                    "upright_deg": self.upright_deg, "region_m": self.region_m}
         for key, v in numbers.items():
-            if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
+            if not finite_number(v):
                 raise InvalidInputError(f"state {self.name!r}: {key} must be a finite number, "
-                                        f"got {v!r}")
+                                        f"got {v!r:.30}")
         if not (0 < self.upright_deg < self.max_deg <= 170 and 0 < self.rate_dps <= 360
                 and 0 < self.region_m <= 1):
             raise InvalidInputError(
                 f"state {self.name!r}: needs 0 < upright_deg < max_deg <= 170, rate_dps in "
                 f"(0, 360] and region_m in (0, 1], got {numbers}"
+            )
+        if isinstance(self.transition, TiltedAndBack) and self.transition.angle_deg > self.max_deg:
+            raise InvalidInputError(
+                f"state {self.name!r}: its transition asks for {self.transition.angle_deg:g}° "
+                f"but the tilt stops at max_deg {self.max_deg:g}°: it could never hand over"
             )
 
     # ------------------------------------------------------------------ file form
@@ -119,6 +125,11 @@ class TiltState:
     @classmethod
     def from_dict(cls, d: dict[str, Any], where: str, transition: Transition) -> TiltState:
         """Read the file form (the caller has read ``name`` and ``transition``)."""
+        if d.get("gripper", cls.gripper) != cls.gripper:
+            raise InvalidInputError(
+                f"{where}.gripper: a tilt state holds the object, 'closed', got "
+                f"{d.get('gripper')!r:.30}"
+            )
         mapping = d.get("input_mapping")
         if not isinstance(mapping, dict) or mapping.get("type") != "tilt":
             raise InvalidInputError(

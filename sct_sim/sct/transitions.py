@@ -73,12 +73,26 @@ class LiftedAndHeld:
         return {"type": self.type, "height": self.height, "hold_s": self.hold_s}
 
 
+#: Bound on a condition's numbers: metres, seconds and degrees of order 1e-3 to 1e2; anything
+#: beyond is a corrupt file.
+MAX_VALUE = 1e6
+
+
+def finite_number(v: object) -> bool:
+    """``v`` is an int or float (not a bool) within ±:data:`MAX_VALUE` (compared exactly, so a
+    400-digit integer is refused, not overflowed)."""
+    if isinstance(v, bool) or not isinstance(v, int | float):
+        return False
+    return (not isinstance(v, float) or math.isfinite(v)) and -MAX_VALUE <= v <= MAX_VALUE
+
+
 def _check_numbers(kind: str, **values: float) -> None:
     """Every value a finite number, or a one-line error naming the condition and the values."""
-    if not all(isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
-               for v in values.values()):
-        shown = ", ".join(f"{k}={v!r}" for k, v in values.items())
-        raise InvalidInputError(f"a {kind!r} transition needs finite numbers, got {shown}")
+    if not all(finite_number(v) for v in values.values()):
+        shown = ", ".join(f"{k}={v!r:.30}" for k, v in values.items())
+        raise InvalidInputError(
+            f"a {kind!r} transition needs finite numbers within ±{MAX_VALUE:g}, got {shown}"
+        )
 
 
 @dataclass(frozen=True)

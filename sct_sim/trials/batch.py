@@ -9,7 +9,7 @@ from tqdm import tqdm
 from sct_sim.errors import check_int
 from sct_sim.trials.executors import Executor, Task, make_executor
 from sct_sim.trials.output import shown_path
-from sct_sim.trials.runner import TrialConfig
+from sct_sim.trials.runner import TrialConfig, failure_reasons
 from sct_sim.trials.stats import check_n_trials, summarize, trial_seeds
 
 
@@ -68,7 +68,7 @@ def run_trials(
             "time_limit_s": config.time_limit,
             "object_xy": list(config.object_xy) if config.object_xy is not None else None,
         },
-        "summary": summarize(done),
+        "summary": summarize(done, failure_reasons(config.scenario)),
         "trials": done,
     }
 

@@ -5,10 +5,11 @@
   *brought back*: held, upright within :data:`UPRIGHT_DEG`, its rim at least
   :data:`AWAY_M` from the mouth, for :data:`BACK_HOLD_S`;
 * failures, named, in the order they are checked: ``finger_table_contact``, ``face_contact``
-  (more than :data:`MAX_FACE_FORCE_N` on the person), ``knocked_over`` (tilted beyond 30°
-  before it was ever held), ``spilled`` (held and tilted beyond :data:`SPILL_TILT_DEG` while the
-  rim is farther than :data:`MOUTH_REGION_M` from the mouth), ``dropped`` (held up, then both
-  fingers off it for 0.2 s), ``sim_unstable``, ``timeout``.
+  (more than :data:`MAX_FACE_FORCE_N` on the person), ``knocked_over`` (tilted beyond 30° before
+  it was ever held), ``spilled`` (once it has been held, tilted beyond :data:`SPILL_TILT_DEG`
+  while the rim is farther than :data:`MOUTH_REGION_M` from the mouth: in the fingers or just
+  out of them, the drink is on the floor either way), ``dropped`` (held up, then both fingers
+  off it for 0.2 s), ``sim_unstable``, ``timeout``.
 
 A pure state machine, like the pick's :class:`~sct_sim.trials.judge.OutcomeJudge`: it never
 sees the simulator.

@@ -18,11 +18,12 @@ from threadpoolctl import threadpool_limits
 
 from sct_sim.errors import InvalidInputError
 from sct_sim.resources import DEFAULT_SCT, default_sct
-from sct_sim.sct import DirectTeleop, Runtime, SharedControlTemplate, xyzw_to_wxyz
+from sct_sim.sct import DirectTeleop, Runtime, SctState, SharedControlTemplate, xyzw_to_wxyz
 from sct_sim.sim import SimUnstable, get_scenario, load_scenario
 from sct_sim.sim.placement import placement_checker
+from sct_sim.trials.drink_judge import DRINK_FAILURE_REASONS
 from sct_sim.trials.drink_trial import run_drink_trial
-from sct_sim.trials.judge import OutcomeJudge, Sample
+from sct_sim.trials.judge import FAILURE_REASONS, OutcomeJudge, Sample
 from sct_sim.users import Pilot, get_preset, observe
 from sct_sim.users.drink_pilot import DrinkPilot
 
@@ -51,7 +52,11 @@ def grasp_quat(sct: SharedControlTemplate, path: object = None) -> np.ndarray:
             f"{where}trials need an SCT state named {GRASP_STATE!r} (the approach to the grasp), "
             f"this one has {names}"
         )
-    return xyzw_to_wxyz(sct.state(GRASP_STATE).orientations[-1])
+    state = sct.state(GRASP_STATE)
+    if not isinstance(state, SctState):
+        where = f"{path}: " if path is not None else ""
+        raise InvalidInputError(f"{where}the {GRASP_STATE!r} state must be a learned one")
+    return xyzw_to_wxyz(state.orientations[-1])
 
 
 @dataclass(frozen=True)
@@ -98,6 +103,11 @@ class TrialConfig:
     def runner_key(self) -> TrialConfig:
         """The configuration without the placement: one runner serves every placement."""
         return replace(self, object_xy=None)
+
+
+def failure_reasons(scenario: str) -> tuple[str, ...]:
+    """The failure reasons of a scenario's task, in its judge's order."""
+    return DRINK_FAILURE_REASONS if get_scenario(scenario).task == "drink" else FAILURE_REASONS
 
 
 class TrialRunner:

@@ -53,16 +53,18 @@ def trial_seeds(seed: int, n: int) -> list[int]:
     return [int(c.generate_state(1)[0]) for c in np.random.SeedSequence(seed).spawn(n)]
 
 
-def summarize(trials: Sequence[dict[str, Any]]) -> dict[str, Any]:
+def summarize(
+    trials: Sequence[dict[str, Any]], reasons: Sequence[str] = FAILURE_REASONS
+) -> dict[str, Any]:
     """The summary block: counts, success rate with its Wilson 95 % interval, median time of
-    the successful trials (None without any), failures per reason (the pick's reasons always,
-    a drink's own ones such as ``spilled`` when they occur)."""
+    the successful trials (None without any), failures per reason: the task's ``reasons`` (the
+    pick's by default) in the judge's order, then any other reason that occurred."""
     n = len(trials)
     k = sum(t["success"] for t in trials)
     times = [t["time_s"] for t in trials if t["success"]]
     lo, hi = wilson_interval(k, n)
-    seen = [t["reason"] for t in trials if t["reason"] != "success"]
-    reasons = [*FAILURE_REASONS, *sorted(set(seen) - set(FAILURE_REASONS))]
+    seen = {t["reason"] for t in trials if t["reason"] != "success"}
+    reasons = [*reasons, *sorted(seen - set(reasons))]
     return {
         "n": n,
         "successes": k,

@@ -50,7 +50,7 @@ from sct_sim.sct import SharedControlTemplate
 from sct_sim.sim import get_scenario
 from sct_sim.trials.executors import Executor, Task
 from sct_sim.trials.output import shown_path
-from sct_sim.trials.runner import TrialConfig, placement_checker
+from sct_sim.trials.runner import TrialConfig, failure_reasons, placement_checker
 from sct_sim.trials.stats import check_n_trials, summarize, trial_seeds, wilson_interval
 
 SWEEP_FORMAT = "sct_sim.sweep"
@@ -351,7 +351,8 @@ def summarize_sweep(
                 if not recs:
                     continue
                 pooled += recs
-                cell = {"sct": label, "user": user, "x": x, "y": y, **summarize(recs)}
+                cell = {"sct": label, "user": user, "x": x, "y": y,
+                        **summarize(recs, failure_reasons(spec.scenario))}
                 rates[(label, user, x, y)] = cell["success_rate"]
                 if label is not None and (None, user, x, y) in rates:
                     cell["baseline_success_rate"] = rates[(None, user, x, y)]
@@ -376,7 +377,7 @@ def training_xy(path: str) -> list[float] | None:
     from sct_sim.sim.placement import default_object_xy
 
     sct = SharedControlTemplate.load(path)
-    if any(st.frames for st in sct.states):
+    if any(st.frames for st in sct.learned_states):
         return None
     scene = sct.scene
     try:

@@ -38,7 +38,6 @@ from sct_sim.resources import default_sct, shown_path
 from sct_sim.sct import (
     DirectTeleop,
     Runtime,
-    SctState,
     SharedControlTemplate,
     check_command,
     xyzw_to_wxyz,
@@ -832,8 +831,11 @@ class TeleopApp:
             if not self.is_pilot(client) or self._busy("recording", "playback", "correction"):
                 return False
             self.sim.reset(seed=self.seed)
-            first = next(st for st in self.sct.states if isinstance(st, SctState))
-            grasp = xyzw_to_wxyz(first.orientations[-1])  # where the approach ends
+            learned = self.sct.learned_states
+            if not learned:
+                self.notice = "this SCT has no learned state to take the grasp orientation from"
+                return False
+            grasp = xyzw_to_wxyz(learned[0].orientations[-1])  # where the approach ends
             leash = DRINK_LEASH_M if self.task == "drink" else None
             self._direct = DirectTeleop(self.sim, grasp, v_max=self.sct.v_max, leash_m=leash)
             self._recorder = DemoRecorder(self.sim, site_names=skill_sites(self._skill))

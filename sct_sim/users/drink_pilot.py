@@ -9,9 +9,10 @@ names the SCT's state and so tells them when the stick tilts the cup.
 
 With the SCT the person follows the page's arrow to the grasp and presses *Grasp* when the page
 says the gripper is there (the pick's rule), then pushes up (*lift*), then along the arrow
-(*carry*: the way to the mouth the arm can go, which curves out in front of the person), pulls the stick back to tip the cup once the page says *tilt* (the
-hand-coded state's mapping: ``tilt_command``), holds it for ``sip_s``, pushes it back upright,
-then along the arrow away from the face and presses *Next* once the page says the path ends
+(*carry*: the way to the mouth the arm can go, which curves out in front of the person), pulls
+the stick back to tip the cup once the page says *tilt* (the hand-coded state's mapping:
+``tilt_command``), holds it for ``sip_s``, pushes it back upright, then along the arrow away
+from the face and presses *Next* once the page says the path ends
 (:attr:`DrinkObservation.at_end`).
 
 Without an SCT (``mode_switching=True``) they drive the usual assistive-arm interface
@@ -188,7 +189,6 @@ class DrinkPilot(Pilot):
         self._switch_until = -np.inf
         self._phase_since: float | None = None
         self._rest_z: float | None = None
-        self._lifted_at = np.zeros(3)
         self._stop = 0  # the next stop of the route
         self._aiming = False  # re-aiming the rim between tilt steps (without an SCT)
         self._step_goal: float | None = None
@@ -221,6 +221,9 @@ class DrinkPilot(Pilot):
     def _enter(self, phase: str) -> None:
         super()._enter(phase)
         self._phase_since = None  # set by the phase's first decision
+        # A tilt step (without an SCT) belongs to its phase: tipping and tipping back are
+        # each stepped from where the cup is when the phase starts.
+        self._aiming, self._step_goal = False, None
 
     def _in_phase(self, t: float) -> float:
         """How long the current phase has lasted at decision time ``t``, s."""
@@ -253,7 +256,6 @@ class DrinkPilot(Pilot):
         if self.phase == "lift":
             assert self._rest_z is not None
             if obs.object_pos[2] - self._rest_z >= d.lift or stalled:
-                self._lifted_at = tcp.copy()  # where the cup goes back to
                 self._enter("carry")
             else:
                 return self._imperfect(np.array([0.0, 0.0, self.params.lift_command])), False

@@ -258,7 +258,7 @@ class Pilot:
         self.phase = "approach"
         self.trigger_time: float | None = None
         self._next_decision = -np.inf
-        self._pending: deque[tuple[float, np.ndarray, bool]] = deque()
+        self._pending: deque[tuple[float, np.ndarray, bool, bool]] = deque()
         self._command = np.zeros(3)
         self._recent: deque[tuple[float, np.ndarray]] = deque()
         #: Set by a decision that presses a second button (a mode switch), delivered like
