@@ -103,11 +103,12 @@ class Demo:
     command: np.ndarray
     phase: np.ndarray
     mj_state: np.ndarray
-    site_pos: np.ndarray | None = None
+    site_pos: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
 
     def __post_init__(self) -> None:
-        if self.site_pos is None:
-            self.site_pos = np.zeros((np.shape(self.time)[0] if np.ndim(self.time) else 0, 0))
+        n = np.shape(self.time)[0] if np.ndim(self.time) else 0
+        if np.size(self.site_pos) == 0 and np.shape(self.site_pos) != (n, 0):
+            self.site_pos = np.zeros((n, 0))  # recorded without sites
         for f in fields(self):
             dtype = np.int64 if f.name == "phase" else np.float64
             setattr(self, f.name, np.asarray(getattr(self, f.name), dtype=dtype))

@@ -14,6 +14,7 @@ from sct_sim.errors import DemoWarning, InvalidInputError
 from sct_sim.fileio import check_outputs
 from sct_sim.learning import KMP
 from sct_sim.learning.reference import COV_FLOOR, REG_COVAR
+from sct_sim.learning.taskframes import FrameKind
 from sct_sim.sct import learn_sct
 from sct_sim.sct.learn import MIN_TASK_FRAME_DEMOS, anchor_origin, auto_frames
 from sct_sim.sct.skills import skill_for
@@ -65,7 +66,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 #: ``--frames`` values and the frames they stand for.
-FRAME_CHOICES = {"object": ("object",), "start,object": ("start", "object")}
+FRAME_CHOICES: dict[str, tuple[FrameKind, ...]] = {
+    "object": ("object",), "start,object": ("start", "object")}
 
 
 def containment(demo_set: DemoSet, sct) -> list[tuple[str, float]]:
@@ -87,7 +89,7 @@ def containment(demo_set: DemoSet, sct) -> list[tuple[str, float]]:
     return out
 
 
-def _frames(demo_set: DemoSet, choice: str) -> tuple[str, ...] | str:
+def _frames(demo_set: DemoSet, choice: str) -> tuple[FrameKind, ...] | str:
     if choice != "auto":
         return FRAME_CHOICES[choice]
     for spec in skill_for(demo_set.state_names).learned:

@@ -163,7 +163,7 @@ class Runtime:
         self._travelled = 0.0
         state = self.state
         if isinstance(state, TiltState):
-            self.constraint = None
+            self.constraint: GeneralizedCylinder | None = None
             self.frame_origin = start.copy()
             self.entering = False
             self._tilt: TiltMotion | None = TiltMotion(state, self.sim, start, self._start_quat)
@@ -192,12 +192,13 @@ class Runtime:
             return
         if progress is None:
             progress = self.progress
-        self.constraint: GeneralizedCylinder | None = state.constraint_in_world(self.frame_origin)
-        centers = self.constraint.centers
+        constraint = state.constraint_in_world(self.frame_origin)
+        self.constraint = constraint
+        centers = constraint.centers
         # Between two sections, not on one: a section at the start lies on the end plane.
         i = min(int(round(progress * (len(centers) - 1))), len(centers) - 2)
         self._way_in = 0.5 * (centers[i] + centers[i + 1])
-        self.entering = not bool(self.constraint.contains(self.target))
+        self.entering = not bool(constraint.contains(self.target))
         self.target_quat = self._orientation(self.target)
 
     def _orientation(self, p: np.ndarray) -> np.ndarray:
@@ -384,7 +385,7 @@ class Runtime:
         if self.correction is None:
             state = self.learned
             return 0.0 if state is None else deformation_pct(state)
-        return 100.0 * (self.correction.length / self.state.original_length - 1.0)
+        return 100.0 * (self.correction.length / self.correction.state.original_length - 1.0)
 
     # ------------------------------------------------------------------ the tick
     def tick(self, u: Any, trigger: bool = False) -> None:

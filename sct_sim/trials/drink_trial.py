@@ -28,14 +28,15 @@ def run_drink_trial(sim, ctl: Runtime | DirectTeleop, pilot: DrinkPilot,
     path = max_lift = max_tilt = max_force = 0.0
     closest = np.inf
     outcome = None
-    shared = isinstance(ctl, Runtime)
     while outcome is None:
-        at_end = shared and ctl.at_end
-        state = ctl.state.name if shared and not ctl.done else None
-        arrow = ctl.travel_direction if shared and not ctl.done and not at_end else None
+        if isinstance(ctl, Runtime):  # what the page shows
+            at_end, state = ctl.at_end, None if ctl.done else ctl.state.name
+            arrow = ctl.travel_direction if not ctl.done and not at_end else None
+        else:
+            at_end, state, arrow = False, None, None
         u, press, switch = pilot.command(observe_drink(sim, at_end, state, arrow))
         try:
-            if shared:
+            if isinstance(ctl, Runtime):
                 ctl.tick(u, press)
             else:
                 ctl.tick(u, press, switch)

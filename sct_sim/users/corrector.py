@@ -73,7 +73,7 @@ class CorrectableRuntime(Protocol):
 
     sim: SimulationView
     correction: CorrectionSession | None
-    constraint: GeneralizedCylinder
+    constraint: GeneralizedCylinder | None
     frame_origin: np.ndarray
 
     @property
@@ -355,6 +355,8 @@ def _session(runtime: CorrectableRuntime) -> CorrectionSession:
 def _directrix(runtime: CorrectableRuntime) -> np.ndarray:
     """The live directrix as drawn on the page (world frame), without building the tube."""
     if runtime.correction is None:
+        if runtime.constraint is None:
+            raise InvalidInputError("the corrector needs a state with a learned constraint")
         return runtime.constraint.centers
     return runtime.correction.mean + runtime.frame_origin
 

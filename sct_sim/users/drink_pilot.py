@@ -173,7 +173,7 @@ class DrinkPilot(Pilot):
         super().__init__(grasp_height, params, seed)
 
     @classmethod
-    def from_preset(cls, name: str, grasp_height: float, seed: int = 0,  # type: ignore[override]
+    def from_preset(cls, name: str, grasp_height: float, seed: int = 0,
                     mode_switching: bool = False,
                     **overrides) -> DrinkPilot:
         """A drinker with a named preset's joystick and drinking characteristics."""

@@ -229,7 +229,7 @@ class Pilot:
         trigger_time: Observation time of the decision to press the trigger (None before).
     """
 
-    PHASES = ("approach", "in", "closing", "lift")
+    PHASES: tuple[str, ...] = ("approach", "in", "closing", "lift")
 
     def __init__(
         self, grasp_height: float, params: PilotParams | None = None, seed: int | Sequence[int] = 0
