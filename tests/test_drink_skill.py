@@ -142,3 +142,15 @@ def test_a_file_with_an_unknown_state_kind_is_refused(tmp_path):
     path.write_text(json.dumps(d))
     with pytest.raises(FileFormatError, match=r"states\[3\]\.kind: must be"):
         SharedControlTemplate.load(path)
+
+
+def test_an_sct_naming_a_site_the_scene_lacks_is_refused_before_any_trial(tmp_path, capsys):
+    d = json.loads(DRINK_SCT.read_text())
+    d["states"][2]["anchor"] = "site:nose"
+    d["states"][3]["site"] = "chin"
+    path = tmp_path / "nose.json"
+    path.write_text(json.dumps(d))
+    assert main(["trials", "--scenario", "drink", "--sct", str(path), "--n", "1"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "use the site(s) ['chin', 'nose'], which scenario 'drink' does not have" in err
+    assert "\n" not in err
