@@ -171,3 +171,112 @@ def test_bench_sim_reports_both_rates(tmp_path):
     assert r["bare_rtf"] > 0 and r["controlled_rtf"] > 0
     assert r["physics_hz"] >= 500 and r["control_hz"] >= 100
     assert 0 < r["ratio"] < 2  # a median of per-round ratios, near controlled / bare
+
+
+def _mink_step(c, q: np.ndarray) -> np.ndarray:
+    """The same tick's joint velocity from mink's own QP (tasks and limits as the controller's
+    docstring names them), solved by qpsolvers: the independent computation."""
+    import mink
+
+    from sct_sim.sim import controller as ik
+
+    m = c.model
+    cfg = mink.Configuration(m, q)
+    posture = mink.PostureTask(m, cost=c.posture_cost)
+    posture.set_target(c.posture)
+    speeds = {j: float(v) for j, v in zip(ARM_JOINTS, c.max_joint_speed, strict=True)}
+    limits = [
+        mink.ConfigurationLimit(
+            m, gain=ik.LIMIT_GAIN, min_distance_from_limits=ik.JOINT_LIMIT_MARGIN
+        ),
+        mink.VelocityLimit(m, speeds),
+        mink.CollisionAvoidanceLimit(
+            m,
+            [
+                (list(ik.ARM_TABLE_GEOMS), list(ik.TABLE_GEOMS)),
+                (list(ik.ARM_CHAIR_GEOMS), list(ik.CHAIR_GEOMS)),
+            ],
+            gain=ik.LIMIT_GAIN,
+            minimum_distance_from_collisions=ik.COLLISION_MIN_DISTANCE,
+            collision_detection_distance=ik.COLLISION_DETECTION,
+        ),
+    ]
+    return mink.solve_ik(
+        cfg, [c.frame_task, posture], c.dt, solver="daqp", damping=ik.DAMPING, limits=limits
+    )
+
+
+def test_the_ik_solves_minks_qp_near_the_table_and_the_limits(sim):
+    """Configurations near home, pressed toward the table, near joint limits: the controller's
+    QP (simple bounds, rows only for near pairs) has mink's solution."""
+    import mink
+
+    c = sim.controller
+    m = c.model
+    rng = np.random.default_rng(3)
+    lo, hi = m.jnt_range[:7].T
+    home = c.posture
+    tcp = m.site("tcp").id
+    near_rows = at_bound = 0
+    for k in range(40):
+        for _ in range(500):  # every other sample has an arm link near the table or chair
+            q = np.clip(home + rng.uniform(-0.8, 0.8, 7), lo + 0.02, hi - 0.02)
+            if k % 4 == 0:  # on a joint's margin
+                j = rng.integers(7)
+                q[j] = hi[j] - 0.031 if rng.random() < 0.5 else lo[j] + 0.031
+            c.reset(q)
+            if k % 2 or len(c.collisions.rows(c.configuration.data, c.dt)[1]):
+                break
+        pos = c.configuration.data.site_xpos[tcp] + rng.normal(0, 0.05, 3)
+        pos[2] -= rng.uniform(0, 0.3)  # pressed down toward the table
+        quat = rng.normal(size=4)
+        c.frame_task.set_target(mink.SE3(np.concatenate([quat / np.linalg.norm(quat), pos])))
+        near_rows += len(c.collisions.rows(c.configuration.data, c.dt)[1]) > 0
+        v = c._solve()
+        expected = _mink_step(c, q)
+        np.testing.assert_allclose(v, expected, atol=1e-7 * (1 + np.abs(expected).max()))
+        at_bound += bool(np.any(np.isclose(np.abs(v * c.dt), c.max_joint_speed * c.dt)))
+    assert near_rows >= 20 and at_bound >= 5  # the rows and the bounds were exercised
+
+
+def test_the_near_pairs_include_every_pair_within_detection(sim):
+    """The cheap test never drops a pair that MuJoCo's exact distance puts within reach."""
+    c = sim.controller
+    m, d = c.model, c.configuration.data
+    rng = np.random.default_rng(5)
+    lo, hi = m.jnt_range[:7].T
+    dropped = kept_far = 0
+    for _ in range(300):
+        c.reset(rng.uniform(lo, hi))
+        near = set(c.collisions.candidates(d))
+        for k, (a, b) in enumerate(c.collisions.pairs):
+            dist = mujoco.mj_geomDistance(m, d, a, b, c.collisions.detection, None)
+            if dist < c.collisions.detection:
+                dropped += k not in near
+            else:
+                kept_far += k in near
+    assert dropped == 0
+    assert kept_far < 300 * len(c.collisions.pairs) / 2  # and it drops most far pairs
+
+
+def test_a_step_is_mj_step_then_a_forward_pass_bit_for_bit():
+    """The physics of a tick, one position stage cheaper, computes exactly what mj_step over
+    the substeps and a closing mj_forward do, contacts and grasp included."""
+    from sct_sim.sim.scripted import densify, pick_waypoints
+
+    sim = load_scenario("cup-edge")
+    m = sim.model
+    ref = mujoco.MjData(m)
+    mujoco.mj_copyData(ref, m, sim.data)
+    start = sim.tcp_pose()
+    pos, quat, closed = densify(
+        pick_waypoints(sim.object_pose()[0], sim.scenario.grasp_height), sim.control_dt, *start
+    )
+    for k in range(len(pos)):
+        sim.step(pos[k], quat[k], bool(closed[k]))
+        ref.ctrl[:] = sim.data.ctrl
+        mujoco.mj_step(m, ref, nstep=sim.n_substeps)
+        mujoco.mj_forward(m, ref)
+        assert np.array_equal(sim.data.qpos, ref.qpos) and np.array_equal(sim.data.qvel, ref.qvel)
+        assert np.array_equal(sim.data.qacc_warmstart, ref.qacc_warmstart)
+    assert sim.grasped() and np.array_equal(sim.data.efc_force, ref.efc_force)

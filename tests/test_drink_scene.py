@@ -177,6 +177,7 @@ def test_person_force_is_zero_at_rest_and_felt_when_the_gripper_meets_the_head(d
     assert drink.person_force() == 0.0 and not drink.contacts().finger_person
     # The head leans onto the gripper (a test-only write of the mocap position).
     drink.data.mocap_pos[drink.model.body("head").mocapid[0]] = pos + [0.0, 0.0, 0.12]
+    mujoco.mj_forward(drink.model, drink.data)  # a write outside reset: the step needs it
     felt, touched = 0.0, False
     for _ in range(5):
         drink.step(pos, quat)

@@ -9,10 +9,13 @@ One tick turns a TCP target pose into joint position targets for the arm's posit
 2. The target is clamped to at most ``max_linear_speed * dt`` and ``max_angular_speed * dt`` away
    from the IK's current TCP pose, so a far or unreachable target is approached at bounded speed
    and saturates smoothly.
-3. mink solves one QP (daqp) for the joint velocity ``v``: a FrameTask on the ``tcp`` site, a
-   PostureTask with a small cost toward the ``home`` posture for the redundancy, and the limits
-   ConfigurationLimit, VelocityLimit (data-sheet speeds) and CollisionAvoidanceLimit between the
-   arm links and the table / wheelchair.
+3. One QP (daqp) gives the joint step ``dq = v dt``: a mink FrameTask on the ``tcp`` site and a
+   small cost toward the ``home`` posture for the redundancy, under the joint position and
+   velocity limits (simple bounds on ``dq``) and the collision-avoidance rows between the arm
+   links and the table / wheelchair (:mod:`sct_sim.sim.collision_limit`, rows only for the
+   pairs that are near). It is the QP mink's ``build_ik`` makes from a PostureTask,
+   ConfigurationLimit, VelocityLimit and CollisionAvoidanceLimit, built without the rows that
+   cannot bind.
 4. ``q_ik += v dt`` becomes the actuators' position targets. Nothing here writes the physics
    ``qpos``.
 
@@ -21,6 +24,7 @@ Quaternions are MuJoCo's ``(w, x, y, z)``.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 
 import daqp
@@ -29,6 +33,8 @@ import mujoco
 import numpy as np
 
 from sct_sim.errors import InvalidInputError
+from sct_sim.sim.collision_limit import CollisionRows
+from sct_sim.sim.collision_limit import collision_pairs as _collision_pairs
 
 #: The control period, s: the IK runs (and the SCT ticks) at 100 Hz.
 CONTROL_DT = 0.01
@@ -43,6 +49,16 @@ ARM_TABLE_GEOMS: tuple[str, ...] = ("link3_col", "link4_col", "link5_col", "link
 ARM_CHAIR_GEOMS: tuple[str, ...] = ("link4_col", "link5_col", "link6_col", "palm_col")
 TABLE_GEOMS: tuple[str, ...] = ("table_top",)
 CHAIR_GEOMS: tuple[str, ...] = ("seat", "armrest_right", "wheel_right", "back")
+
+#: Levenberg-Marquardt damping of the QP's Hessian (on every joint).
+DAMPING = 1e-4
+#: Share of the distance to a joint limit, or of a pair's clearance, the IK may close per tick.
+LIMIT_GAIN = 0.5
+#: The IK keeps this far from each joint's range, rad.
+JOINT_LIMIT_MARGIN = 0.03
+#: Clearance the collision rows keep between a pair, and the distance they start at, m.
+COLLISION_MIN_DISTANCE = 0.005
+COLLISION_DETECTION = 0.05
 
 
 def arm_model(spec: mujoco.MjSpec) -> mujoco.MjModel:
@@ -69,7 +85,7 @@ def _clamp_quat_step(q_from: np.ndarray, q_to: np.ndarray, max_angle: float) -> 
     """Rotate ``q_from`` toward ``q_to`` by at most ``max_angle`` radians (shortest way)."""
     err = np.empty(3)
     mujoco.mju_subQuat(err, q_to, q_from)  # q_from * exp(err) = q_to, err in the local frame
-    angle = float(np.linalg.norm(err))
+    angle = math.sqrt(err @ err)
     if angle <= max_angle:
         return np.array(q_to, dtype=float)
     out = np.array(q_from, dtype=float)
@@ -126,26 +142,34 @@ class DiffIKController:
         self.frame_task = mink.FrameTask(
             "tcp", "site", position_cost=1.0, orientation_cost=0.5, lm_damping=1e-3
         )
-        self.posture_task = mink.PostureTask(model, cost=posture_cost)
-        self.posture_task.set_target(np.asarray(posture, dtype=float))
+        self.posture = np.array(posture, dtype=float)
+        self.posture_cost = float(posture_cost)
         # The data-sheet joint speeds are in each joint's `user` field (rad/s).
-        speeds = {j: velocity_scale * float(model.joint(j).user[0]) for j in ARM_JOINTS}
+        self.max_joint_speed = velocity_scale * np.array(
+            [float(model.joint(j).user[0]) for j in ARM_JOINTS]
+        )
+        joints = [model.joint(j).id for j in ARM_JOINTS]
+        if [model.jnt_dofadr[j] for j in joints] != list(range(model.nv)) or any(
+            model.jnt_type[j] != mujoco.mjtJoint.mjJNT_HINGE for j in joints
+        ):
+            raise InvalidInputError("the IK model's joints must be the arm's hinges, in order")
+        limited = model.jnt_limited[joints].astype(bool)
+        lo, hi = model.jnt_range[joints].T
+        self.q_min = np.where(limited, lo + JOINT_LIMIT_MARGIN, -np.inf)
+        self.q_max = np.where(limited, hi - JOINT_LIMIT_MARGIN, np.inf)
         if collision_pairs is None:
             collision_pairs = [(ARM_TABLE_GEOMS, TABLE_GEOMS), (ARM_CHAIR_GEOMS, CHAIR_GEOMS)]
-        self.limits: list[mink.Limit] = [
-            mink.ConfigurationLimit(model, gain=0.5, min_distance_from_limits=0.03),
-            mink.VelocityLimit(model, speeds),
-            mink.CollisionAvoidanceLimit(
-                model,
-                [(list(a), list(b)) for a, b in collision_pairs],
-                gain=0.5,
-                minimum_distance_from_collisions=0.005,
-                collision_detection_distance=0.05,
-            ),
-        ]
+        self.collisions = CollisionRows(
+            model,
+            _collision_pairs(model, collision_pairs),
+            gain=LIMIT_GAIN,
+            min_distance=COLLISION_MIN_DISTANCE,
+            detection=COLLISION_DETECTION,
+        )
         self._tcp_id = model.site("tcp").id
-        self._lower = np.zeros(0)
-        self._sense = np.zeros(0, dtype=np.int32)
+        self._max_step = self.max_joint_speed * self.dt
+        self._sense = np.zeros(model.nv + len(self.collisions.pairs), dtype=np.int32)
+        self._unbounded = np.full(len(self.collisions.pairs), -1e30)
 
     @property
     def q(self) -> np.ndarray:
@@ -169,7 +193,7 @@ class DiffIKController:
         """Limit the target to one tick's worth of motion from the IK's TCP pose."""
         pos, quat = self.tcp_pose()
         step = np.asarray(target_pos, dtype=float) - pos
-        dist = float(np.linalg.norm(step))
+        dist = math.sqrt(step @ step)
         max_step = self.max_linear_speed * self.dt
         if dist > max_step:
             step *= max_step / dist
@@ -189,37 +213,43 @@ class DiffIKController:
         q_measured = np.asarray(q_measured, dtype=float)
         # Anti-windup: stay within sync_tolerance of the measured arm (see module docstring).
         tol = self.sync_tolerance
-        q = q_measured + np.clip(self.configuration.q - q_measured, -tol, tol)
-        self.configuration.update(q)
+        gap = self.configuration.data.qpos - q_measured
+        self.configuration.update(q_measured + np.minimum(np.maximum(gap, -tol), tol))
 
         pos, quat = self.clamp_target(target_pos, target_quat)
-        self.frame_task.set_target(
-            mink.SE3.from_rotation_and_translation(mink.SO3(quat), pos)
-        )
+        self.frame_task.set_target(mink.SE3(np.concatenate([quat, pos])))
         v = self._solve()
         self.configuration.integrate_inplace(v, self.dt)
-        return self.configuration.q.copy()
+        return self.configuration.q
 
     def _solve(self) -> np.ndarray:
-        """mink's QP for this tick, solved by daqp directly.
+        """This tick's QP, solved by daqp: the joint velocity ``v`` (nv,).
 
-        Calling daqp without qpsolvers' generic checks saves a good share of the tick, and an
-        infeasible QP (which the limits' gains make unlikely) holds the arm still instead of
-        raising in the middle of a trial.
+        ``min ½ dq^T H dq + c^T dq`` over the step ``dq = v dt``, with the FrameTask's weighted
+        residual ``(W, e, mu)`` and the posture cost ``p``:
+        ``H = W^T W + (damping + mu + p²) I``, ``c = -W^T e + p² (q - q_home)``; bounds
+        ``max(gain (q_min - q), -v_max dt) <= dq <= min(gain (q_max - q), v_max dt)``; and the
+        collision rows ``G dq <= h``. An infeasible QP (which the limits' gains make unlikely)
+        holds the arm still instead of raising in the middle of a trial.
         """
-        qp = mink.build_ik(
-            self.configuration,
-            [self.frame_task, self.posture_task],
-            self.dt,
-            damping=1e-4,
-            limits=self.limits,
+        cfg = self.configuration
+        q = cfg.data.qpos
+        w_jac, w_err, mu = self.frame_task.compute_qp_residual(cfg)
+        p2 = self.posture_cost**2
+        hessian = w_jac.T @ w_jac
+        hessian.flat[:: self.model.nv + 1] += DAMPING + mu + p2
+        gradient = p2 * (q - self.posture) - w_err @ w_jac
+        step = self._max_step
+        upper = np.minimum(LIMIT_GAIN * (self.q_max - q), step)
+        lower = np.maximum(LIMIT_GAIN * (self.q_min - q), -step)
+        g_rows, h_rows = self.collisions.rows(cfg.data, self.dt)
+        n = len(h_rows)
+        if n:  # general rows after the simple bounds; no lower bound on them
+            upper = np.concatenate([upper, h_rows])
+            lower = np.concatenate([lower, self._unbounded[:n]])
+        dq, _, exitflag, _ = daqp.solve(
+            hessian, gradient, g_rows, upper, lower, self._sense[: self.model.nv + n]
         )
-        assert qp.h is not None  # the limits always give inequality rows
-        h = np.minimum(qp.h, 1e30)  # daqp wants finite bounds; inactive rows carry +inf
-        if len(self._lower) != len(h):
-            self._lower = np.full(len(h), -1e30)
-            self._sense = np.zeros(len(h), dtype=np.int32)
-        dq, _, exitflag, _ = daqp.solve(qp.P, qp.q, qp.G, h, self._lower, self._sense)
         if exitflag < 1:
             return np.zeros(self.model.nv)
         return dq / self.dt

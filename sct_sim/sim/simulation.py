@@ -10,6 +10,7 @@ position actuators.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import mujoco
@@ -23,11 +24,23 @@ from sct_sim.sim.scenarios import Scenario, get_scenario
 #: (time, qpos, qvel, act, warm start, ctrl, applied forces, mocap, equality activation).
 STATE_SPEC = mujoco.mjtState.mjSTATE_INTEGRATION
 
-_BAD_WARNINGS = (
-    mujoco.mjtWarning.mjWARN_BADQACC,
-    mujoco.mjtWarning.mjWARN_BADQPOS,
-    mujoco.mjtWarning.mjWARN_BADQVEL,
+_BAD_WARNINGS = np.array(
+    [
+        mujoco.mjtWarning.mjWARN_BADQACC,
+        mujoco.mjtWarning.mjWARN_BADQPOS,
+        mujoco.mjtWarning.mjWARN_BADQVEL,
+    ],
+    dtype=int,
 )
+
+#: One integration step of the MuJoCo integrators, as mj_step dispatches it after its forward
+#: pass (another integrator takes plain mj_step).
+_INTEGRATORS = {
+    int(mujoco.mjtIntegrator.mjINT_EULER): mujoco.mj_Euler,
+    int(mujoco.mjtIntegrator.mjINT_RK4): lambda m, d: mujoco.mj_RungeKutta(m, d, 4),
+    int(mujoco.mjtIntegrator.mjINT_IMPLICIT): mujoco.mj_implicit,
+    int(mujoco.mjtIntegrator.mjINT_IMPLICITFAST): mujoco.mj_implicit,
+}
 
 #: A jittered start pose keeps this far inside every joint's range, rad (about 3°): a joint
 #: started on its limit would have the IK's limit constraint active from the first tick.
@@ -120,6 +133,7 @@ class Simulation:
                 f"got {control_dt}"
             )
         self.n_substeps = n_sub
+        self._integrate = _INTEGRATORS.get(int(m.opt.integrator))
         self.control_dt = n_sub * m.opt.timestep
         self.object_jitter = float(object_jitter)
         self.start_jitter_rad = float(start_jitter_rad)
@@ -253,10 +267,10 @@ class Simulation:
             raise SimUnstable("the simulation is unstable; call reset() first")
         pos = np.asarray(target_pos, dtype=float)
         quat = np.asarray(target_quat, dtype=float)
-        if pos.shape != (3,) or not np.all(np.isfinite(pos)):
+        if pos.shape != (3,) or not np.isfinite(pos).all():
             raise InvalidInputError(f"target_pos must be 3 finite numbers, got {target_pos!r}")
-        norm = float(np.linalg.norm(quat)) if quat.shape == (4,) else 0.0
-        if not (np.isfinite(norm) and norm > 1e-9):
+        norm = math.sqrt(quat @ quat) if quat.shape == (4,) else 0.0
+        if not (math.isfinite(norm) and norm > 1e-9):
             raise InvalidInputError(
                 f"target_quat must be 4 finite numbers (w, x, y, z), not zero, got {target_quat!r}"
             )
@@ -271,18 +285,39 @@ class Simulation:
             d.qpos[self._arm_qadr], pos, quat / norm
         )
         step = FINGER_SPEED * self.control_dt
-        current = d.ctrl[self._grip_act]
-        d.ctrl[self._grip_act] = current + np.clip(opening * FINGER_TRAVEL - current, -step, step)
-        counts = [d.warning[w].number for w in _BAD_WARNINGS]
-        mujoco.mj_step(m, d, nstep=self.n_substeps)
-        # mj_step leaves poses and contacts computed at the start of its last substep; one
-        # forward pass makes every observation (TCP, contacts, ...) match the state reached,
-        # exactly as after set_state. It changes no state variable.
-        mujoco.mj_forward(m, d)
-        bad = any(d.warning[w].number > c for w, c in zip(_BAD_WARNINGS, counts, strict=True))
-        if bad or not (np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))):
+        current = float(d.ctrl[self._grip_act])
+        d.ctrl[self._grip_act] = current + min(max(opening * FINGER_TRAVEL - current, -step), step)
+        counts = d.warning.number[_BAD_WARNINGS]
+        self._physics(m, d)
+        bad = (d.warning.number[_BAD_WARNINGS] > counts).any()
+        if bad or not (np.isfinite(d.qpos).all() and np.isfinite(d.qvel).all()):
             self.unstable = True
             raise SimUnstable(f"physics diverged at t={d.time:.3f} s in {self.scenario.name}")
+
+    def _physics(self, m: mujoco.MjModel, d: mujoco.MjData) -> None:
+        """``n_substeps`` physics steps, bit for bit what ``mj_step(m, d, nstep)`` then
+        ``mj_forward`` compute, one position stage cheaper.
+
+        Every way into a step (the previous step, :meth:`reset`, :meth:`set_state`) ends with a
+        forward pass at the current state, and only ``ctrl`` has changed since: so the first
+        substep reuses that pass's position and velocity stages (kinematics, contacts,
+        constraint Jacobians, passive forces, which ``ctrl`` does not enter) and recomputes
+        from actuation on, as ``mj_forwardSkip`` allows, before the scene's integrator. The
+        closing forward pass makes every observation (TCP, contacts, contact forces) match
+        the state reached, as after :meth:`set_state`; a caller that writes the state outside
+        those methods must run ``mj_forward`` before the next step.
+        """
+        if self._integrate is None:
+            mujoco.mj_step(m, d, nstep=self.n_substeps)
+        else:
+            mujoco.mj_checkPos(m, d)
+            mujoco.mj_checkVel(m, d)
+            mujoco.mj_forwardSkip(m, d, mujoco.mjtStage.mjSTAGE_VEL, 0)
+            mujoco.mj_checkAcc(m, d)
+            self._integrate(m, d)
+            if self.n_substeps > 1:
+                mujoco.mj_step(m, d, nstep=self.n_substeps - 1)
+        mujoco.mj_forward(m, d)
 
     # ------------------------------------------------------------------------ observing
     @property
