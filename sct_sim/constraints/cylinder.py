@@ -362,6 +362,7 @@ class GeneralizedCylinder:
             axis=1,
         ).tolist()
         self._ends = (c[0].tolist(), c[-1].tolist())
+        self._last: tuple[list[float] | None, Any] = (None, None)  # see _section_one
 
     # ------------------------------------------------------------------ one point (hot path)
 
@@ -393,8 +394,17 @@ class GeneralizedCylinder:
         return best
 
     def _section_one(self, p: np.ndarray) -> _Section:
-        """Place, base point on the section plane, in-plane frame and coordinates, Q entries."""
-        x, y, z = p.tolist()
+        """Place, base point on the section plane, in-plane frame and coordinates, Q entries.
+
+        The last answer is kept: a control tick asks about one point several times (project,
+        then the orientation, the progress and the end test at the projected target), and
+        the geometry never changes after construction.
+        """
+        key = p.tolist()
+        last = self._last
+        if last[0] == key:
+            return last[1]
+        x, y, z = key
         if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(z)):
             raise InvalidInputError("p: expected finite values, got NaN or inf")
         j, u, shift = self._place_one(p, x, y, z)
@@ -421,8 +431,10 @@ class GeneralizedCylinder:
         y0 = vx * ex + vy * ey + vz * ez
         y1 = vx * fx + vy * fy + vz * fz
         qa, qb, qc = qa + u * ra, qb + u * rb, qc + u * rc
-        return _Section(j, u, shift, (bx, by, bz), (ex, ey, ez), (fx, fy, fz), (vx, vy, vz),
-                        y0, y1, qa, qb, qc)  # fmt: skip
+        sec = _Section(j, u, shift, (bx, by, bz), (ex, ey, ez), (fx, fy, fz), (vx, vy, vz),
+                       y0, y1, qa, qb, qc)  # fmt: skip
+        self._last = (key, sec)
+        return sec
 
     def _project_step(self, p: np.ndarray) -> tuple[np.ndarray, bool]:
         """One projection in the section plane at p's place; True if p was inside (then

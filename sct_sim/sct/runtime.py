@@ -58,9 +58,9 @@ def check_command(u: Any) -> np.ndarray:
         raise InvalidInputError(f"joystick command must be 3 numbers, got {u!r}") from None
     if arr.shape != (3,):
         raise InvalidInputError(f"joystick command must have 3 components, got shape {arr.shape}")
-    if not np.all(np.isfinite(arr)):
+    if not np.isfinite(arr).all():
         raise InvalidInputError(f"joystick command has a NaN or inf component: {arr.tolist()}")
-    return np.clip(arr, -1.0, 1.0)
+    return np.minimum(np.maximum(arr, -1.0), 1.0)  # np.clip, at a third of its call cost
 
 
 #: The target has reached the end of its constraint within this arc length of the last

@@ -85,12 +85,26 @@ class Contacts:
         return self.left_finger_object and self.right_finger_object
 
 
+#: Each field of :class:`Contacts`: the two geom groups whose touching it reports.
+_CONTACT_GROUPS: dict[str, tuple[str, str]] = {
+    "finger_table": ("finger", "table"),
+    "arm_table": ("arm", "table"),
+    "arm_wheelchair": ("arm", "wheelchair"),
+    "finger_wheelchair": ("finger", "wheelchair"),
+    "left_finger_object": ("left", "object"),
+    "right_finger_object": ("right", "object"),
+    "finger_person": ("finger", "person"),
+    "arm_person": ("arm", "person"),
+    "object_person": ("object", "person"),
+}
+
+
 def _quat_tilt_deg(quat: np.ndarray) -> float:
     """Angle between the body's z axis and the world's z axis, degrees."""
-    w, x, y, _z = quat
+    _w, x, y, _z = quat.tolist()
     # Third column of the rotation matrix, z component: 1 - 2(x² + y²).
     cz = 1.0 - 2.0 * (x * x + y * y)
-    return float(np.degrees(np.arccos(np.clip(cz, -1.0, 1.0))))
+    return math.degrees(math.acos(min(max(cz, -1.0), 1.0)))
 
 
 class Simulation:
@@ -178,6 +192,7 @@ class Simulation:
         for k, ids in self._groups.items():
             bits[ids] |= self._bit[k]
         self._geom_bits: list[int] = bits.tolist()
+        self._pair_flags: dict[tuple[int, int], int] = {}  # see contacts()
 
         home = m.key_qpos[self.home_key][self._arm_qadr]
         self.controller = DiffIKController(arm_model(spec), self.control_dt, posture=home)
@@ -413,24 +428,27 @@ class Simulation:
         """Which geom groups are in contact now (from the last physics step)."""
         d = self.data
         bits = self._geom_bits
-        b = self._bit
-        pairs = {(bits[g1], bits[g2]) for g1, g2 in d.contact.geom[: d.ncon].tolist()}
-
-        def touch(x: str, y: str) -> bool:
-            bx, by = b[x], b[y]
-            return any((p & bx and q & by) or (p & by and q & bx) for p, q in pairs)
-
+        touching = 0
+        for g1, g2 in d.contact.geom[: d.ncon].tolist():
+            pair = (bits[g1], bits[g2])
+            found = self._pair_flags.get(pair)
+            if found is None:
+                found = self._pair_flags[pair] = self._flags(*pair)
+            touching |= found
         return Contacts(
-            finger_table=touch("finger", "table"),
-            arm_table=touch("arm", "table"),
-            arm_wheelchair=touch("arm", "wheelchair"),
-            finger_wheelchair=touch("finger", "wheelchair"),
-            left_finger_object=touch("left", "object"),
-            right_finger_object=touch("right", "object"),
-            finger_person=touch("finger", "person"),
-            arm_person=touch("arm", "person"),
-            object_person=touch("object", "person"),
+            **{name: bool(touching >> i & 1) for i, name in enumerate(_CONTACT_GROUPS)}
         )
+
+    def _flags(self, p: int, q: int) -> int:
+        """Bit i set when geoms of group bits ``p`` and ``q`` touching is the i-th field of
+        :data:`_CONTACT_GROUPS` (either way round)."""
+        b = self._bit
+        out = 0
+        for i, (x, y) in enumerate(_CONTACT_GROUPS.values()):
+            bx, by = b[x], b[y]
+            if (p & bx and q & by) or (p & by and q & bx):
+                out |= 1 << i
+        return out
 
     def geom_ids(self, group: str) -> np.ndarray:
         """Geom ids of a group: ``finger`` (palm, fingers, pads), ``arm``, ``table``,
