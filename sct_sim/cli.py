@@ -44,6 +44,8 @@ BENCHMARKS["sweep"] = (
     "sct_sim.benchmarks.sweep",
     "sweep trials/min: process pool vs Ray, 1-2 workers",
 )
+BENCHMARKS["startup"] = ("sct_sim.benchmarks.startup", "CLI start: trials --help vs its imports")
+BENCHMARKS["all"] = ("sct_sim.benchmarks.all", "every benchmark, every ratio in one JSON file")
 
 
 class _OneLineParser(argparse.ArgumentParser):

@@ -98,3 +98,28 @@ def test_argument_errors_are_one_line_and_bound_every_duration(argv, capsys):
     assert exit_.value.code == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and ": error: " in err[0], err
+
+
+def test_bench_all_keeps_every_ratio_and_says_them_on_one_line():
+    """The headline ratios are read from each benchmark's own result (shapes as they write
+    them); a benchmark that did not run is left out of the line."""
+    from sct_sim.benchmarks.all import ratios, summary_line
+
+    results = {
+        "sim": {"ratio": 0.4},
+        "trials": {"modes": {"sct": {"ratio": 0.3}, "no-sct": {"ratio": 0.35}}},
+        "gc": {"one_point_over_mj_step": {"project_inside": 0.2, "project_outside": 0.45}},
+        "kmp": {"rows": [{"N": 50, "P": 1, "replace_over_null": 9.0},
+                         {"N": 100, "P": 1, "replace_over_null": 30.0},
+                         {"N": 100, "P": 10, "replace_over_null": 99.0}]},
+        "startup": {"ratio": 1.2},
+    }  # fmt: skip
+    table = ratios(results)
+    assert table == {
+        "sim": 0.4, "trials_sct": 0.3, "trials_no_sct": 0.35, "project_inside": 0.2,
+        "project_outside": 0.45, "kmp_replace_over_null": 30.0, "startup": 1.2,
+        "sweep_ray_overhead": None,
+    }  # fmt: skip
+    line = summary_line(table)
+    assert line.startswith("bench all: sim 0.40, trials_sct 0.30,") and "sweep" not in line
+    assert "\n" not in line

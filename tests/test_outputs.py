@@ -71,6 +71,9 @@ COMMANDS = {
                      "sct_sim.benchmarks.trials.run_benchmark"),
     "bench sweep": (["bench", "sweep", "--json", "OUT"],
                     "sct_sim.benchmarks.sweep.run_benchmark"),
+    "bench startup": (["bench", "startup", "--json", "OUT"],
+                      "sct_sim.benchmarks.startup.run_benchmark"),
+    "bench all": (["bench", "all", "--json", "OUT"], "sct_sim.benchmarks.all.run_benchmark"),
 }  # fmt: skip
 
 

@@ -5,6 +5,8 @@ approach demonstrations of ``sct-sim bench kmp``. Measured in one run:
 
 * one-point ``project`` (the SCT control loop's hot path) for inside and outside targets, plus
   ``closest`` and the orientation lookup, as µs and as a fraction of a 1 kHz control tick;
+* one-point ``project`` over one ``mj_step`` of the ``cup-edge`` scene (holding its rest pose),
+  timed in alternation, the median of the per-repeat ratios;
 * batch ``project`` throughput for K = 10⁴ points, and its per-point cost over the one-point
   call;
 * construction: ``from_distribution`` alone, a correction-mode rebuild (modulated mean, eq 7,
@@ -25,6 +27,7 @@ import time
 from collections.abc import Callable
 from functools import partial
 
+import mujoco
 import numpy as np
 from scipy.spatial.transform import Rotation
 from tqdm import tqdm
@@ -33,6 +36,7 @@ from sct_sim.benchmarks.kmp import synthetic_approach_demos
 from sct_sim.constraints import GeneralizedCylinder
 from sct_sim.fileio import JSON_REPORT, atomic_write_text, check_outputs
 from sct_sim.learning import KMP, align_demos, reference_distribution, spread_actions
+from sct_sim.sim import load_scenario
 
 TICK_S = 1e-3  # 1 kHz control loop
 N_POINTS = 100
@@ -48,6 +52,28 @@ def _median(fn: Callable[[], object], repeats: int) -> float:
         fn()
         times.append(time.perf_counter() - t0)
     return statistics.median(times)
+
+
+def _median_ratio(fn: Callable[[], object], ref: Callable[[], object], repeats: int) -> float:
+    """Median over repeats of fn's time over ref's, the two timed back to back."""
+    fn(), ref()  # warm-up
+    ratios = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        ref()
+        t1 = time.perf_counter()
+        fn()
+        ratios.append((time.perf_counter() - t1) / (t1 - t0))
+    return statistics.median(ratios)
+
+
+def _mj_steps(n: int) -> Callable[[], object]:
+    """``n`` physics steps of the cup-edge scene at its rest pose, the unit of the ratios."""
+    sim = load_scenario("cup-edge")
+    m = sim.model
+    d = mujoco.MjData(m)
+    mujoco.mj_resetDataKeyframe(m, d, sim.rest_key)
+    return partial(mujoco.mj_step, m, d, nstep=n)
 
 
 def _each(query: Callable[[np.ndarray], object], points: list[np.ndarray]) -> list[object]:
@@ -107,8 +133,12 @@ def run_benchmark(repeats: int, progress: bool = True) -> dict:
         per = 100 if name in loops else 1
         times[name] = _median(fn, repeats) / per
     one = {k: times[k] for k in loops}
+    steps = _mj_steps(100)  # one step per point of a 100-point loop
+    over_step = {k: _median_ratio(loops[k], steps, repeats) for k in ("project_inside",
+                                                                     "project_outside")}
     return {
         "one_point_us": {k: 1e6 * v for k, v in one.items()},
+        "one_point_over_mj_step": over_step,
         "one_point_tick_fraction": {k: v / TICK_S for k, v in one.items()},
         "batch": {
             "K": BATCH,
@@ -134,6 +164,8 @@ def format_table(result: dict) -> str:
     lines = [f"{'one-point query (N=100)':<28} {'median µs':>10} {'of a 1 kHz tick':>16}"]
     for k, us in result["one_point_us"].items():
         lines.append(f"{k:<28} {us:>10.2f} {result['one_point_tick_fraction'][k]:>15.2%}")
+    for k, ratio in result["one_point_over_mj_step"].items():
+        lines.append(f"{k + ' / one mj_step (cup-edge)':<44} {ratio:>10.2f}")
     b = result["batch"]
     lines.append(
         f"batch project K={b['K']}: {b['ms']:.2f} ms, {b['points_per_s']:.3g} points/s, "
