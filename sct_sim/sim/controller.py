@@ -167,6 +167,7 @@ class DiffIKController:
             detection=COLLISION_DETECTION,
         )
         self._tcp_id = model.site("tcp").id
+        self._stale = False  # the IK data's kinematics lag its qpos (after command)
         self._max_step = self.max_joint_speed * self.dt
         self._sense = np.zeros(model.nv + len(self.collisions.pairs), dtype=np.int32)
         self._unbounded = np.full(len(self.collisions.pairs), -1e30)
@@ -179,9 +180,13 @@ class DiffIKController:
     def reset(self, q: np.ndarray) -> None:
         """Start the IK at arm configuration ``q`` (7,)."""
         self.configuration.update(np.asarray(q, dtype=float).copy())
+        self._stale = False
 
     def tcp_pose(self) -> tuple[np.ndarray, np.ndarray]:
         """TCP position and quaternion (w, x, y, z) of the IK configuration."""
+        if self._stale:
+            self.configuration.update()
+            self._stale = False
         d = self.configuration.data
         quat = np.empty(4)
         mujoco.mju_mat2Quat(quat, d.site_xmat[self._tcp_id])
@@ -215,11 +220,14 @@ class DiffIKController:
         tol = self.sync_tolerance
         gap = self.configuration.data.qpos - q_measured
         self.configuration.update(q_measured + np.minimum(np.maximum(gap, -tol), tol))
+        self._stale = False
 
         pos, quat = self.clamp_target(target_pos, target_quat)
         self.frame_task.set_target(mink.SE3(np.concatenate([quat, pos])))
         v = self._solve()
-        self.configuration.integrate_inplace(v, self.dt)
+        # q_ik += v dt; the kinematics wait for the next tick's update (or tcp_pose).
+        mujoco.mj_integratePos(self.model, self.configuration.data.qpos, v, self.dt)
+        self._stale = True
         return self.configuration.q
 
     def _solve(self) -> np.ndarray:

@@ -99,6 +99,13 @@ _CONTACT_GROUPS: dict[str, tuple[str, str]] = {
 }
 
 
+def _index(ids: list[int]) -> slice | np.ndarray:
+    """A slice for consecutive ids (a view, cheaper to index with every tick), else the ids."""
+    if ids == list(range(ids[0], ids[0] + len(ids))):
+        return slice(ids[0], ids[0] + len(ids))
+    return np.array(ids)
+
+
 def _quat_tilt_deg(quat: np.ndarray) -> float:
     """Angle between the body's z axis and the world's z axis, degrees."""
     _w, x, y, _z = quat.tolist()
@@ -152,9 +159,9 @@ class Simulation:
         self.object_jitter = float(object_jitter)
         self.start_jitter_rad = float(start_jitter_rad)
 
-        self._arm_qadr = np.array([m.joint(j).qposadr[0] for j in ARM_JOINTS])
-        self._arm_vadr = np.array([m.joint(j).dofadr[0] for j in ARM_JOINTS])
-        self._arm_act = np.array([m.actuator(j).id for j in ARM_JOINTS])
+        self._arm_qadr = _index([m.joint(j).qposadr[0] for j in ARM_JOINTS])
+        self._arm_vadr = _index([m.joint(j).dofadr[0] for j in ARM_JOINTS])
+        self._arm_act = _index([m.actuator(j).id for j in ARM_JOINTS])
         self._grip_act = m.actuator("gripper").id
         self._finger_qadr = [m.joint(n).qposadr[0] for n in ("finger_left", "finger_right")]
         self._tcp = m.site("tcp").id
