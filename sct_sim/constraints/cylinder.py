@@ -371,28 +371,26 @@ class GeneralizedCylinder:
         f = self._t @ p
         f -= self._k
         pos = f >= 0.0
-        changes = (pos[:-1] != pos[1:]).nonzero()[0].tolist()
-        fl = f.tolist()  # few numpy calls: each costs more than the arithmetic below
         best, best_d2 = (0, 0.0, 0.0), math.inf
         rows = self._rows
-        for j in changes:
+        for j in np.flatnonzero(pos[:-1] != pos[1:]).tolist():
             cx, cy, cz, dx, dy, dz, mx, my, mz, dt, dm = rows[j][:11]
             qx, qy, qz = x - cx, y - cy, z - cz
-            u = _segment_root(-dm, qx * mx + qy * my + qz * mz - dt, fl[j])
+            u = _segment_root(-dm, qx * mx + qy * my + qz * mz - dt, float(f[j]))
             vx, vy, vz = qx - u * dx, qy - u * dy, qz - u * dz
             d2 = vx * vx + vy * vy + vz * vz
             if d2 < best_d2:
                 best, best_d2 = (j, u, 0.0), d2
-        if not fl[0] >= 0.0:  # behind the first end plane
+        if not pos[0]:  # behind the first end plane
             cx, cy, cz = self._ends[0]
             d2 = (x - cx) ** 2 + (y - cy) ** 2 + (z - cz) ** 2
             if d2 < best_d2:
-                best, best_d2 = (0, 0.0, fl[0]), d2
-        if fl[-1] >= 0.0:  # on or beyond the last end plane
+                best, best_d2 = (0, 0.0, float(f[0])), d2
+        if pos[-1]:  # on or beyond the last end plane
             cx, cy, cz = self._ends[1]
             d2 = (x - cx) ** 2 + (y - cy) ** 2 + (z - cz) ** 2
             if d2 < best_d2:
-                best = (len(rows) - 1, 1.0, fl[-1])
+                best = (len(rows) - 1, 1.0, float(f[-1]))
         return best
 
     def _section_one(self, p: np.ndarray) -> _Section:
