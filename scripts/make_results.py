@@ -450,7 +450,38 @@ def bench_section(docs: Docs) -> str:
                   rows), "",
             code(f"sct-sim bench sweep --trials {sw['trials']} --rounds {sw['rounds']} "
                  "--json docs/bench_sweep.json"), ""]
-    return "\n".join(out)
+    return "\n".join(out + bench_all_section(docs))
+
+
+#: The ratios of `sct-sim bench all`: what each one is, and the bound the project aims at.
+BENCH_ALL = {
+    "sim": ("control tick: controlled / bare real-time factor (`bench sim`)", "≥ 0.35"),
+    "trials_sct": ("a trial's RTF / bare, with the SCT (`bench trials`)", "≥ 0.25"),
+    "trials_no_sct": ("a trial's RTF / bare, without it", "≥ 0.25"),
+    "project_inside": ("one-point `project`, point inside, / one `mj_step` (`bench gc`)",
+                       "≤ 0.5"),
+    "project_outside": ("one-point `project`, point outside, / one `mj_step`", "≤ 0.5"),
+    "kmp_replace_over_null": ("via-point replace / null-space update, largest N, P = 1 "
+                              "(`bench kmp`)", "≥ 1"),
+    "startup": ("`sct-sim trials --help` / `import numpy, mujoco, mink` (`bench startup`)",
+                "≤ 1.5"),
+    "sweep_ray_overhead": ("Ray's 2-worker trials / min overhead over the pool "
+                           "(`bench sweep`)", "≤ 0.15"),
+}
+
+
+def bench_all_section(docs: Docs) -> list[str]:
+    ba = docs.load("bench_all.json")
+    rows = [[BENCH_ALL[k][0], num(v) if abs(v) < 10 else f"{v:.0f}", BENCH_ALL[k][1]]
+            for k, v in ba["ratios"].items() if v is not None]
+    return ["### 6.6 Every ratio in one run", "",
+            f"`sct-sim bench all` runs the benchmarks above one after the other and keeps their "
+            f"headline ratios; {ba['cpus']} CPUs, 1-minute load average "
+            f"{ba['load_before']:.1f} before and {ba['load_after']:.1f} after (a shared "
+            "machine: each ratio is measured within its own benchmark's run, the absolute "
+            "figures in the file are not comparable between days).", "",
+            table(["ratio", "value", "aim"], rows), "",
+            code("sct-sim bench all --json docs/bench_all.json"), ""]
 
 
 def drink_section(docs: Docs) -> str:

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 from collections.abc import Callable
 from typing import Any
 
@@ -81,12 +82,22 @@ def summary_line(table: dict[str, float | None]) -> str:
 
 
 def run_benchmark(quick: bool = False) -> dict[str, Any]:
+    """Run every benchmark (their smoke-run sizes if ``quick``); the machine's 1-minute load
+    average is kept from before and after, since the machine may be shared."""
+    load_before = os.getloadavg()[0]
     results: dict[str, Any] = {}
     for name, (full, short) in RUNS.items():
         result = short() if quick else full()
         if result:
             results[name] = result
-    return {"ratios": ratios(results), "quick": quick, **results}
+    return {
+        "ratios": ratios(results),
+        "quick": quick,
+        "cpus": os.cpu_count(),
+        "load_before": load_before,
+        "load_after": os.getloadavg()[0],
+        **results,
+    }
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

@@ -224,6 +224,7 @@ class GeneralizedCylinder:
         self.semi_axes = n_std / np.sqrt(lam)
         self.axes = np.einsum("nkc,nkd->ncd", vec, frames)
         self._precompute()
+        self._last: tuple[list[float] | None, Any] = (None, None)  # see _section_one
 
     # ------------------------------------------------------------------ construction
 
@@ -362,7 +363,6 @@ class GeneralizedCylinder:
             axis=1,
         ).tolist()
         self._ends = (c[0].tolist(), c[-1].tolist())
-        self._last: tuple[list[float] | None, Any] = (None, None)  # see _section_one
 
     # ------------------------------------------------------------------ one point (hot path)
 
