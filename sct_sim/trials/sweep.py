@@ -347,7 +347,7 @@ def summarize_sweep(
         for user in spec.users:
             pooled = []
             for x, y in ok:
-                recs = [done[k] for s in seeds if (k := (label, user, x, y, s)) in done]
+                recs = [done[key] for s in seeds if (key := (label, user, x, y, s)) in done]
                 if not recs:
                     continue
                 pooled += recs
