@@ -26,6 +26,10 @@ COMMANDS["render"] = ("sct_sim.commands.render", "render a scenario headless to 
 COMMANDS["record"] = ("sct_sim.commands.record", "record scripted demonstrations to a file")
 COMMANDS["learn"] = ("sct_sim.commands.learn", "learn an SCT file from demonstrations")
 COMMANDS["playback"] = ("sct_sim.commands.playback", "replay recorded demonstrations headless")
+COMMANDS["export"] = (
+    "sct_sim.commands.export",
+    "demonstrations or recorded trials as a robomimic HDF5 dataset",
+)
 COMMANDS["adapt"] = ("sct_sim.commands.adapt", "adapt an SCT to a scene with a simulated corrector")
 COMMANDS["trials"] = ("sct_sim.commands.trials", "headless pick trials with simulated users")
 COMMANDS["sweep"] = (

@@ -22,11 +22,14 @@ field           shape       meaning
                             configuration (7) and the object's rest height, for exact playback
 ``site_pos``    (T, 3K)     positions of the K sites named in ``meta["site_names"]`` (e.g. the
                             mouth a drink is carried to), world frame; optional (K = 0)
+``correcting``  (T,)        1 where the SCT was in correction mode (the person bent the model
+                            instead of driving), else 0; optional (all 0)
 =============== =========== ==========================================================
 
 ``meta`` holds ``format`` (``"sct_sim.demos"``), ``version``, ``scene``, ``created`` (ISO 8601),
-``source`` (``"scripted"`` or ``"browser"``), ``state_names``, ``n_demos`` and optionally
-``site_names``.
+``source`` (``"scripted"``, ``"browser"`` or ``"trial"``), ``state_names``, ``n_demos`` and
+optionally ``site_names`` and ``episode`` (a recorded trial's configuration and record, see
+:mod:`sct_sim.trials.episodes`). A reader ignores arrays of other names (an episode's tubes).
 """
 
 from __future__ import annotations
@@ -46,7 +49,7 @@ from sct_sim.fileio import FileKind, atomic_savez
 
 FORMAT = "sct_sim.demos"
 VERSION = 1
-SOURCES = ("scripted", "browser")
+SOURCES = ("scripted", "browser", "trial")
 #: Bound on every recorded value except the MuJoCo state: the quantities are metres, seconds,
 #: unit quaternions and commands in [-1, 1], so anything beyond 1e6 is corruption, and the
 #: learning code's squares and products of such values stay finite.
@@ -82,9 +85,10 @@ _FIELDS: dict[str, tuple[int | None, ...]] = {
     "phase": (),
     "mj_state": (None,),
     "site_pos": (None,),
+    "correcting": (),
 }
-#: Fields a file may lack (written before they existed): they load empty (width 0).
-_OPTIONAL = ("site_pos",)
+#: Fields a file may lack (written before they existed): they load empty (width 0) or zero.
+_OPTIONAL = ("site_pos", "correcting")
 
 
 @dataclass
@@ -104,11 +108,14 @@ class Demo:
     phase: np.ndarray
     mj_state: np.ndarray
     site_pos: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
+    correcting: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
     def __post_init__(self) -> None:
         n = np.shape(self.time)[0] if np.ndim(self.time) else 0
         if np.size(self.site_pos) == 0 and np.shape(self.site_pos) != (n, 0):
             self.site_pos = np.zeros((n, 0))  # recorded without sites
+        if np.size(self.correcting) == 0:
+            self.correcting = np.zeros(n)  # recorded outside correction mode
         for f in fields(self):
             dtype = np.int64 if f.name == "phase" else np.float64
             setattr(self, f.name, np.asarray(getattr(self, f.name), dtype=dtype))
@@ -153,6 +160,8 @@ class Demo:
                 raise InvalidInputError(f"{where}: '{name}' has a zero quaternion")
         if np.any((self.gripper < 0) | (self.gripper > 1)):
             raise InvalidInputError(f"{where}: 'gripper' must lie in [0, 1]")
+        if not np.all((self.correcting == 0) | (self.correcting == 1)):
+            raise InvalidInputError(f"{where}: 'correcting' must hold 0 or 1")
 
     def segment(self, phase: int) -> slice:
         """The contiguous sample range of one phase (state) of the demonstration."""
@@ -173,6 +182,8 @@ class DemoSet:
     source: str = "scripted"
     state_names: tuple[str, ...] = ("approach", "lift")
     site_names: tuple[str, ...] = ()
+    #: A recorded trial's configuration and record (``source == "trial"``), else None.
+    episode: dict | None = None
     created: str = field(
         default_factory=lambda: _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
     )
@@ -203,6 +214,10 @@ class DemoSet:
 
     def save(self, path: str | Path) -> Path:
         """Validate and write the set atomically as ``.npz``."""
+        return atomic_savez(path, self.arrays())
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        """Validate; the arrays of the ``.npz`` file, by name (a writer may add its own)."""
         self.validate()
         meta = {
             "format": FORMAT,
@@ -214,11 +229,13 @@ class DemoSet:
             "n_demos": len(self.demos),
             "site_names": list(self.site_names),
         }
+        if self.episode is not None:
+            meta["episode"] = self.episode
         arrays: dict[str, np.ndarray] = {"meta": np.array(json.dumps(meta))}
         for i, demo in enumerate(self.demos):
             for name in _FIELDS:
                 arrays[f"demo{i}.{name}"] = getattr(demo, name)
-        return atomic_savez(path, arrays)
+        return arrays
 
     @classmethod
     def load(cls, path: str | Path) -> DemoSet:
@@ -257,6 +274,9 @@ class DemoSet:
             text = {k: meta[k] for k in ("scene", "source", "created")}
             names = meta["state_names"]
             sites = meta.get("site_names", [])
+            episode = meta.get("episode")
+            if episode is not None and not isinstance(episode, dict):
+                raise InvalidInputError(f"meta 'episode' must be a record, got {episode!r:.40}")
             if not isinstance(sites, list) or not all(isinstance(s, str) for s in sites):
                 raise InvalidInputError(f"meta 'site_names' must be a list of names, got "
                                         f"{sites!r:.40}")
@@ -286,6 +306,7 @@ class DemoSet:
                 source=text["source"],
                 state_names=tuple(names),
                 site_names=tuple(sites),
+                episode=episode,
                 created=text["created"],
             )
             out.validate()

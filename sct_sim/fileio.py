@@ -63,11 +63,16 @@ def atomic_write_text(path: str | os.PathLike, text: str) -> Path:
     return atomic_write_bytes(path, text.encode("utf-8"))
 
 
-def atomic_savez(path: str | os.PathLike, arrays: dict[str, np.ndarray]) -> Path:
-    """Save arrays as a compressed ``.npz`` atomically (loadable with ``allow_pickle=False``)."""
+def npz_bytes(arrays: dict[str, np.ndarray]) -> bytes:
+    """Arrays as a compressed ``.npz`` file's bytes (loadable with ``allow_pickle=False``)."""
     buf = io.BytesIO()
     np.savez_compressed(buf, **arrays)  # type: ignore[arg-type]  # numpy's stub: allow_pickle
-    return atomic_write_bytes(path, buf.getvalue())
+    return buf.getvalue()
+
+
+def atomic_savez(path: str | os.PathLike, arrays: dict[str, np.ndarray]) -> Path:
+    """Save arrays as a compressed ``.npz`` atomically (:func:`npz_bytes`)."""
+    return atomic_write_bytes(path, npz_bytes(arrays))
 
 
 def check_writable(path: str | os.PathLike) -> Path:
@@ -195,6 +200,35 @@ def _same(a: Path, sa: os.stat_result | None, b: Path, sb: os.stat_result | None
     if sa is not None and sb is not None:
         return (sa.st_dev, sa.st_ino) == (sb.st_dev, sb.st_ino)
     return os.path.realpath(a) == os.path.realpath(b)
+
+
+def check_output_dir(flag: str, path: PathArg | None) -> Path | None:
+    """The rule for a folder a command fills with files of its own naming (one per trial),
+    checked before any work: it must be a folder or not exist yet (it is made), and hold
+    nothing, so that no file is replaced and no earlier run's files mix with this run's.
+
+    Raises:
+        InvalidInputError: One line naming the flag, the path and the problem.
+    """
+    if path is None:
+        return None
+    p = Path(path)
+    where = f"{flag} {p}"
+    if p.exists() and not p.is_dir():
+        raise InvalidInputError(f"{where}: is not a folder")
+    if p.is_dir():
+        try:
+            if any(p.iterdir()):
+                raise InvalidInputError(
+                    f"{where}: the folder is not empty; choose a new or empty one (nothing in "
+                    "it is replaced)")
+        except OSError as exc:
+            raise InvalidInputError(f"{where}: cannot read the folder ({exc.strerror})") from None
+    try:
+        check_writable(p / ".probe")
+    except InvalidInputError as exc:
+        raise InvalidInputError(f"{flag} {exc}") from None
+    return p
 
 
 def check_outputs(

@@ -4,13 +4,21 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 
+# --video renders offscreen: MuJoCo takes its OpenGL backend when first imported (as render).
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+# ruff: noqa: E402
 from sct_sim.commands.argtypes import MIN_TIMESTEP_S, demo_file, float_in
 from sct_sim.demos import DemoSet
-from sct_sim.errors import InvalidInputError
+from sct_sim.errors import InvalidInputError, SctSimError
 from sct_sim.fileio import JSON_REPORT, PNG_FILE, atomic_write_many, check_outputs
 from sct_sim.sim import SCENARIOS, load_scenario
 from sct_sim.sim.recording import playback_states, playback_targets
+from sct_sim.sim.render import check_offscreen_gl
+from sct_sim.sim.video import MP4_FILE, VideoRecorder
+from sct_sim.trials.episodes import Episode, replay_outcome
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -34,13 +42,21 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument("--plot", help="PNG of the TCP deviation over time")
     parser.add_argument("--json", help="write the deviations as JSON")
+    parser.add_argument("--video", metavar="MP4", help="write the replay as an MP4 video "
+                        "(offscreen rendering: MUJOCO_GL=egl)")
 
 
 def run(args: argparse.Namespace) -> int:
     check_outputs(
-        [("--json", args.json, JSON_REPORT), ("--plot", args.plot, PNG_FILE)],
+        [("--json", args.json, JSON_REPORT), ("--plot", args.plot, PNG_FILE),
+         ("--video", args.video, MP4_FILE)],
         [("demos", args.demos)],
     )
+    if args.video:
+        try:
+            check_offscreen_gl()
+        except SctSimError as exc:
+            raise SctSimError(f"--video: {exc}") from None
     demo_set = DemoSet.load(args.demos)
     if demo_set.scene not in SCENARIOS:
         raise InvalidInputError(
@@ -60,7 +76,9 @@ def run(args: argparse.Namespace) -> int:
             f"--timestep {args.timestep} must divide the 0.01 s control period"
         ) from None
     replay = playback_states if args.mode == "states" else playback_targets
-    reports = {i: replay(sim, demo_set.demos[i]) for i in indices}
+    video = VideoRecorder(sim) if args.video else None
+    on_step = None if video is None else (lambda k: video.tick())
+    reports = {i: replay(sim, demo_set.demos[i], on_step) for i in indices}
     physics = f", physics timestep {sim.model.opt.timestep:g} s" if args.mode == "targets" else ""
     print(f"{args.mode} playback of {args.demos} on {demo_set.scene}{physics}")
     print(f"{'demo':>4} {'duration s':>10} {'max drift mm':>12} {'final drift mm':>14} "
@@ -72,7 +90,11 @@ def run(args: argparse.Namespace) -> int:
     if all(rep.max_deviation == 0.0 for rep in reports.values()):
         print("the replay is bit-exact: the same targets on the same physics give the same "
               "states (deterministic MuJoCo and controller)")
+    if demo_set.episode is not None and args.mode == "targets":
+        _print_outcomes(args.demos, sim)
     files = []
+    if video is not None:
+        files.append((args.video, video.finish()))
     if args.json:
         doc = {
             "mode": args.mode,
@@ -89,6 +111,15 @@ def run(args: argparse.Namespace) -> int:
     for path in atomic_write_many(files):  # all or none
         print(f"wrote {path}")
     return 0
+
+
+def _print_outcomes(path: str, sim) -> None:
+    """A recorded trial: the outcome its judge gave and the one the replay reaches."""
+    episode = Episode.load(path)
+    record = episode.info["record"]
+    replayed = replay_outcome(sim, episode)
+    print(f"trial outcome: recorded {record['reason']} at {record['time_s']:.2f} s, replayed "
+          f"{replayed.reason} at {replayed.time:.2f} s")
 
 
 def _plot(reports, title: str) -> bytes:

@@ -4,16 +4,22 @@
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 
+# --video renders offscreen: MuJoCo takes its OpenGL backend when first imported (as render).
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+# ruff: noqa: E402
 from sct_sim.commands.argtypes import MAX_TIME_LIMIT_S, finite_float, float_in, int_in, sct_file
-from sct_sim.errors import InvalidInputError
-from sct_sim.fileio import check_outputs
+from sct_sim.errors import InvalidInputError, SctSimError
+from sct_sim.fileio import check_output_dir, check_outputs
 from sct_sim.resources import default_sct
 from sct_sim.sim import SCENARIOS
 from sct_sim.sim.placement import PlacementError
 from sct_sim.sim.scenarios import get_scenario
 from sct_sim.trials import MAX_TRIALS, TrialConfig, format_table, run_trials
+from sct_sim.trials.episodes import EpisodeOutputs
 from sct_sim.trials.executors import available_cpus
 from sct_sim.trials.output import OUTPUT_KINDS, write_outputs
 from sct_sim.trials.runner import TIME_LIMITS, placement_checker
@@ -59,6 +65,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", metavar="PATH", help="write the results as JSON")
     parser.add_argument("--csv", metavar="PATH", help="write one row per trial as CSV")
     parser.add_argument("--plot", metavar="PNG", help="write a success-rate / time figure")
+    for flag, what in (("--record", "each trial's episode as a one-demonstration .npz (plays "
+                        "back and exports like demonstrations)"),
+                       ("--video", "one MP4 per trial (offscreen rendering: MUJOCO_GL=egl)"),
+                       ("--plot-episodes", "one PNG per trial: the TCP path in the tube, "
+                        "command and SCT state over time")):
+        parser.add_argument(flag, metavar="DIR", help=f"a new or empty folder: {what}; files "
+                            "are named trial<index>_seed<seed>_<outcome>")
 
 
 def capped_workers(args: argparse.Namespace, command: str) -> int:
@@ -84,6 +97,15 @@ def run(args: argparse.Namespace) -> int:
         [(flags[k], p, OUTPUT_KINDS[k][0]) for k, p in wanted.items()],
         [("--sct", None if args.no_sct else args.sct)],
     )
+    folders = {flag: check_output_dir(flag, getattr(args, flag[2:].replace("-", "_")))
+               for flag in ("--record", "--video", "--plot-episodes")}
+    if args.video:
+        from sct_sim.sim.render import check_offscreen_gl
+
+        try:
+            check_offscreen_gl()
+        except SctSimError as exc:
+            raise SctSimError(f"--video: {exc}") from None
     if args.object_pos:
         try:
             placement_checker(args.scenario).check(args.object_pos)
@@ -97,7 +119,10 @@ def run(args: argparse.Namespace) -> int:
         time_limit=args.time_limit if args.time_limit is not None else TIME_LIMITS[task],
         object_xy=tuple(args.object_pos) if args.object_pos else None,
     )
-    results = run_trials(config, n=args.n, seed=args.seed, workers=workers)
+    record, video, plots = (None if p is None else str(p) for p in folders.values())
+    episodes = EpisodeOutputs(record_dir=record, video_dir=video, plot_dir=plots)
+    results = run_trials(config, n=args.n, seed=args.seed, workers=workers,
+                         episodes=episodes if episodes else None)
     print(format_table(results))
     for path in write_outputs(results, wanted):
         print(f"wrote {path}")

@@ -50,8 +50,10 @@ class DemoRecorder:
         gripper: float,
         command: np.ndarray,
         phase: int,
+        correcting: bool = False,
     ) -> None:
-        """Append the current sim state with the target/command that was just applied."""
+        """Append the current sim state with the target/command that was just applied
+        (``correcting``: the tick was spent in correction mode)."""
         sim = self.sim
         pos, quat = sim.tcp_pose()
         obj_pos, obj_quat = sim.object_pose()
@@ -69,6 +71,7 @@ class DemoRecorder:
             "phase": int(phase),
             "mj_state": sim.state(),
             "site_pos": np.concatenate([np.zeros(0), *(sim.site_pos(n) for n in self.site_names)]),
+            "correcting": float(correcting),
         }
         if self._rows["time"] and row["time"] <= self._rows["time"][-1]:
             raise InvalidInputError("record() must be called once after every sim.step()")

@@ -36,18 +36,41 @@ def render_frame(
             f"image size must be within {m.vis.global_.offwidth}x{m.vis.global_.offheight}, "
             f"got {width}x{height}"
         )
-    try:
-        renderer = mujoco.Renderer(m, height=height, width=width)
-    except Exception as exc:  # the GL backends raise assorted types
-        raise SctSimError(
-            f"cannot create an OpenGL context ({exc}); install libegl1 and set MUJOCO_GL=egl, "
-            "or use MUJOCO_GL=osmesa"
-        ) from exc
+    renderer = make_renderer(m, width, height)
     try:
         renderer.update_scene(sim.data, camera=camera)
         return renderer.render().copy()
     finally:
         renderer.close()
+
+
+def make_renderer(model: mujoco.MjModel, width: int, height: int) -> mujoco.Renderer:
+    """MuJoCo's offscreen renderer of ``width`` x ``height`` pixels.
+
+    Raises:
+        SctSimError: When no OpenGL context can be made, saying in one line how to get one.
+    """
+    try:
+        return mujoco.Renderer(model, height=height, width=width)
+    except Exception as exc:  # the GL backends raise assorted types
+        reason = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        raise SctSimError(
+            f"cannot create an offscreen OpenGL context ({reason}); set MUJOCO_GL=egl with the "
+            "Debian packages libegl1 libgl1 installed, or MUJOCO_GL=osmesa"
+        ) from exc
+
+
+def check_offscreen_gl() -> None:
+    """Make (and drop) a tiny offscreen context, before any work that will need one.
+
+    Raises:
+        SctSimError: Without a working offscreen OpenGL, saying in one line how to get one.
+    """
+    import warnings
+
+    with warnings.catch_warnings():  # GLFW warns before failing without a display
+        warnings.simplefilter("ignore")
+        make_renderer(mujoco.MjModel.from_xml_string("<mujoco/>"), 16, 16).close()
 
 
 def save_png(image: np.ndarray, path: str | Path) -> Path:

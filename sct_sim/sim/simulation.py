@@ -229,6 +229,7 @@ class Simulation:
         self.object_rest_z = float(d.qpos[a + 2])
         self.controller.reset(arm_q)
         self.unstable = False
+        self.last_command: tuple[np.ndarray, np.ndarray, float] | None = None
 
     # ------------------------------------------------------------------------------ step
     def step(
@@ -266,6 +267,8 @@ class Simulation:
             opening = float(gripper)
             if not 0.0 <= opening <= 1.0:
                 raise InvalidInputError(f"gripper opening must be in [0, 1], got {gripper!r}")
+        # What this step was asked (an episode recorder keeps it: a replay of these is exact).
+        self.last_command = (pos.copy(), quat.copy(), opening)
         m, d = self.model, self.data
         d.ctrl[self._arm_act] = self.controller.command(
             d.qpos[self._arm_qadr], pos, quat / norm

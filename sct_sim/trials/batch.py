@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
 from typing import Any, cast
 
 from tqdm import tqdm
 
 from sct_sim.errors import check_int
+from sct_sim.trials.episodes import EpisodeOutputs
 from sct_sim.trials.executors import Executor, Task, make_executor
 from sct_sim.trials.output import shown_path
 from sct_sim.trials.runner import TrialConfig, failure_reasons
@@ -20,9 +22,11 @@ def run_trials(
     workers: int = 1,
     progress: bool = True,
     executor: Executor | None = None,
+    episodes: EpisodeOutputs | None = None,
 ) -> dict[str, Any]:
     """Run ``n`` trials in ``workers`` processes (each loads the scenario once), or on the
-    given executor (left open for the caller).
+    given executor (left open for the caller). With ``episodes``, every trial's episode, video
+    or plot is written to its folders as the trial ends (:mod:`sct_sim.trials.episodes`).
 
     Everything is validated before any worker starts.
 
@@ -51,7 +55,9 @@ def run_trials(
     )
     try:
         with bar:
-            for i, record in ex.run(Task(i, config, s) for i, s in enumerate(seeds)):
+            for i, record in ex.run(
+                    Task(i, config, s, episodes=None if episodes is None else
+                         replace(episodes, index=i)) for i, s in enumerate(seeds)):
                 trials[cast(int, i)] = record  # the batch's keys are the trial indices
                 bar.update(1)
     finally:

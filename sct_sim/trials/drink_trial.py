@@ -20,9 +20,10 @@ MOUTH = "mouth"
 
 
 def run_drink_trial(sim, ctl: Runtime | DirectTeleop, pilot: DrinkPilot,
-                    time_limit: float) -> dict[str, Any]:
+                    time_limit: float, observer: Any = None) -> dict[str, Any]:
     """Run one trial from a reset simulation and controller; the trial's record (without its
-    seed and placement, which the caller adds)."""
+    seed and placement, which the caller adds). ``observer`` (a
+    :class:`~sct_sim.trials.runner.TickObserver`, started by the caller) sees every tick."""
     judge = DrinkJudge(time_limit=time_limit)
     prev = sim.tcp_pose()[0]
     path = max_lift = max_tilt = max_force = 0.0
@@ -43,6 +44,8 @@ def run_drink_trial(sim, ctl: Runtime | DirectTeleop, pilot: DrinkPilot,
         except SimUnstable:
             outcome = judge.unstable(sim.time)
             break
+        if observer is not None:
+            observer.tick(u)
         tcp = sim.tcp_pose()[0]
         path += float(np.linalg.norm(tcp - prev))
         prev = tcp

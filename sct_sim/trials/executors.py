@@ -22,6 +22,7 @@ from multiprocessing import get_context
 from typing import Any, Protocol
 
 from sct_sim.errors import InvalidInputError, MissingExtraError, SctSimError, check_int
+from sct_sim.trials.episodes import EpisodeOutputs, EpisodeWriter, trial_meta
 from sct_sim.trials.runner import TrialConfig, TrialRunner
 
 #: Executor names accepted by :func:`make_executor`.
@@ -35,12 +36,14 @@ MAX_RUNNERS = 16
 
 @dataclass(frozen=True)
 class Task:
-    """One trial to run: ``key`` comes back with its record."""
+    """One trial to run: ``key`` comes back with its record; ``episodes``: where its episode,
+    video and plot go (none by default)."""
 
     key: Hashable
     config: TrialConfig
     seed: int
     object_xy: tuple[float, float] | None = None
+    episodes: EpisodeOutputs | None = None
 
 
 _RUNNERS: OrderedDict[TrialConfig, TrialRunner] = OrderedDict()
@@ -57,7 +60,8 @@ def run_task(task: Task) -> tuple[Hashable, dict[str, Any]]:
     else:
         _RUNNERS.move_to_end(key)
     object_xy = task.object_xy if task.object_xy is not None else task.config.object_xy
-    return task.key, runner.run(task.seed, object_xy)
+    observer = EpisodeWriter(task.episodes, trial_meta(task.config)) if task.episodes else None
+    return task.key, runner.run(task.seed, object_xy, observer)
 
 
 def available_cpus() -> int:

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
-from typing import Any
+from typing import Any, Protocol
 
 import mujoco
 import numpy as np
@@ -145,6 +145,24 @@ def failure_reasons(scenario: str) -> tuple[str, ...]:
     return DRINK_FAILURE_REASONS if get_scenario(scenario).task == "drink" else FAILURE_REASONS
 
 
+class TickObserver(Protocol):
+    """Watches a trial without changing it (``sct-sim trials --record``, ``--video``): called
+    once the trial is reset, after every control tick with the pilot's command, and with the
+    record when it ends."""
+
+    def start(self, sim: Any, ctl: Runtime | DirectTeleop) -> None: ...
+
+    def tick(self, u: np.ndarray) -> None: ...
+
+    def finish(self, record: dict[str, Any]) -> None: ...
+
+
+def _observed(observer: TickObserver | None, record: dict[str, Any]) -> dict[str, Any]:
+    if observer is not None:
+        observer.finish(record)
+    return record
+
+
 class TrialRunner:
     """Loads a scenario, SCT and pilot once and runs trials on them.
 
@@ -168,9 +186,10 @@ class TrialRunner:
             if self.sim.scenario.task == "drink" else Pilot.from_preset(config.user, height)
         )
 
-    def run(self, seed: int, object_xy: tuple[float, float] | None = None) -> dict[str, Any]:
+    def run(self, seed: int, object_xy: tuple[float, float] | None = None,
+            observer: TickObserver | None = None) -> dict[str, Any]:
         """One trial; returns its record (see :func:`~sct_sim.trials.run_trials` for the
-        fields). ``object_xy`` overrides the configuration's placement.
+        fields). ``object_xy`` overrides the configuration's placement; ``observer`` watches.
 
         BLAS and OpenMP run single-threaded here and while the runner loads: the thread count
         changes the order of the floating-point sums in the SCT's linear algebra and Ray's
@@ -178,9 +197,10 @@ class TrialRunner:
         them (and one trial per worker already keeps the cores busy).
         """
         with threadpool_limits(limits=1):
-            return self._run(seed, object_xy)
+            return self._run(seed, object_xy, observer)
 
-    def _run(self, seed: int, object_xy: tuple[float, float] | None) -> dict[str, Any]:
+    def _run(self, seed: int, object_xy: tuple[float, float] | None,
+             observer: TickObserver | None = None) -> dict[str, Any]:
         sim, cfg = self.sim, self.config
         sim.reset(seed=seed, object_xy=object_xy if object_xy is not None else cfg.object_xy)
         start_xy = sim.object_pose()[0][:2]
@@ -193,10 +213,12 @@ class TrialRunner:
         else:
             ctl = Runtime(sim, self.sct)
         self.pilot.reset([seed, 1])
+        if observer is not None:
+            observer.start(sim, ctl)
         if isinstance(self.pilot, DrinkPilot):
-            record = run_drink_trial(sim, ctl, self.pilot, cfg.time_limit)
-            return {"seed": int(seed), **record,
-                    "object_xy": [round(float(v), 6) for v in start_xy]}
+            record = run_drink_trial(sim, ctl, self.pilot, cfg.time_limit, observer)
+            return _observed(observer, {"seed": int(seed), **record,
+                                        "object_xy": [round(float(v), 6) for v in start_xy]})
         judge = OutcomeJudge(time_limit=cfg.time_limit)
         prev = sim.tcp_pose()[0]
         path = max_lift = max_tilt = 0.0
@@ -210,6 +232,8 @@ class TrialRunner:
             except SimUnstable:
                 outcome = judge.unstable(sim.time)
                 break
+            if observer is not None:
+                observer.tick(u)
             c = sim.contacts()
             tcp = sim.tcp_pose()[0]
             path += float(np.linalg.norm(tcp - prev))
@@ -226,7 +250,7 @@ class TrialRunner:
             max_tilt = max(max_tilt, sample.tilt_deg)
             outcome = judge.update(sample)
         moved = float(np.linalg.norm(sim.object_pose()[0][:2] - start_xy))
-        return {
+        return _observed(observer, {
             "seed": int(seed),
             "success": outcome.success,
             "reason": outcome.reason,
@@ -238,7 +262,8 @@ class TrialRunner:
             "max_tilt_deg": round(max_tilt, 3),
             "object_xy": [round(float(v), 6) for v in start_xy],
             "object_moved_m": round(moved, 6),
-        }
+        })
 
 
-__all__ = ["DEFAULT_SCT", "TrialConfig", "TrialRunner", "grasp_quat", "placement_checker"]
+__all__ = ["DEFAULT_SCT", "TickObserver", "TrialConfig", "TrialRunner", "grasp_quat",
+           "placement_checker"]
