@@ -450,7 +450,42 @@ def bench_section(docs: Docs) -> str:
                   rows), "",
             code(f"sct-sim bench sweep --trials {sw['trials']} --rounds {sw['rounds']} "
                  "--json docs/bench_sweep.json"), ""]
+    if docs.exists("bench_datasets.json"):
+        out += datasets_rows(docs.load("bench_datasets.json"))
     return "\n".join(out)
+
+
+def datasets_rows(d: dict[str, Any]) -> list[str]:
+    """§6.6: the export and the trial videos against the targets of issue 28."""
+    t = d["trial"]
+
+    def met(ok: bool) -> str:
+        return "met" if ok else "**not met**"
+
+    rows = [
+        [f"export `{d['export_demos']}` to robomimic HDF5", f"{d['export_s']:.2f} s "
+         f"({d['export_hdf5_mb']:.1f} MB)", "≤ 2 s", met(d["export_s"] <= 2.0)],
+        [f"video of a {t['sim_s']:.0f}-s trial, {d['video_size']}", f"{d['video_mb']:.2f} MB",
+         "≤ 1 MB", met(d["video_mb"] <= 1.0)],
+        ["trial with video / plain trial, wall time",
+         f"{d['trial_with_video_wall_s']:.1f} s / {d['trial_wall_s']:.1f} s = "
+         f"{d['video_over_trial']:.1f}×", "≤ 1.5×", met(d["video_over_trial"] <= 1.5)],
+        ["one frame: render, encode", f"{d['render_ms_per_frame']:.0f} ms, "
+         f"{d['encode_ms_per_frame']:.0f} ms", "", ""],
+    ]
+    slower = "rendering" if d["render_ms_per_frame"] > d["encode_ms_per_frame"] else "encoding"
+    why = "" if d["video_over_trial"] <= 1.5 else (
+        f" The time target is missed by a frame's {slower}, at 25 frames per simulated second.")
+    return ["### 6.6 Datasets and videos", "",
+            f"The shipped demonstrations exported (load, build, atomic write; no start-up), and "
+            f"trial {t['seed']} of `{t['scenario']}` with the `{t['user']}` pilot and a 10 s "
+            f"limit ({t['reason']} at {t['sim_s']:.1f} s) run plain and with `--video`, "
+            f"interleaved, medians of {d['rounds']} rounds; {d['cpus']} CPUs, 1-minute load "
+            f"average {d['load_before']:.1f} before and {d['load_after']:.1f} after, "
+            f"`MUJOCO_GL={d['gl']}`.{why}", "",
+            table(["", "measured", "target", ""], rows), "",
+            code(f"sct-sim bench datasets --rounds {d['rounds']} --json docs/bench_datasets.json"),
+            ""]
 
 
 def drink_section(docs: Docs) -> str:

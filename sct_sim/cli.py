@@ -44,6 +44,10 @@ BENCHMARKS["gc"] = ("sct_sim.benchmarks.gc", "generalized cylinder: projection a
 BENCHMARKS["kmp"] = ("sct_sim.benchmarks.kmp", "KMP null-space actions vs via-point refits")
 BENCHMARKS["sim"] = ("sct_sim.benchmarks.sim", "real-time factor: physics vs physics + mink IK")
 BENCHMARKS["trials"] = ("sct_sim.benchmarks.trials", "pick trials/min; trial RTF over bare physics")
+BENCHMARKS["datasets"] = (
+    "sct_sim.benchmarks.datasets",
+    "robomimic export and trial videos against their targets",
+)
 BENCHMARKS["sweep"] = (
     "sct_sim.benchmarks.sweep",
     "sweep trials/min: process pool vs Ray, 1-2 workers",

@@ -110,15 +110,21 @@ class VideoRecorder:
         self.camera.lookat[:] = (1 - a) * self.camera.lookat + a * lookat
         self.camera.distance = (1 - a) * self.camera.distance + a * distance
 
-    def frame(self) -> None:
-        """Render and encode the current state as the next frame."""
+    def render(self) -> np.ndarray:
+        """The current state through the following camera, (height, width, 3) uint8."""
         self._aim()
         self._renderer.update_scene(self.sim.data, camera=self.camera)
-        image = self._renderer.render()
-        frame = self._frame_type.from_ndarray(image, format="rgb24")
-        for packet in self._stream.encode(frame):
+        return self._renderer.render()
+
+    def encode(self, image: np.ndarray) -> None:
+        """Append ``image`` to the video as its next frame."""
+        for packet in self._stream.encode(self._frame_type.from_ndarray(image, format="rgb24")):
             self._out.mux(packet)
         self.frames += 1
+
+    def frame(self) -> None:
+        """Render and encode the current state as the next frame."""
+        self.encode(self.render())
 
     def tick(self) -> None:
         """Call once per control tick: takes every :attr:`every`-th tick as a frame."""

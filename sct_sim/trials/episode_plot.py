@@ -50,7 +50,8 @@ def episode_png(episode: Episode) -> bytes:
     for ax, (a, b), title, ylabel in views:
         for rings, tube in zip(episode.tubes, info.get("tubes", []), strict=False):
             color = _STATE_COLORS[state_index.get(tube["state"], 0) % len(_STATE_COLORS)]
-            ax.add_collection(PolyCollection(list(rings[:, :, [a, b]]), facecolors=color, alpha=0.04,
+            sections = list(rings[:, :, [a, b]])
+            ax.add_collection(PolyCollection(sections, facecolors=color, alpha=0.04,
                                              linewidths=0))
             centers = rings.mean(axis=1)
             ax.plot(centers[:, a], centers[:, b], "--", color=color, lw=0.8,

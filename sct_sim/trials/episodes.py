@@ -1,4 +1,4 @@
-"""A trial's episode, kept tick by tick (docs/design.md §7.6): ``sct-sim trials --record``,
+"""A trial's episode, kept tick by tick (docs/design.md §7.5): ``sct-sim trials --record``,
 ``--video`` and ``--plot-episodes``.
 
 An episode file is a demonstration file (:mod:`sct_sim.demos`) holding one demonstration of
