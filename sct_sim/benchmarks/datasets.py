@@ -7,8 +7,10 @@ Measured in one run, in interleaved rounds so that every figure sees the same ma
 * the export of the shipped demonstrations (``pick_cup_placements``): load the ``.npz``, build
   the robomimic HDF5 in memory, write it (the command minus Python's start-up and the
   scene load that reads its rates);
-* one trial on ``cup-edge`` with the novice pilot and a 10 s time limit, run plain and with
-  ``--video`` (same seed: the same trial), and the MP4's size;
+* one 10-s trial (a pick lasts 5-8 s, so the first 10 s of a drink with the expert pilot,
+  the first seed whose trial runs to the limit), run plain and with ``--video`` (same seed:
+  the same trial), and the MP4's size; the first video of a worker also makes its OpenGL
+  context (about 1 s, once);
 * one frame's offscreen rendering and its H.264 encoding, alone.
 """
 
@@ -33,12 +35,12 @@ from sct_sim.commands.argtypes import int_in
 from sct_sim.datasets import robomimic_bytes
 from sct_sim.demos import DemoSet
 from sct_sim.fileio import JSON_REPORT, atomic_write_bytes, atomic_write_text, check_outputs
-from sct_sim.resources import SHIPPED_DEMOS
+from sct_sim.resources import DRINK_SCT, SHIPPED_DEMOS
 from sct_sim.trials import TrialConfig, TrialRunner
 from sct_sim.trials.episodes import EpisodeOutputs, EpisodeWriter, trial_meta
 
-#: The filmed trial: long enough to reach the 10 s the target names.
-CONFIG = TrialConfig("cup-edge", "novice", time_limit=10.0)
+#: The filmed trial: the first 10 s of a drink (the target names a 10-s trial).
+CONFIG = TrialConfig("drink", "expert", sct=str(DRINK_SCT), time_limit=10.0)
 
 
 def _export_s(folder: Path) -> tuple[float, int]:
@@ -66,8 +68,19 @@ def _frame_ms(runner: TrialRunner, frames: int = 25) -> tuple[float, float]:
     return 1e3 * statistics.median(render), 1e3 * statistics.median(encode)
 
 
-def run_benchmark(rounds: int = 3, seed: int = 1, progress: bool = True) -> dict:
+def _ten_second_seed(runner: TrialRunner, tries: int = 30) -> int:
+    """The first seed whose trial lasts the whole time limit (else the longest of them)."""
+    times = {}
+    for seed in range(tries):
+        times[seed] = runner.run(seed)["time_s"]
+        if times[seed] >= CONFIG.time_limit - 1e-6:
+            return seed
+    return max(times, key=lambda s: times[s])
+
+
+def run_benchmark(rounds: int = 3, progress: bool = True) -> dict:
     runner = TrialRunner(CONFIG)
+    seed = _ten_second_seed(runner)
     export, plain, filmed, sizes, render, encode = [], [], [], [], [], []
     record: dict = {}
     load_before = os.getloadavg()[0]

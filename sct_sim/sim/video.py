@@ -10,6 +10,7 @@ every tick.
 from __future__ import annotations
 
 import io
+import weakref
 
 import mujoco
 import numpy as np
@@ -43,6 +44,29 @@ def _is_mp4(path) -> bool:
 MP4_FILE = FileKind("an MP4 video", _is_mp4)
 
 
+#: One renderer per simulation and frame size, kept while the simulation lives: making an
+#: OpenGL context costs about a second on software OpenGL, as much as a short trial.
+_RENDERERS: weakref.WeakKeyDictionary[Simulation, dict[tuple[int, int], mujoco.Renderer]] = (
+    weakref.WeakKeyDictionary())
+
+
+def _renderer(sim: Simulation, width: int, height: int) -> mujoco.Renderer:
+    kept = _RENDERERS.setdefault(sim, {})
+    if (width, height) not in kept:
+        # Software OpenGL (no GPU) spends most of a frame on multisampling, shadows and
+        # reflections: without them a frame takes a third of the time (docs/design.md §7.5).
+        quality = sim.model.vis.quality
+        samples, quality.offsamples = quality.offsamples, 0  # read when the context is made
+        try:
+            renderer = make_renderer(sim.model, width, height)
+        finally:
+            quality.offsamples = samples
+        for flag in (mujoco.mjtRndFlag.mjRND_SHADOW, mujoco.mjtRndFlag.mjRND_REFLECTION):
+            renderer.scene.flags[flag] = 0
+        kept[(width, height)] = renderer
+    return kept[(width, height)]
+
+
 def _import_av():
     try:
         import av
@@ -73,16 +97,7 @@ class VideoRecorder:
         av = _import_av()
         self.sim = sim
         self.every = max(1, round(1.0 / (fps * sim.control_dt)))
-        # Software OpenGL (no GPU) spends most of a frame on multisampling, shadows and
-        # reflections: without them a frame takes a third of the time (docs/notes.md, *Videos*).
-        quality = sim.model.vis.quality
-        samples, quality.offsamples = quality.offsamples, 0  # read when the context is made
-        try:
-            self._renderer = make_renderer(sim.model, width, height)
-        finally:
-            quality.offsamples = samples
-        for flag in (mujoco.mjtRndFlag.mjRND_SHADOW, mujoco.mjtRndFlag.mjRND_REFLECTION):
-            self._renderer.scene.flags[flag] = 0
+        self._renderer = _renderer(sim, width, height)
         self._buf = io.BytesIO()
         self._out = av.open(self._buf, "w", format="mp4")
         self._stream = self._out.add_stream("libx264", rate=fps)
@@ -133,21 +148,18 @@ class VideoRecorder:
         self._ticks += 1
 
     def finish(self) -> bytes:
-        """Flush the encoder; the MP4 file's bytes. The recorder is closed afterwards."""
+        """Flush the encoder; the MP4 file's bytes. The recorder is closed afterwards (the
+        renderer is kept for the simulation's next video)."""
         if self.frames == 0:
             self.frame()
         for packet in self._stream.encode():
             self._out.mux(packet)
         self._out.close()
-        self._renderer.close()
         return self._buf.getvalue()
 
     def close(self) -> None:
-        """Release the renderer and the encoder without a file (an aborted recording)."""
-        try:
-            self._out.close()
-        finally:
-            self._renderer.close()
+        """Release the encoder without a file (an aborted recording)."""
+        self._out.close()
 
 
 __all__ = ["FPS", "MP4_FILE", "VideoRecorder"]
