@@ -197,3 +197,20 @@ def test_a_drink_episode_replays_to_the_same_outcome(tmp_path):
     assert episode.demos.site_names == ("mouth",)
     outcome = replay_outcome(load_scenario("drink"), episode)
     assert (outcome.reason, round(outcome.time, 6)) == (record["reason"], record["time_s"])
+
+
+def test_a_damaged_episode_record_is_one_line(recorded, tmp_path, capsys):
+    """An episode whose record lost its outcome is refused by playback in one line."""
+    import json
+
+    _, out = recorded
+    with np.load(next(out.glob("*.npz")), allow_pickle=False) as npz:
+        arrays = {k: npz[k] for k in npz.files}
+    meta = json.loads(str(arrays["meta"][()]))
+    del meta["episode"]["record"]["reason"]
+    arrays["meta"] = np.array(json.dumps(meta))
+    bad = tmp_path / "bad.npz"
+    np.savez(bad, **arrays)
+    assert cli.main(["playback", str(bad)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "episode.record" in err[0]

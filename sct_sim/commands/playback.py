@@ -58,6 +58,7 @@ def run(args: argparse.Namespace) -> int:
         except SctSimError as exc:
             raise SctSimError(f"--video: {exc}") from None
     demo_set = DemoSet.load(args.demos)
+    episode = Episode.load(args.demos) if demo_set.episode is not None else None  # a trial
     if demo_set.scene not in SCENARIOS:
         raise InvalidInputError(
             f"{args.demos}: recorded on unknown scene {demo_set.scene!r}; "
@@ -90,8 +91,8 @@ def run(args: argparse.Namespace) -> int:
     if all(rep.max_deviation == 0.0 for rep in reports.values()):
         print("the replay is bit-exact: the same targets on the same physics give the same "
               "states (deterministic MuJoCo and controller)")
-    if demo_set.episode is not None and args.mode == "targets":
-        _print_outcomes(args.demos, sim)
+    if episode is not None and args.mode == "targets":
+        _print_outcome(episode, sim)
     files = []
     if video is not None:
         files.append((args.video, video.finish()))
@@ -113,9 +114,8 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def _print_outcomes(path: str, sim) -> None:
+def _print_outcome(episode: Episode, sim) -> None:
     """A recorded trial: the outcome its judge gave and the one the replay reaches."""
-    episode = Episode.load(path)
     record = episode.info["record"]
     replayed = replay_outcome(sim, episode)
     print(f"trial outcome: recorded {record['reason']} at {record['time_s']:.2f} s, replayed "

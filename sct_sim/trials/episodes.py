@@ -77,9 +77,19 @@ class Episode:
         info = demos.episode
         if demos.source != "trial" or info is None or len(demos.demos) != 1:
             raise FileFormatError(f"{path}: a demonstration file, not a recorded trial")
+        config, record = info.get("config"), info.get("record")
+        limit = config.get("time_limit_s") if isinstance(config, dict) else None
+        if not (isinstance(limit, int | float) and not isinstance(limit, bool) and limit > 0):
+            raise FileFormatError(f"{path}: meta 'episode.config.time_limit_s' must be a "
+                                  f"number > 0, got {limit!r:.40}")
+        if not (isinstance(record, dict) and isinstance(record.get("reason"), str)
+                and isinstance(record.get("time_s"), int | float)):
+            raise FileFormatError(f"{path}: meta 'episode.record' must hold the trial's "
+                                  "'reason' and 'time_s'")
         tubes_meta = info.get("tubes", [])
-        if not isinstance(tubes_meta, list):
-            raise FileFormatError(f"{path}: meta 'episode.tubes' must be a list")
+        if not isinstance(tubes_meta, list) or not all(
+                isinstance(t, dict) and isinstance(t.get("state"), str) for t in tubes_meta):
+            raise FileFormatError(f"{path}: meta 'episode.tubes' must be a list of states")
         tubes = []
         with np.load(path, allow_pickle=False) as npz:
             for j in range(len(tubes_meta)):
