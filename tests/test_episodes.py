@@ -106,6 +106,22 @@ def test_run_trials_with_episodes_gives_the_same_records(tmp_path):
                      for i, t in enumerate(plain["trials"])]
 
 
+def test_filming_does_not_change_the_trial(tmp_path):
+    import av
+
+    config = TrialConfig(scenario="cup-edge", user="novice", time_limit=1.5)
+    runner = TrialRunner(config)
+    writer = EpisodeWriter(EpisodeOutputs(video_dir=str(tmp_path), index=3), trial_meta(config))
+    filmed = runner.run(8, observer=writer)
+    assert filmed == runner.run(8)
+    (path,) = tmp_path.iterdir()
+    assert path.name == f"trial0003_seed8_{filmed['reason']}.mp4"
+    with av.open(str(path)) as f:
+        frames = sum(1 for _ in f.decode(video=0))
+    ticks = round(filmed["time_s"] / 0.01)
+    assert frames == 1 + -(-ticks // 4)  # the reset, then every fourth of the ticks
+
+
 def test_video_shows_the_gripper_and_the_object(sim):
     """Segmentation through the video's own camera: the object's and the fingers' geoms are in
     the picture, at the start (the gripper far from the object) and at the grasp."""

@@ -6,6 +6,8 @@
 * :mod:`~sct_sim.trials.executors`: where trials run (this process, a process pool, Ray);
 * :mod:`~sct_sim.trials.batch`: many trials of one configuration;
 * :mod:`~sct_sim.trials.output`: the printed table and the JSON / CSV / PNG files;
+* :mod:`~sct_sim.trials.episodes`: a trial kept tick by tick, filmed and plotted
+  (:mod:`~sct_sim.trials.episode_plot`), and replayed to its outcome;
 * :mod:`~sct_sim.trials.sweep`: trials over a grid of placements x pilots x SCTs, resumable;
 * :mod:`~sct_sim.trials.maps`: the sweep's success-rate heatmaps.
 """
