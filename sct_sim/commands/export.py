@@ -27,7 +27,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="demonstration .npz files (shipped ones by name) or trial episodes from "
              "'sct-sim trials --record'; all of one scene and one set of states",
     )
-    parser.add_argument("--format", required=True, help=f"one of {', '.join(FORMATS)}")
+    parser.add_argument("--format", default="robomimic",
+                        help=f"one of {', '.join(FORMATS)} (default: robomimic)")
     parser.add_argument("--out", required=True, help="HDF5 file to write")
     parser.add_argument(
         "--valid-fraction", type=float_in(0.0, 0.9, lo_open=False), default=0.1,
