@@ -32,6 +32,10 @@ COMMANDS["sweep"] = (
     "sct_sim.commands.sweep",
     "success maps: trials over placements x users x SCTs",
 )
+COMMANDS["devices"] = (
+    "sct_sim.commands.devices",
+    "list the input devices attached (SpaceMice, gamepads)",
+)
 COMMANDS["teleop"] = ("sct_sim.ui.cli", "browser teleop page: joystick, SCT, correction mode")
 
 # name -> (module, one-line help), run as ``sct-sim bench NAME``

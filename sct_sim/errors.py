@@ -25,6 +25,10 @@ class MissingExtraError(SctSimError, ImportError):
     """An optional feature was asked for but its extra is not installed (the message says how)."""
 
 
+class DeviceError(SctSimError, OSError):
+    """An input device could not be opened, or stopped answering (unplugged)."""
+
+
 class WriteError(SctSimError, OSError):
     """A file could not be written; the message names the user's path, never a temporary file.
 

@@ -39,6 +39,7 @@ import numpy as np
 from tqdm import tqdm
 
 from sct_sim.constraints import GeneralizedCylinder
+from sct_sim.devices.profile import Profile, apply_profile
 from sct_sim.errors import InvalidInputError
 from sct_sim.sct.correction import CorrectionSession, CorrectionSettings
 from sct_sim.sct.interfaces import SimulationView
@@ -62,9 +63,6 @@ RISE_CHORD_POINTS = 5
 #: Where the path runs level over the table, it counts as over the table from this far in
 #: front of the near edge, m: the tube around the mean line is about this wide there.
 LEVEL_EDGE_MARGIN_M = 0.02
-#: An EMG-like (``quantize``) interface gives a full step on an axis once the intended
-#: deflection reaches this, else nothing.
-QUANTIZE_THRESHOLD = 0.5
 
 
 class CorrectableRuntime(Protocol):
@@ -205,6 +203,8 @@ class Corrector:
         self.object_pos = np.asarray(object_pos, dtype=float)
         self.grasp_height = float(grasp_height)
         self.params = params or CorrectorParams()
+        #: The interface: linear, and EMG-like steps with ``quantize`` (:mod:`sct_sim.devices`).
+        self.profile = Profile(name="corrector", dead_zone=0.0, quantize=self.params.quantize)
         self.rng = np.random.default_rng(seed)
         self.done = False
         self._held = np.zeros(3)
@@ -340,9 +340,7 @@ class Corrector:
             u = p.push * across
             self._push = (goal, goal.amount, duration)
         u = u + self.rng.normal(0.0, p.noise_std, 3)
-        if p.quantize:
-            u = np.where(np.abs(u) >= QUANTIZE_THRESHOLD, np.sign(u), 0.0)
-        return np.clip(u, -1.0, 1.0), duration
+        return apply_profile(self.profile, u)[0], duration
 
 
 def _session(runtime: CorrectableRuntime) -> CorrectionSession:

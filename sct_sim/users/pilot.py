@@ -25,8 +25,10 @@ Its plan is what a careful person does:
 
 Each decision is a proportional command ``(goal − tcp) / gain_distance`` (full deflection far
 away, easing off near the goal), to which the person's imperfections are applied in order:
-a constant bias, Gaussian noise, saturation (``|u_j| ≤ saturation``), and for EMG-like
-interfaces quantization to {−1, 0, 1} per axis (``|u_j| < deadband`` gives 0). The person
+a constant bias, Gaussian noise, then the person's input profile (:func:`PilotParams.profile`,
+the same code a real device's command goes through, :mod:`sct_sim.devices.profile`):
+saturation (``|u_j| ≤ saturation``), and for EMG-like interfaces quantization to {−1, 0, 1}
+per axis (``|u_j| < deadband`` gives 0). The person
 also misjudges where the object is by a constant offset per trial (``perception_std`` per axis;
 depth from a seat is never exact). Decisions are taken at ``rate_hz`` and held in between
 (zero-order hold), and each takes effect only ``delay_s`` after the observation it was based
@@ -46,6 +48,7 @@ from typing import Any
 
 import numpy as np
 
+from sct_sim.devices.profile import QUANTIZE_THRESHOLD, Profile, apply_profile
 from sct_sim.errors import InvalidInputError
 
 #: Float slack when comparing times that are sums of control periods.
@@ -91,7 +94,7 @@ class PilotParams:
     bias: float = 0.0
     saturation: float = 1.0
     quantize: bool = False
-    deadband: float = 0.5
+    deadband: float = QUANTIZE_THRESHOLD
     perception_std: float = 0.0
     gain_distance: float = 0.04
     standoff: float = 0.10
@@ -122,6 +125,12 @@ class PilotParams:
             raise InvalidInputError(
                 f"pilot lift_command must be in [-1, 1], got {self.lift_command!r}"
             )
+
+    def profile(self) -> Profile:
+        """The person's interface as an input profile: no dead zone, linear, their saturation
+        and (EMG-like) quantization."""
+        return Profile(name="pilot", dead_zone=0.0, saturation=self.saturation,
+                       quantize=self.quantize, quantize_threshold=self.deadband)
 
 
 #: Named users. ``expert``: quick, precise, steady. ``novice``: slower to react, noisy, with a
@@ -238,6 +247,7 @@ class Pilot:
             raise InvalidInputError(f"grasp_height must be finite, got {grasp_height!r}")
         self.grasp_height = float(grasp_height)
         self.params = params if params is not None else PilotParams()
+        self.profile = self.params.profile()
         self.reset(seed)
 
     @classmethod
@@ -345,10 +355,7 @@ class Pilot:
         return bool(t - t0 >= p.settle_s - _EPS and np.linalg.norm(tcp - tcp0) < p.settle_move)
 
     def _imperfect(self, raw: np.ndarray) -> np.ndarray:
-        """Bias, noise, saturation and (EMG-like) quantization of an intended command."""
-        p = self.params
-        u = raw + self.bias_vector + p.noise_std * self.rng.normal(size=3)
-        u = np.clip(u, -p.saturation, p.saturation)
-        if p.quantize:
-            u = np.where(np.abs(u) >= p.deadband, np.sign(u), 0.0)
-        return u
+        """Bias and noise on an intended command, then the person's profile (saturation and
+        EMG-like quantization)."""
+        u = raw + self.bias_vector + self.params.noise_std * self.rng.normal(size=3)
+        return apply_profile(self.profile, u)[0]

@@ -1,0 +1,81 @@
+"""Which input devices are attached (``sct-sim devices``), and opening one by kind."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+from sct_sim.devices.device import Device
+from sct_sim.errors import InvalidInputError, MissingExtraError
+
+#: The kinds of device on the machine running the session (``--device``).
+LOCAL_KINDS = ("spacemouse", "gamepad")
+
+
+@dataclass(frozen=True)
+class FoundDevice:
+    """One attached device: its kind (:data:`LOCAL_KINDS`), its name, where it is."""
+
+    kind: str
+    name: str
+    path: str
+
+
+@dataclass
+class Search:
+    """What :func:`find_devices` found, and which kinds it could look for.
+
+    Attributes:
+        found: The devices attached.
+        looked: The kinds looked for ("SpaceMice (hidapi)").
+        missing: One line per kind not looked for (its part of the ``devices`` extra missing).
+    """
+
+    found: list[FoundDevice] = field(default_factory=list)
+    looked: list[str] = field(default_factory=list)
+    missing: list[str] = field(default_factory=list)
+
+
+def find_devices() -> Search:
+    """The SpaceMice (through hidapi) and gamepads (through evdev) attached."""
+    from sct_sim.devices.gamepad import find_gamepads
+    from sct_sim.devices.spacemouse import find_spacemice, spacemouse_name
+
+    search = Search()
+    try:
+        for info in find_spacemice():
+            path = info["path"]
+            shown = path.decode(errors="replace") if isinstance(path, bytes) else str(path)
+            search.found.append(FoundDevice("spacemouse", spacemouse_name(info), shown))
+        search.looked.append("SpaceMice (hidapi)")
+    except MissingExtraError as exc:
+        search.missing.append(f"SpaceMice not looked for: {exc}")
+    try:
+        for device in find_gamepads():
+            search.found.append(FoundDevice("gamepad", str(device.name), str(device.path)))
+            device.close()
+        search.looked.append("gamepads (evdev)")
+    except MissingExtraError as exc:
+        search.missing.append(f"gamepads not looked for: {exc}")
+    return search
+
+
+def open_device(kind: str, path: str | None = None,
+                clock: Callable[[], float] = time.monotonic) -> Device:
+    """Open a device of ``kind`` (the first found, or the one at ``path``).
+
+    Raises:
+        InvalidInputError: An unknown kind.
+        MissingExtraError: Its part of the ``devices`` extra is not installed.
+        DeviceError: None is attached, or it cannot be opened.
+    """
+    if kind == "spacemouse":
+        from sct_sim.devices.spacemouse import SpaceMouse
+
+        return SpaceMouse.open(path, clock)
+    if kind == "gamepad":
+        from sct_sim.devices.gamepad import Gamepad
+
+        return Gamepad.open(path, clock)
+    raise InvalidInputError(f"unknown device kind {kind!r}; kinds: {', '.join(LOCAL_KINDS)}")
