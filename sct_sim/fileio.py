@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from sct_sim.errors import InvalidInputError, WriteError
+from sct_sim.errors import FileFormatError, InvalidInputError, WriteError
 
 
 def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> Path:
@@ -244,3 +244,27 @@ def check_outputs(
         seen.append((f"the output {flag} {p}", p, st))
         chosen[flag] = p
     return chosen
+
+
+def read_json(path: str | os.PathLike, what: str) -> object:
+    """The JSON document in ``path``, ``what`` naming the kind of file in the messages.
+
+    Raises:
+        FileFormatError: One line naming the path: missing, a folder, unreadable, not text,
+            not valid JSON (where), or nested too deeply.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise FileFormatError(f"{path}: {'is a folder' if path.is_dir() else 'no such file'}, "
+                              f"not {what}")
+    try:
+        return json.loads(path.read_text(encoding="utf-8"))
+    except OSError as exc:
+        raise FileFormatError(f"{path}: cannot read ({exc.strerror})") from None
+    except UnicodeDecodeError as exc:
+        raise FileFormatError(f"{path}: not a text file ({exc.reason})") from None
+    except json.JSONDecodeError as exc:
+        raise FileFormatError(f"{path}: not valid JSON (line {exc.lineno}, column "
+                              f"{exc.colno}: {exc.msg}); is the file truncated?") from None
+    except RecursionError:
+        raise FileFormatError(f"{path}: JSON nested too deeply to be {what}") from None

@@ -155,7 +155,7 @@ def test_a_malformed_profile_is_one_line_naming_the_field(tmp_path, entries, fie
 
 
 @pytest.mark.parametrize("text, words", [
-    ("{", "not valid JSON"), ("[1, 2]", "JSON object"), (None, "no such file"),
+    ("{", "not valid JSON"), ("[1, 2]", "JSON object"), (None, "no such input profile"),
 ])
 def test_an_unreadable_profile_is_one_line(tmp_path, text, words):
     path = tmp_path / "p.json"
@@ -163,6 +163,8 @@ def test_an_unreadable_profile_is_one_line(tmp_path, text, words):
         path.write_text(text)
     with pytest.raises(FileFormatError, match=words):
         load_profile(path)
+    with pytest.raises(FileFormatError, match="is a folder"):
+        load_profile(tmp_path)
 
 
 def test_profile_checks_its_own_values():

@@ -45,7 +45,7 @@ from typing import Any
 import numpy as np
 
 from sct_sim.errors import FileFormatError, InvalidInputError, SctSimError, one_line
-from sct_sim.fileio import atomic_write_text, tagged_json_kind
+from sct_sim.fileio import atomic_write_text, read_json, tagged_json_kind
 
 FORMAT = "sct_sim.profile"
 VERSION = 1
@@ -289,21 +289,10 @@ def load_profile(path: str | Path) -> Profile:
             unknown entry, a value out of range, naming the entry).
     """
     path = Path(path)
-    if not path.is_file():
-        what = "is a directory" if path.is_dir() else "no such file"
-        raise FileFormatError(f"{path}: {what}, not an input profile (presets, by name: "
+    if not path.exists():
+        raise FileFormatError(f"{path}: no such input profile (presets, by name: "
                               f"{', '.join(PRESETS)})")
-    try:
-        data = json.loads(path.read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise FileFormatError(f"{path}: cannot read ({exc.strerror})") from exc
-    except UnicodeDecodeError as exc:
-        raise FileFormatError(f"{path}: not a text file ({exc.reason})") from exc
-    except json.JSONDecodeError as exc:
-        raise FileFormatError(f"{path}: not valid JSON (line {exc.lineno}, column "
-                              f"{exc.colno}: {exc.msg})") from exc
-    except RecursionError:
-        raise FileFormatError(f"{path}: JSON nested too deeply to be a profile") from None
+    data = read_json(path, "an input profile")
     try:
         return profile_from_dict(data, name=path.stem)
     except SctSimError as exc:

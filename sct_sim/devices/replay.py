@@ -14,7 +14,6 @@ optional; names: :class:`~sct_sim.devices.Button`).
 
 from __future__ import annotations
 
-import json
 import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -24,6 +23,10 @@ import numpy as np
 
 from sct_sim.devices.device import Button, Reading, buttons_from_names, zero_reading
 from sct_sim.errors import DeviceError, FileFormatError, InvalidInputError, SctSimError, one_line
+from sct_sim.fileio import read_json
+
+#: Float slack when comparing a clock's time with a sample's, s.
+_SLACK_S = 1e-9
 
 
 class ReplayDevice:
@@ -78,7 +81,8 @@ class ReplayDevice:
         if self._start is None:
             self._start = now
         elapsed = now - self._start
-        k = int(np.searchsorted(self.times, elapsed, side="right")) - 1
+        # A poll on a sample's time reads that sample, whatever the float sums of the clock.
+        k = int(np.searchsorted(self.times, elapsed + _SLACK_S, side="right")) - 1
         if k < 0:
             return zero_reading(now)
         # Buttons held at any sample since the last read: a one-sample press is not lost to a
@@ -128,13 +132,7 @@ class ReplayDevice:
         Raises:
             FileFormatError: One line naming the file and the sample at fault.
         """
-        try:
-            data = json.loads(Path(path).read_text(encoding="utf-8"))
-        except OSError as exc:
-            raise FileFormatError(f"{path}: cannot read ({exc.strerror})") from None
-        except (UnicodeDecodeError, json.JSONDecodeError, RecursionError) as exc:
-            raise FileFormatError(f"{path}: not a JSON command stream ({one_line(exc)})"
-                                  ) from None
+        data = read_json(path, "a JSON command stream")
         try:
             times, commands, buttons = _samples(data)
             return cls(times, commands, buttons, name=f"replay of {Path(path).name}", clock=clock)
