@@ -181,8 +181,10 @@ def test_the_pilots_commands_are_what_they_were(u, saturation, quantized, deadba
     """Bit for bit the pilot's former clip-then-quantise and the corrector's quantise-then-clip
     (written out here), now through the profile; only an input of exactly −0.0 now gives +0.0
     (``+ 0.0`` below makes the two zeros one)."""
-    if quantized and deadband > saturation:
-        return  # refused now: such a person's every command would be zero
+    if quantized and deadband > saturation:  # every command would be zero: refused
+        with pytest.raises(InvalidInputError, match="pilot deadband"):
+            PilotParams(saturation=saturation, quantize=quantized, deadband=deadband)
+        return
     params = PilotParams(saturation=saturation, quantize=quantized, deadband=deadband)
     old = np.clip(u, -saturation, saturation)
     if quantized:

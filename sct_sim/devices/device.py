@@ -63,7 +63,8 @@ class Reading:
 
     Attributes:
         command: Deflection (3,) in [−1, 1]³, before the person's profile.
-        buttons: The buttons held.
+        buttons: The buttons held now or at any moment since the previous read (so that a tap
+            between two polls is not lost).
         time: When this state was known to be current, on the session's clock
             (:func:`time.monotonic` unless a device is given another), s.
     """

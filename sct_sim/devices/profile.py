@@ -133,8 +133,8 @@ class Profile:
 
 
 #: Named profiles. ``default``: linear, a small dead zone. ``fine``: half speed, a quadratic
-#: response (a quarter of the command at half deflection) and a light smoothing, for
-#: positioning to a millimetre. ``low-bandwidth``: an EMG-like or switch interface, three
+#: response (a tenth of full speed at half deflection) and a light smoothing, for positioning
+#: to a millimetre. ``low-bandwidth``: an EMG-like or switch interface, three
 #: commands per axis (−1, 0, +1).
 PRESETS: dict[str, Profile] = {
     "default": Profile(),

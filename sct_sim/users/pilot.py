@@ -121,6 +121,11 @@ class PilotParams:
                 )
         if not 0 < self.saturation <= 1:
             raise InvalidInputError(f"pilot saturation must be in (0, 1], got {self.saturation!r}")
+        if self.quantize and self.deadband > self.saturation:
+            raise InvalidInputError(
+                f"pilot deadband {self.deadband!r} is above its saturation {self.saturation!r}: "
+                "every quantized command would be zero"
+            )
         if not -1 <= self.lift_command <= 1:
             raise InvalidInputError(
                 f"pilot lift_command must be in [-1, 1], got {self.lift_command!r}"
