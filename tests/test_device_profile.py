@@ -11,7 +11,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from sct_sim.devices import PRESETS, Profile, apply_profile, load_profile, save_profile
-from sct_sim.devices.profile import quantize, resolve_profile, smooth
+from sct_sim.devices.profile import calibrate, quantize, resolve_profile, smooth
 from sct_sim.errors import FileFormatError, InvalidInputError
 from sct_sim.users import CorrectorParams, PilotParams
 
@@ -118,7 +118,8 @@ def test_axis_mapping_and_inversion():
 
 def test_profile_file_round_trip_and_presets(tmp_path):
     p = Profile(name="alice", dead_zone=0.12, gain=0.7, exponent=1.5, smoothing_s=0.05,
-                axes=(2, 0, None), invert=(False, True, False), saturation=0.8, dead_man=True)
+                axes=(2, 0, None), invert=(False, True, False), saturation=0.8, dead_man=True,
+                centre=(0.1, 0.0, -0.05), low=(-0.8, -1.0, -1.0), high=(0.9, 1.0, 0.7))
     path = save_profile(p, tmp_path / "alice.json")
     assert load_profile(path) == p
     (tmp_path / "bob.json").write_text(json.dumps({"preset": "fine", "gain": 0.3}))
@@ -143,6 +144,8 @@ def test_profile_file_round_trip_and_presets(tmp_path):
     ({"preset": "turbo"}, "turbo"),
     ({"quantize": True, "saturation": 0.4}, "quantize_threshold"),
     ({"version": 7}, "version"),
+    ({"centre": [0, 0, 2]}, "centre"),
+    ({"low": [0.5, -1, -1]}, "low, centre, high: raw axis x"),
     ({"format": "sct_sim.sct"}, "format"),
 ])
 def test_a_malformed_profile_is_one_line_naming_the_field(tmp_path, entries, field):
@@ -195,3 +198,28 @@ def test_the_pilots_commands_are_what_they_were(u, saturation, quantized, deadba
     old = np.where(np.abs(u) >= 0.5, np.sign(u), 0.0) if quantized else u
     new = apply_profile(Profile(dead_zone=0.0, quantize=corrector.quantize), u)[0]
     assert (new + 0.0).tobytes() == (np.clip(old, -1.0, 1.0) + 0.0).tobytes()
+
+
+def test_calibration_of_a_stick_that_rests_off_centre_and_falls_short():
+    rng = np.random.default_rng(3)
+    # Raw x rests at 0.1 with a jitter of ±0.02 and reaches −0.8 and 0.9; raw y is a good axis;
+    # raw z is never moved (a two-axis stick).
+    rest = np.column_stack([0.1 + rng.uniform(-0.02, 0.02, 200), rng.uniform(-0.01, 0.01, 200),
+                            np.zeros(200)])
+    sweep = np.column_stack([np.linspace(-0.8, 0.9, 300), np.linspace(1.0, -1.0, 300),
+                             np.zeros(300)])
+    p = calibrate(Profile(dead_zone=0.0), rest, sweep)
+    assert p.centre[:2] == pytest.approx([0.1, 0.0], abs=0.005)
+    assert (p.low[0], p.high[0]) == (-0.8, 0.9) and (p.low[2], p.centre[2], p.high[2]) == (-1, 0, 1)
+    # Each side's jitter over its span, times the margin 1.5: the rest gives no command.
+    assert p.dead_zone == pytest.approx(1.5 * 0.02 / 0.8, rel=0.1)
+    assert all(not apply_profile(p, x)[0].any() for x in rest)
+    assert apply_profile(p, [0.9, -1.0, 0.0])[0] == pytest.approx([1.0, -1.0, 0.0])
+    assert apply_profile(p, [-0.8, 1.0, 0.0])[0] == pytest.approx([-1.0, 1.0, 0.0])
+    xs = np.linspace(-1, 1, 101)
+    out = [apply_profile(p, [x, 0, 0])[0][0] for x in xs]
+    assert np.all(np.diff(out) >= 0)  # still monotone, and beyond the limits it saturates
+    with pytest.raises(InvalidInputError, match="no axis moved"):
+        calibrate(Profile(), rest, rest)
+    with pytest.raises(InvalidInputError, match="readings at rest"):
+        calibrate(Profile(), [], sweep)

@@ -5,6 +5,9 @@ fine positioning wants a soft response near the centre, a switch or EMG interfac
 "off" or "full" per axis. A :class:`Profile` holds these settings; :func:`apply_profile` applies
 them, in this order, to one raw reading ``x`` in [−1, 1]³:
 
+0. *calibration* of each raw axis i: its rest ``centre`` maps to 0 and its measured ``low`` and
+   ``high`` to −1 and 1, linearly on each side (a stick that rests off centre, or does not
+   reach ±1; :func:`calibrate` measures them);
 1. *axis mapping and inversion*: command axis ``j`` reads raw axis ``axes[j]`` (or nothing),
    negated if ``invert[j]``; the result is clipped to [−1, 1];
 2. *smoothing*: a first-order low-pass with time constant τ, ``f ← f + (1 − e^(−Δt/τ))(x − f)``
@@ -16,7 +19,7 @@ them, in this order, to one raw reading ``x`` in [−1, 1]³:
 5. *gain* g, then *saturation* s: ``clip(g v, −s, s)``;
 6. *quantisation* (EMG-like interfaces): ``sign(v)`` where ``|v| ≥ q``, else 0.
 
-Stages 1 and 3–6 are per-axis and stateless; only the smoothing carries a state between
+Stages 0, 1 and 3–6 are per-axis and stateless; only the smoothing carries a state between
 readings, which the caller keeps (:class:`sct_sim.devices.DeviceInput` does). The simulated
 people (:mod:`sct_sim.users`) pass their commands through the same function, with a profile
 built from their saturation and quantisation.
@@ -27,7 +30,8 @@ unless given) and changes the entries it names::
     {"format": "sct_sim.profile", "version": 1, "name": "alice", "preset": "fine",
      "dead_zone": 0.1, "gain": 0.5, "exponent": 2.0, "smoothing_s": 0.1,
      "axes": ["x", "y", "z"], "invert": [false, false, false], "saturation": 1.0,
-     "quantize": false, "quantize_threshold": 0.5, "dead_man": false}
+     "quantize": false, "quantize_threshold": 0.5, "dead_man": false,
+     "centre": [0, 0, 0], "low": [-1, -1, -1], "high": [1, 1, 1]}
 
 ``axes`` entries are ``"x"``, ``"y"``, ``"z"`` or ``null`` (that command axis is off), each raw
 axis used at most once. ``dead_man``: no command unless the device's dead-man button is held
@@ -54,6 +58,8 @@ PROFILE_FILE = tagged_json_kind("an input profile", FORMAT)
 #: A quantising interface gives a full step on an axis once the deflection reaches this.
 QUANTIZE_THRESHOLD = 0.5
 AXIS_NAMES = ("x", "y", "z")
+#: Least travel from the centre, each way, for an axis to be calibrated.
+MIN_CALIBRATION_TRAVEL = 0.2
 
 # name -> (low, high, low end open): the range of each number of a profile.
 _RANGES: dict[str, tuple[float, float, bool]] = {
@@ -82,6 +88,8 @@ class Profile:
         quantize: Commands become {−1, 0, 1} per axis (EMG-like interfaces).
         quantize_threshold: With ``quantize``, magnitudes below this give 0, in [0, 1].
         dead_man: No command unless the dead-man button is held.
+        centre, low, high: Per raw axis, its value at rest and at its two limits
+            (−1 ≤ low < centre < high ≤ 1).
     """
 
     name: str = "default"
@@ -95,6 +103,9 @@ class Profile:
     quantize: bool = False
     quantize_threshold: float = QUANTIZE_THRESHOLD
     dead_man: bool = False
+    centre: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    low: tuple[float, float, float] = (-1.0, -1.0, -1.0)
+    high: tuple[float, float, float] = (1.0, 1.0, 1.0)
 
     def __post_init__(self) -> None:
         for key, (lo, hi, lo_open) in _RANGES.items():
@@ -118,6 +129,19 @@ class Profile:
             if not isinstance(getattr(self, key), bool):
                 raise InvalidInputError(f"profile {key}: expected true or false, "
                                         f"got {getattr(self, key)!r:.40}")
+        for key in ("centre", "low", "high"):
+            v = getattr(self, key)
+            if not (isinstance(v, tuple) and len(v) == 3 and all(
+                    isinstance(x, int | float) and not isinstance(x, bool) and -1 <= x <= 1
+                    for x in v)):
+                raise InvalidInputError(f"profile {key}: expected three numbers in [-1, 1], "
+                                        f"got {v!r:.60}")
+        for i in range(3):
+            if not self.low[i] < self.centre[i] < self.high[i]:
+                raise InvalidInputError(
+                    f"profile low, centre, high: raw axis {AXIS_NAMES[i]} needs low < centre < "
+                    f"high, got "
+                    f"{self.low[i]:g}, {self.centre[i]:g}, {self.high[i]:g}")
         if self.quantize and self.quantize_threshold > self.saturation:
             raise InvalidInputError(
                 f"profile quantize_threshold: {self.quantize_threshold:g} is above the "
@@ -129,6 +153,8 @@ class Profile:
         d = asdict(self)
         d["axes"] = [None if a is None else AXIS_NAMES[a] for a in self.axes]
         d["invert"] = list(self.invert)
+        for key in ("centre", "low", "high"):
+            d[key] = list(getattr(self, key))
         return {"format": FORMAT, "version": VERSION, **d}
 
 
@@ -144,11 +170,19 @@ PRESETS: dict[str, Profile] = {
 
 
 # ---------------------------------------------------------------------- the stages
+def calibrated(profile: Profile, x: np.ndarray) -> np.ndarray:
+    """Stage 0: each raw axis from its measured centre and limits to [−1, 1]."""
+    c, lo, hi = (np.asarray(getattr(profile, k), dtype=float) for k in ("centre", "low", "high"))
+    return np.where(x >= c, (x - c) / (hi - c), (x - c) / (c - lo))
+
+
 def map_axes(profile: Profile, raw: Any) -> np.ndarray:
-    """Stage 1: the command axes read from ``raw`` (3,), inverted where asked, in [−1, 1]."""
+    """Stages 0 and 1: the command axes read from calibrated ``raw`` (3,), inverted where
+    asked, in [−1, 1]."""
     x = np.asarray(raw, dtype=float)
     if x.shape != (3,) or not np.all(np.isfinite(x)):
         raise InvalidInputError(f"raw command: expected three finite numbers, got {raw!r:.60}")
+    x = calibrated(profile, np.clip(x, -1.0, 1.0))
     picked = np.array([0.0 if a is None else x[a] for a in profile.axes])
     return np.clip(np.where(profile.invert, -picked, picked), -1.0, 1.0)
 
@@ -209,6 +243,39 @@ def apply_profile(
     """
     f = smooth(map_axes(profile, raw), filtered, dt, profile.smoothing_s)
     return shape(profile, f), f
+
+
+def calibrate(profile: Profile, rest: Any, limits: Any, margin: float = 1.5) -> Profile:
+    """``profile`` calibrated to one device from raw readings (3,) in [−1, 1]: ``rest`` taken
+    with the stick let go, ``limits`` while it is moved to its limits every way.
+
+    Per raw axis the centre is the median at rest and the limits are the extremes seen; an
+    axis that moved less than :data:`MIN_CALIBRATION_TRAVEL` either way keeps its calibration
+    (a device without it, or not moved). The dead zone becomes ``margin`` times the largest
+    calibrated deflection seen at rest, so a hand-off stick gives no command.
+
+    Raises:
+        InvalidInputError: No readings, readings that are not (N, 3) in [−1, 1], or no axis
+            moved.
+    """
+    r, m = (np.asarray(a, dtype=float).reshape(-1, 3) if np.size(a) else np.zeros((0, 3))
+            for a in (rest, limits))
+    if not len(r) or not len(m):
+        raise InvalidInputError("calibration: needs readings at rest and at the limits")
+    if not (np.all(np.abs(r) <= 1.0) and np.all(np.abs(m) <= 1.0)):  # NaN fails it too
+        raise InvalidInputError("calibration: readings must be numbers in [-1, 1]")
+    centre, low, high = list(profile.centre), list(profile.low), list(profile.high)
+    c = np.median(r, axis=0)
+    lo, hi = np.minimum(m.min(axis=0), r.min(axis=0)), np.maximum(m.max(axis=0), r.max(axis=0))
+    moved = [i for i in range(3)
+             if hi[i] - c[i] >= MIN_CALIBRATION_TRAVEL and c[i] - lo[i] >= MIN_CALIBRATION_TRAVEL]
+    if not moved:
+        raise InvalidInputError("calibration: no axis moved to its limits both ways")
+    for i in moved:
+        centre[i], low[i], high[i] = float(c[i]), float(lo[i]), float(hi[i])
+    fitted = replace(profile, centre=tuple(centre), low=tuple(low), high=tuple(high))
+    noise = np.abs(np.stack([calibrated(fitted, x) for x in r])[:, moved]).max()
+    return replace(fitted, dead_zone=float(min(_RANGES["dead_zone"][1], margin * noise)))
 
 
 # ---------------------------------------------------------------------- the file
@@ -275,6 +342,9 @@ def profile_from_dict(d: Any, name: str = "profile") -> Profile:
         changes["axes"] = tuple(_axis(v, f"axes[{i}]") for i, v in enumerate(_triple(d, "axes")))
     if "invert" in d:
         changes["invert"] = tuple(_triple(d, "invert"))
+    for key in ("centre", "low", "high"):
+        if key in d:
+            changes[key] = tuple(_triple(d, key))
     try:
         return replace(get_profile(preset), **changes)
     except InvalidInputError as exc:
