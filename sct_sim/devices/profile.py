@@ -245,6 +245,10 @@ def apply_profile(
     return shape(profile, f), f
 
 
+def _three(v: list[float]) -> tuple[float, float, float]:
+    return (v[0], v[1], v[2])
+
+
 def calibrate(profile: Profile, rest: Any, limits: Any, margin: float = 1.5) -> Profile:
     """``profile`` calibrated to one device from raw readings (3,) in [−1, 1]: ``rest`` taken
     with the stick let go, ``limits`` while it is moved to its limits every way.
@@ -273,7 +277,7 @@ def calibrate(profile: Profile, rest: Any, limits: Any, margin: float = 1.5) -> 
         raise InvalidInputError("calibration: no axis moved to its limits both ways")
     for i in moved:
         centre[i], low[i], high[i] = float(c[i]), float(lo[i]), float(hi[i])
-    fitted = replace(profile, centre=tuple(centre), low=tuple(low), high=tuple(high))
+    fitted = replace(profile, centre=_three(centre), low=_three(low), high=_three(high))
     noise = np.abs(np.stack([calibrated(fitted, x) for x in r])[:, moved]).max()
     return replace(fitted, dead_zone=float(min(_RANGES["dead_zone"][1], margin * noise)))
 
