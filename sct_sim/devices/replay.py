@@ -1,4 +1,4 @@
-"""A device that plays a recorded command stream (tests, the soak, a person's session again).
+"""A device that plays a recorded command stream: a person's session again, or a test's input.
 
 A stream is samples ``(time, command, buttons)``: what a device said at each time, the first
 read being time 0. Each sample holds until the next; a reading's time is its sample's, so a gap

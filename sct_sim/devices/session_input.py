@@ -12,11 +12,14 @@ person's :class:`~sct_sim.devices.Profile`:
   then on and one notice; the session goes on.
 
 Whenever one of them holds the command the smoothing filter is emptied too, so that nothing of
-an old deflection comes back with the input. Buttons are given as *edges*: a button counts once
-per press, on the first tick a fresh reading shows it down after one showed it up, so a held
-button does not fire again, and a press during a stall or without the dead-man does not fire
-later, and a button already down when the session starts fires only once it has been let
-go and pressed again.
+an old deflection comes back with the input. A lost device stays lost: plugging it in again
+needs a new :class:`DeviceInput`.
+
+Buttons are given as *edges*: a press counts once, on the first tick a fresh reading shows the
+button down after a fresh reading showed it up. So a held button does not fire again; a button
+held through a stall, or already down when the session starts, fires only once it has been let
+go and pressed again; and a button pressed without the dead-man does not fire when the
+dead-man comes.
 """
 
 from __future__ import annotations
