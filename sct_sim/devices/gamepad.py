@@ -78,7 +78,7 @@ class GamepadDecoder:
     keys: set[int] = field(default_factory=set)
     pressed: set[int] = field(default_factory=set)
     resync: bool = False
-    _dropping: bool = False
+    _dropping: bool = field(default=False, init=False, repr=False)  # inside a cut packet
 
     def __post_init__(self) -> None:
         for code, (lo, hi) in self.ranges.items():
