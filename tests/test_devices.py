@@ -56,13 +56,13 @@ def test_spacemouse_reports_decode_by_their_layout():
     assert s.translation == (350, -175, 35)
     s = sm.decode_report(s, hid_report(2, -1, 2, -300))  # and rotation in its own report
     assert s.rotation == (-1, 2, -300) and s.translation == (350, -175, 35)
-    # x right; HID +Y toward the person is −y; HID +Z pressed down is −z.
-    assert sm.spacemouse_command(s) == pytest.approx([1.0, 0.5, -0.1])
+    # Forward is −Y (HID +Y is toward the person), left is −X, up is −Z (HID +Z is pressed down).
+    assert sm.spacemouse_command(s) == pytest.approx([0.5, -1.0, -0.1])
     s = sm.decode_report(s, hid_report(1, -350, 350, -350, 10, 20, 30))  # newer: six in one
     assert s.translation == (-350, 350, -350) and s.rotation == (10, 20, 30)
-    assert sm.spacemouse_command(s) == pytest.approx([-1.0, -1.0, 1.0])
+    assert sm.spacemouse_command(s) == pytest.approx([-1.0, 1.0, 1.0])
     s = sm.decode_report(s, hid_report(1, 32767, -32768, 0))  # beyond the logical range
-    assert sm.spacemouse_command(s) == pytest.approx([1.0, 1.0, 0.0])
+    assert sm.spacemouse_command(s) == pytest.approx([1.0, -1.0, 0.0])
     s = sm.decode_report(s, [3, 0b10, 0])
     assert s.buttons == 2 and sm.spacemouse_buttons(s.buttons) == {Button.CORRECT}
     assert sm.spacemouse_buttons(0b11) == {Button.GRASP, Button.CORRECT}
@@ -111,7 +111,7 @@ class RecordedHid:
 
 def test_spacemouse_drains_each_poll_and_a_tap_between_polls_counts():
     handle = RecordedHid([
-        [hid_report(1, 0, -350, 0), hid_report(1, 0, -175, 0)],
+        [hid_report(1, 0, -350, 0), hid_report(1, 0, -175, 0)],  # pushed away, then half way
         [[3, 1, 0], [3, 0, 0]],  # pressed and released between two polls
         [],
     ])
@@ -119,7 +119,7 @@ def test_spacemouse_drains_each_poll_and_a_tap_between_polls_counts():
     mouse = sm.SpaceMouse(handle, "SpaceNavigator", clock)
     handle.next_poll()
     r = mouse.read()
-    assert r.command == pytest.approx([0.0, 0.5, 0.0]) and r.time == clock.t
+    assert r.command == pytest.approx([0.5, 0.0, 0.0]) and r.time == clock.t
     handle.next_poll()
     assert mouse.read().buttons == {Button.GRASP}
     handle.next_poll()
@@ -127,7 +127,7 @@ def test_spacemouse_drains_each_poll_and_a_tap_between_polls_counts():
 
 
 def test_a_spacemouse_unplugged_mid_stroke_gives_zero_and_one_notice():
-    handle = RecordedHid([[hid_report(1, 350, 0, 0)], None])
+    handle = RecordedHid([[hid_report(1, 0, -350, 0)], None])
     clock = Clock()
     source = DeviceInput(sm.SpaceMouse(handle, "SpaceMouse Compact", clock),
                          Profile(dead_zone=0.0), clock)
@@ -166,11 +166,12 @@ def test_gamepad_sticks_normalise_by_their_declared_ranges(ranges):
     d = gp.GamepadDecoder(ranges)
     assert d.command() == pytest.approx(np.zeros(3), abs=0.01)  # centred until an event
     (xlo, xhi), (ylo, _), (_, rhi) = ranges[gp.ABS_X], ranges[gp.ABS_Y], ranges[gp.ABS_RY]
-    # Left stick full right and full up (Y grows downward), right stick full down.
+    # Left stick full right and full up (Y grows downward), right stick full down: forward,
+    # right (−y), down.
     d.feed([abs_event(gp.ABS_X, xhi), abs_event(gp.ABS_Y, ylo), abs_event(gp.ABS_RY, rhi), SYN])
-    assert d.command() == pytest.approx([1.0, 1.0, -1.0])
-    d.feed([abs_event(gp.ABS_X, xlo + (xhi - xlo) / 4), SYN])
-    assert d.command()[0] == pytest.approx(-0.5)
+    assert d.command() == pytest.approx([1.0, -1.0, -1.0])
+    d.feed([abs_event(gp.ABS_X, xlo + (xhi - xlo) / 4), SYN])  # a quarter of the way from left
+    assert d.command()[1] == pytest.approx(0.5)
 
 
 def test_gamepad_without_a_right_stick_gives_no_z():
@@ -195,9 +196,9 @@ def test_a_dropped_packet_is_ignored_until_the_state_is_read_again():
     d = gp.GamepadDecoder(XBOX)
     d.feed([abs_event(gp.ABS_X, 32767), (gp.EV_SYN, gp.SYN_DROPPED, 0),
             abs_event(gp.ABS_X, -32768), key(gp.BTN_SOUTH, 1)])
-    assert d.resync and d.command()[0] == pytest.approx(1.0) and not d.keys
+    assert d.resync and d.command()[1] == pytest.approx(-1.0) and not d.keys
     d.feed([SYN, abs_event(gp.ABS_Y, -32768), SYN])  # after the next report: applied again
-    assert d.command()[1] == pytest.approx(1.0)
+    assert d.command()[0] == pytest.approx(1.0)
     d.set_state({gp.ABS_X: 0, gp.ABS_Y: 0}, [gp.BTN_SOUTH])
     assert not d.resync and d.command()[:2] == pytest.approx([0.0, 0.0], abs=1e-4)
     assert d.take_pressed() == {Button.GRASP}
@@ -255,7 +256,7 @@ def test_a_gamepad_unplugged_mid_stroke_gives_zero_and_one_notice():
     device = RecordedEvdev([abs_event(gp.ABS_Y, -32768), SYN])
     clock = Clock()
     source = DeviceInput(gp.Gamepad(device, clock), Profile(dead_zone=0.0), clock)
-    assert source.tick().command == pytest.approx([0.0, 1.0, 0.0], abs=1e-4)
+    assert source.tick().command == pytest.approx([1.0, 0.0, 0.0], abs=1e-4)  # stick pushed away
     device.events.append(None)
     lost = source.tick()
     assert (lost.status, lost.command.any()) == ("lost", False)

@@ -1,8 +1,9 @@
 """What an input device gives the session: a :class:`Reading` (docs/design.md §11).
 
 A :class:`Device` is polled: :meth:`Device.read` returns at once with the device's current
-state, a 3-D command in [−1, 1]³ (the stick or cap deflection, right-handed: +x right, +y away
-from the person, +z up), the buttons held and the time the state was known to be current. A
+state, a 3-D command in [−1, 1]³ (the stick or cap deflection in the frame of the person in the
+chair, which is the scenes' world frame: +x forward, away from them, +y to their left, +z up),
+the buttons held and the time the state was known to be current. A
 local device (a SpaceMouse, a gamepad) is current whenever a poll reaches it, since it reports
 only changes; a remote one (the page's gamepad or keys) is current when its message arrived.
 

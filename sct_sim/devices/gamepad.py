@@ -7,10 +7,11 @@ overran, so the state must be read again from the device. ``EV_ABS`` values lie 
 device declares (``absinfo`` min/max: −32768…32767 for an Xbox pad, 0…255 for a PlayStation
 one); stick Y axes grow downward. ``EV_KEY`` values are 1 (down), 0 (up), 2 (auto-repeat).
 
-The command: left stick right → +x, left stick up → +y (away from the person), right stick up →
-+z. The gamepad buttons (gamepad.rst names them by position): south (A / cross) grasps, east
-(B / circle) enters or leaves correction mode, west the mode switch, north the next phase, and
-either shoulder button is the dead-man.
+The command (the person's frame, :mod:`sct_sim.devices.device`): left stick pushed away → +x
+(forward), left stick to the left → +y, right stick pushed away → +z (up). The gamepad buttons
+(gamepad.rst names them by position): south (A / cross) grasps, east (B / circle) enters or
+leaves correction mode, west the mode switch, north the next phase, and either shoulder button
+is the dead-man.
 """
 
 from __future__ import annotations
@@ -36,8 +37,9 @@ BTN_TL, BTN_TR = 0x136, 0x137
 #: one of these and two absolute axes is a gamepad or joystick, not a 3D mouse (BTN_0, BTN_1).
 JOYSTICK_KEYS = range(0x120, 0x13F)
 
-#: Command axis <- (event code, sign): left stick x, left stick y, right stick y.
-AXES: tuple[tuple[int, float], ...] = ((ABS_X, 1.0), (ABS_Y, -1.0), (ABS_RY, -1.0))
+#: Command axis <- (event code, sign): forward <- left stick up (Y grows downward), left <- left
+#: stick left, up <- right stick up.
+AXES: tuple[tuple[int, float], ...] = ((ABS_Y, -1.0), (ABS_X, -1.0), (ABS_RY, -1.0))
 BUTTONS: Mapping[int, Button] = {
     BTN_SOUTH: Button.GRASP, BTN_EAST: Button.CORRECT, BTN_WEST: Button.MODE,
     BTN_NORTH: Button.NEXT_PHASE, BTN_TL: Button.DEAD_MAN, BTN_TR: Button.DEAD_MAN,

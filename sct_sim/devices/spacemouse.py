@@ -14,10 +14,11 @@ report id   bytes after the id
 other       battery (0x17), LEDs: nothing the command needs
 =========== ================================================================================
 
-The HID axes are the cap's: +X right, +Y toward the person, +Z pressed down. The command is
-right-handed with +y away from the person and +z up (:mod:`sct_sim.devices.device`), so Y and Z
-change sign. The translation steers; the SCT's input mapping has no rotation, so the rotation is
-decoded (for a later mapping) but not used.
+The HID axes are the cap's: +X right, +Y toward the person, +Z pressed down (common drivers
+negate Y and Z to get forward and up). The command is in the person's frame, +x forward, +y
+left, +z up (:mod:`sct_sim.devices.device`): x = −Y, y = −X, z = −Z. The translation steers; the
+SCT's input mapping has no rotation, so the rotation is decoded (for a later mapping) but not
+used.
 """
 
 from __future__ import annotations
@@ -45,8 +46,8 @@ MULTI_AXIS_USAGE = (0x01, 0x08)
 #: Logical maximum of each axis in the report descriptor; full deflection.
 AXIS_MAX = 350
 TRANSLATION_REPORT, ROTATION_REPORT, BUTTON_REPORT = 1, 2, 3
-#: Sign from a HID axis (X, Y, Z) to the command's (x right, y away, z up).
-_HID_TO_COMMAND = np.array([1.0, -1.0, -1.0])
+#: Command axis <- HID axis (X 0, Y 1, Z 2), and its sign: forward <- −Y, left <- −X, up <- −Z.
+_HID_AXIS, _HID_SIGN = [1, 0, 2], np.array([-1.0, -1.0, -1.0])
 #: Which button bit does what. The Compact and Wireless have two buttons; the first grasps.
 BUTTONS: Mapping[int, Button] = {0: Button.GRASP, 1: Button.CORRECT}
 #: Most reports one poll reads (62.5 reports/s arrive; this bounds a poll if a device floods).
@@ -89,9 +90,9 @@ def decode_report(state: SpaceMouseState, report: Sequence[int]) -> SpaceMouseSt
 
 
 def spacemouse_command(state: SpaceMouseState) -> np.ndarray:
-    """The translation as a command (3,) in [−1, 1]³ (x right, y away, z up)."""
-    t = np.asarray(state.translation, dtype=float) / AXIS_MAX
-    return np.clip(_HID_TO_COMMAND * t, -1.0, 1.0)
+    """The translation as a command (3,) in [−1, 1]³ (x forward, y left, z up)."""
+    t = np.asarray(state.translation, dtype=float)[_HID_AXIS] / AXIS_MAX
+    return np.clip(_HID_SIGN * t, -1.0, 1.0)
 
 
 def spacemouse_buttons(bits: int, mapping: Mapping[int, Button] = BUTTONS) -> frozenset[Button]:
