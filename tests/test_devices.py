@@ -214,6 +214,23 @@ def test_gamepads_are_told_from_3d_mice_by_their_buttons():
     assert not gp.is_gamepad({gp.EV_KEY: [gp.BTN_SOUTH]})
 
 
+def test_a_browser_gamepad_does_what_an_evdev_one_does():
+    d = gp.GamepadDecoder(PLAYSTATION)
+    d.feed([abs_event(gp.ABS_X, 0), abs_event(gp.ABS_Y, 255), abs_event(gp.ABS_RY, 0),
+            key(gp.BTN_EAST, 1), key(gp.BTN_TR, 1), SYN])  # left, back, up; correct, dead-man
+    # The same controls in the W3C standard layout (y down; buttons 1 right, 5 right shoulder).
+    command, held = gp.standard_gamepad([-1.0, 1.0, 0.0, -1.0],
+                                        [False, True, False, False, False, True, False])
+    assert command == pytest.approx(d.command()) and command == pytest.approx([-1.0, 1.0, 1.0])
+    assert held == d.take_pressed() == {Button.CORRECT, Button.DEAD_MAN}
+    assert gp.standard_gamepad([0.5, 0.0], [True])[0] == pytest.approx([0.0, -0.5, 0.0])
+    assert gp.standard_gamepad([0, 0, 0, 0], [True])[1] == {Button.GRASP}
+    with pytest.raises(InvalidInputError, match="gamepad axes"):
+        gp.standard_gamepad([0.0, float("nan")], [])
+    with pytest.raises(InvalidInputError, match="gamepad buttons"):
+        gp.standard_gamepad([0.0, 0.0], [1])
+
+
 def test_event_codes_are_the_kernels():
     ecodes = pytest.importorskip("evdev").ecodes
     for name in ("EV_SYN", "EV_KEY", "EV_ABS", "SYN_REPORT", "SYN_DROPPED", "ABS_X", "ABS_Y",

@@ -17,7 +17,7 @@ is the dead-man.
 from __future__ import annotations
 
 import time
-from collections.abc import Callable, Iterable, Mapping
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any, Protocol
 
@@ -25,7 +25,7 @@ import numpy as np
 
 from sct_sim.devices.device import Button, Reading
 from sct_sim.devices.extras import missing_extra
-from sct_sim.errors import DeviceError
+from sct_sim.errors import DeviceError, InvalidInputError
 
 # linux/input-event-codes.h
 EV_SYN, EV_KEY, EV_ABS = 0x00, 0x01, 0x03
@@ -37,13 +37,54 @@ BTN_TL, BTN_TR = 0x136, 0x137
 #: one of these and two absolute axes is a gamepad or joystick, not a 3D mouse (BTN_0, BTN_1).
 JOYSTICK_KEYS = range(0x120, 0x13F)
 
-#: Command axis <- (event code, sign): forward <- left stick up (Y grows downward), left <- left
-#: stick left, up <- right stick up.
-AXES: tuple[tuple[int, float], ...] = ((ABS_Y, -1.0), (ABS_X, -1.0), (ABS_RY, -1.0))
-BUTTONS: Mapping[int, Button] = {
-    BTN_SOUTH: Button.GRASP, BTN_EAST: Button.CORRECT, BTN_WEST: Button.MODE,
-    BTN_NORTH: Button.NEXT_PHASE, BTN_TL: Button.DEAD_MAN, BTN_TR: Button.DEAD_MAN,
+#: What a gamepad's controls do, by their place on the pad (the kernel's gamepad.rst and the W3C
+#: Gamepad API's standard layout both name them so): command axis <- (stick axis, sign), with
+#: stick y growing downward in both; and each button's role.
+STICKS = (("left y", -1.0), ("left x", -1.0), ("right y", -1.0))  # forward, left, up
+ROLES: Mapping[str, Button] = {
+    "south": Button.GRASP, "east": Button.CORRECT, "west": Button.MODE,
+    "north": Button.NEXT_PHASE, "left shoulder": Button.DEAD_MAN,
+    "right shoulder": Button.DEAD_MAN,
 }
+_EVDEV_AXES = {"left x": ABS_X, "left y": ABS_Y, "right y": ABS_RY}
+_EVDEV_BUTTONS = {"south": BTN_SOUTH, "east": BTN_EAST, "west": BTN_WEST, "north": BTN_NORTH,
+                  "left shoulder": BTN_TL, "right shoulder": BTN_TR}
+#: The W3C standard layout (https://w3c.github.io/gamepad/#remapping): axes 0-3 are the left
+#: stick's x and y, the right stick's x and y; buttons 0-5 bottom, right, left, top, then the
+#: left and right shoulder buttons.
+_STANDARD_AXES = {"left x": 0, "left y": 1, "right y": 3}
+_STANDARD_BUTTONS = {"south": 0, "east": 1, "west": 2, "north": 3, "left shoulder": 4,
+                     "right shoulder": 5}
+
+#: Command axis <- (event code, sign), and key code -> role, for evdev.
+AXES: tuple[tuple[int, float], ...] = tuple((_EVDEV_AXES[a], sign) for a, sign in STICKS)
+BUTTONS: Mapping[int, Button] = {_EVDEV_BUTTONS[place]: b for place, b in ROLES.items()}
+
+
+def standard_gamepad(axes: Sequence[Any], pressed: Sequence[Any]
+                     ) -> tuple[np.ndarray, frozenset[Button]]:
+    """A browser gamepad of the standard layout (the Gamepad API's ``axes`` and its buttons'
+    ``pressed``) as a command in the person's frame and the buttons held, the same controls
+    doing the same as on an evdev gamepad.
+
+    Raises:
+        InvalidInputError: Axes that are not finite numbers, or buttons that are not booleans.
+    """
+    if not all(isinstance(b, bool) for b in pressed):
+        raise InvalidInputError("gamepad buttons: expected true or false for each")
+    try:
+        values = np.asarray(axes, dtype=float)
+    except (TypeError, ValueError):
+        values = np.full(1, np.nan)
+    if values.ndim != 1 or not np.all(np.isfinite(values)):
+        raise InvalidInputError(f"gamepad axes: expected finite numbers, got {axes!r:.60}")
+    padded = np.concatenate([values, np.zeros(4)])  # a pad without a right stick: no z
+    command = np.array([sign * padded[_STANDARD_AXES[a]] for a, sign in STICKS])
+    down = list(pressed) + [False] * 6
+    held = frozenset(b for place, b in ROLES.items() if down[_STANDARD_BUTTONS[place]])
+    return np.clip(command, -1.0, 1.0), held
+
+
 #: Most events one poll reads (a bound on a poll if a device floods).
 MAX_EVENTS_PER_READ = 4096
 
