@@ -9,6 +9,7 @@ import warnings
 import numpy as np
 
 from sct_sim.commands.argtypes import demo_file, float_in, int_in
+from sct_sim.constraints import GeneralizedCylinder
 from sct_sim.demos import DemoSet
 from sct_sim.errors import DemoWarning, InvalidInputError
 from sct_sim.fileio import check_outputs
@@ -140,6 +141,9 @@ def run(args: argparse.Namespace) -> int:
     print(f"{'state':<10} {'alpha':>7} {'length m':>9} {'semi-axes m (start/end)':>24} inside")
     for (name, frac), state in zip(containment(demo_set, sct), sct.learned_states, strict=True):
         c = state.constraint
-        axes = f"{c.semi_axes[0, 0]:.3f}/{c.semi_axes[-1, 0]:.3f}"
+        # Semi-axes are a generalized cylinder's (what the learner builds); another
+        # constraint a state was given has none to show.
+        axes = (f"{c.semi_axes[0, 0]:.3f}/{c.semi_axes[-1, 0]:.3f}"
+                if isinstance(c, GeneralizedCylinder) else "-")
         print(f"{name:<10} {state.kmp.alpha:7.2f} {c.length:9.3f} {axes:>24} {frac:6.1%}")
     return 0

@@ -1,4 +1,5 @@
-"""Active constraints: the generalized cylinder derived from a KMP (paper §IV-A).
+"""Active constraints: what the runtime needs of one (:class:`Constraint`) and the generalized
+cylinder derived from a KMP (paper §IV-A).
 
 numpy/scipy/trimesh only (docs/design.md §2.2): nothing here imports the simulator or the viewer.
 """
@@ -6,8 +7,10 @@ numpy/scipy/trimesh only (docs/design.md §2.2): nothing here imports the simula
 from sct_sim.constraints.cylinder import GeneralizedCylinder
 from sct_sim.constraints.ellipse import closest_on_ellipse, closest_on_ellipses
 from sct_sim.constraints.frames import polyline_tangents, rotation_minimizing_frames
+from sct_sim.constraints.protocol import Constraint
 
 __all__ = [
+    "Constraint",
     "GeneralizedCylinder",
     "closest_on_ellipse",
     "closest_on_ellipses",

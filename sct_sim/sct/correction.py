@@ -58,7 +58,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import nnls
 
-from sct_sim.constraints import GeneralizedCylinder
+from sct_sim.constraints import Constraint
 from sct_sim.errors import InvalidInputError
 from sct_sim.learning import KMP, NullSpaceAction, spread_actions
 from sct_sim.sct.template import SctState
@@ -302,7 +302,7 @@ class CorrectionSession:
         learned = state.fitted_kmp.predict_mean(state.inputs)
         self._fold_check = FoldCheck(learned)
         self._folded = self._fold_check.folds(self._mean)  # folds it started with
-        self._preview: GeneralizedCylinder | None = state.constraint
+        self._preview: Constraint | None = state.constraint
 
     # ------------------------------------------------------------------ inputs
     def tangent(self) -> np.ndarray:
@@ -396,7 +396,7 @@ class CorrectionSession:
         return tuple(a for push in self._pushes for a in push.actions())
 
     @property
-    def preview(self) -> GeneralizedCylinder:
+    def preview(self) -> Constraint:
         """The bent constraint (object frame): the committed corrections plus this session's."""
         if self._preview is None:
             self._preview = self.state.rebuild(extra=self.actions)
@@ -422,7 +422,7 @@ class CorrectionSession:
         return (1.0 - w) * c[j] + w * c[j + 1]
 
 
-def deformation_pct(state: SctState, constraint: GeneralizedCylinder | None = None) -> float:
+def deformation_pct(state: SctState, constraint: Constraint | None = None) -> float:
     """Deformed directrix length / original length − 1, in percent (paper Table I)."""
     original = state.original_length
     c = state.constraint if constraint is None else constraint

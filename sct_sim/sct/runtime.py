@@ -37,7 +37,7 @@ from typing import Any
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from sct_sim.constraints import GeneralizedCylinder
+from sct_sim.constraints import Constraint
 from sct_sim.errors import InvalidInputError
 from sct_sim.sct.correction import CorrectionSession, CorrectionSettings, deformation_pct
 from sct_sim.sct.interfaces import SimulationView
@@ -163,7 +163,7 @@ class Runtime:
         self._travelled = 0.0
         state = self.state
         if isinstance(state, TiltState):
-            self.constraint: GeneralizedCylinder | None = None
+            self.constraint: Constraint | None = None
             self.frame_origin = start.copy()
             self.entering = False
             self._tilt: TiltMotion | None = TiltMotion(state, self.sim, start, self._start_quat)
@@ -364,7 +364,7 @@ class Runtime:
         return records[-1] if records else None
 
     @property
-    def preview_constraint(self) -> GeneralizedCylinder | None:
+    def preview_constraint(self) -> Constraint | None:
         """The live (possibly bent) constraint in the world frame (None in a hand-coded
         state)."""
         if self.correction is None:

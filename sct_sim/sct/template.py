@@ -55,7 +55,7 @@ from typing import Any, Literal, cast, get_args
 
 import numpy as np
 
-from sct_sim.constraints import GeneralizedCylinder
+from sct_sim.constraints import Constraint, GeneralizedCylinder
 from sct_sim.errors import FileFormatError, InvalidInputError, SctSimError, check_int, one_line
 from sct_sim.fileio import atomic_write_text, tagged_json_kind
 from sct_sim.learning import KMP, RBF, Kernel, Matern, NullSpaceAction
@@ -411,7 +411,7 @@ class SctState:
             decorrelate=self.decorrelate,
         )
         if not extra:
-            self.constraint = cyl
+            self.constraint: Constraint = cyl
         return cyl
 
     @property
@@ -442,7 +442,7 @@ class SctState:
         self.rebuild()
         return True
 
-    def constraint_in_world(self, object_pos: np.ndarray) -> GeneralizedCylinder:
+    def constraint_in_world(self, object_pos: np.ndarray) -> Constraint:
         """The constraint placed at the object (object frame → world: a translation)."""
         return self.constraint.transformed(np.eye(3), np.asarray(object_pos, dtype=float))
 

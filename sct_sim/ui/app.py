@@ -31,7 +31,7 @@ from typing import Any
 
 import numpy as np
 
-from sct_sim.constraints import GeneralizedCylinder
+from sct_sim.constraints import Constraint
 from sct_sim.demos import Demo, DemoSet
 from sct_sim.errors import InvalidInputError, SctSimError, one_line
 from sct_sim.resources import default_sct, shown_path
@@ -1036,7 +1036,7 @@ class TeleopApp:
             return None
         return self.runtime.travel_direction
 
-    def display_constraint(self) -> tuple[int, GeneralizedCylinder | None]:
+    def display_constraint(self) -> tuple[int, Constraint | None]:
         """The constraint to draw (the live bent one while correcting; None in a hand-coded
         state) and its version."""
         with self.lock:

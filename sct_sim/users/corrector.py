@@ -38,7 +38,7 @@ from typing import TYPE_CHECKING, Any, Protocol
 import numpy as np
 from tqdm import tqdm
 
-from sct_sim.constraints import GeneralizedCylinder
+from sct_sim.constraints import Constraint
 from sct_sim.errors import InvalidInputError
 from sct_sim.sct.correction import CorrectionSession, CorrectionSettings
 from sct_sim.sct.interfaces import SimulationView
@@ -73,7 +73,7 @@ class CorrectableRuntime(Protocol):
 
     sim: SimulationView
     correction: CorrectionSession | None
-    constraint: GeneralizedCylinder | None
+    constraint: Constraint | None
     frame_origin: np.ndarray
 
     @property

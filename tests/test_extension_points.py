@@ -1,0 +1,106 @@
+"""The extension points of docs/design.md §2.4 are real seams: a second implementation written
+here, outside the package, works where the shipped one does."""
+
+import numpy as np
+
+from sct_sim.resources import shipped_sct
+from sct_sim.sct import Runtime, SctState, SharedControlTemplate
+
+
+class StraightTube:
+    """A minimal :class:`~sct_sim.constraints.Constraint`: a round tube of radius ``radius``
+    around the segment a → b, sampled at ``n`` points (one per orientation of the state)."""
+
+    def __init__(self, a, b, radius: float, n: int) -> None:
+        self.a, self.b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+        self.radius, self.n = float(radius), int(n)
+        self.length = float(np.linalg.norm(self.b - self.a))
+        self.axis = (self.b - self.a) / self.length
+        self.centers = self.a + np.linspace(0.0, 1.0, n)[:, None] * (self.b - self.a)
+        self.tangents = np.tile(self.axis, (n, 1))
+
+    def _split(self, p):
+        """(along the axis from a, m; the radial offset from the axis)."""
+        p = np.asarray(p, dtype=float)
+        along = (p - self.a) @ self.axis
+        return along, p - self.a - np.multiply.outer(along, self.axis)
+
+    def contains(self, p, tol=1e-9):
+        along, radial = self._split(p)
+        r = np.linalg.norm(radial, axis=-1)
+        inside = (along >= -tol * self.length) & (along <= self.length * (1 + tol))
+        inside &= r <= self.radius * (1 + tol)
+        return bool(inside) if np.ndim(inside) == 0 else inside
+
+    def project(self, p):
+        along, radial = self._split(p)
+        along = np.clip(along, 0.0, self.length)
+        r = np.linalg.norm(radial, axis=-1, keepdims=True)
+        radial = radial * np.minimum(1.0, self.radius / np.maximum(r, 1e-300))
+        return self.a + np.multiply.outer(along, self.axis) + radial
+
+    def closest(self, p):
+        along, radial = self._split(p)
+        s = np.clip(along / self.length, 0.0, 1.0)
+        offset = np.asarray(p, dtype=float) - (self.a + np.multiply.outer(s * self.length,
+                                                                          self.axis))
+        index = np.rint(s * (self.n - 1)).astype(int)
+        return (float(s), int(index), offset) if np.ndim(s) == 0 else (s, index, offset)
+
+    def orientation(self, p, quaternions):
+        s = self.closest(p)[0]
+        q = np.asarray(quaternions, dtype=float)
+        x = s * (self.n - 1)
+        j = min(int(x), self.n - 2)
+        w = x - j
+        b = q[j + 1] if q[j] @ q[j + 1] >= 0 else -q[j + 1]
+        out = (1 - w) * q[j] + w * b  # normalised linear blend: fine between close rows
+        return out / np.linalg.norm(out)
+
+    def transformed(self, rotation, translation):
+        r, t = np.asarray(rotation, dtype=float), np.asarray(translation, dtype=float)
+        return StraightTube(r @ self.a + t, r @ self.b + t, self.radius, self.n)
+
+    def to_trimesh(self, n_around=32):
+        import trimesh
+
+        return trimesh.creation.cylinder(self.radius, segment=[self.a, self.b],
+                                         sections=n_around)
+
+
+def test_the_runtime_drives_through_a_constraint_written_outside_the_package(sim):
+    # The paper's object-only SCT: a task-parameterised state rebuilds its own constraint
+    # wherever the runtime situates it.
+    sct = SharedControlTemplate.load(shipped_sct("pick_cup_object"))
+    sim.reset(seed=3)
+    approach = sct.states[0]
+    assert isinstance(approach, SctState) and approach.anchor == "object" and not approach.frames
+    obj = sim.object_pose()[0]
+    start = sim.tcp_pose()[0] - obj  # object frame, where the state's anchor puts it
+    grasp = approach.constraint.centers[-1]
+    tube = StraightTube(start, grasp, radius=0.02, n=approach.n_points)
+    assert tube.to_trimesh(16).is_watertight
+    approach.constraint = tube
+
+    rt = Runtime(sim, sct)
+    world = rt.constraint
+    assert isinstance(world, StraightTube) and not rt.entering
+    np.testing.assert_allclose(world.a, start + obj, atol=1e-12)
+    sideways = np.cross(world.axis, [0.0, 0.0, 1.0])
+    sideways /= np.linalg.norm(sideways)
+    widest = 0.0
+    for k in range(2000):
+        if rt.at_end:
+            break
+        # Along the way, with a hand that drifts sideways: the tube holds the target.
+        rt.tick(rt.travel_direction + (0.8 if (k // 50) % 2 else -0.8) * sideways)
+        off = rt.target - world.a
+        widest = max(widest, float(np.linalg.norm(np.cross(off, world.axis))))
+        assert widest <= world.radius * (1 + 1e-9)
+        assert -1e-9 <= off @ world.axis <= world.length * (1 + 1e-9)
+    assert rt.at_end, f"stopped at s = {rt.progress:.3f}"
+    assert widest > 0.99 * world.radius  # the drift pressed the target against the wall
+    # The arm followed the target (physics, not a written pose) to the tube's end.
+    assert np.linalg.norm(sim.tcp_pose()[0] - world.b) < 0.025
+    rt.tick(np.zeros(3), trigger=True)
+    assert rt.state.name == "lift" and rt.events[-1][1:] == ("approach", "lift")
