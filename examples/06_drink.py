@@ -17,10 +17,10 @@ import argparse
 from sct_sim.resources import DRINK_SCT
 from sct_sim.sct import SharedControlTemplate, TiltState
 from sct_sim.trials.runner import TrialConfig, TrialRunner
-from sct_sim.users import PRESETS
+from sct_sim.users import PILOTS
 
 parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-parser.add_argument("--user", default="novice", choices=list(PRESETS))
+parser.add_argument("--user", default="novice", choices=PILOTS.names())
 parser.add_argument("--seed", type=int, default=0, help="jitter of the start, cup and head")
 parser.add_argument("--small", action="store_true", help="the SCT only (a quick run)")
 args = parser.parse_args()

@@ -22,7 +22,7 @@ from tqdm import tqdm
 
 from sct_sim.fileio import JSON_REPORT, atomic_write_text, check_outputs
 from sct_sim.resources import OBJECT_ONLY_SCT
-from sct_sim.users import CORRECTOR_PRESETS
+from sct_sim.users import CORRECTORS
 from sct_sim.users.adapt import adapt
 
 SCT = OBJECT_ONLY_SCT
@@ -55,7 +55,7 @@ def main() -> None:
     args = parser.parse_args()
     check_outputs([("--out", args.out, JSON_REPORT)], [("the shipped SCT", SCT)])
     rows = []
-    jobs = [(sc, u) for sc in ("cup-center", "thermos") for u in CORRECTOR_PRESETS]
+    jobs = [(sc, u) for sc in ("cup-center", "thermos") for u in CORRECTORS]
     for scenario, user in tqdm(jobs, desc="correctors"):
         sct, report = adapt(scenario, str(SCT), user, seed=0, max_time_s=args.max_time)
         rows.append({**report, **covariance_change(sct)})

@@ -248,12 +248,11 @@ def test_adapt_object_pos(tmp_path):
         cli.main(bad)
 
 
-def test_adapt_bad_user(tmp_path, capsys):
+def test_adapt_bad_user(tmp_path, flag_error):
     argv = ["adapt", "--scenario", "thermos", "--sct", str(ASSETS / "pick_cup_object.json"),
             "--out", str(tmp_path / "a.json"), "--user", "robot"]
-    assert cli.main(argv) == 2
-    err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and "unknown corrector 'robot'" in err[0]
+    err = flag_error(cli.main, argv)
+    assert "argument --user: unknown corrector 'robot'; known: expert, novice" in err
 
 
 @pytest.mark.parametrize(("field", "value"), [("aim", 0.0), ("aim", 1.5), ("aim", float("nan")),

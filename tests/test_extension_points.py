@@ -2,9 +2,14 @@
 here, outside the package, works where the shipped one does."""
 
 import numpy as np
+import pytest
 
+from sct_sim.errors import InvalidInputError
 from sct_sim.resources import shipped_sct
 from sct_sim.sct import Runtime, SctState, SharedControlTemplate
+from sct_sim.trials.runner import TrialConfig, TrialRunner
+from sct_sim.users import CORRECTORS, PILOTS, CorrectorTask, PilotTask
+from sct_sim.users.adapt import adapt
 
 
 class StraightTube:
@@ -104,3 +109,84 @@ def test_the_runtime_drives_through_a_constraint_written_outside_the_package(sim
     assert np.linalg.norm(sim.tcp_pose()[0] - world.b) < 0.025
     rt.tick(np.zeros(3), trigger=True)
     assert rt.state.name == "lift" and rt.events[-1][1:] == ("approach", "lift")
+
+
+class StraightIn:
+    """A minimal pilot (:class:`~sct_sim.users.SimulatedUser`): full speed at the grasp point
+    with no reaction delay, the trigger once the page says the gripper is there, then up."""
+
+    def __init__(self, task: PilotTask) -> None:
+        self.grasp_height = task.grasp_height
+        self.reset(0)
+
+    def reset(self, seed) -> None:
+        self.trigger_time = None
+
+    def __call__(self, obs):
+        if self.trigger_time is not None:
+            return np.array([0.0, 0.0, 1.0 if obs.time - self.trigger_time > 0.6 else 0.0]), False
+        if obs.at_end:
+            self.trigger_time = obs.time
+            return np.zeros(3), True
+        goal = obs.object_pos + [0.0, 0.0, self.grasp_height]
+        return np.clip((goal - obs.tcp_pos) / 0.02, -1.0, 1.0), False
+
+
+@pytest.fixture
+def straight_in():
+    PILOTS.register("straight-in", StraightIn)  # a new behaviour: a class and a line
+    yield "straight-in"
+    PILOTS.unregister("straight-in")
+
+
+def test_a_registered_pilot_runs_trials_by_its_name(straight_in):
+    config = TrialConfig(scenario="cup-edge", user=straight_in, time_limit=20.0)
+    config.validate()
+    runner = TrialRunner(config)
+    assert isinstance(runner.pilot, StraightIn)
+    record = runner.run(seed=4)
+    assert record["success"], record
+    assert record["trigger_time_s"] is not None and record["trigger_time_s"] < record["time_s"]
+    with pytest.raises(InvalidInputError, match="pilot 'straight-in' cannot drink"):
+        TrialConfig(scenario="drink", user=straight_in, sct=None).validate()
+
+
+def test_unknown_and_repeated_names_are_one_line_errors():
+    with pytest.raises(InvalidInputError,
+                       match=r"^unknown pilot 'pro'; known: expert, novice, low-bandwidth$"):
+        TrialConfig(user="pro").validate()
+    with pytest.raises(InvalidInputError, match="^unknown corrector 'pro'; known: expert"):
+        CORRECTORS["pro"]
+    with pytest.raises(InvalidInputError, match="a pilot named 'novice' is already registered"):
+        PILOTS.register("novice", StraightIn)
+    assert PILOTS.names()[:3] == ("expert", "novice", "low-bandwidth")
+
+
+class OnePush:
+    """A minimal corrector (:class:`~sct_sim.users.SimulatedCorrector`): one stroke up for a
+    second, then satisfied."""
+
+    def __init__(self, task: CorrectorTask) -> None:
+        self.done = False
+        self.until: float | None = None
+
+    def satisfied(self, runtime) -> bool:
+        return self.done
+
+    def command(self, runtime):
+        now = runtime.sim.time
+        self.until = now + 1.0 if self.until is None else self.until
+        self.done = now >= self.until
+        return np.zeros(3) if self.done else np.array([0.0, 0.0, 1.0])
+
+
+def test_a_registered_corrector_adapts_by_its_name():
+    CORRECTORS.register("one-push", OnePush)
+    try:
+        sct, report = adapt("thermos", str(shipped_sct("pick_cup_object")), user="one-push",
+                            max_time_s=5.0)
+    finally:
+        CORRECTORS.unregister("one-push")
+    assert report["satisfied"] and report["n_strokes"] == 1
+    assert 0.9 <= report["modulation_time_s"] <= 1.1 and report["deformation_pct"] != 0.0
+    assert len(sct.states[0].corrections) == 1 and "one-push corrector" in sct.source

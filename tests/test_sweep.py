@@ -225,7 +225,6 @@ def test_maps_show_the_difference(swept):
     ("extra", "message"),
     [
         (["--step", "0.0001"], "at most 201"),
-        (["--user", "pro"], "unknown user preset 'pro'"),
         (["--sct", "/nonexistent/x.json"], "no such SCT file"),
         (["--ray-address", "1.2.3.4:6379"], "--ray-address needs --executor ray"),
         (["--scenario", "thermos"], "an SCT for a cup"),
@@ -236,6 +235,12 @@ def test_sweep_bad_input_one_line_before_any_work(extra, message, tmp_path, caps
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and message in err[0]
     assert not (tmp_path / "o").exists()  # stopped before the folder (and any trial)
+
+
+def test_an_unknown_pilot_is_refused_by_its_flag(tmp_path, flag_error):
+    argv = [*SWEEP, "--user", "pro", "--out", str(tmp_path / "o")]
+    assert "argument --user: unknown pilot 'pro'; known: expert" in flag_error(main, argv)
+    assert not (tmp_path / "o").exists()
 
 
 def test_sweep_trials_per_cell_is_checked_by_its_flag(tmp_path, flag_error):

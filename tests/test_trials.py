@@ -173,7 +173,6 @@ def test_baseline_with_fixed_object(tmp_path, capsys):
     [
         (["--scenario", "kitchen"], "unknown scenario 'kitchen'"),
         (["--sct", "/nonexistent/pick.json"], "no such SCT file"),
-        (["--user", "pro"], "unknown user preset 'pro'"),
     ],
 )
 def test_bad_arguments_give_one_clear_line(args, message, capsys):
@@ -189,6 +188,8 @@ def test_bad_arguments_give_one_clear_line(args, message, capsys):
         (["--n", "-3"], "argument --n: expected an integer in [1, 10000], got -3"),
         (["--time-limit", "0"], "argument --time-limit: expected a number in (0, 600], got 0"),
         (["--workers", "0"], "argument --workers: expected an integer >= 1, got 0"),
+        (["--user", "pro"],
+         "argument --user: unknown pilot 'pro'; known: expert, novice, low-bandwidth"),
     ],
 )
 def test_bad_flags_are_named(args, message, flag_error):

@@ -5,12 +5,19 @@ from __future__ import annotations
 import argparse
 import json
 
-from sct_sim.commands.argtypes import MAX_CORRECTION_S, finite_float, float_in, int_in, sct_file
+from sct_sim.commands.argtypes import (
+    MAX_CORRECTION_S,
+    finite_float,
+    float_in,
+    int_in,
+    registered,
+    sct_file,
+)
 from sct_sim.fileio import JSON_REPORT, atomic_write_many, check_outputs
 from sct_sim.sct.template import SCT_FILE
 from sct_sim.sim import SCENARIOS
+from sct_sim.users import CORRECTORS
 from sct_sim.users.adapt import adapt
-from sct_sim.users.corrector import CORRECTOR_PRESETS
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -21,7 +28,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument("--out", required=True, help="adapted SCT file to write")
     parser.add_argument(
-        "--user", default="expert", help=f"corrector preset: {', '.join(CORRECTOR_PRESETS)}"
+        "--user", default="expert", type=registered(CORRECTORS),
+        help=f"corrector: {', '.join(CORRECTORS)}",
     )
     parser.add_argument(
         "--seed", type=int_in(0), default=0, help="seed of the scene and the user"

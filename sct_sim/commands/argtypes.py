@@ -9,6 +9,10 @@ from __future__ import annotations
 import argparse
 import math
 from collections.abc import Callable
+from typing import Any
+
+from sct_sim.errors import InvalidInputError
+from sct_sim.registry import Registry
 
 # Upper bounds of durations and counts, so that no flag can ask for a run without end.
 #: A trial's time limit, s: a pick takes 5-15 s; ten minutes is more than any trial needs.
@@ -101,3 +105,17 @@ def demo_file(text: str) -> str:
     from sct_sim.resources import find_shipped
 
     return find_shipped(text, "demos")
+
+
+def registered(registry: Registry[Any]) -> Callable[[str], str]:
+    """A name registered in ``registry`` (``--user expert``); an unknown one is refused with
+    the registered names."""
+
+    def parse(text: str) -> str:
+        try:
+            registry[text]
+        except InvalidInputError as exc:
+            raise argparse.ArgumentTypeError(str(exc)) from None
+        return text
+
+    return parse

@@ -4,7 +4,14 @@ from __future__ import annotations
 
 import argparse
 
-from sct_sim.commands.argtypes import MAX_TIME_LIMIT_S, finite_float, float_in, int_in, sct_file
+from sct_sim.commands.argtypes import (
+    MAX_TIME_LIMIT_S,
+    finite_float,
+    float_in,
+    int_in,
+    registered,
+    sct_file,
+)
 from sct_sim.errors import InvalidInputError
 from sct_sim.sim import SCENARIOS
 from sct_sim.sim.scenarios import get_scenario
@@ -18,7 +25,7 @@ from sct_sim.trials.sweep import (
     grid_points,
     run_sweep,
 )
-from sct_sim.users import PRESETS
+from sct_sim.users import PILOTS
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -32,7 +39,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="do not run the no-SCT baseline (direct teleop) beside each SCT",
     )
     parser.add_argument(
-        "--user", action="append", required=True, help=f"pilot, repeatable: {', '.join(PRESETS)}"
+        "--user", action="append", required=True, type=registered(PILOTS),
+        help=f"pilot, repeatable: {', '.join(PILOTS)}",
     )
     for axis in ("x", "y"):
         parser.add_argument(

@@ -6,7 +6,14 @@ from __future__ import annotations
 import argparse
 import sys
 
-from sct_sim.commands.argtypes import MAX_TIME_LIMIT_S, finite_float, float_in, int_in, sct_file
+from sct_sim.commands.argtypes import (
+    MAX_TIME_LIMIT_S,
+    finite_float,
+    float_in,
+    int_in,
+    registered,
+    sct_file,
+)
 from sct_sim.errors import InvalidInputError
 from sct_sim.fileio import check_outputs
 from sct_sim.resources import default_sct
@@ -17,7 +24,7 @@ from sct_sim.trials import MAX_TRIALS, TrialConfig, format_table, run_trials
 from sct_sim.trials.executors import available_cpus
 from sct_sim.trials.output import OUTPUT_KINDS, write_outputs
 from sct_sim.trials.runner import TIME_LIMITS, placement_checker
-from sct_sim.users import PRESETS
+from sct_sim.users import PILOTS
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -44,7 +51,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--workers", type=int_in(1), default=1, help="worker processes (at most the CPU count)"
     )
-    parser.add_argument("--user", default="expert", help=f"one of {', '.join(PRESETS)}")
+    parser.add_argument(
+        "--user", default="expert", type=registered(PILOTS), help=f"one of {', '.join(PILOTS)}"
+    )
     parser.add_argument(
         "--object-pos",
         nargs=2,

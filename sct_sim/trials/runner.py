@@ -34,7 +34,7 @@ from sct_sim.sim.placement import placement_checker
 from sct_sim.trials.drink_judge import DRINK_FAILURE_REASONS
 from sct_sim.trials.drink_trial import run_drink_trial
 from sct_sim.trials.judge import FAILURE_REASONS, OutcomeJudge, Sample
-from sct_sim.users import Pilot, get_preset, observe
+from sct_sim.users import PilotTask, SimulatedUser, observe, pilot_for
 from sct_sim.users.drink_pilot import DrinkPilot
 
 #: Trial length of each task by default, s: a pick takes a pilot 5-15 s; a drink 25-35 s with
@@ -75,7 +75,7 @@ class TrialConfig:
 
     Attributes:
         scenario: Scenario name.
-        user: Pilot preset name.
+        user: Pilot name (:data:`~sct_sim.users.PILOTS`).
         sct: SCT file to drive through, or None for the baseline (direct teleoperation with the
             orientation and speed of the scenario's shipped SCT, :func:`default_sct`; for a
             drink, with the mode button that switches the stick to rotations).
@@ -93,7 +93,7 @@ class TrialConfig:
         """Raise a one-line :class:`~sct_sim.errors.SctSimError` on anything wrong, before any
         worker starts: scenario, user, time limit, SCT file and states, object placement."""
         get_scenario(self.scenario)
-        get_preset(self.user)
+        make_pilot(self)
         if not (math.isfinite(self.time_limit) and self.time_limit > 0):
             raise InvalidInputError(
                 f"time limit must be a finite number > 0 s, got {self.time_limit}"
@@ -140,6 +140,14 @@ def scene_sites(scenario: str) -> set[str]:
     return {model.site(i).name for i in range(model.nsite)}
 
 
+def make_pilot(config: TrialConfig) -> SimulatedUser:
+    """The configuration's pilot, made for its scenario's task (one-line errors: an unknown
+    name, a pilot that cannot do the task)."""
+    scenario = get_scenario(config.scenario)
+    task = PilotTask(scenario.task, scenario.grasp_height, mode_switching=config.sct is None)
+    return pilot_for(config.user, task)
+
+
 def failure_reasons(scenario: str) -> tuple[str, ...]:
     """The failure reasons of a scenario's task, in its judge's order."""
     return DRINK_FAILURE_REASONS if get_scenario(scenario).task == "drink" else FAILURE_REASONS
@@ -162,11 +170,7 @@ class TrialRunner:
         path = config.sct if config.sct else default_sct(get_scenario(config.scenario).task)
         self.sct = SharedControlTemplate.load(path)
         self.grasp_quat = grasp_quat(self.sct, path)
-        height = self.sim.scenario.grasp_height
-        self.pilot: Pilot = (
-            DrinkPilot.from_preset(config.user, height, mode_switching=config.sct is None)
-            if self.sim.scenario.task == "drink" else Pilot.from_preset(config.user, height)
-        )
+        self.pilot = make_pilot(config)
 
     def run(self, seed: int, object_xy: tuple[float, float] | None = None) -> dict[str, Any]:
         """One trial; returns its record (see :func:`~sct_sim.trials.run_trials` for the

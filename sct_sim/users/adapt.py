@@ -13,13 +13,8 @@ from typing import Any
 from sct_sim.errors import InvalidInputError
 from sct_sim.sct import Runtime, SharedControlTemplate
 from sct_sim.sim import load_scenario
-from sct_sim.users.corrector import (
-    CORRECTION_SETTINGS,
-    CORRECTOR_PRESETS,
-    Corrector,
-    TableView,
-    run_correction,
-)
+from sct_sim.users.corrector import CORRECTION_SETTINGS, TableView, run_correction
+from sct_sim.users.registry import CORRECTORS, CorrectorTask
 
 
 def adapt(
@@ -38,13 +33,11 @@ def adapt(
         scenario, object (x, y), user, seed and the :func:`run_correction` record.
 
     Raises:
-        InvalidInputError: an unknown corrector preset, ``max_time_s`` not a finite number
-            > 0, a negative seed; :class:`~sct_sim.errors.FileFormatError` for the SCT file.
+        InvalidInputError: an unknown corrector (:data:`~sct_sim.users.CORRECTORS`),
+            ``max_time_s`` not a finite number > 0, a negative seed;
+            :class:`~sct_sim.errors.FileFormatError` for the SCT file.
     """
-    if user not in CORRECTOR_PRESETS:
-        raise InvalidInputError(
-            f"unknown corrector {user!r}; valid: {', '.join(CORRECTOR_PRESETS)}"
-        )
+    make_corrector = CORRECTORS[user]
     if not (math.isfinite(max_time_s) and max_time_s > 0):
         raise InvalidInputError(f"max_time_s must be a finite number > 0 s, got {max_time_s}")
     if seed < 0:
@@ -58,13 +51,9 @@ def adapt(
         )
     sim.reset(seed=seed, object_xy=object_xy)
     runtime = Runtime(sim, sct, correction=CORRECTION_SETTINGS)
-    corrector = Corrector(
-        TableView.from_sim(sim),
-        sim.object_pose()[0],
-        sim.scenario.grasp_height,
-        CORRECTOR_PRESETS[user],
-        seed=seed,
-    )
+    corrector = make_corrector(CorrectorTask(
+        TableView.from_sim(sim), sim.object_pose()[0], sim.scenario.grasp_height, seed=seed
+    ))
     report = run_correction(runtime, corrector, max_time_s=max_time_s, progress=progress)
     where = "" if object_xy is None else f" with the object at {tuple(object_xy)}"
     sct.source = f"{sct_path} adapted on {scenario}{where} by the simulated {user} corrector"

@@ -45,6 +45,7 @@ from sct_sim.sct.interfaces import SimulationView
 
 if TYPE_CHECKING:
     from sct_sim.sim import Simulation
+    from sct_sim.users.registry import SimulatedCorrector
 
 _EPS = 1e-9
 #: Correction-mode settings the simulated corrector uses: 0.1 m per command-second at the
@@ -363,7 +364,7 @@ def _directrix(runtime: CorrectableRuntime) -> np.ndarray:
 
 def run_correction(
     runtime: CorrectableRuntime,
-    corrector: Corrector,
+    corrector: SimulatedCorrector,
     max_time_s: float = 300.0,
     progress: bool = False,
 ) -> dict[str, Any]:
