@@ -28,15 +28,11 @@ import argparse
 import contextlib
 import os
 import statistics
-import sys
 import time
-from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
-
-from test_ui_browser import ARGS, CHROMIUM, TIMEOUT_MS, canvas_drawn  # noqa: E402
+from sct_sim.ui.headless import CHROMIUM, CHROMIUM_ARGS, TIMEOUT_MS, canvas_drawn
 
 VARIANTS = ("shipped", "scene-first", "shadows", "environment-map", "trimesh-capsules")
 #: Frame stamps of ten animation frames, read in the page.
@@ -89,7 +85,8 @@ def measure(variant: str, tabs: int) -> list[tuple[float, float, float]]:
         url = f"http://127.0.0.1:{server.get_port()}"
         times = []
         with sync_playwright() as pw:
-            browser = pw.chromium.launch(executable_path=CHROMIUM, args=ARGS, headless=True)
+            browser = pw.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS,
+                                         headless=True)
             for _ in range(tabs):
                 ctx = browser.new_context(viewport={"width": 800, "height": 600})
                 tab = ctx.new_page()

@@ -19,12 +19,8 @@ from PIL import Image
 
 from sct_sim.fileio import PNG_FILE, check_outputs
 from sct_sim.ui import serve
+from sct_sim.ui.headless import CHROMIUM, CHROMIUM_ARGS
 
-CHROMIUM = "/usr/bin/chromium"
-CHROMIUM_ARGS = [
-    "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-    "--disable-background-networking", "--disable-component-update", "--disable-sync",
-]
 # The software-WebGL warning toast would cover the scene.
 HIDE_TOASTS = ".mantine-Notification-root { display: none !important; }"
 

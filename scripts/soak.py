@@ -370,16 +370,16 @@ def browser_soak(events: int, seed: int, res: Result) -> None:
     from playwright.sync_api import sync_playwright
 
     from sct_sim.ui import serve
+    from sct_sim.ui.headless import CHROMIUM, CHROMIUM_ARGS
 
     rng = np.random.default_rng(seed)
     server, app, page = serve(port=0)
     url = f"http://127.0.0.1:{server.get_port()}"
-    args = ["--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run"]
     buttons = ["Grasp / next state", "Enter correction mode", "Leave correction mode",
                "Undo correction", "Reset", "Hand over control", "+z up", "-x back", "+y left"]
     try:
         with sync_playwright() as pw:
-            browser = pw.chromium.launch(executable_path="/usr/bin/chromium", args=args)
+            browser = pw.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS)
             tabs: list = []
 
             def open_tab():

@@ -1,12 +1,8 @@
-"""Shared test helpers; the browser tests' page-load times are printed in the summary."""
+"""Shared fixtures (helpers that tests import are in tests/helpers.py); the browser tests'
+page-load times are printed in the summary."""
 
-import numpy as np
 import pytest
-
-#: Seconds from opening the teleop page until its panel is usable (connected, buttons shown)
-#: and until its scene is drawn, per tab opened by tests/test_ui_browser.py (headless
-#: Chromium, software WebGL).
-PAGE_LOAD_S: dict[str, list[float]] = {"panel usable": [], "scene drawn": []}
+from helpers import PAGE_LOAD_S
 
 
 def pytest_terminal_summary(terminalreporter):
@@ -51,16 +47,3 @@ def flag_error(capsys):
         return err[-1]
 
     return refused
-
-
-def follow_the_arrow(app, client, until, next_tick, ticks=4000):
-    """A user who pushes the way the page's arrow points (the snapshot's direction of travel)
-    until ``until(snapshot)``; ``next_tick()`` lets the session run one tick."""
-    for _ in range(ticks):
-        snap = app.snapshot()
-        if until(snap):
-            return snap
-        u = np.zeros(3) if snap.travel_direction is None else snap.travel_direction
-        app.set_command(client, u)
-        next_tick()
-    raise AssertionError(f"not reached in {ticks} ticks (notice {app.notice!r})")

@@ -11,7 +11,7 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
-from conftest import follow_the_arrow
+from helpers import follow_the_arrow
 from scipy.spatial.transform import Rotation
 
 from sct_sim.demos import DemoSet

@@ -4,7 +4,6 @@ One server and one browser serve the whole module; every test starts from a rese
 Button presses go through the page's DOM; the effects are checked on the server.
 """
 
-import io
 import socket
 import threading
 import time
@@ -12,13 +11,18 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import PAGE_LOAD_S, follow_the_arrow
+from helpers import PAGE_LOAD_S, follow_the_arrow
 
-CHROMIUM = "/usr/bin/chromium"
-ARGS = [
-    "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-    "--disable-background-networking", "--disable-component-update", "--disable-sync",
-]
+from sct_sim.ui.headless import (
+    CHROMIUM,
+    CHROMIUM_ARGS,
+    LARGEST_CANVAS,
+    TIMEOUT_MS,
+    VIEW_POINTS,
+    canvas_drawn,
+    view_pixels,
+)
+
 pytestmark = [
     pytest.mark.browser,
     pytest.mark.skipif(
@@ -26,7 +30,6 @@ pytestmark = [
         reason=f"{CHROMIUM} is missing (CI installs the chromium package)",
     ),
 ]
-TIMEOUT_MS = 90_000
 
 
 def wait_until(cond, timeout=15.0, what="condition"):
@@ -36,54 +39,6 @@ def wait_until(cond, timeout=15.0, what="condition"):
             return
         time.sleep(0.05)
     raise AssertionError(f"timed out waiting for {what}")
-
-
-LARGEST_CANVAS = """() => {
-  const boxes = [...document.querySelectorAll("canvas")].map(c => c.getBoundingClientRect());
-  const box = boxes.sort((a, b) => b.width * b.height - a.width * a.height)[0];
-  return box ? {x: box.x, y: box.y, width: box.width, height: box.height} : null;
-}"""
-#: The 3-D view's box, and the points of a grid over it (every ``step`` CSS px, relative to the
-#: box) where a canvas is on top: not the panel, a notice or a label over the view.
-VIEW_POINTS = """(step) => {
-  const r = (""" + LARGEST_CANVAS + """)();
-  if (!r) return null;
-  const points = [];
-  for (let y = step / 2; y < r.height; y += step)
-    for (let x = step / 2; x < r.width; x += step)
-      if (document.elementFromPoint(r.x + x, r.y + y) instanceof HTMLCanvasElement)
-        points.push([Math.floor(x), Math.floor(y)]);
-  return {box: r, points};
-}"""
-
-
-def view_pixels(tab, view=None):
-    """The RGB values (N × 3) of the 3-D view where nothing covers it (the panel, a notice or a
-    label would pass for a scene), from a page screenshot; None while there is no view. Pass
-    ``view`` (VIEW_POINTS' result) to sample the same points in two screenshots. CSS pixels
-    index the screenshot: the tests' browsers have a device pixel ratio of 1."""
-    from PIL import Image
-
-    if view is None:
-        view = tab.evaluate(VIEW_POINTS, 7)  # the 3-D view (viser has other, empty canvases)
-    if view is None or min(view["box"]["width"], view["box"]["height"]) < 100:
-        return None
-    # A page screenshot clipped to the canvas: an element screenshot would first wait for the
-    # canvas to be "stable", which a loaded machine may not grant for a long time.
-    png = tab.screenshot(clip=view["box"], timeout=TIMEOUT_MS)
-    img = np.asarray(Image.open(io.BytesIO(png)).convert("RGB")).astype(float)
-    x, y = np.array(view["points"], dtype=int).reshape(-1, 2).T
-    inside = (x < img.shape[1]) & (y < img.shape[0])
-    return img[y[inside], x[inside]]
-
-
-def canvas_drawn(tab):
-    """True once the 3-D view shows a rendered scene, not a blank or uniform canvas."""
-    seen = view_pixels(tab)
-    if seen is None or len(seen) < 100:
-        return False
-    colors = {tuple(c) for c in seen.astype(int) // 8}
-    return seen.std(axis=0).max() > 15.0 and len(colors) > 50
 
 
 def pixel(cam, p):
@@ -214,7 +169,7 @@ def s():
 
     server, app, page = serve(port=0)
     pw = sync_playwright().start()
-    browser = pw.chromium.launch(executable_path=CHROMIUM, args=ARGS, headless=True)
+    browser = pw.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS, headless=True)
     session = Session(server, app, page, browser)
     try:
         session.ctx, session.tab, session.pilot = session.open_tab()
