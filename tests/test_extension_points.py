@@ -1,12 +1,19 @@
 """The extension points of docs/design.md §2.4 are real seams: a second implementation written
 here, outside the package, works where the shipped one does."""
 
+import json
+from dataclasses import dataclass
+from typing import ClassVar
+
 import numpy as np
 import pytest
 
-from sct_sim.errors import InvalidInputError
+from sct_sim.errors import FileFormatError, InvalidInputError
 from sct_sim.resources import shipped_sct
 from sct_sim.sct import Runtime, SctState, SharedControlTemplate
+from sct_sim.sct.anchors import ANCHORS, ObjectAnchor
+from sct_sim.sct.input_mappings import INPUT_MAPPINGS
+from sct_sim.sct.transitions import TRANSITIONS
 from sct_sim.trials.runner import TrialConfig, TrialRunner
 from sct_sim.users import CORRECTORS, PILOTS, CorrectorTask, PilotTask
 from sct_sim.users.adapt import adapt
@@ -190,3 +197,110 @@ def test_a_registered_corrector_adapts_by_its_name():
     assert report["satisfied"] and report["n_strokes"] == 1
     assert 0.9 <= report["modulation_time_s"] <= 1.1 and report["deformation_pct"] != 0.0
     assert len(sct.states[0].corrections) == 1 and "one-push corrector" in sct.source
+
+
+@dataclass(frozen=True)
+class AfterSeconds:
+    """A minimal transition condition: fires ``seconds`` after the state was entered."""
+
+    seconds: float
+    type: ClassVar[str] = "after_seconds"
+
+    def check(self, world, trigger, since):
+        since = world.time if since is None else since
+        return world.time - since >= self.seconds - 1e-9, since
+
+    def to_dict(self):
+        return {"type": self.type, "seconds": self.seconds}
+
+
+@dataclass(frozen=True)
+class Scaled:
+    """A minimal input mapping: the paper's translation at ``gain`` times the speed."""
+
+    gain: float
+    type: ClassVar[str] = "scaled"
+
+    def step(self, u, v_max, dt):
+        return self.gain * v_max * dt * u
+
+    def to_dict(self):
+        return {"type": self.type, "gain": self.gain}
+
+
+class Raised(ObjectAnchor):
+    """A minimal anchor kind, ``"raised:<m>"``: the object's position lifted by so much."""
+
+    def __init__(self, argument: str) -> None:
+        self.height = float(argument)
+
+    def origin(self, object_pos, site_pos):
+        return object_pos + [0.0, 0.0, self.height]
+
+
+@pytest.fixture
+def registered():
+    entries = [(TRANSITIONS, AfterSeconds.type, AfterSeconds),
+               (INPUT_MAPPINGS, Scaled.type, Scaled), (ANCHORS, "raised", Raised)]
+    for registry, name, cls in entries:  # each a class and a line
+        registry.register(name, cls)
+    yield
+    for registry, name, _ in entries:
+        registry.unregister(name)
+
+
+def test_registered_transition_mapping_and_anchor_load_save_and_run(sim, tmp_path, registered):
+    d = json.loads(shipped_sct("pick_cup_object").read_text())
+    d["states"][0]["anchor"] = "raised:0.05"
+    d["states"][0]["input_mapping"] = {"type": "scaled", "gain": 0.5}
+    d["states"][1]["transition"] = {"type": "after_seconds", "seconds": 0.5}
+    sct = SharedControlTemplate.from_dict(d)
+    again = SharedControlTemplate.load(sct.save(tmp_path / "sct.json"))  # through the file
+    assert again.to_dict() == sct.to_dict()
+    approach, lift = again.states
+    assert approach.input_mapping == Scaled(0.5) and lift.transition == AfterSeconds(0.5)
+
+    sim.reset(seed=1)
+    rt = Runtime(sim, again)
+    np.testing.assert_allclose(rt.frame_origin, sim.object_pose()[0] + [0, 0, 0.05])
+    steps = []
+    for _ in range(300):
+        before = rt.target.copy()
+        rt.tick(rt.travel_direction)
+        if not rt.entering:
+            steps.append(np.linalg.norm(rt.target - before))
+    # Half the paper's speed: 0.5 · v_max · dt per tick where the tube does not cut it short.
+    full = again.v_max * sim.control_dt
+    assert max(steps) == pytest.approx(0.5 * full, rel=1e-9)
+    while not rt.at_end:
+        rt.tick(rt.travel_direction)
+    rt.tick(np.zeros(3), trigger=True)  # approach → lift
+    entered = sim.time
+    while not rt.done:
+        rt.tick(np.zeros(3))
+    assert rt.events[-1][1:] == ("lift", "done")
+    assert sim.time - entered == pytest.approx(0.5 + sim.control_dt, abs=1e-6)
+
+
+@pytest.mark.parametrize(("where", "value", "message"), [
+    (("states", 1, "transition"), {"type": "fly"},
+     "states[1].transition.type: unknown transition 'fly'; known: user_trigger, lifted"),
+    (("states", 0, "input_mapping"), {"type": "warp"},
+     "states[0].input_mapping.type: unknown input mapping 'warp'; known: translation"),
+    (("states", 0, "anchor"), "moon",
+     "state 'approach': unknown anchor 'moon'; known: object, entry, site"),
+    (("states", 0, "anchor"), "site:", "a 'site' anchor needs a site name"),
+    (("states", 0, "anchor"), "object:cup",
+     "the 'object' anchor takes no argument, got 'object:cup'"),
+])
+def test_unknown_names_in_a_file_are_one_line_errors(tmp_path, where, value, message):
+    d = json.loads(shipped_sct("pick_cup_object").read_text())
+    *path, key = where
+    target = d
+    for k in path:
+        target = target[k]
+    target[key] = value
+    (tmp_path / "bad.json").write_text(json.dumps(d))
+    with pytest.raises(FileFormatError) as info:
+        SharedControlTemplate.load(tmp_path / "bad.json")
+    assert message in str(info.value) and "\n" not in str(info.value)

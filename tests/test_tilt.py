@@ -97,7 +97,7 @@ def test_conditions_round_trip_through_their_file_form(condition):
 
 
 @pytest.mark.parametrize("d, message", [
-    ({"type": "fly"}, r"t\.type: must be one of"),
+    ({"type": "fly"}, r"^t\.type: unknown transition 'fly'; known: user_trigger, lifted, "),
     ({"type": "reached", "site": "mouth", "radius": 0.03}, r"missing entry 't\.hold_s'"),
     ({"type": "reached", "site": "", "radius": 0.03, "hold_s": 1}, "site name"),
     ({"type": "tilted", "angle_deg": 30, "hold_s": 1, "upright_deg": 40}, "upright_deg <"),

@@ -34,9 +34,10 @@ from sct_sim.errors import DemoWarning, InvalidInputError
 from sct_sim.learning import KMP, align_demos, reference_distribution
 from sct_sim.learning.reference import COV_FLOOR, REG_COVAR, sample_reference
 from sct_sim.learning.taskframes import FRAME_KINDS, FrameKind, FrameReference, fuse_frames
+from sct_sim.sct.anchors import parse_anchor
 from sct_sim.sct.quaternions import wxyz_to_xyzw
 from sct_sim.sct.skills import LearnedSpec, skill_for
-from sct_sim.sct.template import SctState, SharedControlTemplate, anchor_site
+from sct_sim.sct.template import SctState, SharedControlTemplate
 from sct_sim.sct.tilt import TiltState
 
 #: Fewest samples one state of a demonstration may have. Demos are recorded at the 100 Hz
@@ -125,10 +126,9 @@ def anchor_origin(demo_set: DemoSet, demo, sample: int, anchor: str) -> np.ndarr
     """The state frame's origin in one demonstration at ``sample``: the object's position, or
     the anchor site's (an entry-anchored state is learned relative to the object too: only
     its shape matters, the runtime puts its start at the entry)."""
-    site = anchor_site(anchor)
-    if site is None:
-        return demo.object_pose[sample, :3]
-    return demo.site(demo_set.site_names, site)[sample]
+    return parse_anchor(anchor).origin(
+        demo.object_pose[sample, :3], lambda site: demo.site(demo_set.site_names, site)[sample]
+    )
 
 
 def auto_frames(demo_set: DemoSet, spec: LearnedSpec) -> tuple[tuple[str, ...], str | None]:

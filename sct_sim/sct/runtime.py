@@ -39,10 +39,11 @@ from scipy.spatial.transform import Rotation
 
 from sct_sim.constraints import Constraint
 from sct_sim.errors import InvalidInputError
+from sct_sim.sct.anchors import parse_anchor
 from sct_sim.sct.correction import CorrectionSession, CorrectionSettings, deformation_pct
 from sct_sim.sct.interfaces import SimulationView
 from sct_sim.sct.quaternions import wxyz_to_xyzw, xyzw_to_wxyz
-from sct_sim.sct.template import SctState, SharedControlTemplate, anchor_site
+from sct_sim.sct.template import SctState, SharedControlTemplate
 from sct_sim.sct.tilt import TiltMotion, TiltState
 
 
@@ -170,13 +171,7 @@ class Runtime:
             self.target_quat = self._start_quat.copy()
             return
         self._tilt = None
-        site = anchor_site(state.anchor)
-        anchor_pos = self.sim.object_pose()[0] if site is None else self.sim.site_pos(site)
-        state.situate(start - anchor_pos)
-        if state.anchor == "entry":
-            self.frame_origin = start - state.constraint.centers[0]
-        else:
-            self.frame_origin = anchor_pos
+        self.frame_origin = parse_anchor(state.anchor).enter(self.sim, start, state)
         self.reload(progress=0.0)
 
     def reload(self, progress: float | None = None) -> None:
@@ -410,7 +405,9 @@ class Runtime:
         elif self._tilt is not None:
             self.target, self.target_quat = self._tilt.move(u, dt)
         else:
-            self._move(self.sct.v_max * dt * u)
+            state = self.learned
+            assert state is not None  # not a hand-coded state: it has a learned constraint
+            self._move(state.input_mapping.step(u, self.sct.v_max, dt))
         self.sim.step(self.target, self.target_quat, self._gripper_closed())
         self._check_transition(trigger)
 

@@ -14,7 +14,8 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 from sct_sim.errors import InvalidInputError
-from sct_sim.sct.template import GripperMode, check_anchor
+from sct_sim.sct.anchors import check_anchor
+from sct_sim.sct.template import GripperMode
 from sct_sim.sct.tilt import TiltState
 from sct_sim.sct.transitions import (
     LiftedAndHeld,

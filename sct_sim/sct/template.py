@@ -31,8 +31,9 @@ File format (JSON, written atomically)::
                  "corrections": [[{"s_hat", "xi_hat": [3]}, ...], ...]}, ...]}
 
 A state's ``"transition"`` is any condition of :mod:`sct_sim.sct.transitions` in its own file
-form (``user_trigger``, ``lifted``, ``reached``, ``tilted``). A learned state may carry
-``"input_mapping": {"type": "translation"}`` (the default). A hand-coded state has a
+form (``user_trigger``, ``lifted``, ``reached``, ``tilted``). A learned state's
+``"input_mapping"`` is a mapping of :mod:`sct_sim.sct.input_mappings` (``{"type":
+"translation"}`` where it is absent). A hand-coded state has a
 ``"kind"`` (``"tilt"``: :class:`sct_sim.sct.tilt.TiltState`, its own entries) instead of
 the learned entries.
 
@@ -61,6 +62,13 @@ from sct_sim.fileio import atomic_write_text, tagged_json_kind
 from sct_sim.learning import KMP, RBF, Kernel, Matern, NullSpaceAction
 from sct_sim.learning.kmp import check_reference
 from sct_sim.learning.taskframes import FRAME_KINDS, FrameKind, FrameReference, fuse_frames
+from sct_sim.sct.anchors import check_anchor
+from sct_sim.sct.input_mappings import (
+    INPUT_MAPPINGS,
+    InputMapping,
+    Translation,
+    input_mapping_from_dict,
+)
 from sct_sim.sct.tilt import TiltState
 from sct_sim.sct.transitions import Transition, check_transition, transition_from_dict
 
@@ -70,28 +78,10 @@ SCT_FILE = tagged_json_kind("an SCT file", FORMAT)
 VERSION = 1
 #: The gripper command a state holds.
 GripperMode = Literal["open", "closed"]
-#: Where a state's frame is put when it is entered (see :class:`SctState`): ``"object"``,
-#: ``"entry"`` or ``"site:<name>"`` (a site of the scene, e.g. ``"site:mouth"``).
+#: Where a state's frame is put when it is entered (see :class:`SctState`), in its file form:
+#: ``"object"``, ``"entry"`` or ``"site:<name>"`` (:mod:`sct_sim.sct.anchors`).
 Anchor = str
 GRIPPER_MODES: tuple[GripperMode, ...] = get_args(GripperMode)
-ANCHORS: tuple[str, ...] = ("object", "entry", "site:<name>")
-#: The prefix of an anchor at a named site of the scene.
-SITE_ANCHOR = "site:"
-
-
-def anchor_site(anchor: str) -> str | None:
-    """The site a ``"site:<name>"`` anchor names, None for the other anchors."""
-    return anchor[len(SITE_ANCHOR):] if anchor.startswith(SITE_ANCHOR) else None
-
-
-def check_anchor(state: str, anchor: object) -> None:
-    """A one-line error unless ``anchor`` is ``"object"``, ``"entry"`` or ``"site:<name>"``."""
-    ok = isinstance(anchor, str) and (anchor in ("object", "entry") or (
-        anchor.startswith(SITE_ANCHOR) and len(anchor) > len(SITE_ANCHOR)))
-    if not ok:
-        raise InvalidInputError(
-            f"state {state!r}: anchor must be one of {ANCHORS}, got {anchor!r:.60}"
-        )
 #: Directrix points N allowed. The paper uses 100; the KMP solves a 3N × 3N system, so 1000
 #: points (sub-millimetre spacing on a 0.5 m path, a 72 MB matrix, ~1 s) is the useful limit.
 MAX_N_POINTS = 1000
@@ -255,6 +245,8 @@ class SctState:
             is replaced. Empty for the paper's object-only state.
         default_start: Where a task-parameterised state is situated until :meth:`situate` is
             called: the TCP's start in the object frame (the demonstrations' mean).
+        input_mapping: How the joystick moves the target (:mod:`sct_sim.sct.input_mappings`;
+            the paper's translation by default).
     """
 
     name: str
@@ -273,6 +265,7 @@ class SctState:
     correction_records: list[dict[str, Any]] = field(default_factory=list)
     frames: tuple[FrameReference, ...] = ()
     default_start: np.ndarray | None = None
+    input_mapping: InputMapping = field(default_factory=Translation)
 
     def __post_init__(self) -> None:
         self.n_points = check_int(f"state {self.name!r}: n_points", self.n_points, 2,
@@ -452,6 +445,7 @@ class SctState:
             "name": self.name,
             "gripper": self.gripper,
             "transition": self.transition.to_dict(),
+            "input_mapping": self.input_mapping.to_dict(),
             "kmp": {
                 "kernel": _kernel_to_dict(self.kmp.kernel),
                 "lambda1": self.kmp.lambda1,
@@ -486,12 +480,10 @@ class SctState:
         k = _entry(d, "kmp", where)
         kw, cw = f"{where}.kmp", f"{where}.cylinder"
         ow = f"{where}.orientation"
-        mapping = d.get("input_mapping", {"type": "translation"}) if isinstance(d, dict) else None
-        if not isinstance(mapping, dict) or mapping.get("type") != "translation":
-            raise InvalidInputError(
-                f"{where}.input_mapping: a learned state maps the joystick to a translation "
-                f"({{\"type\": \"translation\"}}), got {mapping!r:.60}"
-            )
+        default = Translation().to_dict()
+        mapping = input_mapping_from_dict(
+            d.get("input_mapping", default) if isinstance(d, dict) else None,
+            f"{where}.input_mapping")
         orientation = _entry(d, "orientation", where)
         if _entry(orientation, "convention", ow) != "xyzw":
             raise InvalidInputError(
@@ -555,6 +547,7 @@ class SctState:
             correction_records=records,
             frames=tuple(frames),
             default_start=default_start,
+            input_mapping=mapping,
         )
 
 
@@ -656,8 +649,7 @@ class SharedControlTemplate:
                 f"(this sct_sim reads version {VERSION})"
             )
         mapping = _entry(d, "input_mapping", "")
-        if _entry(mapping, "type", "input_mapping") != "translation":
-            raise InvalidInputError(f"input mapping {mapping['type']!r} is not supported")
+        INPUT_MAPPINGS[_entry(mapping, "type", "input_mapping")]  # a one-line error if unknown
         states = _list(d, "states", "")
         return cls(
             name=_string(d, "name", ""),

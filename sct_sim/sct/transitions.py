@@ -1,7 +1,9 @@
 """Transition conditions of SCT states (paper §III-A): when a state hands over to the next.
 
-Each condition is a small frozen class with its own check and its own file form
-(``{"type": ...}`` plus its parameters, see :mod:`sct_sim.sct.template`). A check is pure: the
+Each condition is a small frozen dataclass with its own check and its own file form
+(``{"type": ...}`` plus its fields, see :mod:`sct_sim.sct.template`), registered in
+:data:`TRANSITIONS` under its ``type``: a new condition is such a class and one
+``TRANSITIONS.register(Cls.type, Cls)`` line (docs/design.md §2.4). A check is pure: the
 runtime keeps the one piece of memory a condition needs (e.g. since when it has held) and
 passes it back in on the next tick: ``check(world, trigger, memo) -> (fired, memo)``, the memo
 None when a state is entered.
@@ -10,15 +12,32 @@ None when a state is entered.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, fields
-from typing import Any, ClassVar
+from dataclasses import dataclass
+from typing import Any, ClassVar, Protocol
 
 from sct_sim.errors import InvalidInputError
+from sct_sim.registry import Registry, from_tagged_dict
 from sct_sim.sct.interfaces import WorldView
 
 #: A held condition counts once held this much less than asked, s: the sim clock adds control
 #: periods in floating point, so 100 ticks of 0.01 s can sum to 0.99999999.
 _CLOCK_EPS = 1e-9
+
+
+class Transition(Protocol):
+    """A state's transition condition: when it hands over to the next state."""
+
+    #: The condition's name in the file (``{"type": ...}``) and in :data:`TRANSITIONS`.
+    type: ClassVar[str]
+
+    def check(self, world: WorldView, trigger: bool, memo: Any) -> tuple[bool, Any]:
+        """(fired, memo): whether the condition holds now, and the memory for the next tick
+        (None when the state is entered)."""
+        ...
+
+    def to_dict(self) -> dict[str, Any]:
+        """The file form: ``{"type": ..., field: value, ...}``."""
+        ...
 
 
 @dataclass(frozen=True)
@@ -180,37 +199,22 @@ class TiltedAndBack:
                 "upright_deg": self.upright_deg}
 
 
-#: A state's transition condition.
-Transition = UserTrigger | LiftedAndHeld | Reached | TiltedAndBack
 #: The condition classes by their file name (``"type"``).
-TRANSITIONS: dict[str, type[Transition]] = {
-    c.type: c for c in (UserTrigger, LiftedAndHeld, Reached, TiltedAndBack)
-}
+TRANSITIONS: Registry[type[Transition]] = Registry("transition")
+for _cls in (UserTrigger, LiftedAndHeld, Reached, TiltedAndBack):
+    TRANSITIONS.register(_cls.type, _cls)
 
 
 def check_transition(state: str, transition: object) -> None:
-    """A one-line error unless ``transition`` is one of the condition classes."""
-    if not isinstance(transition, tuple(TRANSITIONS.values())):
+    """A one-line error unless ``transition`` is an instance of a registered condition."""
+    if not isinstance(transition, TRANSITIONS.entries()):
         raise InvalidInputError(
             f"state {state!r}: transition must be one of "
-            f"{', '.join(c.__name__ for c in TRANSITIONS.values())}, got {transition!r:.80}"
+            f"{', '.join(c.__name__ for c in TRANSITIONS.entries())}, got {transition!r:.80}"
         )
 
 
 def transition_from_dict(d: Any, where: str) -> Transition:
     """Read a condition's file form ``{"type": ..., parameters}``; one-line errors name the
     entry by ``where``."""
-    if not isinstance(d, dict):
-        raise InvalidInputError(f"{where}: expected an object, got {type(d).__name__}")
-    kind = d.get("type")
-    cls = TRANSITIONS.get(kind) if isinstance(kind, str) else None
-    if cls is None:
-        raise InvalidInputError(f"{where}.type: must be one of {tuple(TRANSITIONS)}, got {kind!r}")
-    params = [f.name for f in fields(cls)]
-    missing = [p for p in params if p not in d]
-    if missing:
-        raise InvalidInputError(f"missing entry '{where}.{missing[0]}'")
-    try:
-        return cls(**{p: d[p] for p in params})
-    except InvalidInputError as exc:
-        raise InvalidInputError(f"{where}: {exc}") from None
+    return from_tagged_dict(TRANSITIONS, d, where)

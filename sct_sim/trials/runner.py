@@ -28,7 +28,7 @@ from sct_sim.sct import (
     TiltState,
     xyzw_to_wxyz,
 )
-from sct_sim.sct.template import anchor_site
+from sct_sim.sct.anchors import parse_anchor
 from sct_sim.sim import SimUnstable, get_scenario, load_scenario
 from sct_sim.sim.placement import placement_checker
 from sct_sim.trials.drink_judge import DRINK_FAILURE_REASONS
@@ -123,10 +123,10 @@ class TrialConfig:
 
 def sct_sites(sct: SharedControlTemplate) -> list[str]:
     """The scene sites an SCT's states refer to: site anchors, ``reached`` transitions, tilts."""
-    sites = []
+    sites: list[str] = []
     for st in sct.states:
-        if isinstance(st, SctState) and (site := anchor_site(st.anchor)) is not None:
-            sites.append(site)
+        if isinstance(st, SctState):
+            sites.extend(parse_anchor(st.anchor).sites)
         if isinstance(st, TiltState):
             sites.append(st.site)
         if isinstance(st.transition, Reached):

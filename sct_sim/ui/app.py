@@ -42,9 +42,9 @@ from sct_sim.sct import (
     check_command,
     xyzw_to_wxyz,
 )
+from sct_sim.sct.anchors import anchor_site
 from sct_sim.sct.correction import CorrectionSettings
 from sct_sim.sct.skills import SKILLS, Skill
-from sct_sim.sct.template import anchor_site
 from sct_sim.sct.tilt import TiltState
 from sct_sim.sct.transitions import UserTrigger
 from sct_sim.sim import SCENARIOS, SimUnstable, get_scenario, load_scenario
