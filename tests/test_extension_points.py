@@ -287,6 +287,8 @@ def test_registered_transition_mapping_and_anchor_load_save_and_run(sim, tmp_pat
      "states[1].transition.type: unknown transition 'fly'; known: user_trigger, lifted"),
     (("states", 0, "input_mapping"), {"type": "warp"},
      "states[0].input_mapping.type: unknown input mapping 'warp'; known: translation"),
+    (("input_mapping", "type"), "warp",
+     "input_mapping.type: unknown input mapping 'warp'; known: translation"),
     (("states", 0, "anchor"), "moon",
      "state 'approach': unknown anchor 'moon'; known: object, entry, site"),
     (("states", 0, "anchor"), "site:", "a 'site' anchor needs a site name"),

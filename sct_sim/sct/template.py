@@ -649,7 +649,10 @@ class SharedControlTemplate:
                 f"(this sct_sim reads version {VERSION})"
             )
         mapping = _entry(d, "input_mapping", "")
-        INPUT_MAPPINGS[_entry(mapping, "type", "input_mapping")]  # a one-line error if unknown
+        try:  # the mappings' family; each state's own "input_mapping" says which one it uses
+            INPUT_MAPPINGS[_entry(mapping, "type", "input_mapping")]
+        except InvalidInputError as exc:
+            raise InvalidInputError(f"input_mapping.type: {exc}") from None
         states = _list(d, "states", "")
         return cls(
             name=_string(d, "name", ""),
