@@ -11,7 +11,14 @@ import sys
 os.environ.setdefault("MUJOCO_GL", "egl")
 
 # ruff: noqa: E402
-from sct_sim.commands.argtypes import MAX_TIME_LIMIT_S, finite_float, float_in, int_in, sct_file
+from sct_sim.commands.argtypes import (
+    MAX_TIME_LIMIT_S,
+    finite_float,
+    float_in,
+    int_in,
+    registered,
+    sct_file,
+)
 from sct_sim.errors import InvalidInputError, SctSimError
 from sct_sim.fileio import check_output_dir, check_outputs
 from sct_sim.resources import default_sct
@@ -23,7 +30,7 @@ from sct_sim.trials.episodes import EpisodeOutputs
 from sct_sim.trials.executors import available_cpus
 from sct_sim.trials.output import OUTPUT_KINDS, write_outputs
 from sct_sim.trials.runner import TIME_LIMITS, placement_checker
-from sct_sim.users import PRESETS
+from sct_sim.users import PILOTS
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -50,7 +57,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--workers", type=int_in(1), default=1, help="worker processes (at most the CPU count)"
     )
-    parser.add_argument("--user", default="expert", help=f"one of {', '.join(PRESETS)}")
+    parser.add_argument(
+        "--user", default="expert", type=registered(PILOTS), help=f"one of {', '.join(PILOTS)}"
+    )
     parser.add_argument(
         "--object-pos",
         nargs=2,

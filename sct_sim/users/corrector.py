@@ -38,7 +38,7 @@ from typing import TYPE_CHECKING, Any, Protocol
 import numpy as np
 from tqdm import tqdm
 
-from sct_sim.constraints import GeneralizedCylinder
+from sct_sim.constraints import Constraint
 from sct_sim.devices.profile import Profile, apply_profile
 from sct_sim.errors import InvalidInputError
 from sct_sim.sct.correction import CorrectionSession, CorrectionSettings
@@ -46,6 +46,7 @@ from sct_sim.sct.interfaces import SimulationView
 
 if TYPE_CHECKING:
     from sct_sim.sim import Simulation
+    from sct_sim.users.registry import SimulatedCorrector
 
 _EPS = 1e-9
 #: Correction-mode settings the simulated corrector uses: 0.1 m per command-second at the
@@ -71,7 +72,7 @@ class CorrectableRuntime(Protocol):
 
     sim: SimulationView
     correction: CorrectionSession | None
-    constraint: GeneralizedCylinder | None
+    constraint: Constraint | None
     frame_origin: np.ndarray
 
     @property
@@ -361,7 +362,7 @@ def _directrix(runtime: CorrectableRuntime) -> np.ndarray:
 
 def run_correction(
     runtime: CorrectableRuntime,
-    corrector: Corrector,
+    corrector: SimulatedCorrector,
     max_time_s: float = 300.0,
     progress: bool = False,
 ) -> dict[str, Any]:
