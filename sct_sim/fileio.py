@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from sct_sim.errors import InvalidInputError, WriteError
+from sct_sim.errors import FileFormatError, InvalidInputError, WriteError
 
 
 def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> Path:
@@ -63,11 +63,16 @@ def atomic_write_text(path: str | os.PathLike, text: str) -> Path:
     return atomic_write_bytes(path, text.encode("utf-8"))
 
 
-def atomic_savez(path: str | os.PathLike, arrays: dict[str, np.ndarray]) -> Path:
-    """Save arrays as a compressed ``.npz`` atomically (loadable with ``allow_pickle=False``)."""
+def npz_bytes(arrays: dict[str, np.ndarray]) -> bytes:
+    """Arrays as a compressed ``.npz`` file's bytes (loadable with ``allow_pickle=False``)."""
     buf = io.BytesIO()
     np.savez_compressed(buf, **arrays)  # type: ignore[arg-type]  # numpy's stub: allow_pickle
-    return atomic_write_bytes(path, buf.getvalue())
+    return buf.getvalue()
+
+
+def atomic_savez(path: str | os.PathLike, arrays: dict[str, np.ndarray]) -> Path:
+    """Save arrays as a compressed ``.npz`` atomically (:func:`npz_bytes`)."""
+    return atomic_write_bytes(path, npz_bytes(arrays))
 
 
 def check_writable(path: str | os.PathLike) -> Path:
@@ -197,6 +202,35 @@ def _same(a: Path, sa: os.stat_result | None, b: Path, sb: os.stat_result | None
     return os.path.realpath(a) == os.path.realpath(b)
 
 
+def check_output_dir(flag: str, path: PathArg | None) -> Path | None:
+    """The rule for a folder a command fills with files of its own naming (one per trial),
+    checked before any work: it must be a folder or not exist yet (it is made), and hold
+    nothing, so that no file is replaced and no earlier run's files mix with this run's.
+
+    Raises:
+        InvalidInputError: One line naming the flag, the path and the problem.
+    """
+    if path is None:
+        return None
+    p = Path(path)
+    where = f"{flag} {p}"
+    if p.exists() and not p.is_dir():
+        raise InvalidInputError(f"{where}: is not a folder")
+    if p.is_dir():
+        try:
+            if any(p.iterdir()):
+                raise InvalidInputError(
+                    f"{where}: the folder is not empty; choose a new or empty one (nothing in "
+                    "it is replaced)")
+        except OSError as exc:
+            raise InvalidInputError(f"{where}: cannot read the folder ({exc.strerror})") from None
+    try:
+        check_writable(p / ".probe")
+    except InvalidInputError as exc:
+        raise InvalidInputError(f"{flag} {exc}") from None
+    return p
+
+
 def check_outputs(
     outputs: Iterable[tuple[str, PathArg | None, FileKind]],
     inputs: Iterable[tuple[str, PathArg | None]] = (),
@@ -244,3 +278,27 @@ def check_outputs(
         seen.append((f"the output {flag} {p}", p, st))
         chosen[flag] = p
     return chosen
+
+
+def read_json(path: str | os.PathLike, what: str) -> object:
+    """The JSON document in ``path``, ``what`` naming the kind of file in the messages.
+
+    Raises:
+        FileFormatError: One line naming the path: missing, a folder, unreadable, not text,
+            not valid JSON (where), or nested too deeply.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise FileFormatError(f"{path}: {'is a folder' if path.is_dir() else 'no such file'}, "
+                              f"not {what}")
+    try:
+        return json.loads(path.read_text(encoding="utf-8"))
+    except OSError as exc:
+        raise FileFormatError(f"{path}: cannot read ({exc.strerror})") from None
+    except UnicodeDecodeError as exc:
+        raise FileFormatError(f"{path}: not a text file ({exc.reason})") from None
+    except json.JSONDecodeError as exc:
+        raise FileFormatError(f"{path}: not valid JSON (line {exc.lineno}, column "
+                              f"{exc.colno}: {exc.msg}); is the file truncated?") from None
+    except RecursionError:
+        raise FileFormatError(f"{path}: JSON nested too deeply to be {what}") from None

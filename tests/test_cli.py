@@ -113,12 +113,13 @@ def test_bench_all_keeps_every_ratio_and_says_them_on_one_line():
                          {"N": 100, "P": 1, "replace_over_null": 30.0},
                          {"N": 100, "P": 10, "replace_over_null": 99.0}]},
         "startup": {"ratio": 1.2},
+        "datasets": {"video_over_trial": 1.4},
     }  # fmt: skip
     table = ratios(results)
     assert table == {
         "sim": 0.4, "trials_sct": 0.3, "trials_no_sct": 0.35, "project_inside": 0.2,
         "project_outside": 0.45, "kmp_replace_over_null": 30.0, "startup": 1.2,
-        "sweep_ray_overhead": None,
+        "video_over_trial": 1.4, "sweep_ray_overhead": None,
     }  # fmt: skip
     line = summary_line(table)
     assert line.startswith("bench all: sim 0.40, trials_sct 0.30,") and "sweep" not in line

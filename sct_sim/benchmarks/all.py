@@ -1,8 +1,8 @@
 """``sct-sim bench all``: every benchmark's ratios in one file and one summary line.
 
-Runs ``bench sim``, ``bench trials``, ``bench gc``, ``bench kmp`` and ``bench startup`` (and
-``bench sweep`` unless ``--quick``: it starts worker pools and Ray), each measuring its ratios
-within its own run, and writes their full results under their names with a ``ratios`` table
+Runs ``bench sim``, ``bench trials``, ``bench gc``, ``bench kmp``, ``bench startup`` and
+``bench datasets`` (and ``bench sweep`` unless ``--quick``: it starts worker pools and Ray),
+each measuring its ratios within its own run, and writes their full results under their names with a ``ratios`` table
 of the headline figures:
 
 * ``sim``: controlled over bare real-time factor;
@@ -10,6 +10,7 @@ of the headline figures:
 * ``project_inside``, ``project_outside``: one-point projection over one ``mj_step``;
 * ``kmp_replace_over_null``: the slowest-N via-point refit over the null-space route (P = 1);
 * ``startup``: ``sct-sim trials --help`` over ``import numpy, mujoco, mink``;
+* ``video_over_trial``: a trial's wall time with ``--video`` over without;
 * ``sweep_ray_overhead``: Ray's 2-worker trials/min overhead over the process pool.
 
 ``--quick`` gives every benchmark its smoke-run size (CI prints its summary line).
@@ -23,10 +24,11 @@ import os
 from collections.abc import Callable
 from typing import Any
 
-from sct_sim.benchmarks import gc, kmp, sim, startup, sweep, trials
+from sct_sim.benchmarks import datasets, gc, kmp, sim, startup, sweep, trials
 from sct_sim.fileio import JSON_REPORT, atomic_write_text, check_outputs
 
-MODULES = {"sim": sim, "trials": trials, "gc": gc, "kmp": kmp, "startup": startup, "sweep": sweep}
+MODULES = {"sim": sim, "trials": trials, "gc": gc, "kmp": kmp, "startup": startup,
+           "datasets": datasets, "sweep": sweep}  # fmt: skip
 #: name -> (full run, quick run) of each benchmark.
 RUNS: dict[str, tuple[Callable[[], dict], Callable[[], dict]]] = {
     "sim": (
@@ -49,6 +51,10 @@ RUNS: dict[str, tuple[Callable[[], dict], Callable[[], dict]]] = {
         lambda: startup.run_benchmark(progress=False),
         lambda: startup.run_benchmark(rounds=3, progress=False),
     ),
+    "datasets": (
+        lambda: datasets.run_benchmark(progress=False),
+        lambda: datasets.run_benchmark(rounds=1, progress=False),
+    ),
     "sweep": (lambda: sweep.run_benchmark(progress=False), lambda: {}),
 }
 
@@ -69,6 +75,8 @@ def ratios(results: dict[str, dict]) -> dict[str, float | None]:
         out["kmp_replace_over_null"] = max(rows, key=lambda r: r["N"])["replace_over_null"]
     if "startup" in results:
         out["startup"] = results["startup"]["ratio"]
+    if "datasets" in results:
+        out["video_over_trial"] = results["datasets"]["video_over_trial"]
     ray = [r for r in results.get("sweep", {}).get("rows", [])
            if r["executor"] == "ray" and r["workers"] == 2]  # fmt: skip
     out["sweep_ray_overhead"] = ray[0]["overhead_vs_pool"] if ray else None

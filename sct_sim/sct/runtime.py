@@ -37,12 +37,13 @@ from typing import Any
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from sct_sim.constraints import GeneralizedCylinder
+from sct_sim.constraints import Constraint
 from sct_sim.errors import InvalidInputError
+from sct_sim.sct.anchors import parse_anchor
 from sct_sim.sct.correction import CorrectionSession, CorrectionSettings, deformation_pct
 from sct_sim.sct.interfaces import SimulationView
 from sct_sim.sct.quaternions import wxyz_to_xyzw, xyzw_to_wxyz
-from sct_sim.sct.template import SctState, SharedControlTemplate, anchor_site
+from sct_sim.sct.template import SctState, SharedControlTemplate
 from sct_sim.sct.tilt import TiltMotion, TiltState
 
 
@@ -163,20 +164,14 @@ class Runtime:
         self._travelled = 0.0
         state = self.state
         if isinstance(state, TiltState):
-            self.constraint: GeneralizedCylinder | None = None
+            self.constraint: Constraint | None = None
             self.frame_origin = start.copy()
             self.entering = False
             self._tilt: TiltMotion | None = TiltMotion(state, self.sim, start, self._start_quat)
             self.target_quat = self._start_quat.copy()
             return
         self._tilt = None
-        site = anchor_site(state.anchor)
-        anchor_pos = self.sim.object_pose()[0] if site is None else self.sim.site_pos(site)
-        state.situate(start - anchor_pos)
-        if state.anchor == "entry":
-            self.frame_origin = start - state.constraint.centers[0]
-        else:
-            self.frame_origin = anchor_pos
+        self.frame_origin = parse_anchor(state.anchor).enter(self.sim, start, state)
         self.reload(progress=0.0)
 
     def reload(self, progress: float | None = None) -> None:
@@ -364,7 +359,7 @@ class Runtime:
         return records[-1] if records else None
 
     @property
-    def preview_constraint(self) -> GeneralizedCylinder | None:
+    def preview_constraint(self) -> Constraint | None:
         """The live (possibly bent) constraint in the world frame (None in a hand-coded
         state)."""
         if self.correction is None:
@@ -410,7 +405,9 @@ class Runtime:
         elif self._tilt is not None:
             self.target, self.target_quat = self._tilt.move(u, dt)
         else:
-            self._move(self.sct.v_max * dt * u)
+            state = self.learned
+            assert state is not None  # not a hand-coded state: it has a learned constraint
+            self._move(state.input_mapping.step(u, self.sct.v_max, dt))
         self.sim.step(self.target, self.target_quat, self._gripper_closed())
         self._check_transition(trigger)
 
