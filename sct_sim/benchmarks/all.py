@@ -2,8 +2,8 @@
 
 Runs ``bench sim``, ``bench trials``, ``bench gc``, ``bench kmp``, ``bench startup`` and
 ``bench datasets`` (and ``bench sweep`` unless ``--quick``: it starts worker pools and Ray),
-each measuring its ratios within its own run, and writes their full results under their names with a ``ratios`` table
-of the headline figures:
+each measuring its ratios within its own run, and writes their full results under their names
+with a ``ratios`` table of the headline figures:
 
 * ``sim``: controlled over bare real-time factor;
 * ``trials_sct``, ``trials_no_sct``: a trial's real-time factor over bare physics';
