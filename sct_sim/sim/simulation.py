@@ -10,6 +10,7 @@ position actuators.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import mujoco
@@ -23,11 +24,23 @@ from sct_sim.sim.scenarios import Scenario, get_scenario
 #: (time, qpos, qvel, act, warm start, ctrl, applied forces, mocap, equality activation).
 STATE_SPEC = mujoco.mjtState.mjSTATE_INTEGRATION
 
-_BAD_WARNINGS = (
-    mujoco.mjtWarning.mjWARN_BADQACC,
-    mujoco.mjtWarning.mjWARN_BADQPOS,
-    mujoco.mjtWarning.mjWARN_BADQVEL,
+_BAD_WARNINGS = np.array(
+    [
+        mujoco.mjtWarning.mjWARN_BADQACC,
+        mujoco.mjtWarning.mjWARN_BADQPOS,
+        mujoco.mjtWarning.mjWARN_BADQVEL,
+    ],
+    dtype=int,
 )
+
+#: One integration step of the MuJoCo integrators, as mj_step dispatches it after its forward
+#: pass (another integrator takes plain mj_step).
+_INTEGRATORS = {
+    int(mujoco.mjtIntegrator.mjINT_EULER): mujoco.mj_Euler,
+    int(mujoco.mjtIntegrator.mjINT_RK4): lambda m, d: mujoco.mj_RungeKutta(m, d, 4),
+    int(mujoco.mjtIntegrator.mjINT_IMPLICIT): mujoco.mj_implicit,
+    int(mujoco.mjtIntegrator.mjINT_IMPLICITFAST): mujoco.mj_implicit,
+}
 
 #: A jittered start pose keeps this far inside every joint's range, rad (about 3°): a joint
 #: started on its limit would have the IK's limit constraint active from the first tick.
@@ -72,12 +85,33 @@ class Contacts:
         return self.left_finger_object and self.right_finger_object
 
 
+#: Each field of :class:`Contacts`: the two geom groups whose touching it reports.
+_CONTACT_GROUPS: dict[str, tuple[str, str]] = {
+    "finger_table": ("finger", "table"),
+    "arm_table": ("arm", "table"),
+    "arm_wheelchair": ("arm", "wheelchair"),
+    "finger_wheelchair": ("finger", "wheelchair"),
+    "left_finger_object": ("left", "object"),
+    "right_finger_object": ("right", "object"),
+    "finger_person": ("finger", "person"),
+    "arm_person": ("arm", "person"),
+    "object_person": ("object", "person"),
+}
+
+
+def _index(ids: list[int]) -> slice | np.ndarray:
+    """A slice for consecutive ids (a view, cheaper to index with every tick), else the ids."""
+    if ids == list(range(ids[0], ids[0] + len(ids))):
+        return slice(ids[0], ids[0] + len(ids))
+    return np.array(ids)
+
+
 def _quat_tilt_deg(quat: np.ndarray) -> float:
     """Angle between the body's z axis and the world's z axis, degrees."""
-    w, x, y, _z = quat
+    _w, x, y, _z = quat.tolist()
     # Third column of the rotation matrix, z component: 1 - 2(x² + y²).
     cz = 1.0 - 2.0 * (x * x + y * y)
-    return float(np.degrees(np.arccos(np.clip(cz, -1.0, 1.0))))
+    return math.degrees(math.acos(min(max(cz, -1.0), 1.0)))
 
 
 class Simulation:
@@ -120,13 +154,14 @@ class Simulation:
                 f"got {control_dt}"
             )
         self.n_substeps = n_sub
+        self._integrate = _INTEGRATORS.get(int(m.opt.integrator))
         self.control_dt = n_sub * m.opt.timestep
         self.object_jitter = float(object_jitter)
         self.start_jitter_rad = float(start_jitter_rad)
 
-        self._arm_qadr = np.array([m.joint(j).qposadr[0] for j in ARM_JOINTS])
-        self._arm_vadr = np.array([m.joint(j).dofadr[0] for j in ARM_JOINTS])
-        self._arm_act = np.array([m.actuator(j).id for j in ARM_JOINTS])
+        self._arm_qadr = _index([m.joint(j).qposadr[0] for j in ARM_JOINTS])
+        self._arm_vadr = _index([m.joint(j).dofadr[0] for j in ARM_JOINTS])
+        self._arm_act = _index([m.actuator(j).id for j in ARM_JOINTS])
         self._grip_act = m.actuator("gripper").id
         self._finger_qadr = [m.joint(n).qposadr[0] for n in ("finger_left", "finger_right")]
         self._tcp = m.site("tcp").id
@@ -164,6 +199,7 @@ class Simulation:
         for k, ids in self._groups.items():
             bits[ids] |= self._bit[k]
         self._geom_bits: list[int] = bits.tolist()
+        self._pair_flags: dict[tuple[int, int], int] = {}  # see contacts()
 
         home = m.key_qpos[self.home_key][self._arm_qadr]
         self.controller = DiffIKController(arm_model(spec), self.control_dt, posture=home)
@@ -254,10 +290,10 @@ class Simulation:
             raise SimUnstable("the simulation is unstable; call reset() first")
         pos = np.asarray(target_pos, dtype=float)
         quat = np.asarray(target_quat, dtype=float)
-        if pos.shape != (3,) or not np.all(np.isfinite(pos)):
+        if pos.shape != (3,) or not np.isfinite(pos).all():
             raise InvalidInputError(f"target_pos must be 3 finite numbers, got {target_pos!r}")
-        norm = float(np.linalg.norm(quat)) if quat.shape == (4,) else 0.0
-        if not (np.isfinite(norm) and norm > 1e-9):
+        norm = math.sqrt(quat @ quat) if quat.shape == (4,) else 0.0
+        if not (math.isfinite(norm) and norm > 1e-9):
             raise InvalidInputError(
                 f"target_quat must be 4 finite numbers (w, x, y, z), not zero, got {target_quat!r}"
             )
@@ -274,18 +310,39 @@ class Simulation:
             d.qpos[self._arm_qadr], pos, quat / norm
         )
         step = FINGER_SPEED * self.control_dt
-        current = d.ctrl[self._grip_act]
-        d.ctrl[self._grip_act] = current + np.clip(opening * FINGER_TRAVEL - current, -step, step)
-        counts = [d.warning[w].number for w in _BAD_WARNINGS]
-        mujoco.mj_step(m, d, nstep=self.n_substeps)
-        # mj_step leaves poses and contacts computed at the start of its last substep; one
-        # forward pass makes every observation (TCP, contacts, ...) match the state reached,
-        # exactly as after set_state. It changes no state variable.
-        mujoco.mj_forward(m, d)
-        bad = any(d.warning[w].number > c for w, c in zip(_BAD_WARNINGS, counts, strict=True))
-        if bad or not (np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))):
+        current = float(d.ctrl[self._grip_act])
+        d.ctrl[self._grip_act] = current + min(max(opening * FINGER_TRAVEL - current, -step), step)
+        counts = d.warning.number[_BAD_WARNINGS]
+        self._physics(m, d)
+        bad = (d.warning.number[_BAD_WARNINGS] > counts).any()
+        if bad or not (np.isfinite(d.qpos).all() and np.isfinite(d.qvel).all()):
             self.unstable = True
             raise SimUnstable(f"physics diverged at t={d.time:.3f} s in {self.scenario.name}")
+
+    def _physics(self, m: mujoco.MjModel, d: mujoco.MjData) -> None:
+        """``n_substeps`` physics steps, bit for bit what ``mj_step(m, d, nstep)`` then
+        ``mj_forward`` compute, one position stage cheaper.
+
+        Every way into a step (the previous step, :meth:`reset`, :meth:`set_state`) ends with a
+        forward pass at the current state, and only ``ctrl`` has changed since: so the first
+        substep reuses that pass's position and velocity stages (kinematics, contacts,
+        constraint Jacobians, passive forces, which ``ctrl`` does not enter) and recomputes
+        from actuation on, as ``mj_forwardSkip`` allows, before the scene's integrator. The
+        closing forward pass makes every observation (TCP, contacts, contact forces) match
+        the state reached, as after :meth:`set_state`; a caller that writes the state outside
+        those methods must run ``mj_forward`` before the next step.
+        """
+        if self._integrate is None:
+            mujoco.mj_step(m, d, nstep=self.n_substeps)
+        else:
+            mujoco.mj_checkPos(m, d)
+            mujoco.mj_checkVel(m, d)
+            mujoco.mj_forwardSkip(m, d, mujoco.mjtStage.mjSTAGE_VEL, 0)
+            mujoco.mj_checkAcc(m, d)
+            self._integrate(m, d)
+            if self.n_substeps > 1:
+                mujoco.mj_step(m, d, nstep=self.n_substeps - 1)
+        mujoco.mj_forward(m, d)
 
     # ------------------------------------------------------------------------ observing
     @property
@@ -381,24 +438,27 @@ class Simulation:
         """Which geom groups are in contact now (from the last physics step)."""
         d = self.data
         bits = self._geom_bits
-        b = self._bit
-        pairs = {(bits[g1], bits[g2]) for g1, g2 in d.contact.geom[: d.ncon].tolist()}
-
-        def touch(x: str, y: str) -> bool:
-            bx, by = b[x], b[y]
-            return any((p & bx and q & by) or (p & by and q & bx) for p, q in pairs)
-
+        touching = 0
+        for g1, g2 in d.contact.geom[: d.ncon].tolist():
+            pair = (bits[g1], bits[g2])
+            found = self._pair_flags.get(pair)
+            if found is None:
+                found = self._pair_flags[pair] = self._flags(*pair)
+            touching |= found
         return Contacts(
-            finger_table=touch("finger", "table"),
-            arm_table=touch("arm", "table"),
-            arm_wheelchair=touch("arm", "wheelchair"),
-            finger_wheelchair=touch("finger", "wheelchair"),
-            left_finger_object=touch("left", "object"),
-            right_finger_object=touch("right", "object"),
-            finger_person=touch("finger", "person"),
-            arm_person=touch("arm", "person"),
-            object_person=touch("object", "person"),
+            **{name: bool(touching >> i & 1) for i, name in enumerate(_CONTACT_GROUPS)}
         )
+
+    def _flags(self, p: int, q: int) -> int:
+        """Bit i set when geoms of group bits ``p`` and ``q`` touching is the i-th field of
+        :data:`_CONTACT_GROUPS` (either way round)."""
+        b = self._bit
+        out = 0
+        for i, (x, y) in enumerate(_CONTACT_GROUPS.values()):
+            bx, by = b[x], b[y]
+            if (p & bx and q & by) or (p & by and q & bx):
+                out |= 1 << i
+        return out
 
     def geom_ids(self, group: str) -> np.ndarray:
         """Geom ids of a group: ``finger`` (palm, fingers, pads), ``arm``, ``table``,
