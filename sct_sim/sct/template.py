@@ -445,7 +445,10 @@ class SctState:
             "name": self.name,
             "gripper": self.gripper,
             "transition": self.transition.to_dict(),
-            "input_mapping": self.input_mapping.to_dict(),
+            # The paper's translation is the default and is left out, so that files written
+            # before mappings were named load and save byte for byte.
+            **({} if self.input_mapping.to_dict() == Translation().to_dict()
+               else {"input_mapping": self.input_mapping.to_dict()}),
             "kmp": {
                 "kernel": _kernel_to_dict(self.kmp.kernel),
                 "lambda1": self.kmp.lambda1,
