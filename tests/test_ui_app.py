@@ -571,7 +571,6 @@ def test_a_watcher_changes_nothing(app, tmp_path):
 def test_file_io_runs_without_holding_the_lock(app, tmp_path, monkeypatch):
     """The sim thread must be able to tick while a save or a load waits for the disk."""
     import sct_sim.fileio
-    import sct_sim.ui.app
 
     seen = []
 
@@ -601,7 +600,7 @@ def test_file_io_runs_without_holding_the_lock(app, tmp_path, monkeypatch):
     app.start_recording(PILOT)
     run(app, [1.0, 0.0, 0.0], 5)
     assert app.stop_recording(PILOT, str(tmp_path / "d.npz"))
-    monkeypatch.setattr(sct_sim.ui.app.DemoSet, "load", staticmethod(slow_load))
+    monkeypatch.setattr(DemoSet, "load", staticmethod(slow_load))
     assert app.load_playback(PILOT, str(SHIPPED_DEMOS), 0)
     assert seen and all(seen), seen
 

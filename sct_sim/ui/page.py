@@ -49,8 +49,11 @@ import viser
 from mjviser import ViserMujocoScene
 
 from sct_sim.errors import one_line
-from sct_sim.sim import SCENARIOS
-from sct_sim.ui.app import KEY_LEASE_S, STOP_TIMEOUT_S, ErrorLog, Snapshot, TeleopApp
+from sct_sim.ui.app import KEY_LEASE_S, STOP_TIMEOUT_S, ErrorLog, TeleopApp
+from sct_sim.ui.panel import AXES, GRASP_LABEL, BrowserPanel
+from sct_sim.ui.snapshot import Snapshot
+from sct_sim.ui.status import role_markdown as role_markdown
+from sct_sim.ui.status import status_markdown as status_markdown
 
 #: Where the joystick knob rests (world, m): right of the chair, in front of its wheel; from the
 #: initial camera it stays left of the GUI panel in 4:3 and 16:9 windows.
@@ -91,17 +94,6 @@ ARROW_COLOR = (20, 170, 60)
 ARROW_LENGTH = 0.08
 ARROW_TOLERANCE = 0.02
 
-#: The button (and hotkey command) that grasps or goes on to the next state.
-GRASP_LABEL = "Grasp / next"
-#: (label, axis, sign, hotkey) of the hold buttons and hotkeys; +x is forward, +y left.
-AXES = (
-    ("+x forward", 0, +1.0, "I"),
-    ("-x back", 0, -1.0, "K"),
-    ("+y left", 1, +1.0, "J"),
-    ("-y right", 1, -1.0, "L"),
-    ("+z up", 2, +1.0, "U"),
-    ("-z down", 2, -1.0, "O"),
-)
 
 
 _capsule_lock = threading.Lock()
@@ -137,178 +129,7 @@ def knob_command(position: np.ndarray, anchor: np.ndarray = KNOB_ANCHOR,
     return np.clip(offset / radius, -1.0, 1.0)
 
 
-def _fmt(x: float | None, unit: str = "", digits: int = 2) -> str:
-    return "–" if x is None else f"{x:.{digits}f}{unit}"
 
-
-def status_markdown(s: Snapshot) -> str:
-    """The status panel's text."""
-    tcp = ", ".join(f"{v:+.3f}" for v in s.tcp_pos)
-    state = s.state if s.tilt_deg is None else f"{s.state} {s.tilt_deg:.0f}°"
-    lines = [
-        f"**mode** {s.mode} · **state** {state} · **scenario** {s.scenario}",
-        f"**ŝ** {_fmt(s.s_hat)} · **deformation** {s.deformation_pct:.1f} % · "
-        f"**modulation time** {_fmt(s.modulation_time_s, ' s', 1)}",
-        f"**sim time** {s.sim_time:.1f} s · **TCP** ({tcp}) m",
-    ]
-    if s.outcome:
-        lines.append(f"**result** {s.outcome}")
-    if s.hint:
-        lines.append(f"**next** {s.hint}")
-    if s.mode == "recording":
-        line = f"**recorded** {s.recorded_samples} samples"
-        if s.recording_phase is not None:
-            line += f" · **phase** {s.recording_phase} · **stick** {s.stick_mode}"
-        lines.append(line)
-    if s.mode == "playback":
-        lines.append(f"**sample** {s.playback_index + 1} / {s.playback_length}")
-    if s.notice:
-        lines.append(f"_{s.notice}_")
-    return "  \n".join(lines)
-
-
-
-
-def role_markdown(client: int, s: Snapshot) -> str:
-    """The line on top of a browser's panel: who it is and who steers."""
-    names = s.names or {}
-    me = names.get(client, "this browser")
-    if client == s.pilot:
-        return f"**You steer** ({me})."
-    pilot = names.get(s.pilot, "nobody") if s.pilot is not None else "nobody"
-    return f"**You are watching** ({me}): {pilot} steers; your controls are off."
-
-
-class BrowserPanel:
-    """One browser's panel: role line, status, and the controls in two tabs.
-
-    The text fields, the demo index and the dropdown belong to this browser, and only its own
-    events act; watchers' controls are disabled (:meth:`show`).
-
-    Attributes:
-        client: The browser's client id.
-        sct_path, demo_path, demo_index, scenario, timeline, playing: This browser's fields.
-        status, role, grasp, correct: Handles the redraw thread updates.
-    """
-
-    def __init__(self, client: viser.ClientHandle, page: TeleopPage) -> None:
-        self.client = client.client_id
-        self._page = page
-        app, gui = page.app, client.gui
-        self._shown: dict[str, Any] = {}
-        self.role = gui.add_markdown("")
-        self.status = gui.add_markdown("starting…")
-        self.controls: list[Any] = []  # enabled only for the pilot
-        tabs = gui.add_tab_group()
-        with tabs.add_tab("Drive"):
-            for label, axis, sign, _key in AXES:
-                self._control(page.bind_axis(gui.add_button(label), axis, sign))
-            # Not in `controls`: enabled for the pilot only where grasping is possible (show).
-            self.grasp = self._button(
-                gui, GRASP_LABEL, app.trigger, control=False, color="green"
-            )
-            # Free teleoperation's (recording's) own buttons, enabled only then (show).
-            self.stick_mode = self._button(
-                gui, "Mode: translation", app.switch_mode, control=False, disabled=True
-            )
-            self.next_phase = self._button(
-                gui, "Next phase", app.next_phase, control=False, disabled=True
-            )
-            self.correct = self._button(
-                gui, "Enter correction mode", app.toggle_correction, color="red"
-            )
-            self._button(gui, "Undo correction", app.undo)
-            self._button(gui, "Reset", app.reset)
-            self.scenario = self._control(
-                gui.add_dropdown("Scenario", tuple(SCENARIOS), initial_value=app.scenario)
-            )
-            self._from_browser(self.scenario, lambda v: app.set_scenario(self.client, v))
-            self._button(gui, "Hand over control", app.hand_over)
-        with tabs.add_tab("Files"):
-            self.sct_path = gui.add_text("SCT path", "pick_cup_corrected.json")
-            self._button(gui, "Save SCT", lambda c: app.save(c, self.sct_path.value))
-            gui.add_divider()
-            self.demo_path = gui.add_text("Demo file", "browser_demos.npz")
-            self._button(gui, "Record demo", app.start_recording)
-            self._button(
-                gui, "Stop & save demo", lambda c: app.stop_recording(c, self.demo_path.value)
-            )
-            self.demo_index = gui.add_number("Demo index", 0, min=0, step=1)
-            self._button(
-                gui, "Play back file",
-                lambda c: app.load_playback(c, self.demo_path.value, int(self.demo_index.value)),
-            )
-            self.timeline = gui.add_slider("Timeline", 0, 1, 1, 0, disabled=True)
-            self._from_browser(self.timeline, lambda v: app.seek(self.client, int(v)))
-            self.playing = self._control(gui.add_checkbox("Play", False))
-            self._from_browser(self.playing, lambda v: app.play(self.client, bool(v)))
-            self._button(gui, "Stop playback", app.stop_playback)
-
-    def _control(self, handle: Any) -> Any:
-        self.controls.append(handle)
-        return handle
-
-    def _button(
-        self, gui: Any, label: str, action: Any, control: bool = True, **kwargs: Any
-    ) -> Any:
-        button = gui.add_button(label, **kwargs)
-        if control:
-            self._control(button)
-        button.on_click(lambda event: action(event.client_id))
-        return button
-
-    def _from_browser(self, handle: Any, act: Any) -> None:
-        """Act on the value only when this browser changed it, not when the page set it."""
-
-        def on_update(event: Any) -> None:
-            if event.client_id is None:  # the page set it (following the app): not an input
-                self._page.programmatic_updates += 1
-                return
-            act(event.target.value)
-
-        handle.on_update(on_update)
-
-    def _set(self, key: str, value: Any, apply: Any) -> None:
-        if self._shown.get(key, object()) != value:
-            apply(value)
-            self._shown[key] = value
-
-    def show(self, s: Snapshot) -> None:
-        """Bring the panel up to date with a snapshot (sends only what changed)."""
-        steering = s.pilot == self.client
-        self._set("role", role_markdown(self.client, s), lambda v: setattr(self.role, "content", v))
-        self._set("status", status_markdown(s), lambda v: setattr(self.status, "content", v))
-        self._set("steering", steering, self._enable)
-        correcting = s.mode == "correction"
-        label = "Leave correction mode" if correcting else "Enter correction mode"
-        self._set("correct", label, lambda v: setattr(self.correct, "label", v))
-        no_grasp = not steering or s.mode in ("correction", "playback", "done")
-        self._set("grasp", no_grasp, lambda v: setattr(self.grasp, "disabled", v))
-        recording = steering and s.mode == "recording"
-        self._set("free", recording, self._enable_free_teleop)
-        label = f"Mode: {s.stick_mode or 'translation'}"
-        self._set("stick_mode", label, lambda v: setattr(self.stick_mode, "label", v))
-        if self.scenario.value != s.scenario:
-            self.scenario.value = s.scenario  # follow a reload; undo a pick that was refused
-        playback = s.mode == "playback"
-        self._set("timeline", steering and playback,
-                  lambda v: setattr(self.timeline, "disabled", not v))
-        if playback:
-            if self.timeline.max != max(1, s.playback_length - 1):
-                self.timeline.max = max(1, s.playback_length - 1)
-            if self.timeline.value != s.playback_index:
-                self.timeline.value = s.playback_index
-        if self.playing.value != s.playing:
-            self.playing.value = s.playing
-
-    def _enable_free_teleop(self, on: bool) -> None:
-        """The recording's own buttons: the stick's mode and the next phase."""
-        self.stick_mode.disabled = not on
-        self.next_phase.disabled = not on
-
-    def _enable(self, steering: bool) -> None:
-        for handle in self.controls:
-            handle.disabled = not steering
 
 
 class TeleopPage:

@@ -1,0 +1,90 @@
+"""What the teleop page says: the outcome notices, the per-state hints and the status and role
+lines of each browser's panel (docs/design.md §8)."""
+
+from __future__ import annotations
+
+from sct_sim.sct.tilt import TiltState
+from sct_sim.trials.drink_judge import MAX_FACE_FORCE_N, MOUTH_REGION_M, SPILL_TILT_DEG
+from sct_sim.ui.snapshot import Snapshot
+
+#: What the page says when the trials' judge decides how the pick went ({t}: sim seconds).
+OUTCOME_NOTICES = {
+    "success": "picked: the object is lifted and held, {t:.1f} s after the reset",
+    "finger_table_contact": "a finger touched the table at {t:.1f} s; press Reset to try again",
+    "knocked_over": "the object was knocked over at {t:.1f} s; press Reset to try again",
+    "dropped": "the object was dropped at {t:.1f} s; press Reset to try again",
+}
+#: The same for a drink (the drink trials' judge, :mod:`sct_sim.trials.drink_judge`).
+DRINK_NOTICES = {
+    "success": "drunk and brought back in {t:.1f} s",
+    "finger_table_contact": OUTCOME_NOTICES["finger_table_contact"],
+    "face_contact": f"pressed on the face: more than {MAX_FACE_FORCE_N:g} N at {{t:.1f}} s; "
+                    "press Reset to try again",
+    "knocked_over": "the cup was knocked over at {t:.1f} s; press Reset to try again",
+    "spilled": f"spilled: the cup tipped beyond {SPILL_TILT_DEG:g}° farther than "
+               f"{100 * MOUTH_REGION_M:g} cm from the mouth at {{t:.1f}} s; "
+               "press Reset to try again",
+    "dropped": "the cup was dropped at {t:.1f} s; press Reset to try again",
+}
+#: Each task's outcome notices, by the judge's reason.
+NOTICES = {"pick": OUTCOME_NOTICES, "drink": DRINK_NOTICES}
+#: What to do in a state whose constraint does not show it alone, by (skill, state). The
+#: pick's states have none: its arrow and its end say it all.
+STATE_HINTS = {
+    ("drink", "lift"): "lift: push up",
+    ("drink", "carry"): "carry: push along the arrow toward your mouth",
+    ("drink", "return"): "return: push along the arrow, press Next at its end",
+}
+#: How a joystick component and sign read to the user: (what to do, the axis's label).
+STICK_WORDS = {
+    (0, +1): ("push forward", "+x"), (0, -1): ("pull back", "−x"),
+    (1, +1): ("push left", "+y"), (1, -1): ("push right", "−y"),
+    (2, +1): ("push up", "+z"), (2, -1): ("push down", "−z"),
+}
+
+
+def tilt_hint(state: TiltState) -> str:
+    """The tilt's hint, in the words of its joystick mapping (its axis and direction)."""
+    tip, label = STICK_WORDS[(state.axis, int(state.direction))]
+    back, _ = STICK_WORDS[(state.axis, -int(state.direction))]
+    return f"{state.name}: {tip} ({label}) to tip the cup, {back} to bring it upright"
+
+
+def _fmt(x: float | None, unit: str = "", digits: int = 2) -> str:
+    return "–" if x is None else f"{x:.{digits}f}{unit}"
+
+
+def status_markdown(s: Snapshot) -> str:
+    """The status panel's text."""
+    tcp = ", ".join(f"{v:+.3f}" for v in s.tcp_pos)
+    state = s.state if s.tilt_deg is None else f"{s.state} {s.tilt_deg:.0f}°"
+    lines = [
+        f"**mode** {s.mode} · **state** {state} · **scenario** {s.scenario}",
+        f"**ŝ** {_fmt(s.s_hat)} · **deformation** {s.deformation_pct:.1f} % · "
+        f"**modulation time** {_fmt(s.modulation_time_s, ' s', 1)}",
+        f"**sim time** {s.sim_time:.1f} s · **TCP** ({tcp}) m",
+    ]
+    if s.outcome:
+        lines.append(f"**result** {s.outcome}")
+    if s.hint:
+        lines.append(f"**next** {s.hint}")
+    if s.mode == "recording":
+        line = f"**recorded** {s.recorded_samples} samples"
+        if s.recording_phase is not None:
+            line += f" · **phase** {s.recording_phase} · **stick** {s.stick_mode}"
+        lines.append(line)
+    if s.mode == "playback":
+        lines.append(f"**sample** {s.playback_index + 1} / {s.playback_length}")
+    if s.notice:
+        lines.append(f"_{s.notice}_")
+    return "  \n".join(lines)
+
+
+def role_markdown(client: int, s: Snapshot) -> str:
+    """The line on top of a browser's panel: who it is and who steers."""
+    names = s.names or {}
+    me = names.get(client, "this browser")
+    if client == s.pilot:
+        return f"**You steer** ({me})."
+    pilot = names.get(s.pilot, "nobody") if s.pilot is not None else "nobody"
+    return f"**You are watching** ({me}): {pilot} steers; your controls are off."
