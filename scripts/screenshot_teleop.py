@@ -46,7 +46,7 @@ def main() -> int:
             )
             tab = ctx.new_page()
             tab.goto(f"http://127.0.0.1:{server.get_port()}")
-            tab.get_by_role("button", name="Grasp / next state").wait_for(timeout=120_000)
+            tab.get_by_role("button", name="Grasp / next").wait_for(timeout=120_000)
             tab.add_style_tag(content=HIDE_TOASTS)
             pilot = app.pilot
             for u, seconds in (([0.0, 0.0, 1.0], 2.0), ([1.0, 0.0, 0.3], 1.0)):

@@ -138,4 +138,4 @@ def test_the_page_says_the_arm_is_outside_and_points_the_way_in():
     assert snap.travel_direction @ (way / np.linalg.norm(way)) > 0.999
     shipped = TeleopApp("cup-center")
     shipped.connect(1)
-    assert shipped.snapshot().hint is None  # the shipped SCT's tube starts on the arm
+    assert "outside" not in shipped.snapshot().hint  # the shipped SCT's tube starts on the arm

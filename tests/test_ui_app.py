@@ -1,6 +1,7 @@
 """The teleop session logic without a browser: pilots, corrections, bad input, files."""
 
 import os
+import re
 import signal
 import socket
 import subprocess
@@ -304,15 +305,19 @@ def test_a_watchers_input_arrives_is_counted_and_changes_nothing(app):
 
 def test_status_markdown_says_mode_state_place_and_what_is_going_on(app):
     from sct_sim.ui.page import status_markdown
+    from sct_sim.ui.status import NB_HYPHEN, NBSP
 
     snap = app.snapshot()
     text = status_markdown(snap)
-    lines = text.split("  \n")
+    lines = text.replace(NBSP, " ").replace(NB_HYPHEN, "-").split("  \n")
     assert lines[0] == f"**mode** teleop · **state** approach · **scenario** {app.scenario}"
     assert "**ŝ** – · **deformation** 0.0 % · **modulation time** –" == lines[1]
     tcp = app.sim.tcp_pose()[0]
     assert lines[2] == (f"**sim time** {snap.sim_time:.1f} s · **TCP** "
                         f"({tcp[0]:+.3f}, {tcp[1]:+.3f}, {tcp[2]:+.3f}) m")
+    # A value never wraps from its unit, nor a scenario's name at its hyphen.
+    assert not re.search(r"\d [%sm]\b|cup-edge", text)
+    assert f"cup{NB_HYPHEN}edge" in text and f"{snap.sim_time:.1f}{NBSP}s" in text
     assert app.toggle_correction(PILOT)
     app.step_once()
     lines = status_markdown(app.snapshot()).split("  \n")
@@ -611,16 +616,18 @@ def follow_the_constraint(app, until):
 
 def test_the_page_guides_to_the_grasp_and_reports_the_pick_with_its_time(app):
     snap = app.snapshot()
-    assert snap.hint is None and snap.outcome is None
+    assert snap.hint == "approach: push along the green arrow to the grasp pose"
+    assert snap.outcome is None
     assert snap.travel_direction is not None and snap.travel_direction[2] > 0.5  # rise first
-    snap = follow_the_constraint(app, lambda s: s.hint is not None)
-    assert snap.hint == "at the grasp pose: press Grasp" and snap.travel_direction is None
+    snap = follow_the_constraint(app, lambda s: s.hint == "at the grasp pose: press Grasp")
+    assert snap.travel_direction is None
     assert app.trigger(PILOT)
     follow_the_constraint(app, lambda s: s.state == "lift" and s.travel_direction is not None)
     snap = follow_the_constraint(app, lambda s: s.outcome is not None)
-    assert app.notice == snap.outcome
-    assert snap.outcome == f"picked: the object is lifted and held, {app.outcome.time:.1f} s " \
-        "after the reset"
+    assert app.notice != snap.outcome  # the result line says it (test_ui_app_newcomer.py)
+    t = app.outcome.time  # timed from the first command, at the first tick (sim time 0)
+    assert snap.outcome == f"picked: the object is lifted and held, {t:.1f} s after the " \
+        "first move"
     assert app.sim.lift_height() >= 0.10 and app.sim.grasped()
     assert "gripper closed on nothing" not in app.notice
     app.reset(PILOT)

@@ -244,6 +244,36 @@ def test_page_connects_and_the_scene_renders(s):
     assert canvas_drawn(s.tab)  # open_tab waited for it: a rendered scene, not a blank canvas
 
 
+def test_the_cup_is_drawn_red_as_sct_sim_render_draws_it(s):
+    """The cup's side faces the camera, away from viser's default lights: it drew nearly black
+    before the page lit what the camera faces (MuJoCo's headlight does for `sct-sim render`)."""
+    from PIL import Image
+
+    s.reset()
+    tab = s.tab
+    tab.set_viewport_size({"width": 1280, "height": 800})
+    try:
+        cam = s.server.get_clients()[s.pilot].camera
+        wait_until(lambda: cam.image_width == 1280, what="the camera of the new size")
+        with s.app.lock:
+            cup = s.app.sim.data.body("object").xpos.copy()
+        toward = cam.position - cup
+        toward[2] = 0.0
+        side = cup + [0.0, 0.0, 0.06] + 0.03 * toward / np.linalg.norm(toward)
+        x, y = pixel(cam, side)
+
+        def red_side():
+            png = tab.screenshot(clip={"x": x - 3, "y": y - 3, "width": 7, "height": 7},
+                                 timeout=TIMEOUT_MS)
+            rgb = np.asarray(Image.open(io.BytesIO(png)).convert("RGB")).reshape(-1, 3)
+            r, g, b = np.median(rgb, axis=0)
+            return r > 110 and r > 2.5 * g and r > 2.5 * b
+
+        wait_until(red_side, 30.0, "the cup's side to be drawn red")
+    finally:
+        tab.set_viewport_size({"width": 800, "height": 600})
+
+
 def test_the_software_webgl_notice_leaves_the_task_in_view(s):
     """viser's own notice (software WebGL only, top left, closed with its ×) covers none of
     what the pilot steers by: the gripper, the object, the constraint's path, the joystick."""
@@ -357,31 +387,35 @@ def test_record_and_play_back_a_demo_from_the_page(s, tmp_path):
     app = s.app
     path = tmp_path / "browser.npz"
     panel = s.page.panels[s.pilot]
-    s.open_tab_of(s.tab, "Files")
+    # Recording is driven and stopped on the Drive tab: no tab switch between.
+    selected = s.tab.get_by_role("tab", name="Drive")
     s.click(s.tab, "Record demo")
     wait_until(lambda: app.mode == "recording", what="recording mode")
     wait_until(lambda: not s.page.cylinder.visible and not s.page.mean.visible, 5.0,
                "the constraint to be hidden while recording")
     z0 = app.sim.tcp_pose()[0][2]
-    s.open_tab_of(s.tab, "Drive")
     s.hold(s.tab, "+z up", lambda: app.sim.tcp_pose()[0][2] - z0 > 0.02)
-    s.open_tab_of(s.tab, "Files")
     panel.demo_path.value = str(tmp_path)  # a folder: the save fails, the demo is kept
     s.click(s.tab, "Stop & save demo")
     s.tab.get_by_text("the demonstration is kept").wait_for(timeout=TIMEOUT_MS)
     panel.demo_path.value = str(path)
     s.click(s.tab, "Stop & save demo")
     wait_until(path.exists, what="the demo file")
+    assert selected.get_attribute("aria-selected") == "true"
     assert app.mode == "teleop"
     (demo,) = DemoSet.load(path).demos
     assert demo.tcp_pos[-1, 2] - demo.tcp_pos[0, 2] > 0.02
     assert demo.command[:, 2].max() == 1.0
 
+    s.open_tab_of(s.tab, "Files")
     s.click(s.tab, "Play back file")
     try:
         wait_until(lambda: app.mode == "playback", 45.0, "playback mode")
     except AssertionError as exc:
         raise AssertionError(f"{exc} (mode {app.mode}, notice {app.notice!r})") from None
+    s.tab.get_by_text(f"playback of demo 1 of 1 from {path}").wait_for(timeout=TIMEOUT_MS)
+    wait_until(lambda: s.page.demo_path is not None and s.page.demo_path.visible
+               and not s.page.cylinder.visible, 5.0, "the demo's own path instead of the tube")
     slider = s.tab.get_by_role("slider").first
 
     def at_the_end():  # retried: the slider is enabled and sized a moment after the mode change
@@ -466,7 +500,7 @@ def test_the_page_shows_the_way_the_grasp_pose_and_the_pick(s):
     np.testing.assert_allclose(start, target, atol=2e-3)
     np.testing.assert_allclose((tip - start) / np.linalg.norm(tip - start), direction, atol=0.05)
     assert direction[2] > 0.5  # from rest the path rises first: the arrow says "up"
-    drive_along_the_arrow(app, lambda snap: snap.hint is not None)
+    drive_along_the_arrow(app, lambda snap: snap.hint == "at the grasp pose: press Grasp")
     s.tab.get_by_text("at the grasp pose: press Grasp").wait_for(timeout=TIMEOUT_MS)
     wait_until(lambda: not page.arrow.visible, 5.0, "the arrow to hide at the end")
     s.click(s.tab, "Grasp / next")

@@ -210,14 +210,17 @@ def test_the_page_hides_the_constraint_in_the_tilt_and_shows_the_next_one():
 def test_a_drink_on_the_page_gets_a_hint_per_state_and_is_judged_drunk(app):
     drinker = Drinker(app)
     snap = drinker.until(lambda s: s.outcome is not None)
-    assert app.outcome.success and app.notice == snap.outcome
-    assert snap.outcome == f"drunk and brought back in {app.outcome.time:.1f} s"
+    assert app.outcome.success and app.notice != snap.outcome  # said once, as the result
+    t = app.outcome.time  # timed from the first command, at the first tick (sim time 0)
+    assert snap.outcome == f"drunk and brought back in {t:.1f} s"
     assert [e[2] for e in app.runtime.events] == ["lift", "carry", "tilt", "return"]
     entering = "the arm is outside the constraint: push along the arrow to join it"
     seen = {state: hints - {entering} for state, hints in drinker.hints.items()}
-    assert seen["approach"] == {None, "at the grasp pose: press Grasp"}
+    assert seen["approach"] == {"approach: push along the green arrow to the grasp pose",
+                                "at the grasp pose: press Grasp"}
     assert seen["lift"] == {"lift: push up"}
-    assert seen["carry"] == {"carry: push along the arrow toward your mouth"}
+    assert seen["carry"] - {"at the end of the carry: hold still, it goes on by itself"} == {
+        "carry: push along the arrow toward your mouth"}  # (the end: the mouth is reached)
     assert seen["tilt"] == {TILT_HINT}
     assert seen["return"] == {"return: push along the arrow, press Next at its end"}
     assert "closed on nothing" not in app.notice
@@ -235,7 +238,8 @@ def test_a_drinks_failures_have_their_own_notice(app, monkeypatch, fake, notice)
         monkeypatch.setattr(app.sim, name, lambda value=value: value)
     app.step_once()
     assert app.outcome is not None and not app.outcome.success
-    assert app.notice == notice.format(t=app.outcome.time) == app.snapshot().outcome
+    # (No command yet: timed from the load.) Said once, on the result line, not as a notice.
+    assert app.snapshot().outcome == notice.format(t=app.outcome.time) != app.notice
 
 
 def test_the_grasp_check_runs_only_when_the_gripper_closes(app):
@@ -285,7 +289,8 @@ def test_recording_a_drink_labels_its_phases_and_switches_the_sticks_mode(app, t
     assert app.notice == "return is the last phase: Stop & save demo ends it"
     mouth = app.sim.site_pos("mouth").copy()
     path = tmp_path / "drinks.npz"
-    assert app.stop_recording(PILOT, path) and app.notice == f"saved demonstration 1 to {path}"
+    assert app.stop_recording(PILOT, path) and app.notice == (
+        f"saved demonstration 1 to {path}; record at least one more to learn an SCT from them")
     demos = DemoSet.load(path)
     assert demos.state_names == SKILLS["drink"].state_names and demos.site_names == ("mouth",)
     (demo,) = demos.demos
@@ -300,8 +305,8 @@ def test_a_drink_recording_is_leashed_and_a_short_one_names_its_missing_phases(a
     assert np.linalg.norm(app.snapshot().target - app.sim.tcp_pose()[0]) <= 0.03 + 1e-9
     path = tmp_path / "short.npz"
     assert app.stop_recording(PILOT, path)
-    assert app.notice == (f"saved demonstration 1 to {path} (phases not recorded: lift, carry, "
-                          "tilt, return)")
+    assert app.notice.startswith(f"saved demonstration 1 to {path} (phases not recorded: lift, "
+                                 "carry, tilt, return);")
     pick = started("cup-edge")
     assert pick.start_recording(PILOT) and pick.snapshot().recording_phase == "approach"
     assert pick.trigger(PILOT)

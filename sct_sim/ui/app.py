@@ -36,15 +36,19 @@ from sct_sim.sct import SharedControlTemplate, check_command
 from sct_sim.sct.tilt import TiltState
 from sct_sim.sct.transitions import UserTrigger
 from sct_sim.sim import SCENARIOS, SimUnstable
-from sct_sim.trials import Sample
-from sct_sim.trials.drink_judge import DrinkSample
 from sct_sim.ui.files import PATH_ERRORS, is_sct, reason, user_path
 from sct_sim.ui.playback import PlaybackControls
 from sct_sim.ui.recording import RecordingControls, skill_sites
 from sct_sim.ui.roles import pilot_only
 from sct_sim.ui.session import MODES, check_skill
 from sct_sim.ui.snapshot import Snapshot
-from sct_sim.ui.status import NOTICES, STATE_HINTS, tilt_hint
+from sct_sim.ui.status import (
+    MODE_HINTS,
+    STATE_HINTS,
+    arrow_hint,
+    recording_hint,
+    tilt_hint,
+)
 from sct_sim.ui.ticking import MAX_LAG_S, STOP_TIMEOUT_S, ErrorLog, pace
 
 #: Names other modules, tests and scripts import from here.
@@ -57,6 +61,16 @@ __all__ = ["HOLD_LEASE_S", "KEY_LEASE_S", "MAX_LAG_S", "MODES", "STOP_TIMEOUT_S"
 HOLD_LEASE_S = 1.5
 #: How long one hotkey press keeps its axis deflected, s (browser key repeat renews it).
 KEY_LEASE_S = 0.3
+#: A hold button's (or hotkey's) deflection in correction mode: at full deflection the red
+#: sphere crossed half the path in ~1.5 s, too fast to stop where one means to; the knob still
+#: gives any deflection up to full.
+CORRECTION_HOLD = 0.25
+#: A push across the path that has moved it less than this fraction of ``gain`` per
+#: command-second after this many command-seconds is at a stiff place (:meth:`_watch_stiffness`).
+STIFF_FRACTION = 0.25
+STIFF_AFTER_CS = 1.0
+STIFF_NOTICE = ("the path barely moves here: the demonstrations agree closely (bend where "
+                "the tube is wider, or push longer)")
 
 
 class TeleopApp(RecordingControls, PlaybackControls):
@@ -139,8 +153,9 @@ class TeleopApp(RecordingControls, PlaybackControls):
         if not self._leases:
             return self._knob
         held = np.zeros(3)
+        deflection = CORRECTION_HOLD if self.mode == "correction" else 1.0
         for axis, (sign, _) in self._leases.items():
-            held[axis] = sign
+            held[axis] = deflection * sign
         return np.asarray(self._knob, dtype=float) + held  # garbage raises or stays NaN
 
     @pilot_only
@@ -156,10 +171,14 @@ class TeleopApp(RecordingControls, PlaybackControls):
 
     # ------------------------------------------------------------------ sim thread
     def step_once(self) -> bool:
-        """One control period of the current mode; False if the sim is paused (playback)."""
+        """One control period of the current mode; False if the sim is paused (playback, or
+        no browser is connected: the sim waits for one, so a first attempt is not timed from
+        start-up)."""
         with self.lock:
             if self._playback is not None:
                 self._playback_tick()
+                return False
+            if self.pilot is None:
                 return False
             trigger, self._trigger = self._trigger, False
             switch, self._switch = self._switch, False
@@ -169,6 +188,8 @@ class TeleopApp(RecordingControls, PlaybackControls):
                 except (InvalidInputError, ValueError, TypeError) as exc:
                     self.notice = f"joystick input ignored: {one_line(exc)}"
                     self._knob, u = np.zeros(3), np.zeros(3)
+                if self._first_move_at is None and (trigger or np.any(u)):
+                    self._first_move_at = self.sim.time  # the attempt's clock starts
                 if self._direct is not None:
                     self._direct.tick(u, trigger, switch)
                 else:
@@ -180,45 +201,36 @@ class TeleopApp(RecordingControls, PlaybackControls):
                 self.notice = f"{one_line(exc)}; the scene was reset{dropped}"
                 self._reset_locked()
                 return True
-            if self._direct is None:
-                self._judge_attempt()
+            self._judge_attempt()
+            if self.runtime.correction is not None:
+                self._watch_stiffness(u)
             if self._recorder is not None and self._direct is not None:
                 self._record_tick(u)
             self._check_geometry()
             return True
 
-    def _judge_attempt(self) -> None:
-        """Tell the user how the pick or drink goes, with the trials' judgement of the task
-        (one notice each)."""
-        rt, sim = self.runtime, self.sim
-        if len(rt.events) > self._events_seen:  # a transition: does the new state grip?
-            self._events_seen = len(rt.events)
-            closes = not rt.done and rt.state.gripper == "closed" and rt.state_index > 0 \
-                and rt.sct.states[rt.state_index - 1].gripper == "open"
-            if closes:
-                self._grasp_check_at = rt.events[-1][0] + rt.close_time
-        if self._grasp_check_at is not None and sim.time >= self._grasp_check_at - 1e-9:
-            self._grasp_check_at = None  # the fingers have had the runtime's close time
-            if not sim.grasped():
-                self.notice = ("the gripper closed on nothing: press Reset, and bring the "
-                               "object between the fingers before Grasp")
-        if self.outcome is not None:
-            return
-        outcome = self._judge.update(self._sample())  # type: ignore[arg-type]
-        notices = NOTICES[self.task]
-        if outcome is not None and outcome.reason in notices:
-            self.outcome = outcome
-            self.notice = notices[outcome.reason].format(t=outcome.time)
+    def _watch_stiffness(self, u: np.ndarray) -> None:
+        """Say so when a push across the path barely bends it (caller holds the lock).
 
-    def _sample(self) -> Sample | DrinkSample:
-        """What the task's judge looks at after this tick."""
-        sim = self.sim
-        finger_table = sim.contacts().finger_table
-        if self.task == "drink":
-            return DrinkSample(sim.time, sim.lift_height(), sim.grasped(), sim.tilt_deg(),
-                               float(sim.rim_distance("mouth")), float(sim.person_force()),
-                               finger_table)
-        return Sample(sim.time, sim.lift_height(), sim.grasped(), sim.tilt_deg(), finger_table)
+        Correction moves the softest place of the path ``gain`` metres per command-second and
+        a place where the demonstrations agree proportionally less (docs/design.md §4.3): after
+        :data:`STIFF_AFTER_CS` command-seconds of one push that moved the path less than
+        :data:`STIFF_FRACTION` of that, the page says why instead of showing a bare 0.2 %.
+        """
+        corr = self.runtime.correction
+        assert corr is not None
+        _, across = corr.split(np.asarray(u, dtype=float))
+        if not np.any(across):
+            self._push = None
+            return
+        if self._push is None:
+            self._push = (corr.mean.copy(), 0.0)
+        start, pushed = self._push
+        pushed += float(np.linalg.norm(across)) * self.sim.control_dt
+        self._push = (start, pushed)
+        moved = float(np.max(np.linalg.norm(corr.mean - start, axis=1)))
+        if pushed >= STIFF_AFTER_CS and moved < STIFF_FRACTION * corr.settings.gain * pushed:
+            self.notice = STIFF_NOTICE
 
     def start(self) -> None:
         """Run the sim in a background thread, paced by the wall clock."""
@@ -262,7 +274,7 @@ class TeleopApp(RecordingControls, PlaybackControls):
             except InvalidInputError as exc:  # a hand-coded state has nothing to bend
                 self.notice = one_line(exc)
                 return False
-            self._trigger = False
+            self._trigger, self._push = False, None
             self.notice = "correction mode: slide along the path, push across it to bend"
         else:
             record = rt.leave_correction(commit=True)
@@ -364,10 +376,11 @@ class TeleopApp(RecordingControls, PlaybackControls):
                 last = rt.last_correction
                 modulation = last.get("modulation_time_s") if last else None
             driver = self._direct or rt
+            notice, notice_at = self._shown_notice()
             return Snapshot(
                 mode=self.mode,
                 scenario=self.scenario,
-                state=self._direct.state_name if self._direct else rt.state.name,
+                state=self._state_name(),
                 s_hat=None if corr is None else corr.s_hat,
                 deformation_pct=float(rt.deformation_pct),
                 modulation_time_s=modulation,
@@ -378,7 +391,8 @@ class TeleopApp(RecordingControls, PlaybackControls):
                 correction_point=rt.correction_point,
                 body_xpos=d.xpos.copy(),
                 body_xmat=d.xmat.copy(),
-                notice=self.notice,
+                notice=notice,
+                notice_at=notice_at,
                 pilot=self.pilot,
                 geometry_version=self.geometry_version,
                 scene_version=self.scene_version,
@@ -386,8 +400,7 @@ class TeleopApp(RecordingControls, PlaybackControls):
                 playback_length=0 if self._playback is None else len(self._playback),
                 playing=self._playing,
                 recorded_samples=0 if self._recorder is None else len(self._recorder),
-                outcome=None if self.outcome is None else NOTICES[self.task][
-                    self.outcome.reason].format(t=self.outcome.time),
+                outcome=self.result(),
                 hint=self._hint(),
                 travel_direction=self._travel_direction(),
                 names=dict(self.names),
@@ -398,6 +411,15 @@ class TeleopApp(RecordingControls, PlaybackControls):
                 self._skill.state_names[self._phase],
             )
 
+    def _state_name(self) -> str:
+        """The state (or phase) the status names: the demonstration's own phase while one is
+        played back, the phase being recorded, else the SCT's state."""
+        if self._playback is not None:
+            return self._playback_names[int(self._playback.phase[self._playback_index])]
+        if self._direct is not None:
+            return self._direct.state_name
+        return self.runtime.state.name
+
     def _shared_control(self) -> bool:
         """True while the SCT drives the arm (not correcting, recording, playing or done)."""
         # A target that is not finite (never made by a tick, but a snapshot must not raise
@@ -406,8 +428,12 @@ class TeleopApp(RecordingControls, PlaybackControls):
         return self.mode == "teleop" and self._direct is None and finite
 
     def _hint(self) -> str | None:
-        """What to do next, when the constraint alone does not show it (caller holds the lock)."""
+        """What to do next, in every mode and state (caller holds the lock)."""
         rt = self.runtime
+        if self._recorder is not None:
+            return recording_hint(self._skill.state_names, self._phase)
+        if self.mode in MODE_HINTS:
+            return MODE_HINTS[self.mode]
         if not self._shared_control():
             return None
         state = rt.state
@@ -415,12 +441,15 @@ class TeleopApp(RecordingControls, PlaybackControls):
             return tilt_hint(state) if rt.holding else "nothing held to tilt"
         if rt.entering:
             return "the arm is outside the constraint: push along the arrow to join it"
-        if isinstance(state.transition, UserTrigger) and rt.at_end:
-            following = rt.sct.states[rt.state_index + 1 :]
-            if following and state.gripper == "open" and following[0].gripper == "closed":
+        following = rt.sct.states[rt.state_index + 1 :]
+        grasps = bool(following) and state.gripper == "open" and following[0].gripper == "closed"
+        if rt.at_end:
+            if not isinstance(state.transition, UserTrigger):
+                return f"at the end of the {state.name}: hold still, it goes on by itself"
+            if grasps:
                 return "at the grasp pose: press Grasp"
             return f"at the end of the {state.name} constraint: press Grasp / next"
-        return STATE_HINTS.get((rt.sct.name, state.name))
+        return STATE_HINTS.get((rt.sct.name, state.name)) or arrow_hint(state.name, grasps)
 
     def _travel_direction(self) -> np.ndarray | None:
         """The way along the constraint from the target (the page's arrow), if it goes on."""

@@ -11,17 +11,25 @@ from sct_sim.demos import DemoSet
 from sct_sim.errors import SctSimError, one_line
 from sct_sim.sct import SharedControlTemplate
 
+#: Where the page's saves go unless the user types another path: under ``out/`` of the folder
+#: the server was started in, as the README's commands write (git ignores ``out/``).
+SCT_SAVE_PATH = "out/corrected_sct.json"
+DEMO_PATH = "out/browser_demos.npz"
+#: Where the next step of the recipe (README, *Record in the browser*) writes the learned SCT.
+LEARNED_SCT_PATH = "out/my_sct.json"
+
 #: What a path typed into the page can raise before any file is touched: ``~nosuchuser/x``
 #: (RuntimeError from expanduser), a NUL byte (ValueError), plus the usual file errors.
 PATH_ERRORS = (OSError, RuntimeError, ValueError, SctSimError)
 
 
 def user_path(text: str | Path) -> Path:
-    """The path typed into the page, ``~`` expanded; ValueError if it is blank."""
+    """The path typed into the page, ``~`` expanded, made absolute (the notices say where a
+    file went whatever folder the server runs in); ValueError if it is blank."""
     text = str(text).strip()
     if not text:
         raise ValueError("no path given")
-    return Path(text).expanduser()
+    return Path(text).expanduser().absolute()
 
 
 def reason(exc: BaseException) -> str:
@@ -63,7 +71,15 @@ def write_demo(new: DemoSet, text: str | Path) -> tuple[bool, str]:
                 site_names=new.site_names).save(path)
     except PATH_ERRORS as exc:
         return False, f"could not save the demonstration to {path}: {reason(exc)}"
-    return True, f"saved demonstration {len(demos)} to {path}{missing_phases(new)}"
+    return True, (f"saved demonstration {len(demos)} to {path}{missing_phases(new)}; "
+                  + next_step(path, len(demos)))
+
+
+def next_step(path: Path, count: int) -> str:
+    """What to do with a browser demonstration file of ``count`` demos (learning needs 2)."""
+    if count < 2:
+        return "record at least one more to learn an SCT from them"
+    return f"learn an SCT from them: sct-sim learn {path} --out {LEARNED_SCT_PATH}"
 
 
 def missing_phases(demos: DemoSet) -> str:

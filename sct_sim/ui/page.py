@@ -86,7 +86,10 @@ CAPSULE_COUNT = (24, 12)
 FIRST_FRAME_PX = 8
 FIRST_FRAME_TIMEOUT_S = 30.0
 
+#: The light from behind the initial camera (:meth:`TeleopPage.__init__`).
+HEADLIGHT_INTENSITY = 1.5
 MEAN_COLOR = (255, 110, 0)
+DEMO_PATH_COLOR = (150, 40, 200)
 CYLINDER_COLOR = (30, 120, 255)
 CYLINDER_OPACITY = 0.35
 ARROW_COLOR = (20, 170, 60)
@@ -148,6 +151,7 @@ class TeleopPage:
         cylinder: The cylinder's mesh handle.
         mean: The directrix line handle.
         arrow: The guidance arrow's handle.
+        demo_path: The line of the demonstration played back (None before the first).
         panels: Each connected browser's :class:`BrowserPanel`, by client id.
     """
 
@@ -160,6 +164,7 @@ class TeleopPage:
         self.redraw_errors = ErrorLog("page error")
         self.cylinder: viser.MeshHandle | None = None
         self.mean: viser.LineSegmentsHandle | None = None
+        self.demo_path: viser.LineSegmentsHandle | None = None
         self._mj: ViserMujocoScene | None = None
         self._drawn: dict[str, Any] = {
             "scene": -1, "geometry": -1, "constraint_visible": True, "has_constraint": True,
@@ -185,6 +190,14 @@ class TeleopPage:
         # shadow maps every frame; from this camera they shade nothing a pilot uses, and
         # software WebGL draws the page sooner without them (README, *Start-up*).
         server.scene.configure_default_lights(enabled=True, cast_shadow=False)
+        # viser's default lights shine from above and below only, and (without mjviser's
+        # environment map, see _build_scene) nothing lit a face turned from them: the cup's
+        # side and the table's legs drew black (an ambient light does not reach viser's mesh
+        # materials). A light from behind the initial camera lights what the pilot faces, as
+        # MuJoCo's headlight does for `sct-sim render`.
+        server.scene.add_light_directional(
+            "/lights/head", intensity=HEADLIGHT_INTENSITY,
+            position=tuple(np.subtract(CAMERA_POSITION, CAMERA_LOOK_AT)))
         # viser sends a new browser the shared scene as soon as it connects, but its panel
         # (per-browser GUI) only after the browser's first camera message; software WebGL
         # then builds the scene's shaders first and paints the panel a second later. So the
@@ -246,7 +259,20 @@ class TeleopPage:
         sc.add_label("/joystick/label", "joystick: drag the knob",
                      position=KNOB_ANCHOR + [0, 0, KNOB_RADIUS + 0.04])
 
+    def _draw_demo_path(self) -> None:
+        """The path of the demonstration being played back (its own TCP path, not the
+        SCT's tube), hidden when none is."""
+        path = self.app.display_demo_path()
+        if path is None:
+            if self.demo_path is not None and self.demo_path.visible:
+                self.demo_path.visible = False
+            return
+        points = np.stack([path[:-1], path[1:]], axis=1).astype(np.float32)
+        self.demo_path = self.server.scene.add_line_segments(
+            "/demo/path", points, DEMO_PATH_COLOR, thickness=0.008)
+
     def _draw_constraint(self) -> None:
+        self._draw_demo_path()
         version, cyl = self.app.display_constraint()
         self._drawn["has_constraint"] = cyl is not None
         if cyl is None:  # a hand-coded state: nothing to draw (_show_constraint hides it)
@@ -422,7 +448,13 @@ class TeleopPage:
         snap = self.app.snapshot()
         now = time.monotonic()
         if snap.scene_version != self._drawn["scene"]:
-            self._build_scene()
+            # One batch: the old bodies go, the new ones come already in place, so a browser
+            # never draws a frame with the arm and object missing (or at the origin).
+            with self.server.atomic():
+                self._build_scene()
+                assert self._mj is not None
+                self._mj.update_from_arrays(
+                    snap.body_xpos[None], snap.body_xmat.reshape(1, -1, 3, 3))
             self._drawn["scene"] = snap.scene_version
             force = True
         assert self._mj is not None
@@ -448,7 +480,9 @@ class TeleopPage:
             force or now - self._last_mesh >= MESH_PERIOD_S
         ):
             self._draw_constraint()
-        self._show_constraint(snap.mode != "recording" and self._drawn["has_constraint"])
+        # Recording turns the constraint off; playback shows the demo's own path instead.
+        self._show_constraint(snap.mode not in ("recording", "playback")
+                              and self._drawn["has_constraint"])
         if force or now - self._last_status >= STATUS_PERIOD_S:
             with self._clients_lock:
                 panels = list(self.panels.values())

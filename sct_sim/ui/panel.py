@@ -10,17 +10,26 @@ tab is open. viser calls ``on_update`` callbacks also when the page itself sets 
 
 from __future__ import annotations
 
+from dataclasses import replace
 from typing import TYPE_CHECKING, Any
 
 import viser
 
 from sct_sim.sim import SCENARIOS
+from sct_sim.ui.files import DEMO_PATH, LEARNED_SCT_PATH, SCT_SAVE_PATH
 from sct_sim.ui.snapshot import Snapshot
 from sct_sim.ui.status import role_markdown, status_markdown
 
 if TYPE_CHECKING:
     from sct_sim.ui.page import TeleopPage
 
+#: How to get from browser demonstrations to an SCT of one's own (README, *Record in the
+#: browser*).
+RECIPE = (
+    "**Teach an SCT**: record at least 2 demos (Drive: *Record demo*, drive, *Grasp / next*, "
+    f"lift, *Stop & save demo*), then in a shell `sct-sim learn {DEMO_PATH} --out "
+    f"{LEARNED_SCT_PATH}` and `sct-sim teleop --sct {LEARNED_SCT_PATH}`."
+)
 #: The button (and hotkey command) that grasps or goes on to the next state.
 GRASP_LABEL = "Grasp / next"
 #: (label, axis, sign, hotkey) of the hold buttons and hotkeys; +x is forward, +y left.
@@ -42,17 +51,25 @@ class BrowserPanel:
 
     Attributes:
         client: The browser's client id.
-        sct_path, demo_path, demo_index, scenario, timeline, playing: This browser's fields.
+        sct_path, demo_path, demo_number, scenario, timeline, playing: This browser's fields
+            (demos are numbered from 1, as the saves number them).
+        connected_at: When it connected (the session's clock).
         status, role, grasp, correct: Handles the redraw thread updates.
     """
+
+    demo_path: Any  # (made on the Files tab, read by the Drive tab's Stop & save demo)
 
     def __init__(self, client: viser.ClientHandle, page: TeleopPage) -> None:
         self.client = client.client_id
         self._page = page
         app, gui = page.app, client.gui
+        # A notice said before this browser came is not news to it (show).
+        self.connected_at = app.clock()
         self._shown: dict[str, Any] = {}
-        self.role = gui.add_markdown("")
-        self.status = gui.add_markdown("starting…")
+        # Built with their text, so the panel does not reflow when the first redraw fills it.
+        first = app.snapshot()
+        self.role = gui.add_markdown(role_markdown(self.client, first))
+        self.status = gui.add_markdown(status_markdown(self._news(first)))
         self.controls: list[Any] = []  # enabled only for the pilot
         tabs = gui.add_tab_group()
         with tabs.add_tab("Drive"):
@@ -62,6 +79,8 @@ class BrowserPanel:
             self.grasp = self._button(
                 gui, GRASP_LABEL, app.trigger, control=False, color="green"
             )
+            # Recording is driven with the buttons above: its controls are on this tab too.
+            self._button(gui, "Record demo", app.start_recording)
             # Free teleoperation's (recording's) own buttons, enabled only then (show).
             self.stick_mode = self._button(
                 gui, "Mode: translation", app.switch_mode, control=False, disabled=True
@@ -69,6 +88,10 @@ class BrowserPanel:
             self.next_phase = self._button(
                 gui, "Next phase", app.next_phase, control=False, disabled=True
             )
+            self._button(
+                gui, "Stop & save demo", lambda c: app.stop_recording(c, self.demo_path.value)
+            )
+            gui.add_divider()
             self.correct = self._button(
                 gui, "Enter correction mode", app.toggle_correction, color="red"
             )
@@ -80,24 +103,26 @@ class BrowserPanel:
             self._from_browser(self.scenario, lambda v: app.set_scenario(self.client, v))
             self._button(gui, "Hand over control", app.hand_over)
         with tabs.add_tab("Files"):
-            self.sct_path = gui.add_text("SCT path", "pick_cup_corrected.json")
+            self.sct_path = gui.add_text("SCT path", SCT_SAVE_PATH)
             self._button(gui, "Save SCT", lambda c: app.save(c, self.sct_path.value))
             gui.add_divider()
-            self.demo_path = gui.add_text("Demo file", "browser_demos.npz")
-            self._button(gui, "Record demo", app.start_recording)
-            self._button(
-                gui, "Stop & save demo", lambda c: app.stop_recording(c, self.demo_path.value)
-            )
-            self.demo_index = gui.add_number("Demo index", 0, min=0, step=1)
+            self.demo_path = gui.add_text("Demo file", DEMO_PATH)
+            gui.add_markdown(RECIPE)
+            self.demo_number = gui.add_number("Demo", 1, min=1, step=1)
             self._button(
                 gui, "Play back file",
-                lambda c: app.load_playback(c, self.demo_path.value, int(self.demo_index.value)),
+                lambda c: app.load_playback(c, self.demo_path.value,
+                                            int(self.demo_number.value) - 1),
             )
             self.timeline: Any = gui.add_slider("Timeline", 0, 1, 1, 0, disabled=True)
             self._from_browser(self.timeline, lambda v: app.seek(self.client, int(v)))
             self.playing = self._control(gui.add_checkbox("Play", False))
             self._from_browser(self.playing, lambda v: app.play(self.client, bool(v)))
             self._button(gui, "Stop playback", app.stop_playback)
+
+    def _news(self, s: Snapshot) -> Snapshot:
+        """The snapshot as this browser shows it: without a notice said before it came."""
+        return replace(s, notice="") if s.notice and s.notice_at < self.connected_at else s
 
     def _control(self, handle: Any) -> Any:
         self.controls.append(handle)
@@ -132,7 +157,8 @@ class BrowserPanel:
         """Bring the panel up to date with a snapshot (sends only what changed)."""
         steering = s.pilot == self.client
         self._set("role", role_markdown(self.client, s), lambda v: setattr(self.role, "content", v))
-        self._set("status", status_markdown(s), lambda v: setattr(self.status, "content", v))
+        self._set("status", status_markdown(self._news(s)),
+                  lambda v: setattr(self.status, "content", v))
         self._set("steering", steering, self._enable)
         correcting = s.mode == "correction"
         label = "Leave correction mode" if correcting else "Enter correction mode"

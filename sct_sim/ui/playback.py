@@ -19,7 +19,8 @@ class PlaybackControls(Session):
     and the playback's part of a tick."""
 
     def load_playback(self, client: int, path: str | Path, index: int = 0) -> bool:
-        """Pause the sim and show demonstration ``index`` of a file at its first sample.
+        """Pause the sim and show demonstration ``index`` (from 0; the page says demo
+        ``index + 1``, as the saves number them) of a file at its first sample.
 
         A file recorded on another known scenario loads that scenario first.
         """
@@ -46,10 +47,10 @@ class PlaybackControls(Session):
         if demos is None:
             self.notice = f"could not load the demonstrations: {why}"
             return False
-        if not 0 <= index < len(demos.demos):
-            count = len(demos.demos)
-            self.notice = (f"{path} has {count} demo{'s' if count != 1 else ''}; "
-                           f"index {index} is out of range")
+        count = len(demos.demos)
+        if not 0 <= index < count:  # the page numbers demos from 1, as the saves do
+            self.notice = (f"{path} has {count} demo{'s' if count != 1 else ''}; there is no "
+                           f"demo {index + 1}")
             return False
         if demos.scene not in SCENARIOS:
             self.notice = f"{path} was recorded on an unknown scene {demos.scene!r}"
@@ -67,11 +68,12 @@ class PlaybackControls(Session):
             self.notice = f"{path}: states do not fit the scenario {self.scenario}"
             return False
         self._resume_state = self.sim.state()
-        self._playback = demo
+        self._playback, self._playback_names = demo, demos.state_names
         self._trigger = False
         self.seek(client, 0)
-        self.notice = (f"playback of demo {index} from {path}: {len(demo)} samples"
-                       + (f"; {demos.scene} runs{with_sct}" if with_sct else ""))
+        self._bump_geometry()  # the page draws the demo's path instead of the constraint
+        self.notice = (f"playback of demo {index + 1} of {count} from {path}: {len(demo)} "
+                       "samples" + (f"; {demos.scene} runs{with_sct}" if with_sct else ""))
         return True
 
     @pilot_only
@@ -102,8 +104,15 @@ class PlaybackControls(Session):
         self.sim.set_state(self._resume_state)
         self._playback, self._resume_state, self._playing = None, None, False
         self._trigger = False
+        self._bump_geometry()
         self.notice = "playback stopped"
         return True
+
+    def display_demo_path(self) -> np.ndarray | None:
+        """The TCP path (world frame, (T, 3)) of the demonstration being played back, which
+        the page draws instead of the SCT's constraint; None when none is."""
+        with self.lock:
+            return None if self._playback is None else self._playback.tcp_pos.copy()
 
     def _playback_tick(self) -> None:
         """One control period of playback (caller holds the lock): while playing, the next

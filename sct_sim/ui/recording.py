@@ -84,6 +84,7 @@ class RecordingControls(Session):
         leash = DRINK_LEASH_M if self.task == "drink" else None
         self._direct = DirectTeleop(self.sim, grasp, v_max=self.sct.v_max, leash_m=leash)
         self._recorder = DemoRecorder(self.sim, site_names=skill_sites(self._skill))
+        self._new_attempt()  # judged as the SCT's attempts are: the status says if it worked
         self._phase = APPROACH
         self._release_stick()
         self._trigger = self._switch = False

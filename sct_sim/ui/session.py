@@ -9,6 +9,8 @@ and its runtime, who steers, the notice, and what a reload or a reset puts back
 from __future__ import annotations
 
 import threading
+import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -22,14 +24,17 @@ from sct_sim.sct.correction import CorrectionSettings
 from sct_sim.sct.skills import SKILLS, Skill
 from sct_sim.sim import get_scenario, load_scenario
 from sct_sim.sim.recording import APPROACH, DemoRecorder
-from sct_sim.trials import Outcome, OutcomeJudge
-from sct_sim.trials.drink_judge import DrinkJudge
+from sct_sim.trials import Outcome, OutcomeJudge, Sample
+from sct_sim.trials.drink_judge import DrinkJudge, DrinkSample
 from sct_sim.ui.roles import Roles
+from sct_sim.ui.status import NOTICES
 from sct_sim.ui.ticking import ErrorLog
 
 MODES = ("teleop", "correction", "done", "recording", "playback")
 #: A teleop session has no time limit; the trials' judge needs a finite one.
 NO_TIME_LIMIT_S = 1e12
+#: How long a notice stays on the page, s of wall-clock time: long enough to read a line twice.
+NOTICE_S = 12.0
 
 
 def task_of(scenario: str) -> str:
@@ -63,7 +68,8 @@ class Session:
         sim: The current scenario's simulation.
         runtime: The SCT runtime on :attr:`sim`.
         roles: Who is connected and who steers (:class:`~sct_sim.ui.roles.Roles`).
-        notice: The last one-line message for the page.
+        notice: The last one-line message for the page (shown for :data:`NOTICE_S`).
+        clock: Wall-clock source of the notices' times (tests pass their own).
         geometry_version: Incremented whenever the constraint to draw changes.
         scene_version: Incremented whenever the scenario (the MuJoCo model) is reloaded.
     """
@@ -87,6 +93,7 @@ class Session:
         self.seed = int(seed)
         self.correction_settings = correction
         self.roles = Roles()
+        self.clock: Callable[[], float] = time.monotonic
         self.notice = ""
         self.geometry_version = 0
         self.scene_version = 0
@@ -99,6 +106,21 @@ class Session:
         self._thread: threading.Thread | None = None  # the sim thread (TeleopApp.start)
         self._stop = threading.Event()
         self._load(scenario)
+
+    # ------------------------------------------------------------------ the notice
+    @property
+    def notice(self) -> str:
+        """The last one-line message for the page."""
+        return self._notice
+
+    @notice.setter
+    def notice(self, text: str) -> None:
+        self._notice, self._notice_at = text, self.clock()
+
+    def _shown_notice(self) -> tuple[str, float]:
+        """(the notice while it is fresh, else "", when it was said) (caller holds the lock)."""
+        fresh = self.clock() - self._notice_at < NOTICE_S
+        return (self._notice if fresh else ""), self._notice_at
 
     # ------------------------------------------------------------------ who steers
     @property
@@ -153,9 +175,11 @@ class Session:
         self._phase = APPROACH
         self._trigger = self._switch = False
         self._playback: Demo | None = None
+        self._playback_names: tuple[str, ...] = ()  # the phases of the demo played back
         self._playback_index = 0
         self._playing = False
         self._resume_state: np.ndarray | None = None
+        self._push: tuple[np.ndarray, float] | None = None  # (the path before, command-s)
         self.scene_version += 1
         self._new_attempt()
         self._bump_geometry()
@@ -168,6 +192,46 @@ class Session:
         self.outcome: Outcome | None = None
         self._events_seen = 0
         self._grasp_check_at: float | None = None  # sim time to check that the grasp holds
+        self._first_move_at: float | None = None  # sim time of the pilot's first command
+
+    def _judge_attempt(self) -> None:
+        """Judge how the pick or drink goes (SCT or recording) as the trials do: the result
+        line of the status says it (:meth:`result`); a grasp on nothing gets a notice."""
+        rt, sim = self.runtime, self.sim
+        if len(rt.events) > self._events_seen:  # a transition: does the new state grip?
+            self._events_seen = len(rt.events)
+            closes = not rt.done and rt.state.gripper == "closed" and rt.state_index > 0 \
+                and rt.sct.states[rt.state_index - 1].gripper == "open"
+            if closes:
+                self._grasp_check_at = rt.events[-1][0] + rt.close_time
+        if self._grasp_check_at is not None and sim.time >= self._grasp_check_at - 1e-9:
+            self._grasp_check_at = None  # the fingers have had the runtime's close time
+            if not sim.grasped():
+                self.notice = ("the gripper closed on nothing: press Reset, and bring the "
+                               "object between the fingers before Grasp")
+        if self.outcome is not None:
+            return
+        outcome = self._judge.update(self._sample())  # type: ignore[arg-type]
+        if outcome is not None and outcome.reason in NOTICES[self.task]:
+            self.outcome = outcome
+
+    def result(self) -> str | None:
+        """How the attempt went, once judged, timed from the pilot's first command after the
+        load or reset (caller holds the lock)."""
+        if self.outcome is None:
+            return None
+        t = max(self.outcome.time - (self._first_move_at or 0.0), 0.0)
+        return NOTICES[self.task][self.outcome.reason].format(t=t)
+
+    def _sample(self) -> Sample | DrinkSample:
+        """What the task's judge looks at after this tick."""
+        sim = self.sim
+        finger_table = sim.contacts().finger_table
+        if self.task == "drink":
+            return DrinkSample(sim.time, sim.lift_height(), sim.grasped(), sim.tilt_deg(),
+                               float(sim.rim_distance("mouth")), float(sim.person_force()),
+                               finger_table)
+        return Sample(sim.time, sim.lift_height(), sim.grasped(), sim.tilt_deg(), finger_table)
 
     def _reset_locked(self) -> None:
         self.sim.reset(seed=self.seed)

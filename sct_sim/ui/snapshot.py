@@ -40,3 +40,4 @@ class Snapshot:
     has_constraint: bool = True  # False in a hand-coded state: nothing to draw
     stick_mode: str | None = None  # "translation" or "rotation" while recording
     recording_phase: str | None = None  # the phase being recorded
+    notice_at: float = 0.0  # when the notice was said (the session's clock)

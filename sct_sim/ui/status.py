@@ -7,9 +7,10 @@ from sct_sim.sct.tilt import TiltState
 from sct_sim.trials.drink_judge import MAX_FACE_FORCE_N, MOUTH_REGION_M, SPILL_TILT_DEG
 from sct_sim.ui.snapshot import Snapshot
 
-#: What the page says when the trials' judge decides how the pick went ({t}: sim seconds).
+#: What the page says when the trials' judge decides how the pick went ({t}: sim seconds since
+#: the pilot's first command after the load or reset).
 OUTCOME_NOTICES = {
-    "success": "picked: the object is lifted and held, {t:.1f} s after the reset",
+    "success": "picked: the object is lifted and held, {t:.1f} s after the first move",
     "finger_table_contact": "a finger touched the table at {t:.1f} s; press Reset to try again",
     "knocked_over": "the object was knocked over at {t:.1f} s; press Reset to try again",
     "dropped": "the object was dropped at {t:.1f} s; press Reset to try again",
@@ -28,12 +29,20 @@ DRINK_NOTICES = {
 }
 #: Each task's outcome notices, by the judge's reason.
 NOTICES = {"pick": OUTCOME_NOTICES, "drink": DRINK_NOTICES}
-#: What to do in a state whose constraint does not show it alone, by (skill, state). The
-#: pick's states have none: its arrow and its end say it all.
+#: What to do in a state where following the arrow is not all there is to say, by (skill,
+#: state); any other state with an arrow gets :func:`arrow_hint`.
 STATE_HINTS = {
+    ("pick", "lift"): "lift: push up",
     ("drink", "lift"): "lift: push up",
     ("drink", "carry"): "carry: push along the arrow toward your mouth",
     ("drink", "return"): "return: push along the arrow, press Next at its end",
+}
+#: What to do in a mode other than shared control, by mode (recording: :func:`recording_hint`).
+MODE_HINTS = {
+    "correction": "slide the red sphere along the path, push across it to bend; Leave "
+                  "correction mode keeps the bend, Undo drops it",
+    "playback": "drag the Timeline or tick Play; Stop playback returns to where you were",
+    "done": "the SCT has run to its end: press Reset to go again",
 }
 #: How a joystick component and sign read to the user: (what to do, the axis's label).
 STICK_WORDS = {
@@ -50,8 +59,32 @@ def tilt_hint(state: TiltState) -> str:
     return f"{state.name}: {tip} ({label}) to tip the cup, {back} to bring it upright"
 
 
+def arrow_hint(state: str, to_grasp: bool) -> str:
+    """The hint of a state that the arrow leads through (``to_grasp``: its end is the grasp)."""
+    return f"{state}: push along the green arrow" + (" to the grasp pose" if to_grasp else "")
+
+
+def recording_hint(phases: tuple[str, ...], phase: int) -> str:
+    """The hint while recording phase ``phase`` of a skill with these ``phases``."""
+    if phase == 0:
+        return (f"{phases[0]}: drive the open gripper around the object, then Grasp / next "
+                "closes it")
+    more = f", Next phase starts the {phases[phase + 1]}" if phase + 1 < len(phases) else ""
+    return f"{phases[phase]}: drive on{more}; Stop & save demo ends the demonstration"
+
+
+#: A space and a hyphen the panel may not break a line at: "4.2 s" and "cup-edge" wrapped
+#: as "4.2 / s" and "cup- / edge" in a narrow panel.
+NBSP, NB_HYPHEN = "\u00a0", "\u2011"
+
+
+def nobreak(text: str) -> str:
+    """``text`` with its spaces and hyphens made non-breaking."""
+    return text.replace(" ", NBSP).replace("-", NB_HYPHEN)
+
+
 def _fmt(x: float | None, unit: str = "", digits: int = 2) -> str:
-    return "–" if x is None else f"{x:.{digits}f}{unit}"
+    return "–" if x is None else f"{x:.{digits}f}{unit}".replace(" ", NBSP)
 
 
 def status_markdown(s: Snapshot) -> str:
@@ -59,10 +92,10 @@ def status_markdown(s: Snapshot) -> str:
     tcp = ", ".join(f"{v:+.3f}" for v in s.tcp_pos)
     state = s.state if s.tilt_deg is None else f"{s.state} {s.tilt_deg:.0f}°"
     lines = [
-        f"**mode** {s.mode} · **state** {state} · **scenario** {s.scenario}",
-        f"**ŝ** {_fmt(s.s_hat)} · **deformation** {s.deformation_pct:.1f} % · "
+        f"**mode** {s.mode} · **state** {state} · **scenario** {nobreak(s.scenario)}",
+        f"**ŝ** {_fmt(s.s_hat)} · **deformation** {_fmt(s.deformation_pct, ' %', 1)} · "
         f"**modulation time** {_fmt(s.modulation_time_s, ' s', 1)}",
-        f"**sim time** {s.sim_time:.1f} s · **TCP** ({tcp}) m",
+        f"**sim time** {_fmt(s.sim_time, ' s', 1)} · **TCP** ({tcp}){NBSP}m",
     ]
     if s.outcome:
         lines.append(f"**result** {s.outcome}")
