@@ -220,6 +220,7 @@ def test_playback_draws_the_demos_own_path_and_names_its_phase(app, panel_of):
 
 # ------------------------------------------------------------------ 7. correction mode
 def test_a_held_button_slides_the_sphere_slower_than_the_full_knob(app):
+    """(A held push that bends keeps full deflection: test_ui_browser.py's correction test.)"""
     assert app.toggle_correction(PILOT)
     corr = app.runtime.correction
     axis = int(np.argmax(np.abs(corr.tangent())))
@@ -259,3 +260,41 @@ def test_a_stiff_place_is_named_and_a_soft_one_is_not(app):
     push_across(1.5)
     assert app.notice != STIFF_NOTICE
     assert np.max(np.linalg.norm(corr.mean - before, axis=1)) > 0.03
+
+
+# ------------------------------------------------------------------ 8. looks
+def test_a_panel_is_built_with_its_text_so_it_does_not_jump_when_filled(app, panel_of):
+    _, panel = panel_of(app, PILOT)  # not shown yet: what a browser gets first
+    assert panel.role.content == "**You steer** (browser 1)."
+    assert panel.status.content == status_markdown(app.snapshot())
+
+
+def test_a_scenario_switch_sends_the_new_bodies_already_in_place(app, panel_of, monkeypatch):
+    import contextlib
+
+    from mjviser import ViserMujocoScene
+
+    page, _ = panel_of(app, PILOT)
+    events, depth = [], [0]
+    atomic = page.server.atomic
+
+    @contextlib.contextmanager
+    def counted():
+        depth[0] += 1
+        try:
+            with atomic():
+                yield
+        finally:
+            depth[0] -= 1
+            if depth[0] == 0:
+                events.append("sent")
+
+    build, pose = page._build_scene, ViserMujocoScene.update_from_arrays
+    monkeypatch.setattr(page.server, "atomic", counted)
+    monkeypatch.setattr(page, "_build_scene", lambda: (events.append("build"), build())[1])
+    monkeypatch.setattr(ViserMujocoScene, "update_from_arrays",
+                        lambda self, *a, **k: (events.append("pose"), pose(self, *a, **k))[1])
+    assert app.set_scenario(PILOT, "thermos")
+    page._sync()
+    first = events.index("build")
+    assert events[first + 1] == "pose"  # posed before anything is sent

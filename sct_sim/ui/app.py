@@ -61,9 +61,10 @@ __all__ = ["HOLD_LEASE_S", "KEY_LEASE_S", "MAX_LAG_S", "MODES", "STOP_TIMEOUT_S"
 HOLD_LEASE_S = 1.5
 #: How long one hotkey press keeps its axis deflected, s (browser key repeat renews it).
 KEY_LEASE_S = 0.3
-#: A hold button's (or hotkey's) deflection in correction mode: at full deflection the red
-#: sphere crossed half the path in ~1.5 s, too fast to stop where one means to; the knob still
-#: gives any deflection up to full.
+#: A hold button's (or hotkey's) deflection when it slides the red sphere in correction mode
+#: (pushes mostly along the path): at full deflection the sphere crossed half the path in
+#: ~1.5 s, too fast to stop where one means to. A push that bends keeps full deflection; the
+#: knob gives any deflection up to full.
 CORRECTION_HOLD = 0.25
 #: A push across the path that has moved it less than this fraction of ``gain`` per
 #: command-second after this many command-seconds is at a stiff place (:meth:`_watch_stiffness`).
@@ -153,9 +154,13 @@ class TeleopApp(RecordingControls, PlaybackControls):
         if not self._leases:
             return self._knob
         held = np.zeros(3)
-        deflection = CORRECTION_HOLD if self.mode == "correction" else 1.0
         for axis, (sign, _) in self._leases.items():
-            held[axis] = deflection * sign
+            held[axis] = sign
+        corr = self.runtime.correction
+        if corr is not None:  # a held slide (no bend) goes slower, to place the red sphere
+            along, across = corr.split(held)
+            if np.any(along) and not np.any(across):
+                held = CORRECTION_HOLD * held
         return np.asarray(self._knob, dtype=float) + held  # garbage raises or stays NaN
 
     @pilot_only
