@@ -280,7 +280,7 @@ class TeleopApp(RecordingControls, PlaybackControls):
                 self.notice = one_line(exc)
                 return False
             self._trigger, self._push = False, None
-            self.notice = "correction mode: slide along the path, push across it to bend"
+            self.notice = "correction mode: the arm holds still while you bend its path"
         else:
             record = rt.leave_correction(commit=True)
             self.notice = (
