@@ -77,16 +77,9 @@ STIFF_NOTICE = ("the path barely moves here: the demonstrations agree closely (b
 class TeleopApp(RecordingControls, PlaybackControls):
     """One teleop session: a scenario's simulation driven by an SCT from browser commands.
 
-    Args:
-        scenario: Scenario name (see :data:`sct_sim.sim.SCENARIOS`).
-        sct_path: SCT file to load (default: the shipped SCT of the scenario's task,
-            :func:`~sct_sim.resources.default_sct`). Its skill must be the scenario's task.
-        seed: Seed of every reset (the same start each time).
-        correction: Settings of correction mode.
-
-    The attributes are :class:`~sct_sim.ui.session.Session`'s: ``lock``, ``sct``, ``sim``,
-    ``runtime``, ``clients``, ``pilot``, ``notice``, ``refused_inputs``, ``geometry_version``
-    and ``scene_version``.
+    Its arguments (scenario, SCT file, seed, correction settings) and attributes (``lock``,
+    ``sct``, ``sim``, ``runtime``, ``clients``, ``pilot``, ``notice``, ...) are
+    :class:`~sct_sim.ui.session.Session`'s.
     """
 
     # ------------------------------------------------------------------ clients
