@@ -45,9 +45,10 @@ the effect decaying by ``decay`` e-folds from ŝ to ŝ ± r (3 by default: a pus
 
 No folds. A bend is accepted only if no stretch of the bent directrix at least
 :data:`FOLD_SCALE_M` long (on the learned path) turns more than :data:`MAX_TURN_DEG` from the
-learned direction of that stretch (:class:`FoldCheck`): a push (tick) that would fold the path
-back against the way the pilot travels is refused, and the preview stays at the last accepted
-bend (the constraint resists, like a wall).
+learned direction of that stretch (:class:`~sct_sim.sct.folds.FoldCheck`, where the rule and
+its exception at the path's end live): a push (tick) that would fold the path back against the
+way the pilot travels is refused, and the preview stays at the last accepted bend (the
+constraint resists, like a wall).
 """
 
 from __future__ import annotations
@@ -61,6 +62,7 @@ from scipy.optimize import nnls
 from sct_sim.constraints import GeneralizedCylinder
 from sct_sim.errors import InvalidInputError
 from sct_sim.learning import KMP, NullSpaceAction, spread_actions
+from sct_sim.sct.folds import FOLD_SCALE_M, FoldCheck
 from sct_sim.sct.template import SctState
 
 #: Half-width, in reference spacings, of the chord that defines the directrix direction at ŝ.
@@ -74,14 +76,6 @@ REACH_PER_LENGTH_SCALE = 2.0
 #: magnitudes in a push's profile fit (:func:`_profile_actions`), relative to the fit of the
 #: profile itself (values of order 1).
 PROFILE_SMOOTHING = 0.3
-#: A stretch of the directrix turned more than this from its learned direction is a fold.
-MAX_TURN_DEG = 90.0
-#: Folds are judged over stretches at least this long on the learned directrix, m. A pilot moves
-#: the target centimetres at a time inside a tube centimetres wide, so a millimetre kink neither
-#: stops nor turns them back. Where the demonstrations moved slowly (the start of a motion) a
-#: reference spacing is a millimetre or less, and judging single segments there refused every
-#: bend that lifts the start of a rise more than its top.
-FOLD_SCALE_M = 0.01
 
 
 @dataclass(frozen=True)
@@ -218,37 +212,6 @@ def _profile_actions(kmp: KMP, inputs: np.ndarray, s_hat: float, s_i: np.ndarray
     rhs = np.concatenate([target, np.zeros(len(diff))])
     u = [nnls(np.vstack([proj[:, :, a] / own[:, a], diff]), rhs)[0] for a in range(own.shape[1])]
     return np.stack(u, axis=1) / own
-
-
-class FoldCheck:
-    """Finds folds of a bent directrix against the learned one (:data:`FOLD_SCALE_M`).
-
-    Args:
-        learned: The learned directrix μ*(s*_i), (N, D), object frame.
-
-    Attributes:
-        ends: (N − 1,) for each point i < N − 1, the first point j > i at least FOLD_SCALE_M
-            further along the learned directrix (the last point where none is).
-        travel: (N − 1, D) unit learned direction of each stretch i → ends[i].
-    """
-
-    def __init__(self, learned: np.ndarray) -> None:
-        learned = np.asarray(learned, dtype=float)
-        arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(learned, axis=0), axis=1))])
-        n = len(learned)
-        starts = np.arange(n - 1)
-        ends = np.searchsorted(arc, arc[:-1] + FOLD_SCALE_M, side="left")
-        self.ends = np.clip(np.maximum(ends, starts + 1), 1, n - 1)
-        v = learned[self.ends] - learned[starts]
-        norm = np.linalg.norm(v, axis=1, keepdims=True)
-        self.travel = v / np.where(norm > 0, norm, 1.0)
-
-    def folds(self, centers: np.ndarray) -> np.ndarray:
-        """Boolean (N − 1,): stretches of ``centers`` turned more than MAX_TURN_DEG."""
-        chord = centers[self.ends] - centers[: len(self.ends)]
-        length = np.linalg.norm(chord, axis=1)
-        along = np.sum(chord * self.travel, axis=1)
-        return along < math.cos(math.radians(MAX_TURN_DEG)) * length - 1e-12
 
 
 @dataclass

@@ -61,6 +61,7 @@ from sct_sim.fileio import atomic_write_text, tagged_json_kind
 from sct_sim.learning import KMP, RBF, Kernel, Matern, NullSpaceAction
 from sct_sim.learning.kmp import check_reference
 from sct_sim.learning.taskframes import FRAME_KINDS, FrameKind, FrameReference, fuse_frames
+from sct_sim.sct.folds import FOLD_SCALE_M, MAX_TURN_DEG, first_fold
 from sct_sim.sct.tilt import TiltState
 from sct_sim.sct.transitions import Transition, check_transition, transition_from_dict
 
@@ -566,6 +567,15 @@ def _ref_from_dict(d: Any, where: str) -> tuple[np.ndarray, np.ndarray, np.ndarr
     """The ``reference`` entry of ``d``: s (N,), mu (N, 3), sigma (N, 3, 3)."""
     ref, rw = _entry(d, "reference", where), f"{where}.reference"
     s = _array(ref, "s", rw, (None,))
+    # The KMP's inputs are the phase of the motion: repeated or reordered ones make its Gram
+    # matrix singular or the path run backwards (a constant s once made adapt loop forever).
+    back = np.flatnonzero(np.diff(s) <= 0.0)
+    if back.size:
+        i = int(back[0]) + 1
+        raise InvalidInputError(
+            f"{rw}.s: expected strictly increasing inputs, got s[{i}] = {s[i]:g} after "
+            f"s[{i - 1}] = {s[i - 1]:g}"
+        )
     return s, _array(ref, "mu", rw, (len(s), 3)), _array(ref, "sigma", rw, (len(s), 3, 3))
 
 
@@ -576,7 +586,16 @@ HAND_CODED: dict[str, type[TiltState]] = {TiltState.kind: TiltState}
 def _state_from_dict(d: Any, where: str) -> SctState | TiltState:
     kind = d.get("kind", "learned") if isinstance(d, dict) else "learned"
     if kind == "learned":
-        return SctState.from_dict(d, where)
+        state = SctState.from_dict(d, where)
+        fold = first_fold(state.fitted_kmp, state.inputs, state.corrections, state.decorrelate)
+        if fold is not None:
+            raise InvalidInputError(
+                f"{where}.corrections[{fold.correction}]: folds the path back at s = "
+                f"{fold.s:.2f} (a {FOLD_SCALE_M * 100:g} cm stretch turned {fold.turn_deg:.0f}"
+                f" deg from its learned direction, at most {MAX_TURN_DEG:g}): correction mode "
+                "refuses such a bend"
+            )
+        return state
     if not isinstance(kind, str) or kind not in HAND_CODED:
         raise InvalidInputError(
             f"{where}.kind: must be 'learned' or one of {tuple(HAND_CODED)}, got {kind!r:.40}"
