@@ -120,7 +120,7 @@ def test_an_sct_of_another_skill_is_refused_in_one_line(capsys, tmp_path):
     out = tmp_path / "a.json"
     assert main(["adapt", "--scenario", "cup-edge", "--sct", "drink_cup", "--out", str(out)]) == 2
     err = capsys.readouterr().err.strip()
-    assert "the 'drink' skill cannot be adapted on the 'pick' task" in err and "\n" not in err
+    assert "the 'drink' skill cannot run the 'pick' task" in err and "\n" not in err
     assert not out.exists()
 
 

@@ -228,7 +228,7 @@ def test_maps_show_the_difference(swept):
         (["--user", "pro"], "unknown user preset 'pro'"),
         (["--sct", "/nonexistent/x.json"], "no such SCT file"),
         (["--ray-address", "1.2.3.4:6379"], "--ray-address needs --executor ray"),
-        (["--scenario", "thermos"], "an SCT for a cup"),
+        (["--scenario", "drink"], "skill cannot run the 'drink' task"),
     ],
 )
 def test_sweep_bad_input_one_line_before_any_work(extra, message, tmp_path, capsys):

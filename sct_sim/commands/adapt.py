@@ -5,10 +5,18 @@ from __future__ import annotations
 import argparse
 import json
 
-from sct_sim.commands.argtypes import MAX_CORRECTION_S, finite_float, float_in, int_in, sct_file
+from sct_sim.commands.argtypes import (
+    MAX_CORRECTION_S,
+    check_object_pos,
+    finite_float,
+    float_in,
+    int_in,
+    sct_file,
+)
 from sct_sim.fileio import JSON_REPORT, atomic_write_many, check_outputs
 from sct_sim.sct.template import SCT_FILE
 from sct_sim.sim import SCENARIOS
+from sct_sim.sim.scenarios import get_scenario
 from sct_sim.users.adapt import adapt
 from sct_sim.users.corrector import CORRECTOR_PRESETS
 
@@ -41,10 +49,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    get_scenario(args.scenario)  # a one-line error before anything else
     check_outputs(
         [("--out", args.out, SCT_FILE), ("--report", args.report, JSON_REPORT)],
         [("--sct", args.sct)],
     )
+    check_object_pos(args.scenario, args.object_pos)
     xy = tuple(args.object_pos) if args.object_pos else None
     sct, report = adapt(
         args.scenario, args.sct, args.user, args.seed, args.max_time, xy, progress=True

@@ -8,7 +8,9 @@ from __future__ import annotations
 
 import argparse
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
+
+from sct_sim.errors import InvalidInputError
 
 # Upper bounds of durations and counts, so that no flag can ask for a run without end.
 #: A trial's time limit, s: a pick takes 5-15 s; ten minutes is more than any trial needs.
@@ -101,3 +103,16 @@ def demo_file(text: str) -> str:
     from sct_sim.resources import find_shipped
 
     return find_shipped(text, "demos")
+
+
+def check_object_pos(scenario: str, xy: Sequence[float] | None) -> None:
+    """``--object-pos``, once the scenario is known: a one-line error naming the flag unless a
+    trial can start with the object there (:mod:`sct_sim.sim.placement`)."""
+    if xy is None:
+        return
+    from sct_sim.sim.placement import PlacementError, placement_checker
+
+    try:
+        placement_checker(scenario).check((float(xy[0]), float(xy[1])))
+    except PlacementError as exc:
+        raise InvalidInputError(f"--object-pos: {exc}") from None

@@ -6,17 +6,22 @@ from __future__ import annotations
 import argparse
 import sys
 
-from sct_sim.commands.argtypes import MAX_TIME_LIMIT_S, finite_float, float_in, int_in, sct_file
-from sct_sim.errors import InvalidInputError
+from sct_sim.commands.argtypes import (
+    MAX_TIME_LIMIT_S,
+    check_object_pos,
+    finite_float,
+    float_in,
+    int_in,
+    sct_file,
+)
 from sct_sim.fileio import check_outputs
 from sct_sim.resources import default_sct
 from sct_sim.sim import SCENARIOS
-from sct_sim.sim.placement import PlacementError
 from sct_sim.sim.scenarios import get_scenario
 from sct_sim.trials import MAX_TRIALS, TrialConfig, format_table, run_trials
 from sct_sim.trials.executors import available_cpus
 from sct_sim.trials.output import OUTPUT_KINDS, write_outputs
-from sct_sim.trials.runner import TIME_LIMITS, placement_checker
+from sct_sim.trials.runner import TIME_LIMITS
 from sct_sim.users import PRESETS
 
 
@@ -84,11 +89,7 @@ def run(args: argparse.Namespace) -> int:
         [(flags[k], p, OUTPUT_KINDS[k][0]) for k, p in wanted.items()],
         [("--sct", None if args.no_sct else args.sct)],
     )
-    if args.object_pos:
-        try:
-            placement_checker(args.scenario).check(args.object_pos)
-        except PlacementError as exc:
-            raise InvalidInputError(f"--object-pos: {exc}") from None
+    check_object_pos(args.scenario, args.object_pos)
     task = get_scenario(args.scenario).task
     config = TrialConfig(
         scenario=args.scenario,

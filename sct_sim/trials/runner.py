@@ -13,22 +13,19 @@ import math
 from dataclasses import dataclass, replace
 from typing import Any
 
-import mujoco
 import numpy as np
 from threadpoolctl import threadpool_limits
 
 from sct_sim.errors import InvalidInputError
+from sct_sim.pairing import check_pairing
 from sct_sim.resources import DEFAULT_SCT, default_sct
 from sct_sim.sct import (
     DirectTeleop,
-    Reached,
     Runtime,
     SctState,
     SharedControlTemplate,
-    TiltState,
     xyzw_to_wxyz,
 )
-from sct_sim.sct.template import anchor_site
 from sct_sim.sim import SimUnstable, get_scenario, load_scenario
 from sct_sim.sim.placement import placement_checker
 from sct_sim.trials.drink_judge import DRINK_FAILURE_REASONS
@@ -101,43 +98,13 @@ class TrialConfig:
         path = self.sct if self.sct is not None else default_sct(get_scenario(self.scenario).task)
         sct = SharedControlTemplate.load(path)
         grasp_quat(sct, path)
-        task = get_scenario(self.scenario).task
-        if sct.name != task:
-            raise InvalidInputError(
-                f"{path}: an SCT for the {sct.name!r} skill cannot run the {task!r} task of "
-                f"scenario {self.scenario!r}"
-            )
-        missing = sorted(set(sct_sites(sct)) - scene_sites(self.scenario))
-        if missing:
-            raise InvalidInputError(
-                f"{path}: its states use the site(s) {missing}, which scenario "
-                f"{self.scenario!r} does not have"
-            )
+        check_pairing(sct, path, self.scenario)
         if self.object_xy is not None:
             placement_checker(self.scenario).check(self.object_xy)
 
     def runner_key(self) -> TrialConfig:
         """The configuration without the placement: one runner serves every placement."""
         return replace(self, object_xy=None)
-
-
-def sct_sites(sct: SharedControlTemplate) -> list[str]:
-    """The scene sites an SCT's states refer to: site anchors, ``reached`` transitions, tilts."""
-    sites = []
-    for st in sct.states:
-        if isinstance(st, SctState) and (site := anchor_site(st.anchor)) is not None:
-            sites.append(site)
-        if isinstance(st, TiltState):
-            sites.append(st.site)
-        if isinstance(st.transition, Reached):
-            sites.append(st.transition.site)
-    return sites
-
-
-def scene_sites(scenario: str) -> set[str]:
-    """The names of a scenario's sites (its scene compiled, nothing simulated)."""
-    model = mujoco.MjSpec.from_file(str(get_scenario(scenario).path)).compile()
-    return {model.site(i).name for i in range(model.nsite)}
 
 
 def failure_reasons(scenario: str) -> tuple[str, ...]:

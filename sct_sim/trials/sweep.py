@@ -118,7 +118,7 @@ class SweepSpec:
 
     def validate(self) -> None:
         """Raise a one-line error on anything wrong, before any trial or worker starts."""
-        scenario = get_scenario(self.scenario)
+        get_scenario(self.scenario)
         if not self.arms:
             raise InvalidInputError("a sweep needs an SCT or the baseline (both are off)")
         if not self.users:
@@ -136,13 +136,6 @@ class SweepSpec:
         for arm in self.arms:
             for user in self.users:
                 TrialConfig(self.scenario, user, arm, self.time_limit).validate()
-        for path in self.scts:
-            kind = SharedControlTemplate.load(path).object_kind
-            if kind != scenario.object_kind:
-                raise InvalidInputError(
-                    f"{path}: an SCT for a {kind}, but scenario {self.scenario} has a "
-                    f"{scenario.object_kind}"
-                )
 
     def to_dict(self) -> dict[str, Any]:
         d = asdict(self)
@@ -347,7 +340,7 @@ def summarize_sweep(
         for user in spec.users:
             pooled = []
             for x, y in ok:
-                recs = [done[k] for s in seeds if (k := (label, user, x, y, s)) in done]
+                recs = [done[key] for s in seeds if (key := (label, user, x, y, s)) in done]
                 if not recs:
                     continue
                 pooled += recs

@@ -34,6 +34,7 @@ import numpy as np
 from sct_sim.constraints import GeneralizedCylinder
 from sct_sim.demos import Demo, DemoSet
 from sct_sim.errors import InvalidInputError, SctSimError, one_line
+from sct_sim.pairing import check_pairing
 from sct_sim.resources import default_sct, shown_path
 from sct_sim.sct import (
     DirectTeleop,
@@ -271,16 +272,6 @@ def _task(scenario: str) -> str:
     return get_scenario(scenario).task
 
 
-def check_skill(sct: SharedControlTemplate, path: str | Path, scenario: str) -> None:
-    """Raise a one-line InvalidInputError unless the SCT's skill is the scenario's task."""
-    task = _task(scenario)
-    if sct.name != task:
-        raise InvalidInputError(
-            f"{shown_path(path)}: an SCT for the {sct.name!r} skill cannot run the {task!r} "
-            f"task of scenario {scenario!r} (its shipped SCT: {shown_path(default_sct(task))})"
-        )
-
-
 def tilt_hint(state: TiltState) -> str:
     """The tilt's hint, in the words of its joystick mapping (its axis and direction)."""
     tip, label = STICK_WORDS[(state.axis, int(state.direction))]
@@ -332,7 +323,7 @@ class TeleopApp:
         if sct_path is None:
             sct_path = default_sct(_task(scenario))
         self.sct = SharedControlTemplate.load(sct_path)
-        check_skill(self.sct, sct_path, scenario)
+        check_pairing(self.sct, sct_path, scenario)
         # The SCT's corrections when it was loaded or last saved: a switch to another task's
         # SCT is refused while they are not the ones it has (unsaved work).
         self._saved = self._corrections()

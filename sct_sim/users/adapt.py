@@ -11,8 +11,10 @@ import math
 from typing import Any
 
 from sct_sim.errors import InvalidInputError
+from sct_sim.pairing import check_pairing
 from sct_sim.sct import Runtime, SharedControlTemplate
 from sct_sim.sim import load_scenario
+from sct_sim.sim.placement import placement_checker
 from sct_sim.users.corrector import (
     CORRECTION_SETTINGS,
     CORRECTOR_PRESETS,
@@ -39,7 +41,10 @@ def adapt(
 
     Raises:
         InvalidInputError: an unknown corrector preset, ``max_time_s`` not a finite number
-            > 0, a negative seed; :class:`~sct_sim.errors.FileFormatError` for the SCT file.
+            > 0, a negative seed, an SCT that may not run on the scenario
+            (:func:`~sct_sim.pairing.check_pairing`), an object placement no trial could start
+            from (:class:`~sct_sim.sim.placement.PlacementError`);
+            :class:`~sct_sim.errors.FileFormatError` for the SCT file.
     """
     if user not in CORRECTOR_PRESETS:
         raise InvalidInputError(
@@ -51,11 +56,9 @@ def adapt(
         raise InvalidInputError(f"seed must be >= 0, got {seed}")
     sct = SharedControlTemplate.load(sct_path)
     sim = load_scenario(scenario)
-    if sct.name != sim.scenario.task:
-        raise InvalidInputError(
-            f"{sct_path}: an SCT for the {sct.name!r} skill cannot be adapted on the "
-            f"{sim.scenario.task!r} task of scenario {scenario!r}"
-        )
+    check_pairing(sct, sct_path, scenario)
+    if object_xy is not None:
+        placement_checker(scenario).check(object_xy)
     sim.reset(seed=seed, object_xy=object_xy)
     runtime = Runtime(sim, sct, correction=CORRECTION_SETTINGS)
     corrector = Corrector(
