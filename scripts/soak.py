@@ -150,9 +150,10 @@ class HeadlessSoak:
         self.app = TeleopApp(seed=seed)
         self.folder, self.res = folder, res
         self.next_client = 1
-        self.demo_file = 0
-        self.demo_path = folder / "demos0.npz"
-        self.demos_saved = 0
+        #: The demonstration file each scenario records into now (a demo file holds one
+        #: scene's demos: the page refuses to append another scene's), and every file saved.
+        self.demo_paths: dict[str, Path] = {}
+        self.saved_demo_files: list[Path] = []
         self.ticks = 0
         #: The last events, with the runtime's state before each (for --dump-on-failure).
         self.history: deque[dict] = deque(maxlen=HISTORY)
@@ -248,9 +249,11 @@ class HeadlessSoak:
             if app.mode == "recording":
                 self.stop_record(p)
         elif name == "playback":
-            if self.demos_saved and app.mode in ("teleop", "done", "playback"):
-                n = len(DemoSet.load(self.demo_path).demos)
-                app.load_playback(p, str(self.demo_path), int(rng.integers(n)))
+            if self.saved_demo_files and app.mode in ("teleop", "done", "playback"):
+                # Any scene's file: one recorded on another scenario loads that scenario.
+                path = self.saved_demo_files[int(rng.integers(len(self.saved_demo_files)))]
+                n = len(DemoSet.load(path).demos)
+                app.load_playback(p, str(path), int(rng.integers(n)))
         elif name == "play":
             app.play(p, bool(rng.random() < 0.8))
         elif name == "seek":
@@ -277,27 +280,48 @@ class HeadlessSoak:
             raise ValueError(name)
 
     def save_sct(self, p: int) -> None:
+        """Save the SCT (the current task's) and check the file: every save must succeed
+        and load back with the corrections committed when it was made."""
         path = self.folder / "sct.json"
         with self.app.lock:
             want = [len(s.corrections) for s in self.app.sct.learned_states]
-        if self.app.save(p, str(path)):
-            back = SharedControlTemplate.load(path)
-            self.res.files_checked += 1
-            if [len(s.corrections) for s in back.learned_states] != want:
-                self.res.fail(self.res.violations, "the saved SCT lost corrections")
+        if not self.app.save(p, str(path)):
+            self.res.fail(self.res.violations, f"the SCT was not saved: {self.app.notice}")
+            return
+        back = SharedControlTemplate.load(path)
+        self.res.files_checked += 1
+        if [len(s.corrections) for s in back.learned_states] != want:
+            self.res.fail(self.res.violations, "the saved SCT lost corrections")
+
+    def demo_path(self, scenario: str) -> Path:
+        """The file the next demonstration on ``scenario`` goes to: the scenario's own, a
+        fresh one once it holds DEMOS_PER_FILE (loads stay quick)."""
+        path = self.demo_paths.get(scenario)
+        if path is None or (path.exists() and len(DemoSet.load(path).demos) >= DEMOS_PER_FILE):
+            k = sum(f.name.startswith(f"demos_{scenario}_") for f in self.saved_demo_files)
+            path = self.demo_paths[scenario] = self.folder / f"demos_{scenario}_{k}.npz"
+        return path
 
     def stop_record(self, p: int) -> None:
-        before = len(DemoSet.load(self.demo_path).demos) if self.demo_path.exists() else 0
-        if self.app.stop_recording(p, str(self.demo_path)):
-            back = DemoSet.load(self.demo_path)
-            self.res.files_checked += 1
-            self.demos_saved += 1
-            if len(back.demos) != before + 1:
-                self.res.fail(self.res.violations, "the saved demonstration is missing")
-            if len(back.demos) >= DEMOS_PER_FILE:  # a fresh file keeps loads quick
-                self.demo_file += 1
-                self.demo_path = self.folder / f"demos{self.demo_file}.npz"
-                self.demos_saved = 0
+        """Stop recording and check the save: the file gains exactly this demonstration, of
+        this scenario. Only a recording too short to be a demonstration may go unsaved."""
+        scenario = self.app.scenario
+        path = self.demo_path(scenario)
+        before = len(DemoSet.load(path).demos) if path.exists() else 0
+        if not self.app.stop_recording(p, str(path)):
+            if not self.app.notice.startswith("nothing recorded"):
+                self.res.fail(self.res.violations,
+                              f"the demonstration was not saved: {self.app.notice}")
+            return
+        back = DemoSet.load(path)
+        self.res.files_checked += 1
+        if path not in self.saved_demo_files:
+            self.saved_demo_files.append(path)
+        if len(back.demos) != before + 1:
+            self.res.fail(self.res.violations, "the saved demonstration is missing")
+        if back.scene != scenario:
+            self.res.fail(self.res.violations,
+                          f"a demonstration of {scenario} was saved to a {back.scene} file")
 
     # ------------------------------------------------------------------ debugging
     dump_dir: Path | None = None  # set: stop at the first failed check and write dump()

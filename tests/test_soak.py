@@ -59,3 +59,34 @@ def test_a_short_soak_run_passes(tmp_path):
     assert sum(res.events.values()) >= 2
     assert res.crashes == [] and res.violations == []
     assert len(res.rss) == sum(res.events.values())
+
+
+def test_demos_go_to_their_scene_s_file_across_scenario_switches(tmp_path):
+    """A demo file holds one scene's demos (the page refuses to append another's): after a
+    switch the soak records into the new scenario's file, and checks each save."""
+    from sct_sim.demos import DemoSet
+
+    res = soak.Result()
+    s = soak.HeadlessSoak(2, tmp_path, res)
+    for scenario in ("cup-edge", "drink", "cup-edge"):
+        if s.app.scenario != scenario:
+            assert s.app.set_scenario(s.pilot, scenario), s.app.notice
+        s.event("record")
+        assert s.app.mode == "recording"
+        s.app.set_command(s.pilot, [0.5, 0.0, 0.0])
+        s.tick(50)
+        s.event("stop_record")
+    assert res.violations == []
+    files = sorted(tmp_path.glob("demos_*.npz"))
+    assert [f.name for f in files] == ["demos_cup-edge_0.npz", "demos_drink_0.npz"]
+    assert [(DemoSet.load(f).scene, len(DemoSet.load(f).demos)) for f in files] == [
+        ("cup-edge", 2), ("drink", 1)]
+    assert res.files_checked == 3
+
+
+def test_a_save_that_fails_is_a_violation(tmp_path):
+    res = soak.Result()
+    s = soak.HeadlessSoak(2, tmp_path, res)
+    (tmp_path / "sct.json").mkdir()  # the SCT's file cannot be written
+    s.save_sct(s.pilot)
+    assert any("the SCT was not saved" in v for v in res.violations)
