@@ -352,6 +352,7 @@ class GeneralizedCylinder:
         # F_i = (p − μ_i)·t_i = t_i·p − k_i. On segment j with q = p − μ_j the plane equation
         # (q − u d)·(t_j + u m) = 0 reads F_j + (q·m − d·t_j) u − (d·m) u² = 0.
         self._t = np.ascontiguousarray(t)
+        self._tx, self._ty, self._tz = (np.ascontiguousarray(t[:, a]) for a in range(3))
         self._k = np.einsum("ij,ij->i", c, t)
         self._c, self._d, self._m, self._e, self._de, self._q, self._dq = c, d, m, e1, de, qv, dq
         self._dt = np.einsum("ij,ij->i", d, t[:-1])
@@ -363,13 +364,23 @@ class GeneralizedCylinder:
         ).tolist()
         self._ends = (c[0].tolist(), c[-1].tolist())
 
+    def _plane_sides(self, x: Any, y: Any, z: Any) -> tuple[np.ndarray, np.ndarray]:
+        """F_i = (p − μ_i)·t_i and F_i ≥ 0 (on or beyond plane i), for one point (floats) or
+        a block ((K, 1) columns): the one decision both paths place a point by.
+
+        Computed element by element in one fixed order, so one point and any block get F bit
+        for bit alike. A matrix product rounds F differently for one row and for a block; on
+        an end plane whose cap crosses the plane before it (a bent or stopping end) the sign
+        of F then changed which places the point has, and contains() disagreed.
+        """
+        f = x * self._tx + y * self._ty + z * self._tz - self._k
+        return f, f >= 0.0
+
     # ------------------------------------------------------------------ one point (hot path)
 
     def _place_one(self, p: np.ndarray, x: float, y: float, z: float) -> tuple[int, float, float]:
         """(segment j, parameter u, end-plane shift) of the nearest place of one point."""
-        f = self._t @ p
-        f -= self._k
-        pos = f >= 0.0
+        f, pos = self._plane_sides(x, y, z)
         best, best_d2 = (0, 0.0, 0.0), math.inf
         rows = self._rows
         for j in np.flatnonzero(pos[:-1] != pos[1:]).tolist():
@@ -382,12 +393,14 @@ class GeneralizedCylinder:
                 best, best_d2 = (j, u, 0.0), d2
         if not pos[0]:  # behind the first end plane
             cx, cy, cz = self._ends[0]
-            d2 = (x - cx) ** 2 + (y - cy) ** 2 + (z - cz) ** 2
+            vx, vy, vz = x - cx, y - cy, z - cz
+            d2 = vx * vx + vy * vy + vz * vz
             if d2 < best_d2:
                 best, best_d2 = (0, 0.0, float(f[0])), d2
         if pos[-1]:  # on or beyond the last end plane
             cx, cy, cz = self._ends[1]
-            d2 = (x - cx) ** 2 + (y - cy) ** 2 + (z - cz) ** 2
+            vx, vy, vz = x - cx, y - cy, z - cz
+            d2 = vx * vx + vy * vy + vz * vz
             if d2 < best_d2:
                 best = (len(rows) - 1, 1.0, float(f[-1]))
         return best
@@ -488,24 +501,23 @@ class GeneralizedCylinder:
     def _section_batch(self, p: np.ndarray) -> tuple[np.ndarray, ...]:
         """Vectorized :meth:`_section_one` for (K, 3) points (K ≤ a block)."""
         n_seg = len(self._d)
-        f = p @ self._t.T - self._k
-        pos = f >= 0.0
+        f, pos = self._plane_sides(p[:, :1], p[:, 1:2], p[:, 2:])
         kk, jj = np.nonzero(pos[:, :-1] != pos[:, 1:])
+        # Dot products term by term in _place_one's order: near an end plane a segment's root
+        # and the end clamp are candidates at almost the same distance, and both paths must
+        # break that tie alike (a matrix product or einsum rounds differently).
         q = p[kk] - self._c[jj]
-        b = np.einsum("ij,ij->i", q, self._m[jj]) - self._dt[jj]
+        m = self._m[jj]
+        b = q[:, 0] * m[:, 0] + q[:, 1] * m[:, 1] + q[:, 2] * m[:, 2] - self._dt[jj]
         uu = _segment_roots(-self._dm[jj], b, f[kk, jj])
         v = q - uu[:, None] * self._d[jj]
-        d2 = np.einsum("ij,ij->i", v, v)
         ks, ke = np.flatnonzero(~pos[:, 0]), np.flatnonzero(pos[:, -1])
         k_all = np.concatenate([kk, ks, ke])
         j_all = np.concatenate([jj, np.zeros(len(ks), int), np.full(len(ke), n_seg - 1)])
         u_all = np.concatenate([uu, np.zeros(len(ks)), np.ones(len(ke))])
         s_all = np.concatenate([np.zeros(len(kk)), f[ks, 0], f[ke, -1]])
-        d2_all = np.concatenate([
-            d2,
-            np.sum((p[ks] - self._c[0]) ** 2, axis=1),
-            np.sum((p[ke] - self.centers[-1]) ** 2, axis=1),
-        ])
+        w = np.concatenate([v, p[ks] - self._c[0], p[ke] - self.centers[-1]])
+        d2_all = w[:, 0] * w[:, 0] + w[:, 1] * w[:, 1] + w[:, 2] * w[:, 2]
         order = np.lexsort((d2_all, k_all))
         ksorted = k_all[order]
         first = order[np.concatenate([[True], ksorted[1:] != ksorted[:-1]])]  # one per point
