@@ -222,6 +222,8 @@ def check_outputs(
     for flag, path, kind in outputs:
         if path is None:
             continue
+        if not str(path).strip():  # pathlib reads "" as the current folder
+            raise InvalidInputError(f"{flag}: the path is empty")
         p = Path(path)
         where = f"{flag} {p}"
         try:

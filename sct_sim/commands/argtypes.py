@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import re
 from collections.abc import Callable, Sequence
 
 from sct_sim.errors import InvalidInputError
@@ -91,18 +92,30 @@ def xy_pair(text: str) -> tuple[float, float]:
     return x, y
 
 
-def sct_file(text: str) -> str:
-    """An SCT file: a path, or a shipped SCT by name (``pick_cup``, ``pick_thermos``)."""
+def name_arg(text: str) -> str:
+    """A name written into a file (an object kind): letters, digits, ``-`` and ``_``."""
+    if not re.fullmatch(r"[A-Za-z0-9_-]{1,64}", text):
+        raise argparse.ArgumentTypeError(
+            f"expected a name of 1-64 letters, digits, '-' or '_', got {text!r:.70}")
+    return text
+
+
+def _shipped_or_path(text: str, kind: str) -> str:
     from sct_sim.resources import find_shipped
 
-    return find_shipped(text, "sct")
+    if not text.strip():  # "" is the current folder to pathlib, and falsy to a default
+        raise argparse.ArgumentTypeError("expected a file or a shipped name, got an empty path")
+    return find_shipped(text, kind)
+
+
+def sct_file(text: str) -> str:
+    """An SCT file: a path, or a shipped SCT by name (``pick_cup``, ``pick_thermos``)."""
+    return _shipped_or_path(text, "sct")
 
 
 def demo_file(text: str) -> str:
     """A demonstration file: a path, or shipped demonstrations by name (``pick_cup``)."""
-    from sct_sim.resources import find_shipped
-
-    return find_shipped(text, "demos")
+    return _shipped_or_path(text, "demos")
 
 
 def check_object_pos(scenario: str, xy: Sequence[float] | None) -> None:

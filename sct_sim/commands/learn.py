@@ -8,7 +8,7 @@ import warnings
 
 import numpy as np
 
-from sct_sim.commands.argtypes import demo_file, float_in, int_in
+from sct_sim.commands.argtypes import demo_file, float_in, int_in, name_arg
 from sct_sim.demos import DemoSet
 from sct_sim.errors import DemoWarning, InvalidInputError
 from sct_sim.fileio import check_outputs
@@ -27,7 +27,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="demonstration .npz file (from sct-sim record), or shipped ones by name",
     )
     parser.add_argument("--out", required=True, help="output SCT .json file")
-    parser.add_argument("--object", default="cup", help="object the skill is for")
+    parser.add_argument("--object", default="cup", type=name_arg,
+                        help="object the skill is for")
     parser.add_argument(
         "--components", type=int_in(1, MAX_N_POINTS), default=8, help="GMM components (paper: 2)"
     )

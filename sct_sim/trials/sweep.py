@@ -76,7 +76,8 @@ def grid_points(lo: float, hi: float, step: float) -> list[float]:
     count = math.ceil((hi - lo) / step - 1e-9) + 1
     if count > MAX_AXIS_POINTS:
         raise InvalidInputError(
-            f"grid {lo}..{hi} by {step} has {count} points per axis; at most {MAX_AXIS_POINTS}"
+            f"grid {lo:g}..{hi:g} by {step:g} has {count:.3g} points per axis; at most "
+            f"{MAX_AXIS_POINTS}"
         )
     return [round(float(v), 6) for v in np.linspace(lo, hi, count)]
 
