@@ -6,19 +6,21 @@ Each subcommand lives in its own module that defines ``add_arguments(parser)`` a
 their command is parsed, so ``sct-sim --help`` stays fast and a broken optional feature cannot
 stop the others.
 
-Errors derived from :class:`sct_sim.errors.SctSimError` are printed as one line and give exit
-code 2; nothing the user typed should end in a traceback.
+Errors derived from :class:`sct_sim.errors.SctSimError` are printed as one line, prefixed by
+the command (``sct-sim trials: error: ...``, as argparse's own), and give exit code 2; nothing
+the user typed should end in a traceback.
 """
 
 from __future__ import annotations
 
 import argparse
 import importlib
+import re
 import sys
 from collections.abc import Sequence
 from typing import NoReturn
 
-from sct_sim.errors import SctSimError
+from sct_sim.errors import SctSimError, did_you_mean
 
 # name -> (module, one-line help)
 COMMANDS: dict[str, tuple[str, str]] = {}
@@ -46,12 +48,19 @@ BENCHMARKS["sweep"] = (
 )
 
 
+BENCH_HELP = "run a benchmark script and print its table"
+
+
 class _OneLineParser(argparse.ArgumentParser):
     """argparse with its errors on one line (``sct-sim trials: error: ...``), no usage block:
     ``--help`` shows the usage."""
 
     def error(self, message: str) -> NoReturn:
-        self.exit(2, f"{self.prog}: error: {message.splitlines()[0]} (see --help)\n")
+        line = message.splitlines()[0]
+        choice = re.search(r"invalid choice: '([^']*)' \(choose from (.*)\)$", line)
+        if choice:  # argparse lists the choices; say which one was probably meant
+            line += did_you_mean(choice[1], re.findall(r"'([^']*)'", choice[2]))
+        self.exit(2, f"{self.prog}: error: {line} (see --help)\n")
 
 
 class _DefaultsFormatter(argparse.ArgumentDefaultsHelpFormatter):
@@ -60,7 +69,9 @@ class _DefaultsFormatter(argparse.ArgumentDefaultsHelpFormatter):
 
     def _get_help_string(self, action: argparse.Action) -> str | None:
         text = action.help or ""
-        if action.default in (None, False, argparse.SUPPRESS) or "default" in text:
+        nothing = action.default in (None, False, argparse.SUPPRESS) or (
+            isinstance(action.default, list | tuple) and not action.default)  # append: []
+        if nothing or "default" in text:
             return text
         return super()._get_help_string(action)
 
@@ -72,7 +83,7 @@ def _add_module_command(subparsers, name: str, module: str, help_text: str) -> N
     )
     mod = importlib.import_module(module)
     mod.add_arguments(parser)
-    parser.set_defaults(_run=mod.run)
+    parser.set_defaults(_run=mod.run, _parser=parser)
 
 
 def build_parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
@@ -90,7 +101,12 @@ def build_parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
         else:
             subparsers.add_parser(name, help=help_text)
     if BENCHMARKS:
-        bench = subparsers.add_parser("bench", help="run a benchmark script and print its table")
+        bench = subparsers.add_parser(
+            "bench", help=BENCH_HELP,
+            description=f"{BENCH_HELP[0].upper()}{BENCH_HELP[1:]}: sct-sim bench NAME [flags]; "
+                        "sct-sim bench NAME --help shows a benchmark's flags. The tables and "
+                        "the commands that made them are in docs/results.md.",
+        )
         bench_sub = bench.add_subparsers(dest="benchmark", metavar="BENCHMARK", required=True)
         rest = argv[argv.index("bench") + 1 :] if chosen == "bench" else []
         chosen_bench = next((a for a in rest if not a.startswith("-")), None)
@@ -105,22 +121,27 @@ def build_parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``sct-sim`` console script."""
     parser = build_parser(argv)
-    args = parser.parse_args(argv)
+    args, extra = parser.parse_known_args(argv)
     run = getattr(args, "_run", None)
     if run is None:
+        if extra:
+            parser.error(f"unrecognized arguments: {' '.join(extra)}")
         parser.print_help()
         return 0 if args.command is None else 2
+    command: argparse.ArgumentParser = args._parser
+    if extra:  # said by the command, like its other errors
+        command.error(f"unrecognized arguments: {' '.join(extra)}")
     try:
         return int(run(args) or 0)
     except SctSimError as exc:
-        print(f"sct-sim: error: {exc}", file=sys.stderr)
+        print(f"{command.prog}: error: {exc}", file=sys.stderr)
         return 2
     except OSError as exc:  # e.g. an output path that is a folder or is not writable
         where = f": {exc.filename}" if exc.filename else ""
-        print(f"sct-sim: error: {exc.strerror or exc}{where}", file=sys.stderr)
+        print(f"{command.prog}: error: {exc.strerror or exc}{where}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
-        print("sct-sim: interrupted", file=sys.stderr)
+        print(f"{command.prog}: interrupted", file=sys.stderr)
         return 130
 
 

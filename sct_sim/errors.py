@@ -5,6 +5,10 @@ it into one line of text instead of a traceback. Messages say what was expected 
 """
 
 
+import difflib
+from collections.abc import Iterable
+
+
 class SctSimError(Exception):
     """Base class of all errors that sct_sim raises on purpose."""
 
@@ -43,6 +47,23 @@ def one_line(exc: BaseException) -> str:
     """The first line of an exception's message, or its type's name if it has none: what a
     one-line error or a page notice shows."""
     return (str(exc) or type(exc).__name__).splitlines()[0]
+
+
+def did_you_mean(name: object, valid: Iterable[str]) -> str:
+    """``" (did you mean 'cup-edge'?)"`` for the valid name closest to a mistyped one (a
+    transposition, a wrong separator, a missing letter), or ``""`` if none is close."""
+    close = difflib.get_close_matches(str(name), list(valid), n=1, cutoff=0.6)
+    return f" (did you mean {close[0]!r}?)" if close else ""
+
+
+def unknown_name(what: str, name: object, valid: Iterable[str]) -> InvalidInputError:
+    """The one-line error for a name that is not one of ``valid``: ``unknown scenario
+    'cup_edge' (did you mean 'cup-edge'?); valid scenarios: cup-edge, ...``."""
+    valid = list(valid)
+    return InvalidInputError(
+        f"unknown {what} {name!r:.60}{did_you_mean(name, valid)}; valid {what}s: "
+        f"{', '.join(valid)}"
+    )
 
 
 class DemoWarning(UserWarning):

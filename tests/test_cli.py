@@ -37,7 +37,7 @@ def test_command_runs(fake_command, capsys):
 def test_error_is_one_line_exit_2(fake_command, capsys):
     assert cli.main(["fake", "--fail"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert err == ["sct-sim: error: demo.npz: missing array 'tcp_pos'"]
+    assert err == ["sct-sim fake: error: demo.npz: missing array 'tcp_pos'"]
 
 
 def test_bench_subcommand(fake_command, capsys):
@@ -98,3 +98,77 @@ def test_argument_errors_are_one_line_and_bound_every_duration(argv, capsys):
     assert exit_.value.code == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and ": error: " in err[0], err
+
+
+@pytest.mark.parametrize(("argv", "prefix"), [
+    (["trials", "--scenario", "nope", "--n", "1"], "sct-sim trials"),
+    (["sweep", "--user", "expert", "--user", "expert", "--x", "0.6", "0.7", "--y", "-0.6",
+      "-0.5", "--step", "0.05", "--n", "1", "--out", "{tmp}/s"], "sct-sim sweep"),
+    (["adapt", "--scenario", "thermos", "--sct", "pick_cup", "--out", "{tmp}/a.json", "--user",
+      "robot"], "sct-sim adapt"),
+    (["learn", "{tmp}/none.npz", "--out", "{tmp}/a.json"], "sct-sim learn"),
+    (["record", "--n", "2", "--out", "{tmp}/d.npz"], "sct-sim record"),
+    (["render", "--camera", "nope", "--out", "{tmp}/r.png"], "sct-sim render"),
+    (["playback", "{tmp}/none.npz"], "sct-sim playback"),
+    (["teleop", "--scenario", "nope", "--port", "0"], "sct-sim teleop"),
+    (["trials", "--n", "1", "--bogus"], "sct-sim trials"),
+    (["bench", "gc", "--bogus"], "sct-sim bench gc"),
+])
+def test_every_error_is_prefixed_by_its_command(argv, prefix, tmp_path, capsys):
+    """One prefix for every error of a command, argparse's and the command's own alike."""
+    argv = [a.replace("{tmp}", str(tmp_path)) for a in argv]
+    try:
+        code = cli.main(argv)
+    except SystemExit as exc:  # argparse's errors exit from inside parse_args
+        code = exc.code
+    assert code == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith(f"{prefix}: error: "), err
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize(("argv", "meant"), [
+    (["trials", "--scenario", "cup_edge", "--n", "1"], "cup-edge"),
+    (["trials", "--scenario", "thermo", "--n", "1"], "thermos"),
+    (["trials", "--user", "expret", "--n", "1"], "expert"),
+    (["trials", "--sct", "pick_cupp", "--n", "1"], "pick_cup"),
+    (["trials", "--sct", "pick_thermo", "--n", "1"], "pick_thermos"),
+    (["adapt", "--scenario", "thermos", "--sct", "pick_cup", "--out", "{tmp}/a.json", "--user",
+      "novise"], "novice"),
+    (["learn", "pick_cup_placement", "--out", "{tmp}/a.json"], "pick_cup_placements"),
+    (["trails", "--n", "1"], "trials"),
+    (["render", "--at", "hom", "--out", "{tmp}/r.png"], "home"),
+])
+def test_a_mistyped_name_gets_a_did_you_mean(argv, meant, tmp_path, capsys):
+    argv = [a.replace("{tmp}", str(tmp_path)) for a in argv]
+    try:
+        code = cli.main(argv)
+    except SystemExit as exc:
+        code = exc.code
+    assert code == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and f"(did you mean {meant!r}?)" in err[0], err
+
+
+def test_no_did_you_mean_for_a_name_like_none():
+    from sct_sim.errors import did_you_mean
+
+    assert did_you_mean("zzzz", ["cup-edge", "thermos"]) == ""
+    assert did_you_mean("Thermos", ["cup-edge", "thermos"]) == " (did you mean 'thermos'?)"
+
+
+def test_record_without_scripted_says_where_else_demonstrations_come_from(tmp_path, capsys):
+    assert cli.main(["record", "--n", "2", "--out", str(tmp_path / "d.npz")]) == 2
+    err = capsys.readouterr().err
+    assert "pass --scripted" in err and "Record demo on the teleop page" in err
+    assert "sct-sim learn" in err and not (tmp_path / "d.npz").exists()
+
+
+def test_help_shows_no_empty_default_and_every_command_is_described():
+    for name, parser in _every_parser():
+        text = parser.format_help()
+        assert "(default: [])" not in text and "(default: ())" not in text, name
+        assert parser.description, f"{name} has no description"
+    bench = cli.build_parser(["bench"])._subparsers._group_actions[0].choices["bench"]
+    assert "benchmark" in bench.format_help().split("positional arguments")[0].lower()
+    assert "docs/results.md" in bench.description

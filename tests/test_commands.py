@@ -221,7 +221,7 @@ def test_write_errors_name_the_users_path_not_the_temporary_file(demo_file, tmp_
     folder.mkdir()
     assert cli.main(["learn", str(demo_file), "--out", str(folder)]) == 2
     err = capsys.readouterr().err.strip()
-    assert err == f"sct-sim: error: --out {folder}: is a directory"
+    assert err == f"sct-sim learn: error: --out {folder}: is a directory"
 
 
 def test_a_directory_given_as_demos_is_said_to_be_one(tmp_path, capsys):
@@ -261,7 +261,8 @@ def test_shipped_files_are_found_by_name_from_any_folder(tmp_path, monkeypatch, 
     assert cli.main(["trials", "--sct", "pick_cupp", "--n", "1"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1
-    assert "no such SCT file (shipped SCTs, by name: drink_cup, pick_cup," in err[0]
+    assert ("no such SCT file (did you mean 'pick_cup'?) (shipped SCTs, by name: drink_cup, "
+            "pick_cup,") in err[0]
     sct = tmp_path / "pick_cup.json"
     assert cli.main(["learn", "pick_cup", "--out", str(sct)]) == 0  # the shipped demos
     assert not SharedControlTemplate.load(sct).states[0].frames  # (the cup-edge ones)

@@ -253,7 +253,7 @@ def test_adapt_bad_user(tmp_path, capsys):
             "--out", str(tmp_path / "a.json"), "--user", "robot"]
     assert cli.main(argv) == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and "unknown corrector 'robot'" in err[0]
+    assert len(err) == 1 and "unknown corrector preset 'robot'" in err[0]
 
 
 @pytest.mark.parametrize(("field", "value"), [("aim", 0.0), ("aim", 1.5), ("aim", float("nan")),

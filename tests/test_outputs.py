@@ -129,7 +129,7 @@ def test_learn_onto_its_own_input_leaves_it_byte_identical(files, monkeypatch, c
     before = (files / "d.npz").read_bytes()
     monkeypatch.setattr("sct_sim.commands.learn.learn_sct", _no_work)
     assert cli.main(["learn", "d.npz", "--out", "d.npz"]) == 2
-    line = "sct-sim: error: --out d.npz: is the same file as the input demos d.npz"
+    line = "sct-sim learn: error: --out d.npz: is the same file as the input demos d.npz"
     assert _error(capsys) == line
     assert (files / "d.npz").read_bytes() == before
 
@@ -217,7 +217,7 @@ def test_adapt_writes_neither_file_when_one_cannot_be_written(files, fake_adapt,
     argv = ["adapt", "--scenario", "thermos", "--sct", "sct.json", "--report", "r.json",
             "--out", "a.json"]  # fmt: skip
     assert cli.main(argv) == 2
-    assert _error(capsys) == "sct-sim: error: r.json: cannot write (No space left on device)"
+    assert _error(capsys) == "sct-sim adapt: error: r.json: cannot write (No space left on device)"
     assert sorted(p.name for p in files.iterdir()) == FILES
 
 

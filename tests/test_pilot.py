@@ -176,7 +176,7 @@ def test_bad_parameters_and_presets():
     ):
         with pytest.raises(InvalidInputError, match="pilot"):
             PilotParams(**bad)
-    with pytest.raises(InvalidInputError, match="valid presets: expert, novice, low-bandwidth"):
+    with pytest.raises(InvalidInputError, match="valid user presets: expert, novice, low-band"):
         get_preset("pro")
 
 

@@ -19,7 +19,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--scripted",
         action="store_true",
-        help="record with the scripted teacher (the only source on the command line)",
+        help="record with the scripted teacher (the only source on the command line; your own "
+             "demonstrations: Record demo on the teleop page)",
     )
     parser.add_argument("--scenario", default="cup-edge", help=f"one of {', '.join(SCENARIOS)}")
     parser.add_argument(
@@ -40,7 +41,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     if not args.scripted:
         raise InvalidInputError(
-            "only scripted recording is available from the command line: pass --scripted"
+            "the command line records the scripted teacher only: pass --scripted. To record "
+            "your own demonstrations, press Record demo on the teleop page (sct-sim teleop), "
+            "drive the pick, save it, and sct-sim learn the file (2 or more demonstrations)"
         )
     check_outputs([("--out", args.out, DEMO_FILE)])
     sim = load_scenario(args.scenario)

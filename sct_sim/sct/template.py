@@ -56,7 +56,14 @@ from typing import Any, Literal, cast, get_args
 import numpy as np
 
 from sct_sim.constraints import GeneralizedCylinder
-from sct_sim.errors import FileFormatError, InvalidInputError, SctSimError, check_int, one_line
+from sct_sim.errors import (
+    FileFormatError,
+    InvalidInputError,
+    SctSimError,
+    check_int,
+    did_you_mean,
+    one_line,
+)
 from sct_sim.fileio import atomic_write_text, tagged_json_kind
 from sct_sim.learning import KMP, RBF, Kernel, Matern, NullSpaceAction
 from sct_sim.learning.kmp import check_reference
@@ -710,9 +717,10 @@ class SharedControlTemplate:
         if not path.is_file():
             from sct_sim.resources import shipped_names
 
+            names = shipped_names("sct")
             raise FileFormatError(
-                f"{path}: no such SCT file (shipped SCTs, by name: "
-                f"{', '.join(shipped_names('sct'))})"
+                f"{path}: no such SCT file{did_you_mean(path.stem, names)} (shipped SCTs, by "
+                f"name: {', '.join(names)})"
             )
         try:
             data = json.loads(path.read_text(encoding="utf-8"))

@@ -6,7 +6,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
-from sct_sim.errors import InvalidInputError
+from sct_sim.errors import unknown_name
 from sct_sim.resources import SCENES_DIR
 
 
@@ -127,5 +127,4 @@ def get_scenario(name: str) -> Scenario:
     try:
         return SCENARIOS[name]
     except KeyError:
-        valid = ", ".join(SCENARIOS)
-        raise InvalidInputError(f"unknown scenario {name!r}; valid scenarios: {valid}") from None
+        raise unknown_name("scenario", name, SCENARIOS) from None

@@ -22,7 +22,7 @@ import time
 from pathlib import Path
 
 from sct_sim.errors import InvalidInputError
-from sct_sim.sim import SCENARIOS
+from sct_sim.sim import SCENARIOS, get_scenario
 
 LOOPBACK = ("127.0.0.1", "localhost", "::1")
 #: How long a host name may take to resolve before the command gives up, s.
@@ -104,10 +104,7 @@ def serve(
         InvalidInputError: Unknown scenario, an SCT of another skill than the scenario's task,
             or an address that cannot be listened on (:func:`check_address`).
     """
-    if scenario not in SCENARIOS:
-        raise InvalidInputError(
-            f"unknown scenario {scenario!r}; valid scenarios: {', '.join(SCENARIOS)}"
-        )
+    get_scenario(scenario)  # the one-line error for an unknown name, with "did you mean"
     from sct_sim.ui.app import TeleopApp
 
     app = TeleopApp(scenario, sct_path)  # before binding: a wrong SCT is the first error

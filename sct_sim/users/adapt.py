@@ -10,7 +10,7 @@ from __future__ import annotations
 import math
 from typing import Any
 
-from sct_sim.errors import InvalidInputError
+from sct_sim.errors import InvalidInputError, unknown_name
 from sct_sim.pairing import check_pairing
 from sct_sim.sct import Runtime, SharedControlTemplate
 from sct_sim.sim import load_scenario
@@ -47,9 +47,7 @@ def adapt(
             :class:`~sct_sim.errors.FileFormatError` for the SCT file.
     """
     if user not in CORRECTOR_PRESETS:
-        raise InvalidInputError(
-            f"unknown corrector {user!r}; valid: {', '.join(CORRECTOR_PRESETS)}"
-        )
+        raise unknown_name("corrector preset", user, CORRECTOR_PRESETS)
     if not (math.isfinite(max_time_s) and max_time_s > 0):
         raise InvalidInputError(f"max_time_s must be a finite number > 0 s, got {max_time_s}")
     if seed < 0:

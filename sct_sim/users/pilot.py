@@ -46,7 +46,7 @@ from typing import Any
 
 import numpy as np
 
-from sct_sim.errors import InvalidInputError
+from sct_sim.errors import InvalidInputError, unknown_name
 
 #: Float slack when comparing times that are sums of control periods.
 _EPS = 1e-9
@@ -171,8 +171,7 @@ def get_preset(name: str) -> PilotParams:
     try:
         return PRESETS[name]
     except KeyError:
-        valid = ", ".join(PRESETS)
-        raise InvalidInputError(f"unknown user preset {name!r}; valid presets: {valid}") from None
+        raise unknown_name("user preset", name, PRESETS) from None
 
 
 @dataclass(frozen=True)
