@@ -65,9 +65,26 @@ from sct_sim.errors import (
     one_line,
 )
 from sct_sim.fileio import atomic_write_text, tagged_json_kind
-from sct_sim.learning import KMP, RBF, Kernel, Matern, NullSpaceAction
+from sct_sim.learning import KMP, NullSpaceAction
 from sct_sim.learning.kmp import check_reference
 from sct_sim.learning.taskframes import FRAME_KINDS, FrameKind, FrameReference, fuse_frames
+from sct_sim.sct.entries import (
+    MAX_ABS,
+    MAX_N_POINTS,
+    MAX_N_STD,
+    array,
+    choice,
+    corrections_from_list,
+    entry,
+    kernel_from_dict,
+    kernel_to_dict,
+    kind_of,
+    list_entry,
+    number,
+    reference_from_dict,
+    reference_to_dict,
+    string,
+)
 from sct_sim.sct.folds import FOLD_SCALE_M, MAX_TURN_DEG, first_fold
 from sct_sim.sct.tilt import TiltState
 from sct_sim.sct.transitions import Transition, check_transition, transition_from_dict
@@ -100,139 +117,6 @@ def check_anchor(state: str, anchor: object) -> None:
         raise InvalidInputError(
             f"state {state!r}: anchor must be one of {ANCHORS}, got {anchor!r:.60}"
         )
-#: Directrix points N allowed. The paper uses 100; the KMP solves a 3N × 3N system, so 1000
-#: points (sub-millimetre spacing on a 0.5 m path, a 72 MB matrix, ~1 s) is the useful limit.
-MAX_N_POINTS = 1000
-#: Cylinder size c allowed, standard deviations. The paper uses 5; at 1000 the tube is metres
-#: wide for any demonstration spread and constrains nothing, and c² must stay finite.
-MAX_N_STD = 1000.0
-#: Bound on every number stored in an SCT file. Its quantities are metres, m², seconds and
-#: dimensionless gains of order 1e-6…1e2; 1e6 is far outside any real one, and keeps every
-#: product and square the learning code forms finite (a corrupted 1e300 would overflow).
-MAX_ABS = 1e6
-#: Bound on a null-space action's ξ̂. ξ̂ is a displacement (m) over the projector P(ŝ, ŝ) (eq 3),
-#: which is of the order of the demonstrations' variance (m²) relative to the kernel's unit
-#: variance: where they agree to 0.1 mm, 10 cm takes ξ̂ ~ 1e7, and a regulariser of 1e-12 m²
-#: ~ 1e11. 1e15 still keeps every product of ξ̂ with a kernel value finite.
-MAX_XI_HAT = 1e15
-
-
-def _kernel_to_dict(kernel: Kernel) -> dict[str, Any]:
-    if isinstance(kernel, Matern):
-        return {"type": "matern", "nu": kernel.nu, "length_scale": kernel.length_scale}
-    if isinstance(kernel, RBF):
-        return {"type": "rbf", "length_scale": kernel.length_scale}
-    raise InvalidInputError(f"kernel: expected Matern or RBF, got {type(kernel).__name__}")
-
-
-# ---------------------------------------------------------------------- reading a file
-# Every reader names the entry by its place in the file (``states[0].cylinder.n_std``), so a
-# message says which value is wrong and why, whatever the corruption.
-
-
-def _entry(d: Any, key: str, where: str) -> Any:
-    """``d[key]``; ``d`` must be a JSON object holding ``key``."""
-    if not isinstance(d, dict):
-        raise InvalidInputError(f"{where or 'the file'}: expected an object, got "
-                                f"{_kind(d)}")
-    if key not in d:
-        raise InvalidInputError(f"missing entry '{_join(where, key)}'")
-    return d[key]
-
-
-def _join(where: str, key: str | int) -> str:
-    if isinstance(key, int):
-        return f"{where}[{key}]"
-    return f"{where}.{key}" if where else key
-
-
-def _kind(v: Any) -> str:
-    names = {dict: "an object", list: "a list", str: "a string", bool: "a boolean",
-             type(None): "null"}
-    return names.get(type(v), "a number")
-
-
-def _number(d: Any, key: str, where: str, lo: float = -MAX_ABS, hi: float = MAX_ABS,
-            *, integer: bool = False, lo_open: bool = False) -> float:
-    """A finite number (an integer if asked) in [lo, hi] (or (lo, hi])."""
-    v, name = _entry(d, key, where), _join(where, key)
-    want = "an integer" if integer else "a number"
-    interval = f"{'(' if lo_open else '['}{lo:g}, {hi:g}]"
-    if isinstance(v, bool) or not isinstance(v, int | float):
-        raise InvalidInputError(f"{name}: expected {want} in {interval}, got {_kind(v)}")
-    if isinstance(v, float) and not math.isfinite(v):
-        raise InvalidInputError(f"{name}: expected {want} in {interval}, got {v}")
-    if integer and not (isinstance(v, int) or v.is_integer()):
-        raise InvalidInputError(f"{name}: expected an integer, got {v!r}")
-    too_low = v <= lo if lo_open else v < lo
-    if too_low or v > hi:  # compared exactly: a 400-digit integer must not be cast to float
-        shown = f"{v:.3g}" if isinstance(v, float) else (str(v) if len(str(v)) < 20 else
-                                                          f"an integer of {len(str(v))} digits")
-        raise InvalidInputError(f"{name}: expected {want} in {interval}, got {shown}")
-    return float(v)
-
-
-def _string(d: Any, key: str, where: str) -> str:
-    v = _entry(d, key, where)
-    if not isinstance(v, str):
-        raise InvalidInputError(f"{_join(where, key)}: expected a string, got {_kind(v)}")
-    return v
-
-
-def _array(d: Any, key: str, where: str, shape: tuple[int | None, ...],
-           bound: float = MAX_ABS) -> np.ndarray:
-    """A nested list of numbers with ``shape`` (None: any length), every |x| ≤ ``bound``."""
-    v, name = _entry(d, key, where), _join(where, key)
-    want = "(" + ", ".join("N" if n is None else str(n) for n in shape) + ")"
-    try:
-        arr = np.array(v, dtype=float)
-    except (ValueError, TypeError, OverflowError, RecursionError):
-        raise InvalidInputError(
-            f"{name}: expected a {want} table of numbers, got ragged or non-numeric data"
-        ) from None
-    if isinstance(v, list) and not _all_numbers(v, len(shape)):
-        # np.array turns "1.5" or True into numbers; a file holding them is corrupt.
-        raise InvalidInputError(f"{name}: expected a {want} table of numbers, got other values")
-    if arr.ndim != len(shape) or any(n is not None and n != w for n, w in zip(shape, arr.shape)):
-        raise InvalidInputError(f"{name}: expected shape {want}, got shape {arr.shape}")
-    if np.isnan(arr).any():
-        raise InvalidInputError(f"{name}: contains NaN")
-    if not np.all(np.abs(arr) <= bound):
-        raise InvalidInputError(f"{name}: contains a value beyond ±{bound:g} (or infinite)")
-    return arr
-
-
-def _all_numbers(v: list, depth: int) -> bool:
-    if depth == 1:
-        return all(isinstance(x, int | float) and not isinstance(x, bool) for x in v)
-    return all(isinstance(x, list) and _all_numbers(x, depth - 1) for x in v)
-
-
-def _list(d: Any, key: str, where: str) -> list:
-    v = _entry(d, key, where)
-    if not isinstance(v, list):
-        raise InvalidInputError(f"{_join(where, key)}: expected a list, got {_kind(v)}")
-    return v
-
-
-def _kernel_from_dict(d: Any, where: str) -> Matern | RBF:
-    kind = _entry(d, "type", where)
-    length_scale = _number(d, "length_scale", where, 0.0, MAX_ABS, lo_open=True)
-    if kind == "matern":
-        return Matern(nu=_number(d, "nu", where), length_scale=length_scale)
-    if kind == "rbf":
-        return RBF(length_scale=length_scale)
-    raise InvalidInputError(f"{where}.type: must be 'matern' or 'rbf', got {kind!r}")
-
-
-def _choice(d: Any, key: str, where: str, choices: tuple[str, ...]) -> str:
-    v = _string(d, key, where)
-    if v not in choices:
-        raise InvalidInputError(f"{_join(where, key)}: must be one of {choices}, got {v!r}")
-    return v
-
-
-
 @dataclass
 class SctState:
     """One state of an SCT with its learned active constraint.
@@ -461,7 +345,7 @@ class SctState:
             "gripper": self.gripper,
             "transition": self.transition.to_dict(),
             "kmp": {
-                "kernel": _kernel_to_dict(self.kmp.kernel),
+                "kernel": kernel_to_dict(self.kmp.kernel),
                 "lambda1": self.kmp.lambda1,
                 "lambda2": self.kmp.lambda2,
                 "alpha": self.kmp.alpha,
@@ -480,10 +364,10 @@ class SctState:
 
     def _reference_dict(self) -> dict[str, Any]:
         if not self.frames:
-            return {"reference": _ref_to_dict(self.s, self.mu, self.sigma)}
+            return {"reference": reference_to_dict(self.s, self.mu, self.sigma)}
         assert self.default_start is not None  # checked in __post_init__
         return {
-            "frames": [{"type": f.kind, "reference": _ref_to_dict(f.s, f.mu, f.sigma)}
+            "frames": [{"type": f.kind, "reference": reference_to_dict(f.s, f.mu, f.sigma)}
                        for f in self.frames],
             "default_start": np.asarray(self.default_start, dtype=float).tolist(),
         }
@@ -491,7 +375,7 @@ class SctState:
     @classmethod
     def from_dict(cls, d: Any, where: str = "state") -> SctState:
         """Read one state; every value is checked, and errors name it by ``where``."""
-        k = _entry(d, "kmp", where)
+        k = entry(d, "kmp", where)
         kw, cw = f"{where}.kmp", f"{where}.cylinder"
         ow = f"{where}.orientation"
         mapping = d.get("input_mapping", {"type": "translation"}) if isinstance(d, dict) else None
@@ -500,90 +384,61 @@ class SctState:
                 f"{where}.input_mapping: a learned state maps the joystick to a translation "
                 f"({{\"type\": \"translation\"}}), got {mapping!r:.60}"
             )
-        orientation = _entry(d, "orientation", where)
-        if _entry(orientation, "convention", ow) != "xyzw":
+        orientation = entry(d, "orientation", where)
+        if entry(orientation, "convention", ow) != "xyzw":
             raise InvalidInputError(
                 f"{ow}.convention must be 'xyzw', got {orientation['convention']!r}"
             )
-        cylinder = _entry(d, "cylinder", where)
-        n_points = int(_number(cylinder, "n_points", cw, 2, MAX_N_POINTS, integer=True))
+        cylinder = entry(d, "cylinder", where)
+        n_points = int(number(cylinder, "n_points", cw, 2, MAX_N_POINTS, integer=True))
         frames: list[FrameReference] = []
         default_start = None
         if isinstance(d, dict) and "frames" in d:
-            for i, f in enumerate(_list(d, "frames", where)):
+            for i, f in enumerate(list_entry(d, "frames", where)):
                 fw = f"{where}.frames[{i}]"
-                kind = cast(FrameKind, _choice(f, "type", fw, FRAME_KINDS))
-                frames.append(FrameReference(kind, *_ref_from_dict(f, fw)))
+                kind = cast(FrameKind, choice(f, "type", fw, FRAME_KINDS))
+                frames.append(FrameReference(kind, *reference_from_dict(f, fw)))
             if not frames:
                 raise InvalidInputError(f"{where}.frames: expected at least one frame, got none")
-            default_start = _array(d, "default_start", where, (3,))
+            default_start = array(d, "default_start", where, (3,))
             s, mu, sigma = frames[0].s, frames[0].mu, frames[0].sigma  # replaced by the product
         else:
-            s, mu, sigma = _ref_from_dict(d, where)
-        decorrelate = _entry(d, "decorrelate", where)
+            s, mu, sigma = reference_from_dict(d, where)
+        decorrelate = entry(d, "decorrelate", where)
         if not isinstance(decorrelate, bool):
             raise InvalidInputError(f"{where}.decorrelate: expected true or false, got "
-                                    f"{_kind(decorrelate)}")
+                                    f"{kind_of(decorrelate)}")
         # Optional (files from before records were kept have none): a list of JSON objects.
         records = d.get("correction_records", [])
         if not isinstance(records, list) or not all(isinstance(r, dict) for r in records):
             raise InvalidInputError(
-                f"{where}.correction_records: expected a list of records, got {_kind(records)}"
+                f"{where}.correction_records: expected a list of records, got {kind_of(records)}"
             )
-        corrections = []
-        for i, c in enumerate(_list(d, "corrections", where)):
-            cw_i = f"{where}.corrections[{i}]"
-            if not isinstance(c, list):
-                raise InvalidInputError(f"{cw_i}: expected a list of actions, got {_kind(c)}")
-            corrections.append(tuple(
-                NullSpaceAction(_number(a, "s_hat", f"{cw_i}[{j}]", 0.0, 1.0),
-                                _array(a, "xi_hat", f"{cw_i}[{j}]", (3,), MAX_XI_HAT))
-                for j, a in enumerate(c)
-            ))
         return cls(
-            name=_string(d, "name", where),
-            gripper=cast(GripperMode, _choice(d, "gripper", where, GRIPPER_MODES)),
-            transition=transition_from_dict(_entry(d, "transition", where),
+            name=string(d, "name", where),
+            gripper=cast(GripperMode, choice(d, "gripper", where, GRIPPER_MODES)),
+            transition=transition_from_dict(entry(d, "transition", where),
                                             f"{where}.transition"),
             s=s,
             mu=mu,
             sigma=sigma,
-            orientations=_array(orientation, "quaternions", ow, (n_points, 4)),
+            orientations=array(orientation, "quaternions", ow, (n_points, 4)),
             kmp=KMP(
-                _kernel_from_dict(_entry(k, "kernel", kw), f"{kw}.kernel"),
-                _number(k, "lambda1", kw, 0.0, lo_open=True),
-                _number(k, "lambda2", kw, 0.0, lo_open=True),
-                _number(k, "alpha", kw, 0.0, lo_open=True),
+                kernel_from_dict(entry(k, "kernel", kw), f"{kw}.kernel"),
+                number(k, "lambda1", kw, 0.0, lo_open=True),
+                number(k, "lambda2", kw, 0.0, lo_open=True),
+                number(k, "alpha", kw, 0.0, lo_open=True),
             ),
             n_points=n_points,
-            n_std=_number(cylinder, "n_std", cw, 0.0, MAX_N_STD, lo_open=True),
+            n_std=number(cylinder, "n_std", cw, 0.0, MAX_N_STD, lo_open=True),
             decorrelate=decorrelate,
-            anchor=_string(d, "anchor", where),
-            corrections=corrections,
+            anchor=string(d, "anchor", where),
+            corrections=corrections_from_list(d, where),
             correction_records=records,
             frames=tuple(frames),
             default_start=default_start,
         )
 
-
-def _ref_to_dict(s: np.ndarray, mu: np.ndarray, sigma: np.ndarray) -> dict[str, Any]:
-    return {"s": s.tolist(), "mu": mu.tolist(), "sigma": sigma.tolist()}
-
-
-def _ref_from_dict(d: Any, where: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The ``reference`` entry of ``d``: s (N,), mu (N, 3), sigma (N, 3, 3)."""
-    ref, rw = _entry(d, "reference", where), f"{where}.reference"
-    s = _array(ref, "s", rw, (None,))
-    # The KMP's inputs are the phase of the motion: repeated or reordered ones make its Gram
-    # matrix singular or the path run backwards (a constant s once made adapt loop forever).
-    back = np.flatnonzero(np.diff(s) <= 0.0)
-    if back.size:
-        i = int(back[0]) + 1
-        raise InvalidInputError(
-            f"{rw}.s: expected strictly increasing inputs, got s[{i}] = {s[i]:g} after "
-            f"s[{i - 1}] = {s[i - 1]:g}"
-        )
-    return s, _array(ref, "mu", rw, (len(s), 3)), _array(ref, "sigma", rw, (len(s), 3, 3))
 
 
 #: Hand-coded state classes by their file ``"kind"``.
@@ -607,8 +462,8 @@ def _state_from_dict(d: Any, where: str) -> SctState | TiltState:
         raise InvalidInputError(
             f"{where}.kind: must be 'learned' or one of {tuple(HAND_CODED)}, got {kind!r:.40}"
         )
-    transition = transition_from_dict(_entry(d, "transition", where), f"{where}.transition")
-    _string(d, "name", where)
+    transition = transition_from_dict(entry(d, "transition", where), f"{where}.transition")
+    string(d, "name", where)
     return HAND_CODED[kind].from_dict(d, where, transition)
 
 
@@ -681,18 +536,18 @@ class SharedControlTemplate:
                 f"format version {d.get('version')!r} is not supported "
                 f"(this sct_sim reads version {VERSION})"
             )
-        mapping = _entry(d, "input_mapping", "")
-        if _entry(mapping, "type", "input_mapping") != "translation":
+        mapping = entry(d, "input_mapping", "")
+        if entry(mapping, "type", "input_mapping") != "translation":
             raise InvalidInputError(f"input mapping {mapping['type']!r} is not supported")
-        states = _list(d, "states", "")
+        states = list_entry(d, "states", "")
         return cls(
-            name=_string(d, "name", ""),
-            object_kind=_string(d, "object", ""),
+            name=string(d, "name", ""),
+            object_kind=string(d, "object", ""),
             states=[_state_from_dict(s, f"states[{i}]") for i, s in enumerate(states)],
-            v_max=_number(mapping, "v_max", "input_mapping", 0.0, lo_open=True),
-            scene=_string(d, "scene", ""),
-            source=_string(d, "source", ""),
-            created=_string(d, "created", ""),
+            v_max=number(mapping, "v_max", "input_mapping", 0.0, lo_open=True),
+            scene=string(d, "scene", ""),
+            source=string(d, "source", ""),
+            created=string(d, "created", ""),
         )
 
     def to_json(self) -> str:
