@@ -238,10 +238,10 @@ def test_adapt_object_pos(tmp_path):
     out, report = tmp_path / "a.json", tmp_path / "r.json"
     argv = ["adapt", "--scenario", "cup-edge", "--sct", str(ASSETS / "pick_cup_object.json"),
             "--out", str(out), "--max-time", "2", "--report", str(report),
-            "--object-pos", "0.8", "0.05"]
+            "--object-pos", "0.85", "-0.55"]  # a placement trials accept (0.8, 0.05: off the table)
     assert cli.main(argv) == 0
     rep = json.loads(report.read_text())
-    assert rep["object_xy"] == pytest.approx([0.8, 0.05]) and rep["n_strokes"] >= 1
+    assert rep["object_xy"] == pytest.approx([0.85, -0.55]) and rep["n_strokes"] >= 1
     bad = ["adapt", "--scenario", "cup-edge", "--sct", str(ASSETS / "pick_cup_object.json"),
            "--out", str(out), "--object-pos", "nan", "0"]
     with pytest.raises(SystemExit):  # argparse: "argument --object-pos: expected a finite..."
