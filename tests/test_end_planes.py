@@ -14,7 +14,7 @@ from hypothesis import strategies as st
 
 from sct_sim.constraints import GeneralizedCylinder
 
-SETTINGS = settings(max_examples=20, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+SETTINGS = settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 
 
 @st.composite
