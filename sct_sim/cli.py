@@ -28,11 +28,19 @@ COMMANDS["render"] = ("sct_sim.commands.render", "render a scenario headless to 
 COMMANDS["record"] = ("sct_sim.commands.record", "record scripted demonstrations to a file")
 COMMANDS["learn"] = ("sct_sim.commands.learn", "learn an SCT file from demonstrations")
 COMMANDS["playback"] = ("sct_sim.commands.playback", "replay recorded demonstrations headless")
+COMMANDS["export"] = (
+    "sct_sim.commands.export",
+    "demonstrations or recorded trials as a robomimic HDF5 dataset",
+)
 COMMANDS["adapt"] = ("sct_sim.commands.adapt", "adapt an SCT to a scene with a simulated corrector")
 COMMANDS["trials"] = ("sct_sim.commands.trials", "headless pick trials with simulated users")
 COMMANDS["sweep"] = (
     "sct_sim.commands.sweep",
     "success maps: trials over placements x users x SCTs",
+)
+COMMANDS["devices"] = (
+    "sct_sim.commands.devices",
+    "list the input devices attached (SpaceMice, gamepads)",
 )
 COMMANDS["teleop"] = ("sct_sim.ui.cli", "browser teleop page: joystick, SCT, correction mode")
 
@@ -42,10 +50,16 @@ BENCHMARKS["gc"] = ("sct_sim.benchmarks.gc", "generalized cylinder: projection a
 BENCHMARKS["kmp"] = ("sct_sim.benchmarks.kmp", "KMP null-space actions vs via-point refits")
 BENCHMARKS["sim"] = ("sct_sim.benchmarks.sim", "real-time factor: physics vs physics + mink IK")
 BENCHMARKS["trials"] = ("sct_sim.benchmarks.trials", "pick trials/min; trial RTF over bare physics")
+BENCHMARKS["datasets"] = (
+    "sct_sim.benchmarks.datasets",
+    "robomimic export and trial videos against their targets",
+)
 BENCHMARKS["sweep"] = (
     "sct_sim.benchmarks.sweep",
     "sweep trials/min: process pool vs Ray, 1-2 workers",
 )
+BENCHMARKS["startup"] = ("sct_sim.benchmarks.startup", "CLI start: trials --help vs its imports")
+BENCHMARKS["all"] = ("sct_sim.benchmarks.all", "every benchmark, every ratio in one JSON file")
 
 
 BENCH_HELP = "run a benchmark script and print its table"

@@ -29,6 +29,10 @@ class MissingExtraError(SctSimError, ImportError):
     """An optional feature was asked for but its extra is not installed (the message says how)."""
 
 
+class DeviceError(SctSimError, OSError):
+    """An input device could not be opened, or stopped answering (unplugged)."""
+
+
 class WriteError(SctSimError, OSError):
     """A file could not be written; the message names the user's path, never a temporary file.
 
@@ -58,11 +62,11 @@ def did_you_mean(name: object, valid: Iterable[str]) -> str:
 
 def unknown_name(what: str, name: object, valid: Iterable[str]) -> InvalidInputError:
     """The one-line error for a name that is not one of ``valid``: ``unknown scenario
-    'cup_edge' (did you mean 'cup-edge'?); valid scenarios: cup-edge, ...``."""
+    'cup_edge' (did you mean 'cup-edge'?); known: cup-edge, ...``. Every registry's and
+    table's unknown name reads this way (:class:`sct_sim.registry.Registry`)."""
     valid = list(valid)
     return InvalidInputError(
-        f"unknown {what} {name!r:.60}{did_you_mean(name, valid)}; valid {what}s: "
-        f"{', '.join(valid)}"
+        f"unknown {what} {name!r:.60}{did_you_mean(name, valid)}; known: {', '.join(valid)}"
     )
 
 

@@ -17,16 +17,16 @@ import mujoco
 from sct_sim.errors import InvalidInputError
 from sct_sim.resources import default_sct, shown_path
 from sct_sim.sct import Reached, SctState, SharedControlTemplate, TiltState
-from sct_sim.sct.template import anchor_site
+from sct_sim.sct.anchors import parse_anchor
 from sct_sim.sim.scenarios import get_scenario
 
 
 def sct_sites(sct: SharedControlTemplate) -> list[str]:
     """The scene sites an SCT's states refer to: site anchors, ``reached`` transitions, tilts."""
-    sites = []
+    sites: list[str] = []
     for st in sct.states:
-        if isinstance(st, SctState) and (site := anchor_site(st.anchor)) is not None:
-            sites.append(site)
+        if isinstance(st, SctState):
+            sites.extend(parse_anchor(st.anchor).sites)
         if isinstance(st, TiltState):
             sites.append(st.site)
         if isinstance(st.transition, Reached):

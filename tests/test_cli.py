@@ -172,3 +172,29 @@ def test_help_shows_no_empty_default_and_every_command_is_described():
     bench = cli.build_parser(["bench"])._subparsers._group_actions[0].choices["bench"]
     assert "benchmark" in bench.format_help().split("positional arguments")[0].lower()
     assert "docs/results.md" in bench.description
+
+
+def test_bench_all_keeps_every_ratio_and_says_them_on_one_line():
+    """The headline ratios are read from each benchmark's own result (shapes as they write
+    them); a benchmark that did not run is left out of the line."""
+    from sct_sim.benchmarks.all import ratios, summary_line
+
+    results = {
+        "sim": {"ratio": 0.4},
+        "trials": {"modes": {"sct": {"ratio": 0.3}, "no-sct": {"ratio": 0.35}}},
+        "gc": {"one_point_over_mj_step": {"project_inside": 0.2, "project_outside": 0.45}},
+        "kmp": {"rows": [{"N": 50, "P": 1, "replace_over_null": 9.0},
+                         {"N": 100, "P": 1, "replace_over_null": 30.0},
+                         {"N": 100, "P": 10, "replace_over_null": 99.0}]},
+        "startup": {"ratio": 1.2},
+        "datasets": {"video_over_trial": 1.4},
+    }  # fmt: skip
+    table = ratios(results)
+    assert table == {
+        "sim": 0.4, "trials_sct": 0.3, "trials_no_sct": 0.35, "project_inside": 0.2,
+        "project_outside": 0.45, "kmp_replace_over_null": 30.0, "startup": 1.2,
+        "video_over_trial": 1.4, "sweep_ray_overhead": None,
+    }  # fmt: skip
+    line = summary_line(table)
+    assert line.startswith("bench all: sim 0.40, trials_sct 0.30,") and "sweep" not in line
+    assert "\n" not in line

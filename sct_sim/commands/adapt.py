@@ -11,14 +11,15 @@ from sct_sim.commands.argtypes import (
     finite_float,
     float_in,
     int_in,
+    registered,
     sct_file,
 )
 from sct_sim.fileio import JSON_REPORT, atomic_write_many, check_outputs
 from sct_sim.sct.template import SCT_FILE
 from sct_sim.sim import SCENARIOS
 from sct_sim.sim.scenarios import get_scenario
+from sct_sim.users import CORRECTORS
 from sct_sim.users.adapt import adapt
-from sct_sim.users.corrector import CORRECTOR_PRESETS
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -29,7 +30,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument("--out", required=True, help="adapted SCT file to write")
     parser.add_argument(
-        "--user", default="expert", help=f"corrector preset: {', '.join(CORRECTOR_PRESETS)}"
+        "--user", default="expert", type=registered(CORRECTORS),
+        help=f"corrector: {', '.join(CORRECTORS)}",
     )
     parser.add_argument(
         "--seed", type=int_in(0), default=0, help="seed of the scene and the user"

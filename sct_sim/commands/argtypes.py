@@ -10,8 +10,10 @@ import argparse
 import math
 import re
 from collections.abc import Callable, Sequence
+from typing import Any
 
 from sct_sim.errors import InvalidInputError
+from sct_sim.registry import Registry
 
 # Upper bounds of durations and counts, so that no flag can ask for a run without end.
 #: A trial's time limit, s: a pick takes 5-15 s; ten minutes is more than any trial needs.
@@ -129,3 +131,17 @@ def check_object_pos(scenario: str, xy: Sequence[float] | None) -> None:
         placement_checker(scenario).check((float(xy[0]), float(xy[1])))
     except PlacementError as exc:
         raise InvalidInputError(f"--object-pos: {exc}") from None
+
+
+def registered(registry: Registry[Any]) -> Callable[[str], str]:
+    """A name registered in ``registry`` (``--user expert``); an unknown one is refused with
+    the registered names and the closest one."""
+
+    def parse(text: str) -> str:
+        try:
+            registry[text]
+        except InvalidInputError as exc:
+            raise argparse.ArgumentTypeError(str(exc)) from None
+        return text
+
+    return parse

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 from threadpoolctl import threadpool_limits
@@ -31,7 +31,7 @@ from sct_sim.sim.placement import placement_checker
 from sct_sim.trials.drink_judge import DRINK_FAILURE_REASONS
 from sct_sim.trials.drink_trial import run_drink_trial
 from sct_sim.trials.judge import FAILURE_REASONS, OutcomeJudge, Sample
-from sct_sim.users import Pilot, get_preset, observe
+from sct_sim.users import PilotTask, SimulatedUser, observe, pilot_for
 from sct_sim.users.drink_pilot import DrinkPilot
 
 #: Trial length of each task by default, s: a pick takes a pilot 5-15 s; a drink 25-35 s with
@@ -72,7 +72,7 @@ class TrialConfig:
 
     Attributes:
         scenario: Scenario name.
-        user: Pilot preset name.
+        user: Pilot name (:data:`~sct_sim.users.PILOTS`).
         sct: SCT file to drive through, or None for the baseline (direct teleoperation with the
             orientation and speed of the scenario's shipped SCT, :func:`default_sct`; for a
             drink, with the mode button that switches the stick to rotations).
@@ -90,7 +90,7 @@ class TrialConfig:
         """Raise a one-line :class:`~sct_sim.errors.SctSimError` on anything wrong, before any
         worker starts: scenario, user, time limit, SCT file and states, object placement."""
         get_scenario(self.scenario)
-        get_preset(self.user)
+        make_pilot(self)
         if not (math.isfinite(self.time_limit) and self.time_limit > 0):
             raise InvalidInputError(
                 f"time limit must be a finite number > 0 s, got {self.time_limit}"
@@ -107,9 +107,35 @@ class TrialConfig:
         return replace(self, object_xy=None)
 
 
+def make_pilot(config: TrialConfig) -> SimulatedUser:
+    """The configuration's pilot, made for its scenario's task (one-line errors: an unknown
+    name, a pilot that cannot do the task)."""
+    scenario = get_scenario(config.scenario)
+    task = PilotTask(scenario.task, scenario.grasp_height, mode_switching=config.sct is None)
+    return pilot_for(config.user, task)
+
+
 def failure_reasons(scenario: str) -> tuple[str, ...]:
     """The failure reasons of a scenario's task, in its judge's order."""
     return DRINK_FAILURE_REASONS if get_scenario(scenario).task == "drink" else FAILURE_REASONS
+
+
+class TickObserver(Protocol):
+    """Watches a trial without changing it (``sct-sim trials --record``, ``--video``): called
+    once the trial is reset, after every control tick with the pilot's command, and with the
+    record when it ends."""
+
+    def start(self, sim: Any, ctl: Runtime | DirectTeleop) -> None: ...
+
+    def tick(self, u: np.ndarray) -> None: ...
+
+    def finish(self, record: dict[str, Any]) -> None: ...
+
+
+def _observed(observer: TickObserver | None, record: dict[str, Any]) -> dict[str, Any]:
+    if observer is not None:
+        observer.finish(record)
+    return record
 
 
 class TrialRunner:
@@ -129,15 +155,12 @@ class TrialRunner:
         path = config.sct if config.sct else default_sct(get_scenario(config.scenario).task)
         self.sct = SharedControlTemplate.load(path)
         self.grasp_quat = grasp_quat(self.sct, path)
-        height = self.sim.scenario.grasp_height
-        self.pilot: Pilot = (
-            DrinkPilot.from_preset(config.user, height, mode_switching=config.sct is None)
-            if self.sim.scenario.task == "drink" else Pilot.from_preset(config.user, height)
-        )
+        self.pilot = make_pilot(config)
 
-    def run(self, seed: int, object_xy: tuple[float, float] | None = None) -> dict[str, Any]:
+    def run(self, seed: int, object_xy: tuple[float, float] | None = None,
+            observer: TickObserver | None = None) -> dict[str, Any]:
         """One trial; returns its record (see :func:`~sct_sim.trials.run_trials` for the
-        fields). ``object_xy`` overrides the configuration's placement.
+        fields). ``object_xy`` overrides the configuration's placement; ``observer`` watches.
 
         BLAS and OpenMP run single-threaded here and while the runner loads: the thread count
         changes the order of the floating-point sums in the SCT's linear algebra and Ray's
@@ -145,9 +168,10 @@ class TrialRunner:
         them (and one trial per worker already keeps the cores busy).
         """
         with threadpool_limits(limits=1):
-            return self._run(seed, object_xy)
+            return self._run(seed, object_xy, observer)
 
-    def _run(self, seed: int, object_xy: tuple[float, float] | None) -> dict[str, Any]:
+    def _run(self, seed: int, object_xy: tuple[float, float] | None,
+             observer: TickObserver | None = None) -> dict[str, Any]:
         sim, cfg = self.sim, self.config
         sim.reset(seed=seed, object_xy=object_xy if object_xy is not None else cfg.object_xy)
         start_xy = sim.object_pose()[0][:2]
@@ -160,10 +184,12 @@ class TrialRunner:
         else:
             ctl = Runtime(sim, self.sct)
         self.pilot.reset([seed, 1])
+        if observer is not None:
+            observer.start(sim, ctl)
         if isinstance(self.pilot, DrinkPilot):
-            record = run_drink_trial(sim, ctl, self.pilot, cfg.time_limit)
-            return {"seed": int(seed), **record,
-                    "object_xy": [round(float(v), 6) for v in start_xy]}
+            record = run_drink_trial(sim, ctl, self.pilot, cfg.time_limit, observer)
+            return _observed(observer, {"seed": int(seed), **record,
+                                        "object_xy": [round(float(v), 6) for v in start_xy]})
         judge = OutcomeJudge(time_limit=cfg.time_limit)
         prev = sim.tcp_pose()[0]
         path = max_lift = max_tilt = 0.0
@@ -177,6 +203,8 @@ class TrialRunner:
             except SimUnstable:
                 outcome = judge.unstable(sim.time)
                 break
+            if observer is not None:
+                observer.tick(u)
             c = sim.contacts()
             tcp = sim.tcp_pose()[0]
             path += float(np.linalg.norm(tcp - prev))
@@ -193,7 +221,7 @@ class TrialRunner:
             max_tilt = max(max_tilt, sample.tilt_deg)
             outcome = judge.update(sample)
         moved = float(np.linalg.norm(sim.object_pose()[0][:2] - start_xy))
-        return {
+        return _observed(observer, {
             "seed": int(seed),
             "success": outcome.success,
             "reason": outcome.reason,
@@ -205,7 +233,8 @@ class TrialRunner:
             "max_tilt_deg": round(max_tilt, 3),
             "object_xy": [round(float(v), 6) for v in start_xy],
             "object_moved_m": round(moved, 6),
-        }
+        })
 
 
-__all__ = ["DEFAULT_SCT", "TrialConfig", "TrialRunner", "grasp_quat", "placement_checker"]
+__all__ = ["DEFAULT_SCT", "TickObserver", "TrialConfig", "TrialRunner", "grasp_quat",
+           "placement_checker"]

@@ -31,7 +31,7 @@ from typing import Any
 
 import numpy as np
 
-from sct_sim.constraints import GeneralizedCylinder
+from sct_sim.constraints import Constraint
 from sct_sim.demos import Demo, DemoSet
 from sct_sim.errors import InvalidInputError, SctSimError, one_line
 from sct_sim.pairing import check_pairing
@@ -43,9 +43,9 @@ from sct_sim.sct import (
     check_command,
     xyzw_to_wxyz,
 )
+from sct_sim.sct.anchors import anchor_site
 from sct_sim.sct.correction import CorrectionSettings
 from sct_sim.sct.skills import SKILLS, Skill
-from sct_sim.sct.template import anchor_site
 from sct_sim.sct.tilt import TiltState
 from sct_sim.sct.transitions import UserTrigger
 from sct_sim.sim import SCENARIOS, SimUnstable, get_scenario, load_scenario
@@ -1027,7 +1027,7 @@ class TeleopApp:
             return None
         return self.runtime.travel_direction
 
-    def display_constraint(self) -> tuple[int, GeneralizedCylinder | None]:
+    def display_constraint(self) -> tuple[int, Constraint | None]:
         """The constraint to draw (the live bent one while correcting; None in a hand-coded
         state) and its version."""
         with self.lock:

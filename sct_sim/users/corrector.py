@@ -38,13 +38,15 @@ from typing import TYPE_CHECKING, Any, Protocol
 import numpy as np
 from tqdm import tqdm
 
-from sct_sim.constraints import GeneralizedCylinder
+from sct_sim.constraints import Constraint
+from sct_sim.devices.profile import Profile, apply_profile
 from sct_sim.errors import InvalidInputError
 from sct_sim.sct.correction import CorrectionSession, CorrectionSettings
 from sct_sim.sct.interfaces import SimulationView
 
 if TYPE_CHECKING:
     from sct_sim.sim import Simulation
+    from sct_sim.users.registry import SimulatedCorrector
 
 _EPS = 1e-9
 #: Correction-mode settings the simulated corrector uses: 0.1 m per command-second at the
@@ -62,9 +64,6 @@ RISE_CHORD_POINTS = 5
 #: Where the path runs level over the table, it counts as over the table from this far in
 #: front of the near edge, m: the tube around the mean line is about this wide there.
 LEVEL_EDGE_MARGIN_M = 0.02
-#: An EMG-like (``quantize``) interface gives a full step on an axis once the intended
-#: deflection reaches this, else nothing.
-QUANTIZE_THRESHOLD = 0.5
 
 
 class CorrectableRuntime(Protocol):
@@ -73,7 +72,7 @@ class CorrectableRuntime(Protocol):
 
     sim: SimulationView
     correction: CorrectionSession | None
-    constraint: GeneralizedCylinder | None
+    constraint: Constraint | None
     frame_origin: np.ndarray
 
     @property
@@ -205,6 +204,8 @@ class Corrector:
         self.object_pos = np.asarray(object_pos, dtype=float)
         self.grasp_height = float(grasp_height)
         self.params = params or CorrectorParams()
+        #: The interface: linear, and EMG-like steps with ``quantize`` (:mod:`sct_sim.devices`).
+        self.profile = Profile(name="corrector", dead_zone=0.0, quantize=self.params.quantize)
         self.rng = np.random.default_rng(seed)
         self.done = False
         self._held = np.zeros(3)
@@ -340,9 +341,7 @@ class Corrector:
             u = p.push * across
             self._push = (goal, goal.amount, duration)
         u = u + self.rng.normal(0.0, p.noise_std, 3)
-        if p.quantize:
-            u = np.where(np.abs(u) >= QUANTIZE_THRESHOLD, np.sign(u), 0.0)
-        return np.clip(u, -1.0, 1.0), duration
+        return apply_profile(self.profile, u)[0], duration
 
 
 def _session(runtime: CorrectableRuntime) -> CorrectionSession:
@@ -363,7 +362,7 @@ def _directrix(runtime: CorrectableRuntime) -> np.ndarray:
 
 def run_correction(
     runtime: CorrectableRuntime,
-    corrector: Corrector,
+    corrector: SimulatedCorrector,
     max_time_s: float = 300.0,
     progress: bool = False,
 ) -> dict[str, Any]:
