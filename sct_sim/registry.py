@@ -12,7 +12,7 @@ import dataclasses
 from collections.abc import Iterator
 from typing import Any, Generic, TypeVar
 
-from sct_sim.errors import InvalidInputError
+from sct_sim.errors import InvalidInputError, unknown_name
 
 T = TypeVar("T")
 
@@ -51,13 +51,12 @@ class Registry(Generic[T]):
         """The entry named ``name``.
 
         Raises:
-            InvalidInputError: ``unknown <kind> 'x'; known: a, b, c``.
+            InvalidInputError: ``unknown <kind> 'x'; known: a, b, c``, naming the closest
+                one if one is close (:func:`~sct_sim.errors.unknown_name`).
         """
         if isinstance(name, str) and name in self._entries:
             return self._entries[name]
-        raise InvalidInputError(
-            f"unknown {self.kind} {name!r:.60}; known: {', '.join(self._entries)}"
-        )
+        raise unknown_name(self.kind, name, self._entries)
 
     def __contains__(self, name: object) -> bool:
         return name in self._entries

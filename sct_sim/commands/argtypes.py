@@ -8,7 +8,8 @@ from __future__ import annotations
 
 import argparse
 import math
-from collections.abc import Callable
+import re
+from collections.abc import Callable, Sequence
 from typing import Any
 
 from sct_sim.errors import InvalidInputError
@@ -93,23 +94,48 @@ def xy_pair(text: str) -> tuple[float, float]:
     return x, y
 
 
-def sct_file(text: str) -> str:
-    """An SCT file: a path, or a shipped SCT by name (``pick_cup``, ``pick_thermos``)."""
+def name_arg(text: str) -> str:
+    """A name written into a file (an object kind): letters, digits, ``-`` and ``_``."""
+    if not re.fullmatch(r"[A-Za-z0-9_-]{1,64}", text):
+        raise argparse.ArgumentTypeError(
+            f"expected a name of 1-64 letters, digits, '-' or '_', got {text!r:.70}")
+    return text
+
+
+def _shipped_or_path(text: str, kind: str) -> str:
     from sct_sim.resources import find_shipped
 
-    return find_shipped(text, "sct")
+    if not text.strip():  # "" is the current folder to pathlib, and falsy to a default
+        raise argparse.ArgumentTypeError("expected a file or a shipped name, got an empty path")
+    return find_shipped(text, kind)
+
+
+def sct_file(text: str) -> str:
+    """An SCT file: a path, or a shipped SCT by name (``pick_cup``, ``pick_thermos``)."""
+    return _shipped_or_path(text, "sct")
 
 
 def demo_file(text: str) -> str:
     """A demonstration file: a path, or shipped demonstrations by name (``pick_cup``)."""
-    from sct_sim.resources import find_shipped
+    return _shipped_or_path(text, "demos")
 
-    return find_shipped(text, "demos")
+
+def check_object_pos(scenario: str, xy: Sequence[float] | None) -> None:
+    """``--object-pos``, once the scenario is known: a one-line error naming the flag unless a
+    trial can start with the object there (:mod:`sct_sim.sim.placement`)."""
+    if xy is None:
+        return
+    from sct_sim.sim.placement import PlacementError, placement_checker
+
+    try:
+        placement_checker(scenario).check((float(xy[0]), float(xy[1])))
+    except PlacementError as exc:
+        raise InvalidInputError(f"--object-pos: {exc}") from None
 
 
 def registered(registry: Registry[Any]) -> Callable[[str], str]:
     """A name registered in ``registry`` (``--user expert``); an unknown one is refused with
-    the registered names."""
+    the registered names and the closest one."""
 
     def parse(text: str) -> str:
         try:

@@ -13,23 +13,23 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 # ruff: noqa: E402
 from sct_sim.commands.argtypes import (
     MAX_TIME_LIMIT_S,
+    check_object_pos,
     finite_float,
     float_in,
     int_in,
     registered,
     sct_file,
 )
-from sct_sim.errors import InvalidInputError, SctSimError
+from sct_sim.errors import SctSimError
 from sct_sim.fileio import check_output_dir, check_outputs
 from sct_sim.resources import default_sct
 from sct_sim.sim import SCENARIOS
-from sct_sim.sim.placement import PlacementError
 from sct_sim.sim.scenarios import get_scenario
 from sct_sim.trials import MAX_TRIALS, TrialConfig, format_table, run_trials
 from sct_sim.trials.episodes import EpisodeOutputs
 from sct_sim.trials.executors import available_cpus
 from sct_sim.trials.output import OUTPUT_KINDS, write_outputs
-from sct_sim.trials.runner import TIME_LIMITS, placement_checker
+from sct_sim.trials.runner import TIME_LIMITS
 from sct_sim.users import PILOTS
 
 
@@ -115,11 +115,7 @@ def run(args: argparse.Namespace) -> int:
             check_offscreen_gl()
         except SctSimError as exc:
             raise SctSimError(f"--video: {exc}") from None
-    if args.object_pos:
-        try:
-            placement_checker(args.scenario).check(args.object_pos)
-        except PlacementError as exc:
-            raise InvalidInputError(f"--object-pos: {exc}") from None
+    check_object_pos(args.scenario, args.object_pos)
     task = get_scenario(args.scenario).task
     config = TrialConfig(
         scenario=args.scenario,

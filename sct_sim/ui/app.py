@@ -40,7 +40,7 @@ from sct_sim.ui.files import PATH_ERRORS, is_sct, reason, user_path
 from sct_sim.ui.playback import PlaybackControls
 from sct_sim.ui.recording import RecordingControls, skill_sites
 from sct_sim.ui.roles import pilot_only
-from sct_sim.ui.session import MODES, check_skill
+from sct_sim.ui.session import MODES
 from sct_sim.ui.snapshot import Snapshot
 from sct_sim.ui.status import (
     MODE_HINTS,
@@ -53,7 +53,7 @@ from sct_sim.ui.ticking import MAX_LAG_S, STOP_TIMEOUT_S, ErrorLog, pace
 
 #: Names other modules, tests and scripts import from here.
 __all__ = ["HOLD_LEASE_S", "KEY_LEASE_S", "MAX_LAG_S", "MODES", "STOP_TIMEOUT_S", "ErrorLog",
-           "Snapshot", "TeleopApp", "check_skill", "pace", "skill_sites", "tilt_hint"]
+           "Snapshot", "TeleopApp", "pace", "skill_sites", "tilt_hint"]
 
 #: How long one hold-button message keeps its axis deflected, s. The button's release ends it
 #: at once (:meth:`TeleopApp.release`); the lease only bounds a lost release, and it is long

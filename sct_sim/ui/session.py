@@ -17,7 +17,8 @@ from typing import Any
 import numpy as np
 
 from sct_sim.demos import Demo, DemoSet
-from sct_sim.errors import InvalidInputError, SctSimError, one_line
+from sct_sim.errors import SctSimError, one_line
+from sct_sim.pairing import check_pairing
 from sct_sim.resources import default_sct, shown_path
 from sct_sim.sct import DirectTeleop, Runtime, SharedControlTemplate
 from sct_sim.sct.correction import CorrectionSettings
@@ -40,16 +41,6 @@ NOTICE_S = 12.0
 def task_of(scenario: str) -> str:
     """The task of a scenario ("pick" or "drink"); InvalidInputError for an unknown name."""
     return get_scenario(scenario).task
-
-
-def check_skill(sct: SharedControlTemplate, path: str | Path, scenario: str) -> None:
-    """Raise a one-line InvalidInputError unless the SCT's skill is the scenario's task."""
-    task = task_of(scenario)
-    if sct.name != task:
-        raise InvalidInputError(
-            f"{shown_path(path)}: an SCT for the {sct.name!r} skill cannot run the {task!r} "
-            f"task of scenario {scenario!r} (its shipped SCT: {shown_path(default_sct(task))})"
-        )
 
 
 class Session:
@@ -85,7 +76,7 @@ class Session:
         if sct_path is None:
             sct_path = default_sct(task_of(scenario))
         self.sct = SharedControlTemplate.load(sct_path)
-        check_skill(self.sct, sct_path, scenario)
+        check_pairing(self.sct, sct_path, scenario)
         # The SCT's corrections when it was loaded or last saved: a switch to another task's
         # SCT is refused while they are not the ones it has (unsaved work).
         self._saved = self._corrections()
