@@ -74,7 +74,7 @@ def measure(variant: str, tabs: int) -> list[tuple[float, float, float]]:
     if variant == "trimesh-capsules":
         page_module.coarse_capsules = contextlib.nullcontext
     try:
-        server, app, page = serve(port=0)
+        server, app, page, gateway = serve(port=0)
     finally:
         page_module.coarse_capsules = coarse
     if variant == "scene-first":  # no first-frame handshake (its capture would draw the scene)
@@ -86,7 +86,7 @@ def measure(variant: str, tabs: int) -> list[tuple[float, float, float]]:
             server.scene.set_global_visibility(True)
         elif variant == "environment-map":
             server.scene.configure_environment_map("warehouse")
-        url = f"http://127.0.0.1:{server.get_port()}"
+        url = gateway.url
         times = []
         with sync_playwright() as pw:
             browser = pw.chromium.launch(executable_path=CHROMIUM, args=ARGS, headless=True)
@@ -108,6 +108,7 @@ def measure(variant: str, tabs: int) -> list[tuple[float, float, float]]:
         return times
     finally:
         page_module.TeleopPage._show_scene_when_drawn = show_scene
+        gateway.stop()
         page.close()
         app.stop()
         server.stop()

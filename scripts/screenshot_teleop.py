@@ -37,7 +37,7 @@ def main() -> int:
     check_outputs([("--out", args.out, PNG_FILE)])
     from playwright.sync_api import sync_playwright
 
-    server, app, page = serve(port=0)
+    server, app, page, gateway = serve(port=0)
     try:
         with sync_playwright() as pw, tempfile.TemporaryDirectory() as profile:
             ctx = pw.chromium.launch_persistent_context(
@@ -45,7 +45,7 @@ def main() -> int:
                 viewport={"width": 1600, "height": 900},
             )
             tab = ctx.new_page()
-            tab.goto(f"http://127.0.0.1:{server.get_port()}")
+            tab.goto(gateway.url)
             tab.get_by_role("button", name="Grasp / next state").wait_for(timeout=120_000)
             tab.add_style_tag(content=HIDE_TOASTS)
             pilot = app.pilot
@@ -61,6 +61,7 @@ def main() -> int:
             tab.screenshot(path=str(raw))
             ctx.close()
     finally:
+        gateway.stop()
         page.close()
         app.stop()
         server.stop()

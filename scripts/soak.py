@@ -372,8 +372,8 @@ def browser_soak(events: int, seed: int, res: Result) -> None:
     from sct_sim.ui import serve
 
     rng = np.random.default_rng(seed)
-    server, app, page = serve(port=0)
-    url = f"http://127.0.0.1:{server.get_port()}"
+    server, app, page, gateway = serve(port=0)
+    url = gateway.url
     args = ["--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run"]
     buttons = ["Grasp / next state", "Enter correction mode", "Leave correction mode",
                "Undo correction", "Reset", "Hand over control", "+z up", "-x back", "+y left"]
@@ -425,6 +425,7 @@ def browser_soak(events: int, seed: int, res: Result) -> None:
                 res.events[f"browser {kind}"] += 1
             browser.close()
     finally:
+        gateway.stop()
         page.close()
         app.stop()
         server.stop()

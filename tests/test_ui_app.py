@@ -221,6 +221,23 @@ def test_recording_never_overwrites_another_file(app, tmp_path):
     assert len(DemoSet.load(tmp_path / "ok.npz").demos[0]) == 6
 
 
+def test_a_recording_stops_taking_samples_at_its_limit_and_is_kept(tmp_path):
+    app = TeleopApp(max_record_s=0.2)
+    app.connect(PILOT)
+    assert app.start_recording(PILOT)
+    run(app, [1.0, 0.0, 0.0], 10)
+    assert app.notice.startswith("recording:")  # 11 samples of 20: not yet
+    run(app, [1.0, 0.0, 0.0], 30)
+    assert app.notice == "recording stopped at its 0.2 s limit: Stop & save demo keeps it"
+    assert app.mode == "recording" and app.snapshot().recorded_samples == 20
+    app.notice = "something else"
+    run(app, [1.0, 0.0, 0.0], 5)
+    assert app.notice == "something else"  # said once, not every tick
+    assert app.stop_recording(PILOT, str(tmp_path / "d.npz")), app.notice
+    demo = DemoSet.load(tmp_path / "d.npz").demos[0]
+    assert len(demo) == 20 and demo.time[-1] - demo.time[0] == pytest.approx(0.19)
+
+
 def test_playback_seek_restores_recorded_states_and_pauses(app):
     run(app, [0.0, 0.0, 1.0], 20)
     resume = app.sim.state()
@@ -392,12 +409,12 @@ def test_an_address_that_cannot_be_bound_is_a_one_line_error(host, reason, capsy
     assert "warning" not in err  # nothing was served, so nothing is exposed
 
 
-def test_serve_refuses_the_port_viser_moved_on_to(monkeypatch):
+def test_serve_refuses_a_port_taken_after_its_check(monkeypatch):
     from sct_sim.errors import InvalidInputError
     from sct_sim.ui import cli as teleop_cli
 
-    # The port is taken between the check and viser's bind: viser then serves on the next
-    # port, which is not what the user asked for.
+    # The port is taken between the check and the gateway's bind: an error, never another
+    # port than the one the user asked for.
     monkeypatch.setattr(teleop_cli, "check_address", lambda host, port: None)
     with socket.socket() as busy:
         busy.bind(("127.0.0.1", 0))

@@ -103,9 +103,10 @@ def run_ticks(app, seconds=0.3):
 
 
 class Session:
-    def __init__(self, server, app, page, browser):
-        self.server, self.app, self.page, self.browser = server, app, page, browser
-        self.url = f"http://127.0.0.1:{server.get_port()}"
+    def __init__(self, served, browser):
+        self.served, self.browser = served, browser
+        self.server, self.app, self.page = served.server, served.app, served.page
+        self.url = served.url  # the gateway's: the page is tested as users reach it
 
     def open_tab(self, width=800, height=600):
         """A new browser on the page, once it is usable: connected, its panel and the
@@ -212,19 +213,17 @@ def s():
 
     from sct_sim.ui import serve
 
-    server, app, page = serve(port=0)
+    served = serve(port=0)
     pw = sync_playwright().start()
     browser = pw.chromium.launch(executable_path=CHROMIUM, args=ARGS, headless=True)
-    session = Session(server, app, page, browser)
+    session = Session(served, browser)
     try:
         session.ctx, session.tab, session.pilot = session.open_tab()
         yield session
     finally:
         browser.close()
         pw.stop()
-        page.close()
-        app.stop()
-        server.stop()
+        served.stop()
 
 
 @pytest.fixture(scope="module")
@@ -341,13 +340,14 @@ def test_correction_bends_the_mean_updates_the_mesh_and_undo_restores(s):
 
 
 def test_server_listens_on_loopback_only(s):
-    port = s.server.get_port()
-    assert s.server.get_host() == "127.0.0.1"
-    with socket.create_connection(("127.0.0.1", port), timeout=5):
-        pass
-    # 127.0.0.2 reaches this machine too, but the socket is bound to 127.0.0.1 only.
-    with pytest.raises(OSError):
-        socket.create_connection(("127.0.0.2", port), timeout=5).close()
+    # The gateway where the user asked (127.0.0.1 by default), viser behind it on loopback.
+    assert s.served.gateway.host == "127.0.0.1" and s.server.get_host() == "127.0.0.1"
+    for port in (s.served.gateway.get_port(), s.server.get_port()):
+        with socket.create_connection(("127.0.0.1", port), timeout=5):
+            pass
+        # 127.0.0.2 reaches this machine too, but the socket is bound to 127.0.0.1 only.
+        with pytest.raises(OSError):
+            socket.create_connection(("127.0.0.2", port), timeout=5).close()
 
 
 def test_record_and_play_back_a_demo_from_the_page(s, tmp_path):

@@ -1,12 +1,12 @@
 """The browser teleop page (viser). Only :mod:`sct_sim.cli` and this package import it.
 
 :class:`TeleopApp` is the session logic (testable without a browser); :class:`TeleopPage` draws
-it with viser and mjviser; :func:`serve` starts both on a viser server.
+it with viser and mjviser; :func:`serve` starts both on a viser server behind the session's gateway.
 """
 
 from sct_sim.resources import DEFAULT_SCT
 from sct_sim.ui.app import Snapshot, TeleopApp
-from sct_sim.ui.cli import serve
+from sct_sim.ui.cli import Session, serve
 from sct_sim.ui.page import TeleopPage
 
-__all__ = ["DEFAULT_SCT", "Snapshot", "TeleopApp", "TeleopPage", "serve"]
+__all__ = ["DEFAULT_SCT", "Session", "Snapshot", "TeleopApp", "TeleopPage", "serve"]

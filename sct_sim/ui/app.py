@@ -72,6 +72,11 @@ STOP_TIMEOUT_S = 30.0
 #: If the sim thread falls this far behind the wall clock it stops trying to catch up, s.
 MAX_LAG_S = 0.25
 
+#: A recording takes samples for at most this long by default, and ``--max-record-s`` may
+#: allow at most the second, s (a recording holds ~0.2 MB per second).
+MAX_RECORD_S = 600.0
+MAX_RECORD_LIMIT_S = 3600.0
+
 MODES = ("teleop", "correction", "done", "recording", "playback")
 #: A teleop session has no time limit; the trials' judge needs a finite one.
 NO_TIME_LIMIT_S = 1e12
@@ -307,6 +312,8 @@ class TeleopApp:
             :func:`~sct_sim.resources.default_sct`). Its skill must be the scenario's task.
         seed: Seed of every reset (the same start each time).
         correction: Settings of correction mode.
+        max_record_s: Simulated seconds a recording takes samples for; then it stops taking
+            them, says so, and keeps what it has for *Stop & save demo*.
 
     Attributes:
         lock: Re-entrant lock guarding the sim, the runtime and the session state.
@@ -327,8 +334,10 @@ class TeleopApp:
         sct_path: str | Path | None = None,
         seed: int = 0,
         correction: CorrectionSettings | None = None,
+        max_record_s: float = MAX_RECORD_S,
     ) -> None:
         self.lock = threading.RLock()
+        self.max_record_s = float(max_record_s)
         if sct_path is None:
             sct_path = default_sct(_task(scenario))
         self.sct = SharedControlTemplate.load(sct_path)
@@ -599,7 +608,13 @@ class TeleopApp:
                 if self._direct.closed and self._phase == APPROACH:
                     self._phase = LIFT  # the first gripper close ends the approach
                 d = self._direct
-                self._recorder.record(d.target, d.target_quat, float(d.closed), u, self._phase)
+                limit = self.max_record_s - 1e-9  # (a float multiple of control_dt)
+                if len(self._recorder) * self.sim.control_dt < limit:
+                    self._recorder.record(d.target, d.target_quat, float(d.closed), u,
+                                          self._phase)
+                    if len(self._recorder) * self.sim.control_dt >= limit:  # said once
+                        self.notice = (f"recording stopped at its {self.max_record_s:g} s "
+                                       "limit: Stop & save demo keeps it")
             self._check_geometry()
             return True
 

@@ -1,36 +1,51 @@
 """``sct-sim teleop``: the browser teleop session (docs/design.md §1, §8).
 
-Serves the page on http://127.0.0.1:8080 by default. viser itself would listen on every
-interface (0.0.0.0); this command binds to loopback unless ``--host`` asks otherwise, and then
-warns, because anyone who can reach the port can drive the session.
+Serves the page on http://127.0.0.1:8080 by default. viser itself listens on a loopback port of
+its own; the session's gateway (:mod:`sct_sim.ui.gateway`) listens where the user asked, on
+loopback unless ``--host`` asks otherwise, and relays to viser what a browser may see. Bound
+beyond loopback the session has a random token, printed once in the start URL, unless
+``--no-token`` (which warns, as anyone who can reach the port could then drive the session).
 
-viser moves on to the next port when its port is taken, and keeps retrying an address it cannot
-bind. A user who typed ``--port 8080`` must not find the page silently on 8081 (or a second
-session serving beside the first), so the address is checked here first and the port viser
-finally bound is checked after it starts. Only ``--port 0`` asks for any free port.
+A user who typed ``--port 8080`` must not find the page silently on 8081 (or a second session
+serving beside the first): the address is checked here first, and a port taken between the
+check and the gateway's bind is an error too. Only ``--port 0`` asks for any free port.
 """
 
 from __future__ import annotations
 
 import argparse
 import concurrent.futures
+import contextlib
 import errno
+import io
 import signal
 import socket
 import sys
 import time
 from pathlib import Path
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 from sct_sim.errors import InvalidInputError
 from sct_sim.sim import SCENARIOS
+from sct_sim.ui.app import MAX_RECORD_LIMIT_S, MAX_RECORD_S, TeleopApp
+from sct_sim.ui.gateway import (
+    MAX_BROWSERS,
+    MAX_BROWSERS_LIMIT,
+    Gateway,
+    check_token,
+    is_loopback,
+    new_token,
+)
 
-LOOPBACK = ("127.0.0.1", "localhost", "::1")
+if TYPE_CHECKING:
+    from sct_sim.ui.page import TeleopPage
+
 #: How long a host name may take to resolve before the command gives up, s.
 RESOLVE_TIMEOUT_S = 5.0
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    from sct_sim.commands.argtypes import sct_file
+    from sct_sim.commands.argtypes import float_in, int_in, sct_file
 
     parser.add_argument("--scenario", default="cup-edge", help=f"one of {', '.join(SCENARIOS)}")
     parser.add_argument(
@@ -40,6 +55,27 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument("--host", default="127.0.0.1", help="address to listen on")
     parser.add_argument("--port", type=int, default=8080, help="port (0: any free port)")
+    access = parser.add_mutually_exclusive_group()
+    access.add_argument(
+        "--token", type=_token, default=None,
+        help="the token a browser must show (default: a random one when --host is not "
+        "loopback, none on loopback)",
+    )
+    access.add_argument("--no-token", action="store_true",
+                        help="no token, even beyond loopback (warns)")
+    parser.add_argument("--max-browsers", type=int_in(1, MAX_BROWSERS_LIMIT),
+                        default=MAX_BROWSERS, help="browsers connected at once")
+    parser.add_argument(
+        "--max-record-s", type=float_in(0.0, MAX_RECORD_LIMIT_S), default=MAX_RECORD_S,
+        help="a recording stops taking samples after this many seconds (0.2 MB a second)",
+    )
+
+
+def _token(text: str) -> str:
+    try:
+        return check_token(text)
+    except InvalidInputError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
 
 
 def check_address(host: str, port: int) -> None:
@@ -87,47 +123,87 @@ def _reason(exc: BaseException) -> str:
     return (getattr(exc, "strerror", None) or str(exc)).rstrip(".")
 
 
+class Session(NamedTuple):
+    """A running teleop session: viser, the session logic, the page and the gateway before
+    them. :attr:`url` is the address to open."""
+
+    server: Any  # viser.ViserServer, on a loopback port of its own
+    app: TeleopApp
+    page: TeleopPage
+    gateway: Gateway
+
+    @property
+    def url(self) -> str:
+        return self.gateway.url
+
+    def stop(self) -> None:
+        """Stop everything, the gateway first: no browser reaches a session being taken down."""
+        self.gateway.stop()
+        self.page.close()
+        self.app.stop()
+        self.server.stop()
+
+
+def session_token(host: str, token: str | None, no_token: bool) -> str | None:
+    """The session's token: ``token`` if given, none with ``no_token`` or on loopback, else a
+    new random one."""
+    if token is not None and no_token:
+        raise InvalidInputError("--token and --no-token exclude each other")
+    if token is not None:
+        return check_token(token)
+    return None if no_token or is_loopback(host) else new_token()
+
+
 def serve(
     scenario: str = "cup-edge",
     sct_path: str | Path | None = None,
     host: str = "127.0.0.1",
     port: int = 8080,
-):
-    """Start the sim thread and the page; returns ``(server, app, page)``, all running.
+    token: str | None = None,
+    no_token: bool = False,
+    max_browsers: int = MAX_BROWSERS,
+    max_record_s: float = MAX_RECORD_S,
+) -> Session:
+    """Start the sim thread, the page and its gateway; returns the running :class:`Session`.
 
-    ``port=0`` picks a free port (``server.get_port()`` tells which). Stop with
-    ``page.close(); app.stop(); server.stop()``.
-
-    ``sct_path=None`` runs the shipped SCT of the scenario's task.
+    ``port=0`` picks a free port (``session.gateway.get_port()`` tells which). Stop with
+    ``session.stop()``. ``sct_path=None`` runs the shipped SCT of the scenario's task. The
+    token is :func:`session_token`'s.
 
     Raises:
         InvalidInputError: Unknown scenario, an SCT of another skill than the scenario's task,
-            or an address that cannot be listened on (:func:`check_address`).
+            a malformed token, or an address that cannot be listened on
+            (:func:`check_address`).
     """
     if scenario not in SCENARIOS:
         raise InvalidInputError(
             f"unknown scenario {scenario!r}; valid scenarios: {', '.join(SCENARIOS)}"
         )
-    from sct_sim.ui.app import TeleopApp
-
-    app = TeleopApp(scenario, sct_path)  # before binding: a wrong SCT is the first error
+    # Before binding: a wrong SCT is the first error.
+    app = TeleopApp(scenario, sct_path, max_record_s=max_record_s)
+    secret = session_token(host, token, no_token)
     check_address(host, port)
     import viser
 
-    server = viser.ViserServer(host=host, port=port, verbose=False)
-    if port != 0 and server.get_port() != port:
-        # Taken between the check and viser's bind: viser moved on to another port.
-        server.stop()
-        raise InvalidInputError(f"port {port} on {host} was taken while starting; try again")
     from sct_sim.ui.page import TeleopPage
 
+    with contextlib.redirect_stdout(io.StringIO()):  # viser's banner names its own port
+        server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
     try:
         page = TeleopPage(server, app)
     except BaseException:
         server.stop()
         raise
+    gateway = Gateway(host, port, server.get_port(), token=secret, max_browsers=max_browsers)
     app.start()
-    return server, app, page
+    try:
+        gateway.start()  # last: a browser never meets a session still being built
+    except BaseException:
+        page.close()
+        app.stop()
+        server.stop()
+        raise
+    return Session(server, app, page, gateway)
 
 
 def _interrupt(signum, frame) -> None:
@@ -135,27 +211,26 @@ def _interrupt(signum, frame) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    server, app, page = serve(args.scenario, args.sct, args.host, args.port)
+    session = serve(args.scenario, args.sct, args.host, args.port, token=args.token,
+                    no_token=args.no_token, max_browsers=args.max_browsers,
+                    max_record_s=args.max_record_s)
     signal.signal(signal.SIGTERM, _interrupt)  # `kill` stops it like Ctrl+C does
     # Started from a non-interactive shell with `&`, a process inherits SIGINT ignored and
     # Python then never raises KeyboardInterrupt: a Ctrl+C (or kill -INT) must stop it anyway.
     signal.signal(signal.SIGINT, _interrupt)
-    if args.host not in LOOPBACK:
-        print(
-            f"sct-sim teleop: warning: listening on {args.host}: anyone who can reach this "
-            "address can drive the session",
-            file=sys.stderr,
-        )
-    host = f"[{args.host}]" if ":" in args.host else args.host
+    if session.gateway.token is None and not is_loopback(args.host):
+        print(f"sct-sim teleop: warning: listening on {args.host} without a token: anyone who "
+              "can reach this address can drive the session", file=sys.stderr)
+    elif args.no_token:
+        print("sct-sim teleop: warning: --no-token: any program or user of this machine can "
+              "drive the session", file=sys.stderr)
     try:  # from the announcement on: a Ctrl+C that follows it at once must stop cleanly too
-        print(f"sct-sim teleop: open http://{host}:{server.get_port()} (Ctrl+C to stop)",
-              flush=True)
+        # The only place the token is shown: the address to open.
+        print(f"sct-sim teleop: open {session.url} (Ctrl+C to stop)", flush=True)
         while True:
             time.sleep(1.0)
     except KeyboardInterrupt:  # Ctrl+C is how a server is stopped: not an error
         print("sct-sim teleop: stopped", flush=True)
         return 0
     finally:
-        page.close()
-        app.stop()
-        server.stop()
+        session.stop()
