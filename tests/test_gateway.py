@@ -6,6 +6,7 @@ import http.client
 import json
 import os
 import signal
+import statistics
 import subprocess
 import sys
 import textwrap
@@ -229,6 +230,23 @@ def test_a_taken_port_is_a_one_line_error(gateway, viser_port):
         Gateway("127.0.0.1", gateway.get_port(), viser_port).start()
 
 
+def test_stopping_closes_the_websockets_and_ends_the_thread(viser_port):
+    g = Gateway("127.0.0.1", 0, viser_port)
+    g.start()
+    conn = ws(g.get_port())
+    conn.recv(timeout=30)
+    thread = g._thread
+    g.stop()
+    with pytest.raises(ConnectionClosed) as info:
+        while True:
+            conn.recv(timeout=30)
+    assert info.value.rcvd.code == 1001  # going away
+    assert not thread.is_alive()
+    with pytest.raises(OSError):
+        get(g.get_port())
+    g.stop()  # twice is harmless
+
+
 # ---------------------------------------------------------------------- a served session
 @pytest.fixture(scope="module")
 def session():
@@ -318,9 +336,12 @@ FLOODER = textwrap.dedent("""
     from websockets.sync.client import connect
     url, protocol, message, rate, seconds = sys.argv[1:6]
     message, rate, seconds = bytes.fromhex(message), float(rate), float(seconds)
-    sent, code, end = 0, None, time.monotonic() + seconds
+    sent, code = 0, None
     with connect(url, subprotocols=[protocol], open_timeout=30) as conn:
+        time.sleep(3.0)  # viser sends a new connection the scene: not part of the flood
+        print("flooding", flush=True)
         start = time.monotonic()
+        end = start + seconds
         try:
             while time.monotonic() < end:
                 conn.send(message)
@@ -333,23 +354,28 @@ FLOODER = textwrap.dedent("""
 """)
 
 
-def flood(session, knob, cid, rate, seconds):
-    """Flood the session's gateway with knob messages from another process (as a browser on
-    another machine would): {"sent", "code"} and the sim's pace (sim s per wall s) meanwhile."""
-    app = session.app
+def flood(session, knob, cid, rate, seconds, url=None):
+    """Flood the session's gateway (or ``url``) with knob messages from another process, as a
+    browser on another machine would: {"sent", "code"} and the sim's pace meanwhile."""
     proc = subprocess.Popen(
-        [sys.executable, "-c", FLOODER, session.url.replace("http", "ws"), PROTOCOL,
+        [sys.executable, "-c", FLOODER, url or session.url.replace("http", "ws"), PROTOCOL,
          knob_message(knob, cid, 0.02).hex(), str(rate), str(seconds)],
         stdout=subprocess.PIPE, text=True)
-    t0, s0 = time.monotonic(), app.sim.time
-    out, _ = proc.communicate(timeout=seconds + 60)
-    return json.loads(out), (app.sim.time - s0) / (time.monotonic() - t0)
+    assert proc.stdout.readline().strip() == "flooding"
+    sim_pace = pace(session.app, lambda: proc.poll() is None)
+    out, _ = proc.communicate(timeout=60)
+    return json.loads(out), sim_pace
 
 
-def pace(app, seconds):
-    t0, s0 = time.monotonic(), app.sim.time
-    time.sleep(seconds)
-    return (app.sim.time - s0) / (time.monotonic() - t0)
+def pace(app, going, window_s=0.5):
+    """The sim's pace (sim s per wall s) while ``going()``: the median over windows of
+    ``window_s``, so that a moment's load from another process on the machine does not count."""
+    paces = []
+    while going() or not paces:
+        t0, s0 = time.monotonic(), app.sim.time
+        time.sleep(window_s)
+        paces.append((app.sim.time - s0) / (time.monotonic() - t0))
+    return statistics.median(paces)
 
 
 @pytest.mark.slow
@@ -359,7 +385,8 @@ def test_a_flood_of_knob_messages_does_not_slow_the_simulation(session):
     app, counts = session.app, session.gateway.counts
     conn, cid, knob = connect_pilot(session)
     try:
-        quiet = pace(app, 2.0)
+        end = time.monotonic() + 3.0
+        quiet = pace(app, lambda: time.monotonic() < end)
         dropped = counts.dropped
         result, fast = flood(session, knob, cid, rate=0, seconds=4.0)
         assert result["code"] == 1008 and counts.flooding >= 1
@@ -368,8 +395,12 @@ def test_a_flood_of_knob_messages_does_not_slow_the_simulation(session):
         result, steady = flood(session, knob, cid, rate=1.8 * MESSAGE_RATE_HZ, seconds=4.0)
         assert result["code"] is None  # thinned, not cut off
         assert counts.dropped - dropped > 0.5 * MESSAGE_RATE_HZ
-        print(f"sim pace: quiet {quiet:.2f}, full-speed flood {fast:.2f}, "
-              f"flood at 1.8x the rate {steady:.2f} (sim s per wall s)")
+        # For comparison (not asserted: it depends on the machine): the same flood sent to
+        # viser itself, past the gateway.
+        _, bare = flood(session, knob, cid, rate=0, seconds=4.0,
+                        url=f"ws://127.0.0.1:{session.server.get_port()}")
+        print(f"sim pace (sim s per wall s): quiet {quiet:.2f}; full-speed flood {fast:.2f}, "
+              f"at 1.8x the rate {steady:.2f}; full-speed flood straight to viser {bare:.2f}")
         assert fast >= 0.8 * quiet and steady >= 0.8 * quiet
         assert cid in app.clients and app.pilot == cid  # the browser kept steering
     finally:

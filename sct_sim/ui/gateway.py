@@ -23,7 +23,7 @@ passed these checks:
   :data:`MAX_MESSAGE_BYTES` closes its connection (1009, too big, by websockets); one viser
   could not read is dropped and counted, where viser itself would end the connection with a
   traceback, and so is a request to share the session through viser's public relay
-  (:data:`REFUSED_MESSAGES`). A real browser sends well under the limits (notes.md).
+  (:data:`REFUSED_MESSAGES`). A real browser stays well under the limits.
 
 The gateway runs one asyncio loop in a thread of its own; :meth:`Gateway.stop` closes every
 connection (1001, going away) and ends the thread.
@@ -61,9 +61,9 @@ TOKEN_PARAM = "token"
 #: Browsers connected at once, by default, and the most ``--max-browsers`` may allow.
 MAX_BROWSERS = 8
 MAX_BROWSERS_LIMIT = 64
-#: Messages a browser may send per second, sustained, and in one burst. viser's client sends
-#: a camera or widget update per animation frame while the user drags (~60 Hz) and the page's
-#: hold buttons send 20 Hz; the limits leave it several times that.
+#: Messages a browser may send per second, sustained, and in one burst. viser's client
+#: throttles itself: a camera message per 20 ms, a widget's or a gizmo's (the knob's) per 50 ms,
+#: and a held button repeats on the server; a browser sends at most ~100 a second.
 MESSAGE_RATE_HZ = 200.0
 MESSAGE_BURST = 400
 #: Largest message a browser may send. The page asks a browser for nothing bigger than a few
