@@ -350,7 +350,9 @@ def test_knob_command_is_clipped_offset_over_radius():
 
 
 @pytest.mark.slow
-def test_cli_warns_for_a_non_default_host_and_prints_the_url():
+def test_cli_on_another_loopback_address_prints_the_url_without_token_or_warning():
+    # 127.0.0.0/8 is loopback: only this machine reaches it (tests/test_gateway.py: the
+    # network, its token and the warning without one).
     env = dict(os.environ, MUJOCO_GL="egl")
     proc = subprocess.Popen(
         [sys.executable, "-m", "sct_sim.cli", "teleop", "--host", "127.0.0.2", "--port", "0"],
@@ -363,11 +365,11 @@ def test_cli_warns_for_a_non_default_host_and_prints_the_url():
             line = proc.stdout.readline()
             if not line and proc.poll() is not None:
                 break
-        assert "open http://127.0.0.2:" in line
+        assert "open http://127.0.0.2:" in line and "token" not in line
     finally:
         proc.send_signal(signal.SIGINT)
         out, err = proc.communicate(timeout=30)
-    assert "warning: listening on 127.0.0.2" in err
+    assert "warning" not in err
     assert proc.returncode == 0 and "stopped" in out
 
 

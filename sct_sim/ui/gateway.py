@@ -219,7 +219,7 @@ class Gateway:
         self._stopping: asyncio.Event | None = None
         self._thread: threading.Thread | None = None
         self._ready = threading.Event()
-        self._error: OSError | None = None
+        self._error: Exception | None = None
 
     # ------------------------------------------------------------------ lifecycle
     def start(self) -> None:
@@ -235,6 +235,8 @@ class Gateway:
         if self._error is not None:
             self._thread.join()
             exc, self._thread = self._error, None
+            if not isinstance(exc, OSError):
+                raise exc
             raise InvalidInputError(
                 f"port {self.port} on {self.host} was taken while starting; try again"
                 if exc.errno == errno.EADDRINUSE else
@@ -277,12 +279,12 @@ class Gateway:
                 max_size=self.max_message_bytes, open_timeout=REQUEST_TIMEOUT_S,
                 logger=_wire_log,
             )
-        except OSError as exc:
+            self.port = server.sockets[0].getsockname()[1]
+        except Exception as exc:  # (start() raises it in the caller's thread)
             self._error = exc
-            self._ready.set()
             return
-        self.port = server.sockets[0].getsockname()[1]
-        self._ready.set()
+        finally:
+            self._ready.set()
         await self._stopping.wait()
         server.close()  # closes each websocket with 1001; their relays then end
         await server.wait_closed()
