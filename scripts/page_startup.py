@@ -28,15 +28,11 @@ import argparse
 import contextlib
 import os
 import statistics
-import sys
 import time
-from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
-
-from test_ui_browser import ARGS, CHROMIUM, TIMEOUT_MS, canvas_drawn  # noqa: E402
+from sct_sim.ui.headless import CHROMIUM, CHROMIUM_ARGS, TIMEOUT_MS, canvas_drawn
 
 VARIANTS = ("shipped", "scene-first", "shadows", "environment-map", "trimesh-capsules")
 #: Frame stamps of ten animation frames, read in the page.
@@ -89,13 +85,14 @@ def measure(variant: str, tabs: int) -> list[tuple[float, float, float]]:
         url = gateway.url
         times = []
         with sync_playwright() as pw:
-            browser = pw.chromium.launch(executable_path=CHROMIUM, args=ARGS, headless=True)
+            browser = pw.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS,
+                                         headless=True)
             for _ in range(tabs):
                 ctx = browser.new_context(viewport={"width": 800, "height": 600})
                 tab = ctx.new_page()
                 start = time.monotonic()
                 tab.goto(url)
-                tab.get_by_role("button", name="Grasp / next state").wait_for(timeout=TIMEOUT_MS)
+                tab.get_by_role("button", name="Grasp / next").wait_for(timeout=TIMEOUT_MS)
                 panel = time.monotonic() - start
                 while not canvas_drawn(tab):
                     if time.monotonic() - start > TIMEOUT_MS / 1000:

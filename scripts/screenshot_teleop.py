@@ -19,12 +19,8 @@ from PIL import Image
 
 from sct_sim.fileio import PNG_FILE, check_outputs
 from sct_sim.ui import serve
+from sct_sim.ui.headless import CHROMIUM, CHROMIUM_ARGS
 
-CHROMIUM = "/usr/bin/chromium"
-CHROMIUM_ARGS = [
-    "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-    "--disable-background-networking", "--disable-component-update", "--disable-sync",
-]
 # The software-WebGL warning toast would cover the scene.
 HIDE_TOASTS = ".mantine-Notification-root { display: none !important; }"
 
@@ -46,7 +42,7 @@ def main() -> int:
             )
             tab = ctx.new_page()
             tab.goto(gateway.url)
-            tab.get_by_role("button", name="Grasp / next state").wait_for(timeout=120_000)
+            tab.get_by_role("button", name="Grasp / next").wait_for(timeout=120_000)
             tab.add_style_tag(content=HIDE_TOASTS)
             pilot = app.pilot
             for u, seconds in (([0.0, 0.0, 1.0], 2.0), ([1.0, 0.0, 0.3], 1.0)):

@@ -32,10 +32,9 @@ from pathlib import Path
 from websockets.exceptions import ConnectionClosed, InvalidHandshake
 from websockets.sync.client import connect
 
-REPO = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(REPO / "tests"))  # the browser tests' launch flags
+from sct_sim.ui.headless import CHROMIUM, CHROMIUM_ARGS
 
-from test_ui_browser import ARGS, CHROMIUM  # noqa: E402
+REPO = Path(__file__).resolve().parents[1]
 
 #: How long one session may take to start, to get a browser connected, and to exit, s.
 START_TIMEOUT_S = 180.0
@@ -112,7 +111,7 @@ def main(argv: list[str] | None = None) -> int:
     connected = 0
     started = time.monotonic()
     with sync_playwright() as pw:
-        browser = pw.chromium.launch(executable_path=CHROMIUM, args=ARGS, headless=True)
+        browser = pw.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS, headless=True)
         tab = browser.new_context(viewport={"width": 800, "height": 600}).new_page()
         for cycle in range(args.cycles):
             log = logs / f"cycle{cycle:04d}.log"

@@ -238,22 +238,22 @@ def test_adapt_object_pos(tmp_path):
     out, report = tmp_path / "a.json", tmp_path / "r.json"
     argv = ["adapt", "--scenario", "cup-edge", "--sct", str(ASSETS / "pick_cup_object.json"),
             "--out", str(out), "--max-time", "2", "--report", str(report),
-            "--object-pos", "0.8", "0.05"]
+            "--object-pos", "0.85", "-0.55"]  # a placement trials accept (0.8, 0.05: off the table)
     assert cli.main(argv) == 0
     rep = json.loads(report.read_text())
-    assert rep["object_xy"] == pytest.approx([0.8, 0.05]) and rep["n_strokes"] >= 1
+    assert rep["object_xy"] == pytest.approx([0.85, -0.55]) and rep["n_strokes"] >= 1
     bad = ["adapt", "--scenario", "cup-edge", "--sct", str(ASSETS / "pick_cup_object.json"),
            "--out", str(out), "--object-pos", "nan", "0"]
     with pytest.raises(SystemExit):  # argparse: "argument --object-pos: expected a finite..."
         cli.main(bad)
 
 
-def test_adapt_bad_user(tmp_path, capsys):
+def test_adapt_bad_user(tmp_path, flag_error):
     argv = ["adapt", "--scenario", "thermos", "--sct", str(ASSETS / "pick_cup_object.json"),
             "--out", str(tmp_path / "a.json"), "--user", "robot"]
-    assert cli.main(argv) == 2
-    err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and "unknown corrector 'robot'" in err[0]
+    err = flag_error(cli.main, argv)
+    assert err.startswith("sct-sim adapt: error: ")
+    assert "argument --user: unknown corrector 'robot'; known: expert, novice" in err
 
 
 @pytest.mark.parametrize(("field", "value"), [("aim", 0.0), ("aim", 1.5), ("aim", float("nan")),

@@ -500,14 +500,15 @@ def test_message_types_are_viser_s():
 def test_chromium_opens_a_token_session_from_its_start_url_and_nothing_else():
     """The page's websocket is opened by a web worker: it must carry the cookie too."""
     from playwright.sync_api import sync_playwright
-    from test_ui_browser import ARGS, CHROMIUM, TIMEOUT_MS
 
     from sct_sim.ui import serve
+    from sct_sim.ui.headless import CHROMIUM, CHROMIUM_ARGS, TIMEOUT_MS
 
     served = serve(port=0, token=TOKEN)
     try:
         with sync_playwright() as pw:
-            browser = pw.chromium.launch(executable_path=CHROMIUM, args=ARGS, headless=True)
+            browser = pw.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS,
+                                        headless=True)
             stranger = browser.new_page()
             response = stranger.goto(served.url.split("?")[0])
             assert response.status == 401 and "needs its token" in stranger.content()

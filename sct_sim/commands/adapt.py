@@ -5,12 +5,21 @@ from __future__ import annotations
 import argparse
 import json
 
-from sct_sim.commands.argtypes import MAX_CORRECTION_S, finite_float, float_in, int_in, sct_file
+from sct_sim.commands.argtypes import (
+    MAX_CORRECTION_S,
+    check_object_pos,
+    finite_float,
+    float_in,
+    int_in,
+    registered,
+    sct_file,
+)
 from sct_sim.fileio import JSON_REPORT, atomic_write_many, check_outputs
 from sct_sim.sct.template import SCT_FILE
 from sct_sim.sim import SCENARIOS
+from sct_sim.sim.scenarios import get_scenario
+from sct_sim.users import CORRECTORS
 from sct_sim.users.adapt import adapt
-from sct_sim.users.corrector import CORRECTOR_PRESETS
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -21,7 +30,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument("--out", required=True, help="adapted SCT file to write")
     parser.add_argument(
-        "--user", default="expert", help=f"corrector preset: {', '.join(CORRECTOR_PRESETS)}"
+        "--user", default="expert", type=registered(CORRECTORS),
+        help=f"corrector: {', '.join(CORRECTORS)}",
     )
     parser.add_argument(
         "--seed", type=int_in(0), default=0, help="seed of the scene and the user"
@@ -41,10 +51,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    get_scenario(args.scenario)  # a one-line error before anything else
     check_outputs(
         [("--out", args.out, SCT_FILE), ("--report", args.report, JSON_REPORT)],
         [("--sct", args.sct)],
     )
+    check_object_pos(args.scenario, args.object_pos)
     xy = tuple(args.object_pos) if args.object_pos else None
     sct, report = adapt(
         args.scenario, args.sct, args.user, args.seed, args.max_time, xy, progress=True

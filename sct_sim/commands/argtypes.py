@@ -8,7 +8,12 @@ from __future__ import annotations
 
 import argparse
 import math
-from collections.abc import Callable
+import re
+from collections.abc import Callable, Sequence
+from typing import Any
+
+from sct_sim.errors import InvalidInputError
+from sct_sim.registry import Registry
 
 # Upper bounds of durations and counts, so that no flag can ask for a run without end.
 #: A trial's time limit, s: a pick takes 5-15 s; ten minutes is more than any trial needs.
@@ -89,15 +94,54 @@ def xy_pair(text: str) -> tuple[float, float]:
     return x, y
 
 
-def sct_file(text: str) -> str:
-    """An SCT file: a path, or a shipped SCT by name (``pick_cup``, ``pick_thermos``)."""
+def name_arg(text: str) -> str:
+    """A name written into a file (an object kind): letters, digits, ``-`` and ``_``."""
+    if not re.fullmatch(r"[A-Za-z0-9_-]{1,64}", text):
+        raise argparse.ArgumentTypeError(
+            f"expected a name of 1-64 letters, digits, '-' or '_', got {text!r:.70}")
+    return text
+
+
+def _shipped_or_path(text: str, kind: str) -> str:
     from sct_sim.resources import find_shipped
 
-    return find_shipped(text, "sct")
+    if not text.strip():  # "" is the current folder to pathlib, and falsy to a default
+        raise argparse.ArgumentTypeError("expected a file or a shipped name, got an empty path")
+    return find_shipped(text, kind)
+
+
+def sct_file(text: str) -> str:
+    """An SCT file: a path, or a shipped SCT by name (``pick_cup``, ``pick_thermos``)."""
+    return _shipped_or_path(text, "sct")
 
 
 def demo_file(text: str) -> str:
     """A demonstration file: a path, or shipped demonstrations by name (``pick_cup``)."""
-    from sct_sim.resources import find_shipped
+    return _shipped_or_path(text, "demos")
 
-    return find_shipped(text, "demos")
+
+def check_object_pos(scenario: str, xy: Sequence[float] | None) -> None:
+    """``--object-pos``, once the scenario is known: a one-line error naming the flag unless a
+    trial can start with the object there (:mod:`sct_sim.sim.placement`)."""
+    if xy is None:
+        return
+    from sct_sim.sim.placement import PlacementError, placement_checker
+
+    try:
+        placement_checker(scenario).check((float(xy[0]), float(xy[1])))
+    except PlacementError as exc:
+        raise InvalidInputError(f"--object-pos: {exc}") from None
+
+
+def registered(registry: Registry[Any]) -> Callable[[str], str]:
+    """A name registered in ``registry`` (``--user expert``); an unknown one is refused with
+    the registered names and the closest one."""
+
+    def parse(text: str) -> str:
+        try:
+            registry[text]
+        except InvalidInputError as exc:
+            raise argparse.ArgumentTypeError(str(exc)) from None
+        return text
+
+    return parse

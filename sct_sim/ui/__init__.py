@@ -6,7 +6,7 @@ it with viser and mjviser; :func:`serve` starts both on a viser server behind th
 
 from sct_sim.resources import DEFAULT_SCT
 from sct_sim.ui.app import Snapshot, TeleopApp
-from sct_sim.ui.cli import Session, serve
+from sct_sim.ui.cli import TeleopServer, serve
 from sct_sim.ui.page import TeleopPage
 
-__all__ = ["DEFAULT_SCT", "Session", "Snapshot", "TeleopApp", "TeleopPage", "serve"]
+__all__ = ["DEFAULT_SCT", "Snapshot", "TeleopApp", "TeleopPage", "TeleopServer", "serve"]

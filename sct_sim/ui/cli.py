@@ -26,8 +26,8 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any, NamedTuple
 
 from sct_sim.errors import InvalidInputError
-from sct_sim.sim import SCENARIOS
-from sct_sim.ui.app import MAX_RECORD_LIMIT_S, MAX_RECORD_S, TeleopApp
+from sct_sim.sim import SCENARIOS, get_scenario
+from sct_sim.ui.app import TeleopApp
 from sct_sim.ui.gateway import (
     MAX_BROWSERS,
     MAX_BROWSERS_LIMIT,
@@ -36,6 +36,7 @@ from sct_sim.ui.gateway import (
     is_loopback,
     new_token,
 )
+from sct_sim.ui.session import MAX_RECORD_LIMIT_S, MAX_RECORD_S
 
 if TYPE_CHECKING:
     from sct_sim.ui.page import TeleopPage
@@ -123,7 +124,7 @@ def _reason(exc: BaseException) -> str:
     return (getattr(exc, "strerror", None) or str(exc)).rstrip(".")
 
 
-class Session(NamedTuple):
+class TeleopServer(NamedTuple):
     """A running teleop session: viser, the session logic, the page and the gateway before
     them. :attr:`url` is the address to open."""
 
@@ -163,11 +164,11 @@ def serve(
     no_token: bool = False,
     max_browsers: int = MAX_BROWSERS,
     max_record_s: float = MAX_RECORD_S,
-) -> Session:
-    """Start the sim thread, the page and its gateway; returns the running :class:`Session`.
+) -> TeleopServer:
+    """Start the sim thread, the page and its gateway; returns the running :class:`TeleopServer`.
 
-    ``port=0`` picks a free port (``session.gateway.get_port()`` tells which). Stop with
-    ``session.stop()``. ``sct_path=None`` runs the shipped SCT of the scenario's task. The
+    ``port=0`` picks a free port (``served.gateway.get_port()`` tells which). Stop with
+    ``served.stop()``. ``sct_path=None`` runs the shipped SCT of the scenario's task. The
     token is :func:`session_token`'s.
 
     Raises:
@@ -175,10 +176,7 @@ def serve(
             a malformed token, or an address that cannot be listened on
             (:func:`check_address`).
     """
-    if scenario not in SCENARIOS:
-        raise InvalidInputError(
-            f"unknown scenario {scenario!r}; valid scenarios: {', '.join(SCENARIOS)}"
-        )
+    get_scenario(scenario)  # the one-line error for an unknown name, with "did you mean"
     # Before binding: a wrong SCT is the first error.
     app = TeleopApp(scenario, sct_path, max_record_s=max_record_s)
     secret = session_token(host, token, no_token)
@@ -203,7 +201,7 @@ def serve(
         app.stop()
         server.stop()
         raise
-    return Session(server, app, page, gateway)
+    return TeleopServer(server, app, page, gateway)
 
 
 def _interrupt(signum, frame) -> None:
@@ -211,14 +209,14 @@ def _interrupt(signum, frame) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    session = serve(args.scenario, args.sct, args.host, args.port, token=args.token,
-                    no_token=args.no_token, max_browsers=args.max_browsers,
-                    max_record_s=args.max_record_s)
+    served = serve(args.scenario, args.sct, args.host, args.port, token=args.token,
+                   no_token=args.no_token, max_browsers=args.max_browsers,
+                   max_record_s=args.max_record_s)
     signal.signal(signal.SIGTERM, _interrupt)  # `kill` stops it like Ctrl+C does
     # Started from a non-interactive shell with `&`, a process inherits SIGINT ignored and
     # Python then never raises KeyboardInterrupt: a Ctrl+C (or kill -INT) must stop it anyway.
     signal.signal(signal.SIGINT, _interrupt)
-    if session.gateway.token is None and not is_loopback(args.host):
+    if served.gateway.token is None and not is_loopback(args.host):
         print(f"sct-sim teleop: warning: listening on {args.host} without a token: anyone who "
               "can reach this address can drive the session", file=sys.stderr)
     elif args.no_token:
@@ -226,11 +224,11 @@ def run(args: argparse.Namespace) -> int:
               "drive the session", file=sys.stderr)
     try:  # from the announcement on: a Ctrl+C that follows it at once must stop cleanly too
         # The only place the token is shown: the address to open.
-        print(f"sct-sim teleop: open {session.url} (Ctrl+C to stop)", flush=True)
+        print(f"sct-sim teleop: open {served.url} (Ctrl+C to stop)", flush=True)
         while True:
             time.sleep(1.0)
     except KeyboardInterrupt:  # Ctrl+C is how a server is stopped: not an error
         print("sct-sim teleop: stopped", flush=True)
         return 0
     finally:
-        session.stop()
+        served.stop()

@@ -49,8 +49,11 @@ import viser
 from mjviser import ViserMujocoScene
 
 from sct_sim.errors import one_line
-from sct_sim.sim import SCENARIOS
-from sct_sim.ui.app import KEY_LEASE_S, STOP_TIMEOUT_S, ErrorLog, Snapshot, TeleopApp
+from sct_sim.ui.app import KEY_LEASE_S, STOP_TIMEOUT_S, ErrorLog, TeleopApp
+from sct_sim.ui.panel import AXES, GRASP_LABEL, BrowserPanel
+from sct_sim.ui.snapshot import Snapshot
+from sct_sim.ui.status import role_markdown as role_markdown
+from sct_sim.ui.status import status_markdown as status_markdown
 
 #: Where the joystick knob rests (world, m): right of the chair, in front of its wheel; from the
 #: initial camera it stays left of the GUI panel in 4:3 and 16:9 windows.
@@ -83,7 +86,10 @@ CAPSULE_COUNT = (24, 12)
 FIRST_FRAME_PX = 8
 FIRST_FRAME_TIMEOUT_S = 30.0
 
+#: The light from behind the initial camera (:meth:`TeleopPage.__init__`).
+HEADLIGHT_INTENSITY = 1.5
 MEAN_COLOR = (255, 110, 0)
+DEMO_PATH_COLOR = (150, 40, 200)
 CYLINDER_COLOR = (30, 120, 255)
 CYLINDER_OPACITY = 0.35
 ARROW_COLOR = (20, 170, 60)
@@ -91,17 +97,6 @@ ARROW_COLOR = (20, 170, 60)
 ARROW_LENGTH = 0.08
 ARROW_TOLERANCE = 0.02
 
-#: The button (and hotkey command) that grasps or goes on to the next state.
-GRASP_LABEL = "Grasp / next"
-#: (label, axis, sign, hotkey) of the hold buttons and hotkeys; +x is forward, +y left.
-AXES = (
-    ("+x forward", 0, +1.0, "I"),
-    ("-x back", 0, -1.0, "K"),
-    ("+y left", 1, +1.0, "J"),
-    ("-y right", 1, -1.0, "L"),
-    ("+z up", 2, +1.0, "U"),
-    ("-z down", 2, -1.0, "O"),
-)
 
 
 _capsule_lock = threading.Lock()
@@ -137,178 +132,7 @@ def knob_command(position: np.ndarray, anchor: np.ndarray = KNOB_ANCHOR,
     return np.clip(offset / radius, -1.0, 1.0)
 
 
-def _fmt(x: float | None, unit: str = "", digits: int = 2) -> str:
-    return "–" if x is None else f"{x:.{digits}f}{unit}"
 
-
-def status_markdown(s: Snapshot) -> str:
-    """The status panel's text."""
-    tcp = ", ".join(f"{v:+.3f}" for v in s.tcp_pos)
-    state = s.state if s.tilt_deg is None else f"{s.state} {s.tilt_deg:.0f}°"
-    lines = [
-        f"**mode** {s.mode} · **state** {state} · **scenario** {s.scenario}",
-        f"**ŝ** {_fmt(s.s_hat)} · **deformation** {s.deformation_pct:.1f} % · "
-        f"**modulation time** {_fmt(s.modulation_time_s, ' s', 1)}",
-        f"**sim time** {s.sim_time:.1f} s · **TCP** ({tcp}) m",
-    ]
-    if s.outcome:
-        lines.append(f"**result** {s.outcome}")
-    if s.hint:
-        lines.append(f"**next** {s.hint}")
-    if s.mode == "recording":
-        line = f"**recorded** {s.recorded_samples} samples"
-        if s.recording_phase is not None:
-            line += f" · **phase** {s.recording_phase} · **stick** {s.stick_mode}"
-        lines.append(line)
-    if s.mode == "playback":
-        lines.append(f"**sample** {s.playback_index + 1} / {s.playback_length}")
-    if s.notice:
-        lines.append(f"_{s.notice}_")
-    return "  \n".join(lines)
-
-
-
-
-def role_markdown(client: int, s: Snapshot) -> str:
-    """The line on top of a browser's panel: who it is and who steers."""
-    names = s.names or {}
-    me = names.get(client, "this browser")
-    if client == s.pilot:
-        return f"**You steer** ({me})."
-    pilot = names.get(s.pilot, "nobody") if s.pilot is not None else "nobody"
-    return f"**You are watching** ({me}): {pilot} steers; your controls are off."
-
-
-class BrowserPanel:
-    """One browser's panel: role line, status, and the controls in two tabs.
-
-    The text fields, the demo index and the dropdown belong to this browser, and only its own
-    events act; watchers' controls are disabled (:meth:`show`).
-
-    Attributes:
-        client: The browser's client id.
-        sct_path, demo_path, demo_index, scenario, timeline, playing: This browser's fields.
-        status, role, grasp, correct: Handles the redraw thread updates.
-    """
-
-    def __init__(self, client: viser.ClientHandle, page: TeleopPage) -> None:
-        self.client = client.client_id
-        self._page = page
-        app, gui = page.app, client.gui
-        self._shown: dict[str, Any] = {}
-        self.role = gui.add_markdown("")
-        self.status = gui.add_markdown("starting…")
-        self.controls: list[Any] = []  # enabled only for the pilot
-        tabs = gui.add_tab_group()
-        with tabs.add_tab("Drive"):
-            for label, axis, sign, _key in AXES:
-                self._control(page.bind_axis(gui.add_button(label), axis, sign))
-            # Not in `controls`: enabled for the pilot only where grasping is possible (show).
-            self.grasp = self._button(
-                gui, GRASP_LABEL, app.trigger, control=False, color="green"
-            )
-            # Free teleoperation's (recording's) own buttons, enabled only then (show).
-            self.stick_mode = self._button(
-                gui, "Mode: translation", app.switch_mode, control=False, disabled=True
-            )
-            self.next_phase = self._button(
-                gui, "Next phase", app.next_phase, control=False, disabled=True
-            )
-            self.correct = self._button(
-                gui, "Enter correction mode", app.toggle_correction, color="red"
-            )
-            self._button(gui, "Undo correction", app.undo)
-            self._button(gui, "Reset", app.reset)
-            self.scenario = self._control(
-                gui.add_dropdown("Scenario", tuple(SCENARIOS), initial_value=app.scenario)
-            )
-            self._from_browser(self.scenario, lambda v: app.set_scenario(self.client, v))
-            self._button(gui, "Hand over control", app.hand_over)
-        with tabs.add_tab("Files"):
-            self.sct_path = gui.add_text("SCT path", "pick_cup_corrected.json")
-            self._button(gui, "Save SCT", lambda c: app.save(c, self.sct_path.value))
-            gui.add_divider()
-            self.demo_path = gui.add_text("Demo file", "browser_demos.npz")
-            self._button(gui, "Record demo", app.start_recording)
-            self._button(
-                gui, "Stop & save demo", lambda c: app.stop_recording(c, self.demo_path.value)
-            )
-            self.demo_index = gui.add_number("Demo index", 0, min=0, step=1)
-            self._button(
-                gui, "Play back file",
-                lambda c: app.load_playback(c, self.demo_path.value, int(self.demo_index.value)),
-            )
-            self.timeline = gui.add_slider("Timeline", 0, 1, 1, 0, disabled=True)
-            self._from_browser(self.timeline, lambda v: app.seek(self.client, int(v)))
-            self.playing = self._control(gui.add_checkbox("Play", False))
-            self._from_browser(self.playing, lambda v: app.play(self.client, bool(v)))
-            self._button(gui, "Stop playback", app.stop_playback)
-
-    def _control(self, handle: Any) -> Any:
-        self.controls.append(handle)
-        return handle
-
-    def _button(
-        self, gui: Any, label: str, action: Any, control: bool = True, **kwargs: Any
-    ) -> Any:
-        button = gui.add_button(label, **kwargs)
-        if control:
-            self._control(button)
-        button.on_click(lambda event: action(event.client_id))
-        return button
-
-    def _from_browser(self, handle: Any, act: Any) -> None:
-        """Act on the value only when this browser changed it, not when the page set it."""
-
-        def on_update(event: Any) -> None:
-            if event.client_id is None:  # the page set it (following the app): not an input
-                self._page.programmatic_updates += 1
-                return
-            act(event.target.value)
-
-        handle.on_update(on_update)
-
-    def _set(self, key: str, value: Any, apply: Any) -> None:
-        if self._shown.get(key, object()) != value:
-            apply(value)
-            self._shown[key] = value
-
-    def show(self, s: Snapshot) -> None:
-        """Bring the panel up to date with a snapshot (sends only what changed)."""
-        steering = s.pilot == self.client
-        self._set("role", role_markdown(self.client, s), lambda v: setattr(self.role, "content", v))
-        self._set("status", status_markdown(s), lambda v: setattr(self.status, "content", v))
-        self._set("steering", steering, self._enable)
-        correcting = s.mode == "correction"
-        label = "Leave correction mode" if correcting else "Enter correction mode"
-        self._set("correct", label, lambda v: setattr(self.correct, "label", v))
-        no_grasp = not steering or s.mode in ("correction", "playback", "done")
-        self._set("grasp", no_grasp, lambda v: setattr(self.grasp, "disabled", v))
-        recording = steering and s.mode == "recording"
-        self._set("free", recording, self._enable_free_teleop)
-        label = f"Mode: {s.stick_mode or 'translation'}"
-        self._set("stick_mode", label, lambda v: setattr(self.stick_mode, "label", v))
-        if self.scenario.value != s.scenario:
-            self.scenario.value = s.scenario  # follow a reload; undo a pick that was refused
-        playback = s.mode == "playback"
-        self._set("timeline", steering and playback,
-                  lambda v: setattr(self.timeline, "disabled", not v))
-        if playback:
-            if self.timeline.max != max(1, s.playback_length - 1):
-                self.timeline.max = max(1, s.playback_length - 1)
-            if self.timeline.value != s.playback_index:
-                self.timeline.value = s.playback_index
-        if self.playing.value != s.playing:
-            self.playing.value = s.playing
-
-    def _enable_free_teleop(self, on: bool) -> None:
-        """The recording's own buttons: the stick's mode and the next phase."""
-        self.stick_mode.disabled = not on
-        self.next_phase.disabled = not on
-
-    def _enable(self, steering: bool) -> None:
-        for handle in self.controls:
-            handle.disabled = not steering
 
 
 class TeleopPage:
@@ -327,6 +151,7 @@ class TeleopPage:
         cylinder: The cylinder's mesh handle.
         mean: The directrix line handle.
         arrow: The guidance arrow's handle.
+        demo_path: The line of the demonstration played back (None before the first).
         panels: Each connected browser's :class:`BrowserPanel`, by client id.
     """
 
@@ -339,6 +164,7 @@ class TeleopPage:
         self.redraw_errors = ErrorLog("page error")
         self.cylinder: viser.MeshHandle | None = None
         self.mean: viser.LineSegmentsHandle | None = None
+        self.demo_path: viser.LineSegmentsHandle | None = None
         self._mj: ViserMujocoScene | None = None
         self._drawn: dict[str, Any] = {
             "scene": -1, "geometry": -1, "constraint_visible": True, "has_constraint": True,
@@ -364,6 +190,14 @@ class TeleopPage:
         # shadow maps every frame; from this camera they shade nothing a pilot uses, and
         # software WebGL draws the page sooner without them (README, *Start-up*).
         server.scene.configure_default_lights(enabled=True, cast_shadow=False)
+        # viser's default lights shine from above and below only, and (without mjviser's
+        # environment map, see _build_scene) nothing lit a face turned from them: the cup's
+        # side and the table's legs drew black (an ambient light does not reach viser's mesh
+        # materials). A light from behind the initial camera lights what the pilot faces, as
+        # MuJoCo's headlight does for `sct-sim render`.
+        server.scene.add_light_directional(
+            "/lights/head", intensity=HEADLIGHT_INTENSITY,
+            position=tuple(np.subtract(CAMERA_POSITION, CAMERA_LOOK_AT)))
         # viser sends a new browser the shared scene as soon as it connects, but its panel
         # (per-browser GUI) only after the browser's first camera message; software WebGL
         # then builds the scene's shaders first and paints the panel a second later. So the
@@ -425,7 +259,20 @@ class TeleopPage:
         sc.add_label("/joystick/label", "joystick: drag the knob",
                      position=KNOB_ANCHOR + [0, 0, KNOB_RADIUS + 0.04])
 
+    def _draw_demo_path(self) -> None:
+        """The path of the demonstration being played back (its own TCP path, not the
+        SCT's tube), hidden when none is."""
+        path = self.app.display_demo_path()
+        if path is None:
+            if self.demo_path is not None and self.demo_path.visible:
+                self.demo_path.visible = False
+            return
+        points = np.stack([path[:-1], path[1:]], axis=1).astype(np.float32)
+        self.demo_path = self.server.scene.add_line_segments(
+            "/demo/path", points, DEMO_PATH_COLOR, thickness=0.008)
+
     def _draw_constraint(self) -> None:
+        self._draw_demo_path()
         version, cyl = self.app.display_constraint()
         self._drawn["has_constraint"] = cyl is not None
         if cyl is None:  # a hand-coded state: nothing to draw (_show_constraint hides it)
@@ -601,7 +448,13 @@ class TeleopPage:
         snap = self.app.snapshot()
         now = time.monotonic()
         if snap.scene_version != self._drawn["scene"]:
-            self._build_scene()
+            # One batch: the old bodies go, the new ones come already in place, so a browser
+            # never draws a frame with the arm and object missing (or at the origin).
+            with self.server.atomic():
+                self._build_scene()
+                assert self._mj is not None
+                self._mj.update_from_arrays(
+                    snap.body_xpos[None], snap.body_xmat.reshape(1, -1, 3, 3))
             self._drawn["scene"] = snap.scene_version
             force = True
         assert self._mj is not None
@@ -627,7 +480,9 @@ class TeleopPage:
             force or now - self._last_mesh >= MESH_PERIOD_S
         ):
             self._draw_constraint()
-        self._show_constraint(snap.mode != "recording" and self._drawn["has_constraint"])
+        # Recording turns the constraint off; playback shows the demo's own path instead.
+        self._show_constraint(snap.mode not in ("recording", "playback")
+                              and self._drawn["has_constraint"])
         if force or now - self._last_status >= STATUS_PERIOD_S:
             with self._clients_lock:
                 panels = list(self.panels.values())

@@ -11,15 +11,12 @@ import math
 from typing import Any
 
 from sct_sim.errors import InvalidInputError
+from sct_sim.pairing import check_pairing
 from sct_sim.sct import Runtime, SharedControlTemplate
 from sct_sim.sim import load_scenario
-from sct_sim.users.corrector import (
-    CORRECTION_SETTINGS,
-    CORRECTOR_PRESETS,
-    Corrector,
-    TableView,
-    run_correction,
-)
+from sct_sim.sim.placement import placement_checker
+from sct_sim.users.corrector import CORRECTION_SETTINGS, TableView, run_correction
+from sct_sim.users.registry import CORRECTORS, CorrectorTask
 
 
 def adapt(
@@ -38,33 +35,27 @@ def adapt(
         scenario, object (x, y), user, seed and the :func:`run_correction` record.
 
     Raises:
-        InvalidInputError: an unknown corrector preset, ``max_time_s`` not a finite number
-            > 0, a negative seed; :class:`~sct_sim.errors.FileFormatError` for the SCT file.
+        InvalidInputError: an unknown corrector (:data:`~sct_sim.users.CORRECTORS`),
+            ``max_time_s`` not a finite number > 0, a negative seed, an SCT that may not run
+            on the scenario (:func:`~sct_sim.pairing.check_pairing`), an object placement no
+            trial could start from (:class:`~sct_sim.sim.placement.PlacementError`);
+            :class:`~sct_sim.errors.FileFormatError` for the SCT file.
     """
-    if user not in CORRECTOR_PRESETS:
-        raise InvalidInputError(
-            f"unknown corrector {user!r}; valid: {', '.join(CORRECTOR_PRESETS)}"
-        )
+    make_corrector = CORRECTORS[user]
     if not (math.isfinite(max_time_s) and max_time_s > 0):
         raise InvalidInputError(f"max_time_s must be a finite number > 0 s, got {max_time_s}")
     if seed < 0:
         raise InvalidInputError(f"seed must be >= 0, got {seed}")
     sct = SharedControlTemplate.load(sct_path)
     sim = load_scenario(scenario)
-    if sct.name != sim.scenario.task:
-        raise InvalidInputError(
-            f"{sct_path}: an SCT for the {sct.name!r} skill cannot be adapted on the "
-            f"{sim.scenario.task!r} task of scenario {scenario!r}"
-        )
+    check_pairing(sct, sct_path, scenario)
+    if object_xy is not None:
+        placement_checker(scenario).check(object_xy)
     sim.reset(seed=seed, object_xy=object_xy)
     runtime = Runtime(sim, sct, correction=CORRECTION_SETTINGS)
-    corrector = Corrector(
-        TableView.from_sim(sim),
-        sim.object_pose()[0],
-        sim.scenario.grasp_height,
-        CORRECTOR_PRESETS[user],
-        seed=seed,
-    )
+    corrector = make_corrector(CorrectorTask(
+        TableView.from_sim(sim), sim.object_pose()[0], sim.scenario.grasp_height, seed=seed
+    ))
     report = run_correction(runtime, corrector, max_time_s=max_time_s, progress=progress)
     where = "" if object_xy is None else f" with the object at {tuple(object_xy)}"
     sct.source = f"{sct_path} adapted on {scenario}{where} by the simulated {user} corrector"
