@@ -70,7 +70,7 @@ def measure(variant: str, tabs: int) -> list[tuple[float, float, float]]:
     if variant == "trimesh-capsules":
         page_module.coarse_capsules = contextlib.nullcontext
     try:
-        server, app, page = serve(port=0)
+        server, app, page, gateway = serve(port=0)
     finally:
         page_module.coarse_capsules = coarse
     if variant == "scene-first":  # no first-frame handshake (its capture would draw the scene)
@@ -82,7 +82,7 @@ def measure(variant: str, tabs: int) -> list[tuple[float, float, float]]:
             server.scene.set_global_visibility(True)
         elif variant == "environment-map":
             server.scene.configure_environment_map("warehouse")
-        url = f"http://127.0.0.1:{server.get_port()}"
+        url = gateway.url
         times = []
         with sync_playwright() as pw:
             browser = pw.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS,
@@ -92,7 +92,7 @@ def measure(variant: str, tabs: int) -> list[tuple[float, float, float]]:
                 tab = ctx.new_page()
                 start = time.monotonic()
                 tab.goto(url)
-                tab.get_by_role("button", name="Grasp / next state").wait_for(timeout=TIMEOUT_MS)
+                tab.get_by_role("button", name="Grasp / next").wait_for(timeout=TIMEOUT_MS)
                 panel = time.monotonic() - start
                 while not canvas_drawn(tab):
                     if time.monotonic() - start > TIMEOUT_MS / 1000:
@@ -105,6 +105,7 @@ def measure(variant: str, tabs: int) -> list[tuple[float, float, float]]:
         return times
     finally:
         page_module.TeleopPage._show_scene_when_drawn = show_scene
+        gateway.stop()
         page.close()
         app.stop()
         server.stop()

@@ -397,9 +397,9 @@ def browser_soak(events: int, seed: int, res: Result) -> None:
     from sct_sim.ui.headless import CHROMIUM, CHROMIUM_ARGS
 
     rng = np.random.default_rng(seed)
-    server, app, page = serve(port=0)
-    url = f"http://127.0.0.1:{server.get_port()}"
-    buttons = ["Grasp / next state", "Enter correction mode", "Leave correction mode",
+    server, app, page, gateway = serve(port=0)
+    url = gateway.url
+    buttons = ["Grasp / next", "Enter correction mode", "Leave correction mode",
                "Undo correction", "Reset", "Hand over control", "+z up", "-x back", "+y left"]
     try:
         with sync_playwright() as pw:
@@ -411,7 +411,7 @@ def browser_soak(events: int, seed: int, res: Result) -> None:
                 tab = ctx.new_page()
                 n = len(app.clients)
                 tab.goto(url)
-                tab.get_by_role("button", name="Grasp / next state").wait_for(timeout=120_000)
+                tab.get_by_role("button", name="Grasp / next").wait_for(timeout=120_000)
                 end = time.monotonic() + 60
                 while len(app.clients) <= n and time.monotonic() < end:
                     time.sleep(0.05)
@@ -449,6 +449,7 @@ def browser_soak(events: int, seed: int, res: Result) -> None:
                 res.events[f"browser {kind}"] += 1
             browser.close()
     finally:
+        gateway.stop()
         page.close()
         app.stop()
         server.stop()

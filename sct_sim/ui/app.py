@@ -77,9 +77,9 @@ STIFF_NOTICE = ("the path barely moves here: the demonstrations agree closely (b
 class TeleopApp(RecordingControls, PlaybackControls):
     """One teleop session: a scenario's simulation driven by an SCT from browser commands.
 
-    Its arguments (scenario, SCT file, seed, correction settings) and attributes (``lock``,
-    ``sct``, ``sim``, ``runtime``, ``clients``, ``pilot``, ``notice``, ...) are
-    :class:`~sct_sim.ui.session.Session`'s.
+    Its arguments (scenario, SCT file, seed, correction settings, recording limit) and
+    attributes (``lock``, ``sct``, ``sim``, ``runtime``, ``clients``, ``pilot``, ``notice``,
+    ...) are :class:`~sct_sim.ui.session.Session`'s.
     """
 
     # ------------------------------------------------------------------ clients

@@ -1,5 +1,5 @@
 """Recording a demonstration on the page: free teleoperation (no constraint), its stick mode and
-phases, and saving it to a browser demonstration file (docs/design.md §8)."""
+phases, its length limit, and saving it to a browser demonstration file (docs/design.md §8)."""
 
 from __future__ import annotations
 
@@ -98,7 +98,13 @@ class RecordingControls(Session):
         assert d is not None and recorder is not None
         if d.closed and self._phase == APPROACH:
             self._phase = LIFT  # the first gripper close ends the approach
+        limit = self.max_record_s - 1e-9  # (a float multiple of control_dt)
+        if len(recorder) * self.sim.control_dt >= limit:
+            return  # at the limit: what was taken is kept for Stop & save demo
         recorder.record(d.target, d.target_quat, float(d.closed), u, self._phase)
+        if len(recorder) * self.sim.control_dt >= limit:  # said once, on reaching it
+            self.notice = (f"recording stopped at its {self.max_record_s:g} s limit: "
+                           "Stop & save demo keeps it")
 
     def _drop_recording(self) -> str:
         """Drop a recording in progress (caller holds the lock); the notice's tail saying so."""

@@ -36,6 +36,11 @@ MODES = ("teleop", "correction", "done", "recording", "playback")
 NO_TIME_LIMIT_S = 1e12
 #: How long a notice stays on the page, s of wall-clock time: long enough to read a line twice.
 NOTICE_S = 12.0
+#: A recording takes samples for at most this long by default, and ``--max-record-s`` may
+#: allow at most the second, s (a recording holds ~0.2 MB per second; the limit is applied by
+#: :meth:`~sct_sim.ui.recording.RecordingControls._record_tick`).
+MAX_RECORD_S = 600.0
+MAX_RECORD_LIMIT_S = 3600.0
 
 
 def task_of(scenario: str) -> str:
@@ -52,6 +57,8 @@ class Session:
             :func:`~sct_sim.resources.default_sct`). Its skill must be the scenario's task.
         seed: Seed of every reset (the same start each time).
         correction: Settings of correction mode.
+        max_record_s: Simulated seconds a recording takes samples for; then it stops taking
+            them, says so, and keeps what it has for *Stop & save demo*.
 
     Attributes:
         lock: Re-entrant lock guarding the sim, the runtime and the session state.
@@ -71,8 +78,10 @@ class Session:
         sct_path: str | Path | None = None,
         seed: int = 0,
         correction: CorrectionSettings | None = None,
+        max_record_s: float = MAX_RECORD_S,
     ) -> None:
         self.lock = threading.RLock()
+        self.max_record_s = float(max_record_s)
         if sct_path is None:
             sct_path = default_sct(task_of(scenario))
         self.sct = SharedControlTemplate.load(sct_path)
