@@ -9,7 +9,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 import viser
-from conftest import follow_the_arrow
+from helpers import follow_the_arrow
 
 from sct_sim.cli import main
 from sct_sim.demos import DemoSet

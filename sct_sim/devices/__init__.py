@@ -18,7 +18,15 @@ from sct_sim.devices.device import (
     RemoteDevice,
     is_stale,
 )
-from sct_sim.devices.found import LOCAL_KINDS, FoundDevice, Search, find_devices, open_device
+from sct_sim.devices.found import (
+    INPUT_KINDS,
+    LOCAL_KINDS,
+    FoundDevice,
+    Search,
+    find_devices,
+    open_device,
+    open_input,
+)
 from sct_sim.devices.profile import (
     PRESETS,
     Profile,
@@ -32,6 +40,7 @@ from sct_sim.devices.replay import ReplayDevice
 from sct_sim.devices.session_input import DeviceInput, Tick
 
 __all__ = [
+    "INPUT_KINDS",
     "LOCAL_KINDS",
     "PRESETS",
     "STALE_AFTER_S",
@@ -51,6 +60,7 @@ __all__ = [
     "is_stale",
     "load_profile",
     "open_device",
+    "open_input",
     "resolve_profile",
     "save_profile",
 ]

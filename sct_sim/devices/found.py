@@ -1,4 +1,5 @@
-"""Which input devices are attached (``sct-sim devices``), and opening one by kind."""
+"""Which input devices are attached (``sct-sim devices``), and opening one by kind (with the
+person's profile, for ``sct-sim teleop --device``)."""
 
 from __future__ import annotations
 
@@ -7,6 +8,8 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 from sct_sim.devices.device import Device
+from sct_sim.devices.profile import Profile, resolve_profile
+from sct_sim.devices.session_input import DeviceInput
 from sct_sim.errors import InvalidInputError, MissingExtraError
 
 #: The kinds of device on the machine running the session (``--device``).
@@ -79,3 +82,32 @@ def open_device(kind: str, path: str | None = None,
 
         return Gamepad.open(path, clock)
     raise InvalidInputError(f"unknown device kind {kind!r}; kinds: {', '.join(LOCAL_KINDS)}")
+
+
+#: What ``sct-sim teleop --device`` takes: the page itself, or a device of :data:`LOCAL_KINDS`.
+INPUT_KINDS = ("browser", *LOCAL_KINDS)
+
+
+def open_input(kind: str, profile: str | None = None,
+               clock: Callable[[], float] = time.monotonic,
+               ) -> tuple[DeviceInput | None, Profile | None]:
+    """The session's input for ``sct-sim teleop --device KIND --profile PROFILE``.
+
+    Returns:
+        ``(device, profile)``: for ``browser`` no device (the page's knob, buttons and keys
+        steer) and the profile asked for, which the session applies to the page's command (None:
+        none asked for, the page's command as it is); else the device through the profile (a
+        preset's name or a file; None: ``default``) and that profile.
+
+    Raises:
+        InvalidInputError: An unknown kind.
+        FileFormatError: A profile that is neither a preset nor a valid file.
+        MissingExtraError, DeviceError: As :func:`open_device`. The profile is read first, so
+            a bad one is reported without touching a device.
+    """
+    if kind not in INPUT_KINDS:
+        raise InvalidInputError(f"unknown --device {kind!r}; one of {', '.join(INPUT_KINDS)}")
+    chosen = resolve_profile("default" if profile is None else profile)
+    if kind == "browser":
+        return None, None if profile is None else chosen
+    return DeviceInput(open_device(kind, clock=clock), chosen, clock), chosen

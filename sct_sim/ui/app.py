@@ -31,6 +31,7 @@ from typing import Any
 import numpy as np
 
 from sct_sim.constraints import Constraint
+from sct_sim.devices import STALE_AFTER_S, Button, Tick, apply_profile
 from sct_sim.errors import InvalidInputError, one_line
 from sct_sim.sct import SharedControlTemplate, check_command
 from sct_sim.sct.tilt import TiltState
@@ -46,6 +47,7 @@ from sct_sim.ui.status import (
     MODE_HINTS,
     STATE_HINTS,
     arrow_hint,
+    input_words,
     recording_hint,
     tilt_hint,
 )
@@ -104,7 +106,7 @@ class TeleopApp(RecordingControls, PlaybackControls):
         """True while a hold button or hotkey deflects an axis (its lease still runs)."""
         with self.lock:
             now = time.monotonic()
-            return any(expiry > now for _, expiry in self._leases.values())
+            return any(expiry > now for _, expiry, _ in self._leases.values())
 
     @pilot_only
     def hand_over(self, client: int) -> bool:
@@ -128,16 +130,32 @@ class TeleopApp(RecordingControls, PlaybackControls):
         return True
 
     @pilot_only
-    def hold(self, client: int, axis: int, sign: float, lease_s: float = HOLD_LEASE_S) -> bool:
-        """Deflect one axis fully for ``lease_s`` seconds (called repeatedly while held)."""
+    def hold(self, client: int, axis: int, sign: float, lease_s: float = HOLD_LEASE_S,
+             press: int | None = None) -> bool:
+        """Deflect one axis fully for ``lease_s`` seconds (called repeatedly while held).
+
+        ``press`` numbers the presses of the axis's buttons (the page counts them, in the
+        order the browser sent them): a hold of a press already released (:meth:`release`),
+        arriving late, is refused, so a release ends its press whatever order the two messages
+        reach the session in. None (the hotkeys, which have no release): always a new lease.
+        """
         if axis not in (0, 1, 2):
             return False
-        self._leases[axis] = (float(np.sign(sign)), time.monotonic() + lease_s)
+        if press is not None and press <= self._released.get((client, axis), 0):
+            return False
+        self._leases[axis] = (float(np.sign(sign)), time.monotonic() + lease_s, press)
         return True
 
     @pilot_only
-    def release(self, client: int, axis: int) -> bool:
-        """End a hold of ``axis`` (the button was released)."""
+    def release(self, client: int, axis: int, press: int | None = None) -> bool:
+        """End a hold of ``axis`` (the button was released): press ``press`` and every older
+        one (None: whatever holds the axis). A newer press that is already held goes on."""
+        if press is not None:
+            key = (client, axis)
+            self._released[key] = max(self._released.get(key, 0), press)
+            held = self._leases.get(axis)
+            if held is not None and held[2] is not None and held[2] > press:
+                return True
         self._leases.pop(axis, None)
         return True
 
@@ -147,7 +165,7 @@ class TeleopApp(RecordingControls, PlaybackControls):
         if not self._leases:
             return self._knob
         held = np.zeros(3)
-        for axis, (sign, _) in self._leases.items():
+        for axis, (sign, _, _) in self._leases.items():
             held[axis] = sign
         corr = self.runtime.correction
         if corr is not None:  # a held slide (no bend) goes slower, to place the red sphere
@@ -159,6 +177,10 @@ class TeleopApp(RecordingControls, PlaybackControls):
     @pilot_only
     def trigger(self, client: int) -> bool:
         """Grasp / next state (SCT) or toggle the gripper (recording); used by the next tick."""
+        return self._trigger_locked()
+
+    def _trigger_locked(self) -> bool:
+        """:meth:`trigger` without the pilot check (caller holds the lock)."""
         if self.mode == "correction":
             self.notice = "leave correction mode first"
             return False
@@ -173,16 +195,22 @@ class TeleopApp(RecordingControls, PlaybackControls):
         no browser is connected: the sim waits for one, so a first attempt is not timed from
         start-up)."""
         with self.lock:
+            tick = self._read_device()
             if self._playback is not None:
                 self._playback_tick()
                 return False
             if self.pilot is None:
                 return False
+            if tick is not None:
+                self._press(tick.pressed)
             trigger, self._trigger = self._trigger, False
             switch, self._switch = self._switch, False
             try:
                 try:
-                    u = check_command(self._command())
+                    u = check_command(self._command() if tick is None else tick.command)
+                    if tick is None and self.profile is not None:
+                        u, self._page_filter = apply_profile(
+                            self.profile, u, self._page_filter, self.sim.control_dt)
                 except (InvalidInputError, ValueError, TypeError) as exc:
                     self.notice = f"joystick input ignored: {one_line(exc)}"
                     self._knob, u = np.zeros(3), np.zeros(3)
@@ -206,6 +234,29 @@ class TeleopApp(RecordingControls, PlaybackControls):
                 self._record_tick(u)
             self._check_geometry()
             return True
+
+    def _read_device(self) -> Tick | None:
+        """The local device's input for this tick (None: the page steers). It is read every
+        tick, steering or not, so that a press made while nobody watches is spent then and a
+        lost device is said at once (caller holds the lock)."""
+        if self.device is None:
+            return None
+        tick = self.device.tick()
+        if tick.notice:
+            self.notice = tick.notice
+        return tick
+
+    def _press(self, pressed: frozenset[Button]) -> None:
+        """A local device's button presses: the page's buttons' actions, with their checks
+        (caller holds the lock)."""
+        if Button.CORRECT in pressed:
+            self._toggle_correction_locked()
+        if Button.GRASP in pressed:
+            self._trigger_locked()
+        if Button.MODE in pressed:
+            self._switch_mode_locked()
+        if Button.NEXT_PHASE in pressed:
+            self._next_phase_locked()
 
     def _watch_stiffness(self, u: np.ndarray) -> None:
         """Say so when a push across the path barely bends it (caller holds the lock).
@@ -263,6 +314,10 @@ class TeleopApp(RecordingControls, PlaybackControls):
     @pilot_only
     def toggle_correction(self, client: int) -> bool:
         """Enter correction mode, or leave it committing the correction."""
+        return self._toggle_correction_locked()
+
+    def _toggle_correction_locked(self) -> bool:
+        """:meth:`toggle_correction` without the pilot check (caller holds the lock)."""
         if self._busy("recording", "playback"):
             return False
         rt = self.runtime
@@ -407,7 +462,17 @@ class TeleopApp(RecordingControls, PlaybackControls):
                 stick_mode=self._direct.mode if self._direct else None,
                 recording_phase=None if self._recorder is None else
                 self._skill.state_names[self._phase],
+                input_line=self._input_line(),
             )
+
+    def _input_line(self) -> str:
+        """Which input steers, for the status (caller holds the lock)."""
+        device = self.device
+        if device is None:
+            return input_words(None, "live", None if self.profile is None else
+                               self.profile.name, True, STALE_AFTER_S)
+        return input_words(device.device.name, device.status, device.profile.name,
+                           self.pilot is not None, STALE_AFTER_S)
 
     def _state_name(self) -> str:
         """The state (or phase) the status names: the demonstration's own phase while one is

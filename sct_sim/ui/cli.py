@@ -21,6 +21,7 @@ import sys
 import time
 from pathlib import Path
 
+from sct_sim.devices import INPUT_KINDS, PRESETS, open_input
 from sct_sim.errors import InvalidInputError
 from sct_sim.sim import SCENARIOS
 
@@ -40,6 +41,16 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument("--host", default="127.0.0.1", help="address to listen on")
     parser.add_argument("--port", type=int, default=8080, help="port (0: any free port)")
+    parser.add_argument(
+        "--device", default="browser", choices=INPUT_KINDS,
+        help="what steers: the page's knob, buttons and keys (browser), or a device on this "
+        "machine (needs the devices extra), which steers while a browser pilot is connected",
+    )
+    parser.add_argument(
+        "--profile", default=None,
+        help=f"input profile: a preset ({', '.join(PRESETS)}) or a JSON file (default: "
+        "default for a device, none for the page)",
+    )
 
 
 def check_address(host: str, port: int) -> None:
@@ -92,17 +103,21 @@ def serve(
     sct_path: str | Path | None = None,
     host: str = "127.0.0.1",
     port: int = 8080,
+    device: str = "browser",
+    profile: str | None = None,
 ):
     """Start the sim thread and the page; returns ``(server, app, page)``, all running.
 
     ``port=0`` picks a free port (``server.get_port()`` tells which). Stop with
     ``page.close(); app.stop(); server.stop()``.
 
-    ``sct_path=None`` runs the shipped SCT of the scenario's task.
+    ``sct_path=None`` runs the shipped SCT of the scenario's task. ``device`` and ``profile``
+    are ``--device`` and ``--profile`` (:func:`~sct_sim.devices.open_input`).
 
     Raises:
         InvalidInputError: Unknown scenario, an SCT of another skill than the scenario's task,
             or an address that cannot be listened on (:func:`check_address`).
+        SctSimError: A bad profile, a device extra not installed, no device found.
     """
     if scenario not in SCENARIOS:
         raise InvalidInputError(
@@ -110,8 +125,15 @@ def serve(
         )
     from sct_sim.ui.app import TeleopApp
 
-    app = TeleopApp(scenario, sct_path)  # before binding: a wrong SCT is the first error
-    check_address(host, port)
+    steer, chosen = open_input(device, profile)  # before the server: errors are one line
+    try:
+        # Before binding: a wrong SCT is the first error.
+        app = TeleopApp(scenario, sct_path, device=steer, profile=chosen)
+        check_address(host, port)
+    except BaseException:
+        if steer is not None:
+            steer.close()
+        raise
     import viser
 
     server = viser.ViserServer(host=host, port=port, verbose=False)
@@ -135,7 +157,8 @@ def _interrupt(signum, frame) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    server, app, page = serve(args.scenario, args.sct, args.host, args.port)
+    server, app, page = serve(args.scenario, args.sct, args.host, args.port, args.device,
+                              args.profile)
     signal.signal(signal.SIGTERM, _interrupt)  # `kill` stops it like Ctrl+C does
     # Started from a non-interactive shell with `&`, a process inherits SIGINT ignored and
     # Python then never raises KeyboardInterrupt: a Ctrl+C (or kill -INT) must stop it anyway.

@@ -135,6 +135,13 @@ def knob_command(position: np.ndarray, anchor: np.ndarray = KNOB_ANCHOR,
 
 
 
+def knob_label(app: TeleopApp) -> str:
+    """The words over the knob: drag it, or (a local device steers) it is off."""
+    if app.device is None:
+        return "joystick: drag the knob"
+    return f"joystick off: {app.device.device.name} steers"
+
+
 class TeleopPage:
     """Builds the page on ``server`` and keeps it in sync with ``app``.
 
@@ -178,6 +185,9 @@ class TeleopPage:
         # reads the panels and knobs: both go through this lock.
         self._clients_lock = threading.Lock()
         self._knobs: dict[int, viser.TransformControlsHandle] = {}
+        # (client, axis) -> (the number of its last press, held): only viser's event loop
+        # touches it (bind_axis).
+        self._presses: dict[tuple[int, int], tuple[int, bool]] = {}
         self.panels: dict[int, BrowserPanel] = {}
         self._stop = threading.Event()
 
@@ -256,7 +266,7 @@ class TeleopPage:
             "/joystick/range", radius=KNOB_RADIUS, color=(200, 200, 200), opacity=0.15,
             position=KNOB_ANCHOR, cast_shadow=False, receive_shadow=False,
         )
-        sc.add_label("/joystick/label", "joystick: drag the knob",
+        sc.add_label("/joystick/label", knob_label(self.app),
                      position=KNOB_ANCHOR + [0, 0, KNOB_RADIUS + 0.04])
 
     def _draw_demo_path(self) -> None:
@@ -353,16 +363,25 @@ class TeleopPage:
     def bind_axis(self, button: viser.GuiButtonHandle, axis: int, sign: float) -> Any:
         """Pressing deflects the axis, releasing (the button's click) ends it.
 
-        Async callbacks run in order on viser's event loop, so a release is never overtaken
-        by a late hold message (thread-pool callbacks may run out of order).
+        Async callbacks run in order on viser's event loop, in the order the browser sent
+        them, so here each browser's presses of an axis are numbered exactly (a hold after a
+        release starts the next press) and the app is given the number: a release then ends
+        its press in the app whatever order the two calls reach it in
+        (:meth:`~sct_sim.ui.app.TeleopApp.hold`).
         """
         app = self.app
 
         async def pressed(event: Any) -> None:
-            app.hold(event.client_id, axis, sign)
+            press = self._presses.get((event.client_id, axis), (0, False))
+            if not press[1]:  # the first hold since a release: a new press
+                press = (press[0] + 1, True)
+                self._presses[(event.client_id, axis)] = press
+            app.hold(event.client_id, axis, sign, press=press[0])
 
         async def released(event: Any) -> None:
-            app.release(event.client_id, axis)
+            number, _ = self._presses.get((event.client_id, axis), (0, False))
+            self._presses[(event.client_id, axis)] = (number, False)
+            app.release(event.client_id, axis, press=number or None)
 
         button.on_hold(pressed, callback_hz=20.0)
         button.on_click(released)

@@ -37,6 +37,10 @@ class RecordingControls(Session):
     def switch_mode(self, client: int) -> bool:
         """The mode button of free teleoperation (recording): the next tick switches the stick
         between translating and rotating the gripper (:class:`~sct_sim.sct.DirectTeleop`)."""
+        return self._switch_mode_locked()
+
+    def _switch_mode_locked(self) -> bool:
+        """:meth:`switch_mode` without the pilot check (caller holds the lock)."""
         if self._direct is None:
             self.notice = "the mode button works while recording (free teleoperation)"
             return False
@@ -47,6 +51,10 @@ class RecordingControls(Session):
     def next_phase(self, client: int) -> bool:
         """While recording: label the samples from now on with the skill's next phase (the
         gripper's first close ends the approach; this advances the phases after it)."""
+        return self._next_phase_locked()
+
+    def _next_phase_locked(self) -> bool:
+        """:meth:`next_phase` without the pilot check (caller holds the lock)."""
         names = self._skill.state_names
         if self._recorder is None:
             self.notice = "Next phase works while recording a demonstration"

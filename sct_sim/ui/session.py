@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 
 from sct_sim.demos import Demo, DemoSet
+from sct_sim.devices import DeviceInput, Profile
 from sct_sim.errors import InvalidInputError, SctSimError, one_line
 from sct_sim.resources import default_sct, shown_path
 from sct_sim.sct import DirectTeleop, Runtime, SharedControlTemplate
@@ -61,6 +62,10 @@ class Session:
             :func:`~sct_sim.resources.default_sct`). Its skill must be the scenario's task.
         seed: Seed of every reset (the same start each time).
         correction: Settings of correction mode.
+        device: A device on this machine that steers instead of the page's knob, buttons and
+            keys, while a browser pilot is connected (docs/design.md §11); None: the page steers.
+        profile: The person's input profile for the page's command (None: none, the command as
+            the page gives it); a ``device`` has its own.
 
     Attributes:
         lock: Re-entrant lock guarding the sim, the runtime and the session state.
@@ -80,8 +85,13 @@ class Session:
         sct_path: str | Path | None = None,
         seed: int = 0,
         correction: CorrectionSettings | None = None,
+        device: DeviceInput | None = None,
+        profile: Profile | None = None,
     ) -> None:
         self.lock = threading.RLock()
+        self.device = device
+        self.profile = profile
+        self._page_filter: np.ndarray | None = None  # the profile's smoothing of the page
         if sct_path is None:
             sct_path = default_sct(task_of(scenario))
         self.sct = SharedControlTemplate.load(sct_path)
@@ -98,7 +108,10 @@ class Session:
         self.geometry_version = 0
         self.scene_version = 0
         self._knob: Any = np.zeros(3)
-        self._leases: dict[int, tuple[float, float]] = {}  # axis -> (sign, expiry)
+        # axis -> (sign, expiry, press id); (client, axis) -> the last press id released there:
+        # a hold of that press or an older one, arriving late, moves nothing (TeleopApp.hold).
+        self._leases: dict[int, tuple[float, float, int | None]] = {}
+        self._released: dict[tuple[int, int], int] = {}
         self._trigger = False
         self._geom_key: tuple[Any, Any] = (None, None)
         self._unsaved: DemoSet | None = None  # a recorded demo (with its scene and phases)
@@ -155,7 +168,7 @@ class Session:
 
     def _release_stick(self) -> None:
         """Drop the knob's command and every held axis (caller holds the lock)."""
-        self._knob, self._leases = np.zeros(3), {}
+        self._knob, self._leases, self._page_filter = np.zeros(3), {}, None
 
     # ------------------------------------------------------------------ scenario
     def _load(self, scenario: str) -> None:

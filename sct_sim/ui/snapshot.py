@@ -41,3 +41,4 @@ class Snapshot:
     stick_mode: str | None = None  # "translation" or "rotation" while recording
     recording_phase: str | None = None  # the phase being recorded
     notice_at: float = 0.0  # when the notice was said (the session's clock)
+    input_line: str = ""  # which input steers, and whether it is stale or lost (input_words)

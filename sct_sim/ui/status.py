@@ -87,6 +87,32 @@ def _fmt(x: float | None, unit: str = "", digits: int = 2) -> str:
     return "–" if x is None else f"{x:.{digits}f}{unit}".replace(" ", NBSP)
 
 
+#: What the input line calls the page's own controls.
+PAGE_INPUT = "the page's knob, buttons and keys"
+#: What the input line adds for a device whose :class:`~sct_sim.devices.Tick` status is not
+#: live.
+INPUT_TROUBLE = {
+    "stale": "no input for over {stale:g} s: zero command",
+    "lost": "lost: zero command (restart the session to use it again)",
+    "dead-man": "hold the dead-man button to steer",
+}
+
+
+def input_words(device: str | None, status: str, profile: str | None, piloted: bool,
+                stale_s: float) -> str:
+    """The status panel's input line: which input steers and through which profile, and for a
+    local device whether it is stale or lost, or waits for a browser pilot (a local device
+    steers only while one is connected, who sees the arm)."""
+    if device is None:
+        return PAGE_INPUT + ("" if profile is None else f", profile {profile}")
+    line = f"{device}, profile {profile}; the page's knob and move buttons do not steer"
+    if status in INPUT_TROUBLE:
+        return f"{device} {INPUT_TROUBLE[status].format(stale=stale_s)}"
+    if not piloted:
+        return f"{device}, once a browser pilot is connected"
+    return line
+
+
 def status_markdown(s: Snapshot) -> str:
     """The status panel's text."""
     tcp = ", ".join(f"{v:+.3f}" for v in s.tcp_pos)
@@ -96,6 +122,8 @@ def status_markdown(s: Snapshot) -> str:
         f"**ŝ** {_fmt(s.s_hat)} · **deformation** {_fmt(s.deformation_pct, ' %', 1)} · "
         f"**modulation time** {_fmt(s.modulation_time_s, ' s', 1)}",
         f"**sim time** {_fmt(s.sim_time, ' s', 1)} · **TCP** ({tcp}){NBSP}m",
+        # Always there (its words change, not the lines), so it never moves the buttons below.
+        f"**input:** {s.input_line or PAGE_INPUT}",
     ]
     if s.outcome:
         lines.append(f"**result** {s.outcome}")
