@@ -2,7 +2,7 @@
 page-load times are printed in the summary."""
 
 import pytest
-from helpers import PAGE_LOAD_S
+from helpers import PAGE_LOAD_S, TAP_CM
 
 
 def pytest_terminal_summary(terminalreporter):
@@ -13,6 +13,11 @@ def pytest_terminal_summary(terminalreporter):
                 f"teleop page: {what} {times[0]:.1f}–{times[-1]:.1f} s after load (median "
                 f"{times[len(times) // 2]:.1f} s, {len(times)} tabs, headless Chromium)"
             )
+    for target, tcp, held in TAP_CM:
+        terminalreporter.write_line(
+            f"teleop page: a 0.1 s tap on +z up moved the target {target:.1f} cm and the TCP "
+            f"{tcp:.1f} cm; the server heard it held {held:.2f} s (headless Chromium)"
+        )
 
 
 @pytest.fixture(scope="module")

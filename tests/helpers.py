@@ -6,6 +6,9 @@ import numpy as np
 #: and until its scene is drawn, per tab opened by tests/test_ui_browser.py (headless
 #: Chromium, software WebGL); conftest.py prints them in the summary.
 PAGE_LOAD_S: dict[str, list[float]] = {"panel usable": [], "scene drawn": []}
+#: What a 0.1 s tap on a hold button moved in the browser tests: (target cm, TCP cm, s held as
+#: the server heard it).
+TAP_CM: list[tuple[float, float, float]] = []
 
 
 def follow_the_arrow(app, client, until, next_tick, ticks=4000):

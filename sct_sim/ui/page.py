@@ -21,7 +21,8 @@ from the anchor divided by :data:`KNOB_RADIUS` (clipped to [−1, 1]) is the com
 it springs back and the command is zero. Hold-to-move buttons (viser ``on_hold``) and
 command-palette hotkeys deflect one axis each; viser has no key-up events, so a key press
 deflects its axis for :data:`~sct_sim.ui.app.KEY_LEASE_S` and the browser's key repeat
-renews it.
+renews it. With a device on the session's machine steering (``--device``) none of them steers
+and the knob's label says so (:func:`knob_label`).
 
 Threads. viser runs connect/disconnect and most widget callbacks in its thread pool, async
 ones on its event loop, and calls ``on_update`` callbacks *synchronously* in whichever thread

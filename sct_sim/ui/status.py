@@ -105,12 +105,11 @@ def input_words(device: str | None, status: str, profile: str | None, piloted: b
     steers only while one is connected, who sees the arm)."""
     if device is None:
         return PAGE_INPUT + ("" if profile is None else f", profile {profile}")
-    line = f"{device}, profile {profile}; the page's knob and move buttons do not steer"
     if status in INPUT_TROUBLE:
         return f"{device} {INPUT_TROUBLE[status].format(stale=stale_s)}"
     if not piloted:
         return f"{device}, once a browser pilot is connected"
-    return line
+    return f"{device}, profile {profile}; the page's knob and move buttons do not steer"
 
 
 def status_markdown(s: Snapshot) -> str:
