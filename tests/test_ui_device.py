@@ -257,3 +257,11 @@ def test_a_browser_profile_shapes_the_page_command():
     assert shaped.snapshot().input_line.startswith("the page's knob")
     # 0.3 is under the low-bandwidth preset's quantisation threshold: it counts as none.
     assert moved[0] > 0.002 and moved[1] == 0.0
+
+
+def test_the_knob_label_says_which_input_steers():
+    from sct_sim.ui.page import knob_label
+
+    app, _ = steered(np.zeros((10, 3)))
+    assert knob_label(app) == "joystick off: replay steers"
+    assert knob_label(TeleopApp()) == "joystick: drag the knob"
