@@ -25,6 +25,7 @@ import time
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, NamedTuple
 
+from sct_sim.devices import INPUT_KINDS, PRESETS, open_input
 from sct_sim.errors import InvalidInputError
 from sct_sim.sim import SCENARIOS, get_scenario
 from sct_sim.ui.app import TeleopApp
@@ -69,6 +70,16 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--max-record-s", type=float_in(0.0, MAX_RECORD_LIMIT_S), default=MAX_RECORD_S,
         help="a recording stops taking samples after this many seconds (0.2 MB a second)",
+    )
+    parser.add_argument(
+        "--device", default="browser", choices=INPUT_KINDS,
+        help="what steers: the page's knob, buttons and keys (browser), or a device on this "
+        "machine (needs the devices extra), which steers while a browser pilot is connected",
+    )
+    parser.add_argument(
+        "--profile", default=None,
+        help=f"input profile: a preset ({', '.join(PRESETS)}) or a JSON file (default: "
+        "default for a device, none for the page)",
     )
 
 
@@ -164,23 +175,34 @@ def serve(
     no_token: bool = False,
     max_browsers: int = MAX_BROWSERS,
     max_record_s: float = MAX_RECORD_S,
+    device: str = "browser",
+    profile: str | None = None,
 ) -> TeleopServer:
     """Start the sim thread, the page and its gateway; returns the running :class:`TeleopServer`.
 
     ``port=0`` picks a free port (``served.gateway.get_port()`` tells which). Stop with
     ``served.stop()``. ``sct_path=None`` runs the shipped SCT of the scenario's task. The
-    token is :func:`session_token`'s.
+    token is :func:`session_token`'s; ``device`` and ``profile`` are ``--device`` and
+    ``--profile`` (:func:`~sct_sim.devices.open_input`).
 
     Raises:
         InvalidInputError: Unknown scenario, an SCT of another skill than the scenario's task,
             a malformed token, or an address that cannot be listened on
             (:func:`check_address`).
+        SctSimError: A bad profile, a device extra not installed, no device found.
     """
     get_scenario(scenario)  # the one-line error for an unknown name, with "did you mean"
     # Before binding: a wrong SCT is the first error.
-    app = TeleopApp(scenario, sct_path, max_record_s=max_record_s)
-    secret = session_token(host, token, no_token)
-    check_address(host, port)
+    steer, chosen = open_input(device, profile)  # before the server: errors are one line
+    try:
+        app = TeleopApp(scenario, sct_path, max_record_s=max_record_s, device=steer,
+                        profile=chosen)
+        secret = session_token(host, token, no_token)
+        check_address(host, port)
+    except BaseException:
+        if steer is not None:
+            steer.close()
+        raise
     import viser
 
     from sct_sim.ui.page import TeleopPage
@@ -211,7 +233,8 @@ def _interrupt(signum, frame) -> None:
 def run(args: argparse.Namespace) -> int:
     served = serve(args.scenario, args.sct, args.host, args.port, token=args.token,
                    no_token=args.no_token, max_browsers=args.max_browsers,
-                   max_record_s=args.max_record_s)
+                   max_record_s=args.max_record_s, device=args.device,
+                   profile=args.profile)
     signal.signal(signal.SIGTERM, _interrupt)  # `kill` stops it like Ctrl+C does
     # Started from a non-interactive shell with `&`, a process inherits SIGINT ignored and
     # Python then never raises KeyboardInterrupt: a Ctrl+C (or kill -INT) must stop it anyway.
