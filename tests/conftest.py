@@ -2,7 +2,7 @@
 page-load times are printed in the summary."""
 
 import pytest
-from helpers import PAGE_LOAD_S, TAP_CM
+from helpers import KEY_CM, PAGE_LOAD_S, TAP_CM
 
 
 def pytest_terminal_summary(terminalreporter):
@@ -18,6 +18,10 @@ def pytest_terminal_summary(terminalreporter):
             f"teleop page: a 0.1 s tap on +z up moved the target {target:.1f} cm and the TCP "
             f"{tcp:.1f} cm; the server heard it held {held:.2f} s (headless Chromium)"
         )
+    for moved, held, overrun in KEY_CM:
+        terminalreporter.write_line(
+            f"teleop page: U held {held:.2f} s with key repeat moved the target {moved:.1f} cm, "
+            f"and {overrun:.2f} cm after its key-up (headless Chromium)")
 
 
 @pytest.fixture(scope="module")

@@ -9,6 +9,9 @@ PAGE_LOAD_S: dict[str, list[float]] = {"panel usable": [], "scene drawn": []}
 #: What a 0.1 s tap on a hold button moved in the browser tests: (target cm, TCP cm, s held as
 #: the server heard it).
 TAP_CM: list[tuple[float, float, float]] = []
+#: A held key in the browser tests (tests/test_ui_browser_input.py): (cm the target moved while
+#: held, s held, cm it moved after the key-up).
+KEY_CM: list[tuple[float, float, float]] = []
 
 
 def follow_the_arrow(app, client, until, next_tick, ticks=4000):

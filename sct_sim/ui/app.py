@@ -92,6 +92,7 @@ class TeleopApp(RecordingControls, PlaybackControls):
 
     def disconnect(self, client: int) -> None:
         """A browser left. A pilot leaving mid-correction discards that correction."""
+        self.inputs.forget(client)
         with self.lock:
             if not self.roles.disconnect(client):
                 return
@@ -143,6 +144,8 @@ class TeleopApp(RecordingControls, PlaybackControls):
             return False
         if press is not None and press <= self._released.get((client, axis), 0):
             return False
+        if press is None and self.inputs.paired(client):  # the page script has real key-up
+            return False
         self._leases[axis] = (float(np.sign(sign)), time.monotonic() + lease_s, press)
         return True
 
@@ -159,14 +162,17 @@ class TeleopApp(RecordingControls, PlaybackControls):
         self._leases.pop(axis, None)
         return True
 
-    def _command(self) -> Any:
+    def _command(self, keys: np.ndarray) -> Any:
+        """The page's command this tick: the knob, plus the held buttons' and the input
+        channel's ``keys`` (held keys and the gamepad), clipped."""
         now = time.monotonic()
         self._leases = {a: v for a, v in self._leases.items() if v[1] > now}
-        if not self._leases:
+        if not self._leases and not np.any(keys):
             return self._knob
         held = np.zeros(3)
         for axis, (sign, _, _) in self._leases.items():
             held[axis] = sign
+        held = np.clip(held + keys, -1.0, 1.0)
         corr = self.runtime.correction
         if corr is not None:  # a held slide (no bend) goes slower, to place the red sphere
             along, across = corr.split(held)
@@ -201,13 +207,13 @@ class TeleopApp(RecordingControls, PlaybackControls):
                 return False
             if self.pilot is None:
                 return False
-            if tick is not None:
-                self._press(tick.pressed)
+            keys, pressed = self.inputs.take(self.pilot)
+            self._press(pressed if tick is None else tick.pressed)
             trigger, self._trigger = self._trigger, False
             switch, self._switch = self._switch, False
             try:
                 try:
-                    u = check_command(self._command() if tick is None else tick.command)
+                    u = check_command(self._command(keys) if tick is None else tick.command)
                     if tick is None and self.profile is not None:
                         u, self._page_filter = apply_profile(
                             self.profile, u, self._page_filter, self.sim.control_dt)

@@ -214,7 +214,8 @@ def serve(
     except BaseException:
         server.stop()
         raise
-    gateway = Gateway(host, port, server.get_port(), token=secret, max_browsers=max_browsers)
+    gateway = Gateway(host, port, server.get_port(), token=secret, max_browsers=max_browsers,
+                      inputs=app.inputs)
     app.start()
     try:
         gateway.start()  # last: a browser never meets a session still being built

@@ -25,6 +25,13 @@ passed these checks:
   traceback, and so is a request to share the session through viser's public relay
   (:data:`REFUSED_MESSAGES`). A real browser stays well under the limits.
 
+- **The page's input script.** viser has no way to add a script to its page, and its hotkeys
+  send no key-up. So the gateway inserts one ``<script src="/sct_sim/input.js">`` into viser's
+  index page and serves that file (:data:`INPUT_SCRIPT`) itself; the script sends held keys and
+  the gamepad over a websocket of its own at :data:`INPUT_PATH`, which the gateway hands to the
+  session's :class:`~sct_sim.ui.input_channel.InputChannels`. Both pass the same checks as
+  everything else, and the channel's messages the same rate limit.
+
 The gateway runs one asyncio loop in a thread of its own; :meth:`Gateway.stop` closes every
 connection (1001, going away) and ends the thread.
 """
@@ -33,6 +40,7 @@ from __future__ import annotations
 
 import asyncio
 import errno
+import gzip
 import hmac
 import http
 import ipaddress
@@ -44,6 +52,7 @@ import time
 import urllib.parse
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from pathlib import Path
 
 from viser.infra import Message
 from websockets.asyncio.client import ClientConnection, connect
@@ -55,7 +64,16 @@ from websockets.http11 import Request, Response
 from websockets.typing import Subprotocol
 
 from sct_sim.errors import InvalidInputError
+from sct_sim.ui.input_channel import InputChannels
 
+#: The page's input script: where the page asks for it, the file, and the tag that asks.
+INPUT_SCRIPT_PATH = "/sct_sim/input.js"
+INPUT_SCRIPT = Path(__file__).with_name("input.js")
+INPUT_SCRIPT_TAG = f'<script src="{INPUT_SCRIPT_PATH}" defer></script>'.encode()
+#: The input script's websocket.
+INPUT_PATH = "/sct_sim/input"
+#: The paths of viser's index page.
+INDEX_PATHS = ("", "/", "/index.html")
 #: The query parameter of the start URL that carries the token.
 TOKEN_PARAM = "token"
 #: Browsers connected at once, by default, and the most ``--max-browsers`` may allow.
@@ -185,6 +203,7 @@ class Counts:
     flooding: int = 0  # connections closed for their rate (1008)
     too_big: int = 0  # connections closed for a message over MAX_MESSAGE_BYTES (1009)
     refused_messages: int = 0  # messages of REFUSED_MESSAGES, dropped
+    input_channels: int = 0  # input websockets accepted
 
 
 class Gateway:
@@ -198,6 +217,8 @@ class Gateway:
         max_browsers: Websockets relayed at once.
         rate_hz, burst: Each browser's message allowance (:class:`MessageBudget`).
         max_message_bytes: Largest message a browser may send.
+        inputs: The session's input channels (None: the page is relayed without the input
+            script, and its file and websocket are viser's 404).
 
     Attributes:
         counts: What was refused and dropped (:class:`Counts`).
@@ -207,7 +228,8 @@ class Gateway:
     def __init__(self, host: str, port: int, upstream_port: int, token: str | None = None,
                  max_browsers: int = MAX_BROWSERS, rate_hz: float = MESSAGE_RATE_HZ,
                  burst: int = MESSAGE_BURST,
-                 max_message_bytes: int = MAX_MESSAGE_BYTES) -> None:
+                 max_message_bytes: int = MAX_MESSAGE_BYTES,
+                 inputs: InputChannels | None = None) -> None:
         self.host, self.port, self.upstream_port = host, port, upstream_port
         self.token = None if token is None else check_token(token)
         self.max_browsers, self.rate_hz, self.burst = max_browsers, rate_hz, burst
@@ -215,6 +237,8 @@ class Gateway:
         self.loopback = is_loopback(host)
         self.counts = Counts()
         self.browsers = 0
+        self.inputs = inputs
+        self.input_sockets = 0
         self._loop: asyncio.AbstractEventLoop | None = None
         self._stopping: asyncio.Event | None = None
         self._thread: threading.Thread | None = None
@@ -315,6 +339,13 @@ class Gateway:
             return connection.respond(http.HTTPStatus.UNAUTHORIZED, (
                 "sct-sim teleop: this session needs its token: open the address that "
                 "`sct-sim teleop` printed when it started (it ends in ?token=...)\n"))
+        if upgrade and parts.path == INPUT_PATH:
+            if self.inputs is None:
+                return connection.respond(http.HTTPStatus.NOT_FOUND, "no input channel\n")
+            if self.input_sockets >= self.max_browsers:
+                self.counts.full += 1
+                return connection.respond(http.HTTPStatus.SERVICE_UNAVAILABLE, self._full_text())
+            return None
         if upgrade:
             if self.browsers >= self.max_browsers:
                 self.counts.full += 1
@@ -334,6 +365,15 @@ class Gateway:
             return Response(http.HTTPStatus.SERVICE_UNAVAILABLE.value, "Service Unavailable",
                             Headers([("Content-Type", "text/html; charset=utf-8"),
                                      ("Content-Length", str(len(body)))]), body)
+        if parts.path == INPUT_SCRIPT_PATH and self.inputs is not None:
+            body = INPUT_SCRIPT.read_bytes()
+            return Response(http.HTTPStatus.OK.value, "OK", Headers([
+                ("Content-Type", "application/javascript; charset=utf-8"),
+                ("Content-Length", str(len(body))), ("Cache-Control", "no-cache")]), body)
+        if parts.path in INDEX_PATHS and self.inputs is not None:
+            headers = Headers([(k, v) for k, v in request.headers.raw_items()
+                               if k.lower() != "accept-encoding"])  # to insert the tag
+            return with_input_script(await self._fetch(_without_token(request.path), headers))
         return await self._fetch(_without_token(request.path), request.headers)
 
     def _full_text(self) -> str:
@@ -394,14 +434,18 @@ class Gateway:
 
     # ------------------------------------------------------------------ websockets
     async def _relay(self, browser: ServerConnection) -> None:
-        """Relay one browser's websocket to viser and back until either side closes."""
+        """Relay one browser's websocket to viser and back until either side closes (the
+        input script's goes to :meth:`_input`)."""
+        path = _without_token(browser.request.path if browser.request else "/")
+        if urllib.parse.urlsplit(path).path == INPUT_PATH:
+            await self._input(browser)
+            return
         if self.browsers >= self.max_browsers:  # another handshake took the last place
             self.counts.full += 1
             await browser.close(CloseCode.TRY_AGAIN_LATER, "too many browsers")
             return
         self.browsers += 1
         try:
-            path = _without_token(browser.request.path if browser.request else "/")
             try:
                 upstream = await connect(
                     f"ws://127.0.0.1:{self.upstream_port}{path}",
@@ -460,9 +504,57 @@ class Gateway:
                 self.counts.relayed += 1
                 await upstream.send(message)
 
+    async def _input(self, browser: ServerConnection) -> None:
+        """The page script's input websocket: its messages go to the session's channels."""
+        assert self.inputs is not None
+        channel = self.inputs.open()
+        self.input_sockets += 1
+        self.counts.input_channels += 1
+        budget = MessageBudget(self.rate_hz, self.burst)
+        try:
+            async for message in browser:
+                verdict = budget.admit()
+                if verdict == "close":
+                    self.counts.flooding += 1
+                    await browser.close(CloseCode.POLICY_VIOLATION, "message rate limit")
+                    return
+                if verdict == "drop":
+                    self.counts.dropped += 1
+                elif not channel.receive(message):
+                    await browser.close(CloseCode.POLICY_VIOLATION, "not paired")
+                    return
+        except ConnectionClosed:
+            pass
+        finally:
+            channel.close()
+            self.input_sockets -= 1
+            sent = browser.protocol.close_sent
+            if sent is not None and sent.code == CloseCode.MESSAGE_TOO_BIG:
+                self.counts.too_big += 1
+
     async def _outbound(self, upstream: ClientConnection, browser: ServerConnection) -> None:
         async for message in upstream:
             await browser.send(message)
+
+
+def with_input_script(response: Response) -> Response:
+    """viser's index page with the input script's tag before ``</head>`` (a gzipped one is
+    unpacked first); any other response as it is."""
+    if response.status_code != 200 or not response.headers.get(
+            "Content-Type", "").startswith("text/html"):
+        return response
+    body = response.body
+    if response.headers.get("Content-Encoding", "identity") == "gzip":
+        body = gzip.decompress(body)
+    at = body.rfind(b"</head>")
+    if at < 0:
+        log.warning("viser's index page has no </head>: the input script is left out")
+        return response
+    body = body[:at] + INPUT_SCRIPT_TAG + body[at:]
+    headers = Headers([(k, v) for k, v in response.headers.raw_items()
+                       if k.lower() not in {"content-length", "content-encoding"}])
+    headers["Content-Length"] = str(len(body))
+    return Response(response.status_code, response.reason_phrase, headers, body)
 
 
 def _viser_subprotocol(connection: ServerConnection,

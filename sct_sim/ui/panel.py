@@ -55,6 +55,8 @@ class BrowserPanel:
             (demos are numbered from 1, as the saves number them).
         connected_at: When it connected (the session's clock).
         status, role, grasp, correct: Handles the redraw thread updates.
+        pairing: The hidden element with this browser's input pairing code (the page script
+            reads it, :mod:`sct_sim.ui.input_channel`).
     """
 
     demo_path: Any  # (made on the Files tab, read by the Drive tab's Stop & save demo)
@@ -70,6 +72,9 @@ class BrowserPanel:
         first = app.snapshot()
         self.role = gui.add_markdown(role_markdown(self.client, first))
         self.status = gui.add_markdown(status_markdown(self._news(first)))
+        # The page script's pairing code for this browser (sct_sim/ui/input_channel.py).
+        self.pairing = gui.add_html(
+            f'<span data-sct-pair="{app.inputs.code_for(self.client)}" hidden></span>')
         self.controls: list[Any] = []  # enabled only for the pilot
         tabs = gui.add_tab_group()
         with tabs.add_tab("Drive"):

@@ -28,6 +28,7 @@ from sct_sim.sim import get_scenario, load_scenario
 from sct_sim.sim.recording import APPROACH, DemoRecorder
 from sct_sim.trials import Outcome, OutcomeJudge, Sample
 from sct_sim.trials.drink_judge import DrinkJudge, DrinkSample
+from sct_sim.ui.input_channel import InputChannels
 from sct_sim.ui.roles import Roles
 from sct_sim.ui.status import NOTICES
 from sct_sim.ui.ticking import ErrorLog
@@ -103,6 +104,8 @@ class Session:
         self.seed = int(seed)
         self.correction_settings = correction
         self.roles = Roles()
+        # The page script's held keys and gamepad, per browser (sct_sim/ui/input_channel.py).
+        self.inputs = InputChannels(steers=self._input_steers)
         self.clock: Callable[[], float] = time.monotonic
         self.notice = ""
         self.geometry_version = 0
@@ -165,6 +168,11 @@ class Session:
         :func:`~sct_sim.ui.roles.pilot_only`), so a False for a browser counts in
         ``refused_inputs``: a watcher's input that arrived and was ignored."""
         return self.roles.is_pilot(client)
+
+    def _input_steers(self, client: int) -> bool:
+        """:meth:`is_pilot` for the input channel's thread."""
+        with self.lock:
+            return self.is_pilot(client)
 
     def _release_stick(self) -> None:
         """Drop the knob's command and every held axis (caller holds the lock)."""

@@ -1,0 +1,121 @@
+// sct-sim teleop: held keys and the browser's gamepad, sent to the session over a websocket of
+// the page's own (docs/design.md §8; the server's side is sct_sim/ui/input_channel.py).
+//
+// The page's panel holds a pairing code for this browser (an element with data-sct-pair); it is
+// the channel's first message, so the session knows which viser client the input belongs to.
+// Every later message is the whole state, sent when it changes and every HEARTBEAT_MS while
+// something is held (the session counts a state older than 0.5 s as zero).
+(() => {
+  "use strict";
+  const HEARTBEAT_MS = 100;  // input_channel.HEARTBEAT_S
+  const RETRY_MS = 1000;
+  // KeyboardEvent.code (the key's place, whatever the layout) -> [axis, sign]; the README's
+  // I/K (±x), J/L (±y), U/O (±z), as panel.py's AXES.
+  const KEYS = {
+    KeyI: [0, 1], KeyK: [0, -1], KeyJ: [1, 1], KeyL: [1, -1], KeyU: [2, 1], KeyO: [2, -1],
+  };
+  const held = new Set();
+  let pad = null;  // {axes, buttons} of the first standard-layout gamepad, or null
+  let socket = null;
+  let open = false;
+  let seq = 0;
+  let last = "";
+  let lastSent = 0;
+
+  function keysVector() {
+    const v = [0, 0, 0];
+    for (const code of held) {
+      const [axis, sign] = KEYS[code];
+      v[axis] += sign;
+    }
+    return v.map((x) => Math.max(-1, Math.min(1, x)));
+  }
+
+  function active() {
+    return pad !== null && (pad.axes.some((a) => a !== 0) || pad.buttons.some((b) => b));
+  }
+
+  function send(force) {
+    if (!open) return;
+    const state = JSON.stringify({keys: keysVector(), pad});
+    const now = performance.now();
+    const busy = held.size > 0 || active();
+    if (!force && state === last && !(busy && now - lastSent >= HEARTBEAT_MS)) return;
+    last = state;
+    lastSent = now;
+    seq += 1;
+    socket.send(JSON.stringify({seq, keys: keysVector(), pad}));
+  }
+
+  function releaseAll() {
+    held.clear();
+    pad = null;
+    send(true);
+  }
+
+  function typing(target) {
+    return target instanceof HTMLElement &&
+      (target.isContentEditable || /^(INPUT|TEXTAREA|SELECT)$/.test(target.tagName));
+  }
+
+  // Capture phase on window: before viser's hotkeys (which listen further down), so while the
+  // channel is open a movement key moves by its real key-down and key-up only.
+  window.addEventListener("keydown", (e) => {
+    if (!(e.code in KEYS) || e.ctrlKey || e.metaKey || e.altKey || typing(e.target)) return;
+    if (!open) return;  // no channel: viser's hotkeys steer as before
+    e.stopImmediatePropagation();
+    e.preventDefault();
+    if (e.repeat || held.has(e.code)) return;
+    held.add(e.code);
+    send(true);
+  }, true);
+  window.addEventListener("keyup", (e) => {
+    if (!held.has(e.code)) return;
+    e.stopImmediatePropagation();
+    held.delete(e.code);
+    send(true);
+  }, true);
+  window.addEventListener("blur", releaseAll);
+  window.addEventListener("pagehide", releaseAll);
+  document.addEventListener("visibilitychange", () => {
+    if (document.visibilityState !== "visible") releaseAll();
+  });
+
+  function poll() {
+    const focused = document.visibilityState === "visible" && document.hasFocus();
+    const pads = focused && navigator.getGamepads ? [...navigator.getGamepads()] : [];
+    const found = pads.find((p) => p && p.connected && p.mapping === "standard");
+    pad = found ? {
+      axes: [...found.axes].map((a) => (Number.isFinite(a) ? a : 0)),
+      buttons: [...found.buttons].map((b) => !!b.pressed),
+    } : null;
+    send(false);
+    requestAnimationFrame(poll);
+  }
+
+  function connect() {
+    const element = document.querySelector("[data-sct-pair]");
+    if (!element) {
+      setTimeout(connect, 200);  // the panel is not drawn yet
+      return;
+    }
+    const code = element.getAttribute("data-sct-pair");
+    const scheme = location.protocol === "https:" ? "wss:" : "ws:";
+    socket = new WebSocket(`${scheme}//${location.host}/sct_sim/input`);
+    socket.onopen = () => {
+      socket.send(JSON.stringify({pair: code}));
+      open = true;
+      last = "";
+      send(true);
+    };
+    socket.onclose = () => {
+      open = false;
+      held.clear();
+      setTimeout(connect, RETRY_MS);  // a new viser connection shows a new code
+    };
+  }
+
+  connect();
+  requestAnimationFrame(poll);
+  setInterval(() => send(false), HEARTBEAT_MS);  // rAF stops in a hidden tab; this does not
+})();
