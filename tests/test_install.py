@@ -68,12 +68,18 @@ def test_the_wheel_lists_every_package_and_every_data_file():
     shipped = set()
     for package, patterns in data.items():
         root = mapped.get(package)
-        if root is None:  # a sub-package of a mapped one: sct_sim.assets.sct -> assets/sct
-            parent = next(p for p in mapped if package.startswith(p + "."))
+        parent = next((p for p in mapped if package.startswith(p + ".")), None)
+        if root is None and parent is not None:  # sct_sim.assets.sct -> assets/sct
             root = mapped[parent].joinpath(*package[len(parent) + 1 :].split("."))
+        elif root is None:  # a package of the source tree: sct_sim.ui -> sct_sim/ui
+            root = REPO.joinpath(*package.split("."))
         for pattern in patterns:
             shipped |= set(root.glob(pattern))
     on_disk = {p for folder in mapped.values() for p in folder.rglob("*") if p.is_file()}
+    # Files of the source tree that are not Python (the page's input script) ship too.
+    on_disk |= {p for p in (REPO / "sct_sim").rglob("*") if p.is_file()
+                and p.suffix not in {".py", ".pyc"} and p.name != "py.typed"
+                and "__pycache__" not in p.parts}
     assert on_disk == shipped, f"not in the wheel: {sorted(map(str, on_disk - shipped))}"
 
 

@@ -4,6 +4,7 @@ One server and one browser serve the whole module; every test starts from a rese
 Button presses go through the page's DOM; the effects are checked on the server.
 """
 
+import contextlib
 import io
 import socket
 import threading
@@ -59,8 +60,8 @@ def run_ticks(app, seconds=0.3):
 
 
 class Session:
-    def __init__(self, served, browser):
-        self.served, self.browser = served, browser
+    def __init__(self, served, browser, init_script=None):
+        self.served, self.browser, self.init_script = served, browser, init_script
         self.server, self.app, self.page = served.server, served.app, served.page
         self.url = served.url  # the gateway's: the page is tested as users reach it
 
@@ -68,6 +69,8 @@ class Session:
         """A new browser on the page, once it is usable: connected, its panel and the
         scene's bodies drawn (the time it takes goes into the test summary)."""
         ctx = self.browser.new_context(viewport={"width": width, "height": height})
+        if self.init_script is not None:  # run in every page before the page's own scripts
+            ctx.add_init_script(self.init_script)
         tab = ctx.new_page()
         n = len(self.app.clients)
         start = time.monotonic()
@@ -163,8 +166,9 @@ class Session:
                    "the page to draw the reset constraint")
 
 
-@pytest.fixture(scope="module")
-def s():
+@contextlib.contextmanager
+def session_in_chromium(init_script=None):
+    """A served session and headless Chromium with one tab open on it (the pilot's)."""
     from playwright.sync_api import sync_playwright
 
     from sct_sim.ui import serve
@@ -172,7 +176,7 @@ def s():
     served = serve(port=0)
     pw = sync_playwright().start()
     browser = pw.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS, headless=True)
-    session = Session(served, browser)
+    session = Session(served, browser, init_script)
     try:
         session.ctx, session.tab, session.pilot = session.open_tab()
         yield session
@@ -180,6 +184,12 @@ def s():
         browser.close()
         pw.stop()
         served.stop()
+
+
+@pytest.fixture(scope="module")
+def s():
+    with session_in_chromium() as session:
+        yield session
 
 
 @pytest.fixture(scope="module")

@@ -7,9 +7,7 @@ import time
 import numpy as np
 import pytest
 from helpers import KEY_CM
-from test_ui_browser import Session, pytestmark, run_ticks, wait_until  # noqa: F401
-
-from sct_sim.ui.headless import CHROMIUM, CHROMIUM_ARGS
+from test_ui_browser import pytestmark, run_ticks, session_in_chromium, wait_until  # noqa: F401
 
 #: A standard-layout gamepad the test sets from Python (window.__sctPad); the real
 #: navigator.getGamepads is replaced before the page's scripts run.
@@ -25,30 +23,9 @@ navigator.getGamepads = () => [{
 
 @pytest.fixture(scope="module")
 def s():
-    from playwright.sync_api import sync_playwright
-
-    from sct_sim.ui import serve
-
-    served = serve(port=0)
-    pw = sync_playwright().start()
-    browser = pw.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS, headless=True)
-    session = Session(served, browser)
-    original = browser.new_context
-
-    def with_fake_gamepad(**kwargs):
-        ctx = original(**kwargs)
-        ctx.add_init_script(FAKE_GAMEPAD)
-        return ctx
-
-    browser.new_context = with_fake_gamepad
-    try:
-        session.ctx, session.tab, session.pilot = session.open_tab()
+    with session_in_chromium(FAKE_GAMEPAD) as session:
         wait_until(lambda: session.app.inputs.paired(session.pilot), 30, "the input channel")
         yield session
-    finally:
-        browser.close()
-        pw.stop()
-        served.stop()
 
 
 def target(app):
@@ -56,33 +33,52 @@ def target(app):
         return app.runtime.target.copy()
 
 
-def test_a_held_key_moves_continuously_and_stops_within_a_tick_of_key_up(s):
-    s.reset()
+def hold_key(s, key, seconds, repeat_s=0.033):
+    """Hold ``key`` for ``seconds`` with the browser's auto-repeat (key-downs with ``repeat``
+    set); the target's z at each repeat, the seconds held (from before the first key-down to
+    after the key-up: an upper bound), and the target at the key-up."""
+    app = s.app
+    if seconds < 0.2:  # a tap: down and up timed inside the browser's driver
+        began = time.monotonic()
+        s.tab.keyboard.press(key, delay=1000 * seconds)
+        return [], time.monotonic() - began, target(app)
+    s.tab.keyboard.down(key)
+    began, samples = time.monotonic(), []
+    while time.monotonic() - began < seconds:
+        time.sleep(min(repeat_s, max(0.0, seconds - (time.monotonic() - began))))
+        if time.monotonic() - began < seconds:
+            s.tab.keyboard.down(key)
+        samples.append(target(app)[2])
+    s.tab.keyboard.up(key)
+    return samples, time.monotonic() - began, target(app)
+
+
+@pytest.mark.parametrize("seconds", [1.0, 0.1])
+def test_a_held_key_moves_continuously_and_stops_within_a_tick_of_key_up(s, seconds):
+    """The target moves v_max while U is held, and after the key-up no more than the ticks the
+    key-up needs to reach the session (≤ 1 cm, #27; the numbers go into the summary)."""
     app = s.app
     s.tab.mouse.click(5, 300)  # focus the page, not a text field
     dt, v_max = app.sim.control_dt, app.runtime.sct.v_max
-    start = target(app)
-    s.tab.keyboard.down("KeyU")
-    began, samples = time.monotonic(), []
-    while time.monotonic() - began < 1.0:
-        time.sleep(0.033)  # the browser's auto-repeat: key-downs with repeat set
-        s.tab.keyboard.down("KeyU")
-        samples.append(target(app)[2])
-    assert not app.holding  # viser's hotkey lease did not also move the arm
-    s.tab.keyboard.up("KeyU")
-    up_at = target(app)
-    held_s = time.monotonic() - began
-    run_ticks(app, 0.5)
-    end = target(app)
-    run_ticks(app, 0.3)
-    np.testing.assert_array_equal(target(app), end)  # stopped
-    rises = np.diff(samples[len(samples) // 4:])
-    assert np.all(rises >= 0) and np.count_nonzero(rises) > len(rises) // 2, samples
-    moved = float(np.linalg.norm(up_at - start))
-    overrun = float(np.linalg.norm(end - up_at))
-    KEY_CM.append((100 * moved, held_s, 100 * overrun))
-    assert moved > 0.5 * v_max * 0.5  # moved for most of the second it was held
-    assert overrun <= max(0.01, 2 * v_max * dt), (overrun, v_max, dt)
+    for _ in range(3):
+        s.reset()
+        start = target(app)
+        samples, held_s, up_at = hold_key(s, "KeyU", seconds)
+        assert not app.holding  # viser's hotkey lease did not also move the arm
+        run_ticks(app, 0.5)
+        end = target(app)
+        run_ticks(app, 0.3)
+        np.testing.assert_array_equal(target(app), end)  # stopped
+        moved = float(np.linalg.norm(up_at - start))
+        overrun = float(np.linalg.norm(end - up_at))
+        KEY_CM.append((100 * moved, held_s, 100 * overrun))
+        # The sim runs at most real time: held for held_s, it moved at most that long.
+        assert moved + overrun <= v_max * (held_s + 2 * dt) + 1e-4
+        assert overrun <= 0.01, (overrun, v_max, dt)
+        if seconds >= 1.0:  # held for a second: moved for most of it, and all along
+            assert moved > 0.5 * v_max * held_s
+            rises = np.diff(samples[len(samples) // 4:])
+            assert np.all(rises >= 0) and np.count_nonzero(rises) > len(rises) // 2, samples
 
 
 def test_a_gamepad_drives_the_arm_and_its_button_grasps(s):

@@ -61,7 +61,8 @@ __all__ = ["HOLD_LEASE_S", "KEY_LEASE_S", "MAX_LAG_S", "MODES", "STOP_TIMEOUT_S"
 #: at once (:meth:`TeleopApp.release`); the lease only bounds a lost release, and it is long
 #: because a browser busy with software WebGL sends the 20 Hz hold messages up to ~1 s apart.
 HOLD_LEASE_S = 1.5
-#: How long one hotkey press keeps its axis deflected, s (browser key repeat renews it).
+#: How long one hotkey press keeps its axis deflected, s (browser key repeat renews it), when
+#: the page's input script is not paired (it sends real key-up: :meth:`TeleopApp.hold`).
 KEY_LEASE_S = 0.3
 #: A hold button's (or hotkey's) deflection when it slides the red sphere in correction mode
 #: (pushes mostly along the path): at full deflection the sphere crossed half the path in
@@ -138,7 +139,9 @@ class TeleopApp(RecordingControls, PlaybackControls):
         ``press`` numbers the presses of the axis's buttons (the page counts them, in the
         order the browser sent them): a hold of a press already released (:meth:`release`),
         arriving late, is refused, so a release ends its press whatever order the two messages
-        reach the session in. None (the hotkeys, which have no release): always a new lease.
+        reach the session in. None (the hotkeys, which have no release): a new lease, unless
+        the browser's input script is paired: its own key-down and key-up move the axis then,
+        and the lease would move it twice.
         """
         if axis not in (0, 1, 2):
             return False
