@@ -20,7 +20,7 @@ def pytest_terminal_summary(terminalreporter):
         )
     for moved, held, overrun in KEY_CM:
         terminalreporter.write_line(
-            f"teleop page: U held {held:.2f} s (key repeat) moved the target {moved:.1f} cm, "
+            f"teleop page: U held {held:.2f} s moved the target {moved:.1f} cm, "
             f"and {overrun:.2f} cm after its key-up (headless Chromium)")
 
 
