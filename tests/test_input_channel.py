@@ -192,3 +192,22 @@ def test_a_press_after_a_quiet_spell_fires_and_one_held_through_a_stall_does_not
     inputs.take(3)
     assert channel.receive(state(4, pad=pad))
     assert inputs.take(3)[1] == {Button.CORRECT}
+
+
+def test_a_resting_pads_drift_does_not_move_the_arm_and_a_push_does():
+    from sct_sim.ui.app import TeleopApp
+
+    app = TeleopApp()
+    app.connect(1)
+    channel = app.inputs.open()
+    assert channel.receive(json.dumps({"pair": app.inputs.code_for(1)}))
+    start = app.runtime.target.copy()
+    drift = {"axes": [0.03, -0.04, 0.0, 0.02], "buttons": [False] * 17}
+    assert channel.receive(state(1, pad=drift))
+    for _ in range(50):
+        app.step_once()
+    np.testing.assert_array_equal(app.runtime.target, start)
+    assert channel.receive(state(2, (0, 0, 1), pad=drift))  # U held as well: moves
+    for _ in range(50):
+        app.step_once()
+    assert np.linalg.norm(app.runtime.target - start) > 0.3 * app.runtime.sct.v_max * 50 * 0.01

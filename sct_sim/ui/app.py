@@ -31,7 +31,7 @@ from typing import Any
 import numpy as np
 
 from sct_sim.constraints import Constraint
-from sct_sim.devices import STALE_AFTER_S, Button, Tick, apply_profile
+from sct_sim.devices import PRESETS, STALE_AFTER_S, Button, Tick, apply_profile
 from sct_sim.errors import InvalidInputError, one_line
 from sct_sim.sct import SharedControlTemplate, check_command
 from sct_sim.sct.tilt import TiltState
@@ -211,6 +211,10 @@ class TeleopApp(RecordingControls, PlaybackControls):
             if self.pilot is None:
                 return False
             keys, pressed = self.inputs.take(self.pilot)
+            # A pad's sticks rest near, not at, zero: without a profile of the person's, the
+            # page script's input gets the default one's dead zone, as a local gamepad does.
+            if self.profile is None:
+                keys = apply_profile(PRESETS["default"], keys)[0]
             self._press(pressed if tick is None else tick.pressed)
             trigger, self._trigger = self._trigger, False
             switch, self._switch = self._switch, False
