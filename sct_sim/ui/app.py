@@ -31,7 +31,7 @@ from typing import Any
 import numpy as np
 
 from sct_sim.constraints import Constraint
-from sct_sim.devices import STALE_AFTER_S, Button, Tick, apply_profile
+from sct_sim.devices import PRESETS, STALE_AFTER_S, Button, Tick, apply_profile
 from sct_sim.errors import InvalidInputError, one_line
 from sct_sim.sct import SharedControlTemplate, check_command
 from sct_sim.sct.tilt import TiltState
@@ -61,7 +61,8 @@ __all__ = ["HOLD_LEASE_S", "KEY_LEASE_S", "MAX_LAG_S", "MODES", "STOP_TIMEOUT_S"
 #: at once (:meth:`TeleopApp.release`); the lease only bounds a lost release, and it is long
 #: because a browser busy with software WebGL sends the 20 Hz hold messages up to ~1 s apart.
 HOLD_LEASE_S = 1.5
-#: How long one hotkey press keeps its axis deflected, s (browser key repeat renews it).
+#: How long one hotkey press keeps its axis deflected, s (browser key repeat renews it), when
+#: the page's input script is not paired (it sends real key-up: :meth:`TeleopApp.hold`).
 KEY_LEASE_S = 0.3
 #: A hold button's (or hotkey's) deflection when it slides the red sphere in correction mode
 #: (pushes mostly along the path): at full deflection the sphere crossed half the path in
@@ -92,6 +93,7 @@ class TeleopApp(RecordingControls, PlaybackControls):
 
     def disconnect(self, client: int) -> None:
         """A browser left. A pilot leaving mid-correction discards that correction."""
+        self.inputs.forget(client)
         with self.lock:
             if not self.roles.disconnect(client):
                 return
@@ -137,11 +139,15 @@ class TeleopApp(RecordingControls, PlaybackControls):
         ``press`` numbers the presses of the axis's buttons (the page counts them, in the
         order the browser sent them): a hold of a press already released (:meth:`release`),
         arriving late, is refused, so a release ends its press whatever order the two messages
-        reach the session in. None (the hotkeys, which have no release): always a new lease.
+        reach the session in. None (the hotkeys, which have no release): a new lease, unless
+        the browser's input script is paired: its own key-down and key-up move the axis then,
+        and the lease would move it twice.
         """
         if axis not in (0, 1, 2):
             return False
         if press is not None and press <= self._released.get((client, axis), 0):
+            return False
+        if press is None and self.inputs.paired(client):  # the page script has real key-up
             return False
         self._leases[axis] = (float(np.sign(sign)), time.monotonic() + lease_s, press)
         return True
@@ -159,14 +165,17 @@ class TeleopApp(RecordingControls, PlaybackControls):
         self._leases.pop(axis, None)
         return True
 
-    def _command(self) -> Any:
+    def _command(self, keys: np.ndarray) -> Any:
+        """The page's command this tick: the knob, plus the held buttons' and the input
+        channel's ``keys`` (held keys and the gamepad), clipped."""
         now = time.monotonic()
         self._leases = {a: v for a, v in self._leases.items() if v[1] > now}
-        if not self._leases:
+        if not self._leases and not np.any(keys):
             return self._knob
         held = np.zeros(3)
         for axis, (sign, _, _) in self._leases.items():
             held[axis] = sign
+        held = np.clip(held + keys, -1.0, 1.0)
         corr = self.runtime.correction
         if corr is not None:  # a held slide (no bend) goes slower, to place the red sphere
             along, across = corr.split(held)
@@ -201,13 +210,17 @@ class TeleopApp(RecordingControls, PlaybackControls):
                 return False
             if self.pilot is None:
                 return False
-            if tick is not None:
-                self._press(tick.pressed)
+            keys, pressed = self.inputs.take(self.pilot)
+            # A pad's sticks rest near, not at, zero: without a profile of the person's, the
+            # page script's input gets the default one's dead zone, as a local gamepad does.
+            if self.profile is None:
+                keys = apply_profile(PRESETS["default"], keys)[0]
+            self._press(pressed if tick is None else tick.pressed)
             trigger, self._trigger = self._trigger, False
             switch, self._switch = self._switch, False
             try:
                 try:
-                    u = check_command(self._command() if tick is None else tick.command)
+                    u = check_command(self._command(keys) if tick is None else tick.command)
                     if tick is None and self.profile is not None:
                         u, self._page_filter = apply_profile(
                             self.profile, u, self._page_filter, self.sim.control_dt)
