@@ -130,6 +130,26 @@ def test_a_watchers_state_is_counted_not_taken():
     assert not inputs.open().receive(json.dumps({"pair": "00"}))
 
 
+def test_a_key_held_while_watching_moves_nothing_after_a_handover_until_let_go():
+    inputs = InputChannels()
+    pilot, watcher = inputs.open(), inputs.open()
+    assert pilot.receive(json.dumps({"pair": inputs.code_for(1)}))
+    assert watcher.receive(json.dumps({"pair": inputs.code_for(2)}))
+    np.testing.assert_array_equal(inputs.take(1)[0], 0)
+    pad = {"axes": [], "buttons": [True]}  # A: grasp, held with +z while watching
+    assert watcher.receive(state(1, (0, 0, 1), pad=pad))
+    for _ in range(3):  # control handed to 2: its old hold neither moves nor fires
+        u, pressed = inputs.take(2)
+        np.testing.assert_array_equal(u, 0)
+        assert pressed == frozenset()
+    assert watcher.receive(state(2))  # let go
+    np.testing.assert_array_equal(inputs.take(2)[0], 0)
+    assert watcher.receive(state(3, (0, 0, 1), pad=pad))  # a new press steers and fires
+    u, pressed = inputs.take(2)
+    np.testing.assert_array_equal(u, [0, 0, 1])
+    assert pressed == {Button.GRASP}
+
+
 # ---------------------------------------------------------------- through a session
 def test_a_held_key_moves_the_target_and_a_release_stops_it_next_tick(session):  # noqa: F811
     app = session.app

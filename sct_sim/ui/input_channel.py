@@ -73,6 +73,8 @@ class InputChannels:
         self._devices: dict[int, RemoteDevice] = {}
         self._up_seen: dict[int, frozenset[Button]] = {}
         self._open: dict[int, int] = {}  # client -> its open, paired channels
+        self._taker: int | None = None  # the client the last take was for (the pilot)
+        self._latched: set[int] = set()  # took over holding something: zero until released
         self.malformed = 0
         self.unpaired = 0
 
@@ -91,6 +93,7 @@ class InputChannels:
             device = self._devices.pop(client, None)
             self._up_seen.pop(client, None)
             self._open.pop(client, None)
+            self._latched.discard(client)
         if device is not None:
             device.close()
 
@@ -107,7 +110,8 @@ class InputChannels:
     def take(self, client: int | None) -> tuple[np.ndarray, frozenset[Button]]:
         """``client``'s command now (zero when it has none or it is stale) and the buttons that
         went down since the last take (each press once; a button held when the channel opened
-        or through a stall fires only after a release)."""
+        or through a stall fires only after a release). The first take for a new ``client``
+        (control handed over) gives zero until whatever it held is let go."""
         with self._lock:
             device = self._devices.get(client) if client is not None else None
             if device is None or client is None:
@@ -116,6 +120,20 @@ class InputChannels:
             # The script repeats only a state that holds something: an old one holding nothing
             # is the current one, an old one holding something is a stall.
             held = bool(np.any(reading.command) or reading.buttons)
+            if client != self._taker:
+                # A new pilot: what it held while it watched moves nothing until let go (it
+                # was not steering when it pressed), and its held buttons fire only after a
+                # release.
+                if self._taker is not None:
+                    self._up_seen[client] = frozenset()
+                    if held:
+                        self._latched.add(client)
+                self._taker = client
+            if client in self._latched:
+                if held:
+                    self._up_seen[client] = frozenset(Button) - reading.buttons
+                    return np.zeros(3), frozenset()
+                self._latched.discard(client)
             if held and is_stale(reading, self._clock()):
                 self._up_seen[client] = frozenset()
                 return np.zeros(3), frozenset()
