@@ -17,7 +17,7 @@ from sct_sim.sim import SCENARIOS
 from sct_sim.sim.scenarios import get_scenario
 from sct_sim.trials import MAX_TRIALS
 from sct_sim.trials.executors import EXECUTORS, make_executor
-from sct_sim.trials.runner import TIME_LIMITS
+from sct_sim.trials.judge import TIME_LIMITS
 from sct_sim.trials.sweep import (
     SweepSpec,
     check_out_dir,

@@ -21,15 +21,9 @@ from sct_sim.commands.argtypes import (
     sct_file,
 )
 from sct_sim.errors import SctSimError
-from sct_sim.fileio import check_output_dir, check_outputs
-from sct_sim.resources import default_sct
-from sct_sim.sim import SCENARIOS
-from sct_sim.sim.scenarios import get_scenario
-from sct_sim.trials import MAX_TRIALS, TrialConfig, format_table, run_trials
-from sct_sim.trials.episodes import EpisodeOutputs
-from sct_sim.trials.executors import available_cpus
-from sct_sim.trials.output import OUTPUT_KINDS, write_outputs
-from sct_sim.trials.runner import TIME_LIMITS
+from sct_sim.sim.scenarios import SCENARIOS, get_scenario
+from sct_sim.trials.judge import TIME_LIMITS
+from sct_sim.trials.stats import MAX_TRIALS
 from sct_sim.users import PILOTS
 
 
@@ -86,6 +80,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def capped_workers(args: argparse.Namespace, command: str) -> int:
     """The ``--workers`` to use: capped at the CPU count, with a warning (argparse has checked
     ``--seed``, ``--n`` and ``--workers`` themselves)."""
+    from sct_sim.trials.executors import available_cpus
+
     cpus = available_cpus()
     if args.workers > cpus and not getattr(args, "ray_address", None):
         print(
@@ -98,6 +94,13 @@ def capped_workers(args: argparse.Namespace, command: str) -> int:
 
 
 def run(args: argparse.Namespace) -> int:
+    # Imported here so that ``--help`` and argument errors cost no trial machinery.
+    from sct_sim.fileio import check_output_dir, check_outputs
+    from sct_sim.resources import default_sct
+    from sct_sim.trials import TrialConfig, format_table, run_trials
+    from sct_sim.trials.episodes import EpisodeOutputs
+    from sct_sim.trials.output import OUTPUT_KINDS, write_outputs
+
     workers = capped_workers(args, "trials")
     wanted = {"json": args.out, "csv": args.csv, "png": args.plot}
     flags = {"json": "--out", "csv": "--csv", "png": "--plot"}

@@ -4,19 +4,24 @@ May import numpy, scipy, :mod:`sct_sim.learning` and :mod:`sct_sim.constraints`;
 :mod:`sct_sim.ui`. The runtime drives a simulation through its public methods only.
 """
 
-from sct_sim.sct.learn import learn_sct, learn_state
-from sct_sim.sct.quaternions import wxyz_to_xyzw, xyzw_to_wxyz
-from sct_sim.sct.runtime import DirectTeleop, Runtime, check_command
-from sct_sim.sct.skills import SKILLS, LearnedSpec, Skill, skill_for
-from sct_sim.sct.template import Anchor, GripperMode, SctState, SharedControlTemplate
-from sct_sim.sct.tilt import TiltState
-from sct_sim.sct.transitions import (
-    LiftedAndHeld,
-    Reached,
-    TiltedAndBack,
-    Transition,
-    UserTrigger,
-)
+from typing import TYPE_CHECKING
+
+from sct_sim.lazy import lazy_exports
+
+if TYPE_CHECKING:
+    from sct_sim.sct.learn import learn_sct, learn_state
+    from sct_sim.sct.quaternions import wxyz_to_xyzw, xyzw_to_wxyz
+    from sct_sim.sct.runtime import DirectTeleop, Runtime, check_command
+    from sct_sim.sct.skills import SKILLS, LearnedSpec, Skill, skill_for
+    from sct_sim.sct.template import Anchor, GripperMode, SctState, SharedControlTemplate
+    from sct_sim.sct.tilt import TiltState
+    from sct_sim.sct.transitions import (
+        LiftedAndHeld,
+        Reached,
+        TiltedAndBack,
+        Transition,
+        UserTrigger,
+    )
 
 __all__ = [
     "SKILLS",
@@ -41,3 +46,5 @@ __all__ = [
     "wxyz_to_xyzw",
     "xyzw_to_wxyz",
 ]
+
+__getattr__, __dir__ = lazy_exports(globals())

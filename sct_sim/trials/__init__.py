@@ -12,16 +12,21 @@
 * :mod:`~sct_sim.trials.maps`: the sweep's success-rate heatmaps.
 """
 
-from sct_sim.trials.batch import run_trials
-from sct_sim.trials.judge import FAILURE_REASONS, Outcome, OutcomeJudge, Sample, classify
-from sct_sim.trials.output import (
-    format_table,
-    plot_results,
-    write_csv,
-    write_json,
-)
-from sct_sim.trials.runner import DEFAULT_SCT, TrialConfig, TrialRunner
-from sct_sim.trials.stats import MAX_TRIALS, summarize, trial_seeds, wilson_interval
+from typing import TYPE_CHECKING
+
+from sct_sim.lazy import lazy_exports
+
+if TYPE_CHECKING:
+    from sct_sim.trials.batch import run_trials
+    from sct_sim.trials.judge import FAILURE_REASONS, Outcome, OutcomeJudge, Sample, classify
+    from sct_sim.trials.output import (
+        format_table,
+        plot_results,
+        write_csv,
+        write_json,
+    )
+    from sct_sim.trials.runner import DEFAULT_SCT, TrialConfig, TrialRunner
+    from sct_sim.trials.stats import MAX_TRIALS, summarize, trial_seeds, wilson_interval
 
 __all__ = [
     "DEFAULT_SCT",
@@ -42,3 +47,5 @@ __all__ = [
     "write_csv",
     "write_json",
 ]
+
+__getattr__, __dir__ = lazy_exports(globals())

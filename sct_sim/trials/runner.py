@@ -34,9 +34,6 @@ from sct_sim.trials.judge import FAILURE_REASONS, OutcomeJudge, Sample
 from sct_sim.users import PilotTask, SimulatedUser, observe, pilot_for
 from sct_sim.users.drink_pilot import DrinkPilot
 
-#: Trial length of each task by default, s: a pick takes a pilot 5-15 s; a drink 25-35 s with
-#: the SCT and 45-70 s with mode switching.
-TIME_LIMITS = {"pick": 30.0, "drink": 90.0}
 #: The drink baseline's target stays this near the measured TCP, m: two ticks of the arm's
 #: fastest motion, enough for it to follow at full speed.
 DRINK_LEASH_M = 0.03

@@ -7,24 +7,28 @@ an SCT in correction mode, looking at the table, the object and the live bent co
 Both are found by name in :data:`PILOTS` and :data:`CORRECTORS` (:mod:`sct_sim.users.registry`).
 """
 
-from sct_sim.users.corrector import (
-    CORRECTION_SETTINGS,
-    CORRECTOR_PRESETS,
-    Corrector,
-    CorrectorParams,
-    TableView,
-    run_correction,
-)
-from sct_sim.users.pilot import PRESETS, Observation, Pilot, PilotParams, get_preset, observe
-from sct_sim.users.registry import (
-    CORRECTORS,
-    PILOTS,
-    CorrectorTask,
-    PilotTask,
-    SimulatedCorrector,
-    SimulatedUser,
-    pilot_for,
-)
+from typing import TYPE_CHECKING
+
+from sct_sim.lazy import lazy_exports
+
+if TYPE_CHECKING:
+    from sct_sim.users.corrector import (
+        CORRECTION_SETTINGS,
+        Corrector,
+        TableView,
+        run_correction,
+    )
+    from sct_sim.users.corrector_presets import CORRECTOR_PRESETS, CorrectorParams
+    from sct_sim.users.pilot import PRESETS, Observation, Pilot, PilotParams, get_preset, observe
+    from sct_sim.users.registry import (
+        CORRECTORS,
+        PILOTS,
+        CorrectorTask,
+        PilotTask,
+        SimulatedCorrector,
+        SimulatedUser,
+        pilot_for,
+    )
 
 __all__ = [
     "CORRECTION_SETTINGS",
@@ -47,3 +51,5 @@ __all__ = [
     "pilot_for",
     "run_correction",
 ]
+
+__getattr__, __dir__ = lazy_exports(globals())

@@ -22,20 +22,19 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Protocol
+from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
 
 from sct_sim.errors import InvalidInputError
 from sct_sim.registry import Registry
-from sct_sim.users.corrector import (
-    CORRECTOR_PRESETS,
-    CorrectableRuntime,
-    Corrector,
-    TableView,
-)
-from sct_sim.users.drink_pilot import DrinkPilot
+from sct_sim.users.corrector_presets import CORRECTOR_PRESETS
 from sct_sim.users.pilot import PRESETS, Observation, Pilot
+
+# The drinking pilot and the corrector are imported when one is built: naming the people
+# (``--user`` and its --help) costs neither the drinking scene nor correction mode.
+if TYPE_CHECKING:
+    from sct_sim.users.corrector import CorrectableRuntime, Corrector, TableView
 
 
 @dataclass(frozen=True)
@@ -109,6 +108,8 @@ class PresetPilot:
     preset: str
 
     def __call__(self, task: PilotTask) -> Pilot:
+        from sct_sim.users.drink_pilot import DrinkPilot
+
         if task.task == "drink":
             return DrinkPilot.from_preset(self.preset, task.grasp_height,
                                           mode_switching=task.mode_switching)
@@ -122,6 +123,8 @@ class PresetCorrector:
     preset: str
 
     def __call__(self, task: CorrectorTask) -> Corrector:
+        from sct_sim.users.corrector import Corrector
+
         return Corrector(task.table, task.object_pos, task.grasp_height,
                          CORRECTOR_PRESETS[self.preset], seed=task.seed)
 
@@ -139,6 +142,8 @@ def pilot_for(name: str, task: PilotTask) -> SimulatedUser:
         InvalidInputError: an unknown name (the message lists the known ones), or a pilot
             that cannot do the task (a drink needs a DrinkPilot).
     """
+    from sct_sim.users.drink_pilot import DrinkPilot
+
     pilot = PILOTS[name](task)
     if task.task == "drink" and not isinstance(pilot, DrinkPilot):
         raise InvalidInputError(
