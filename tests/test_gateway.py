@@ -6,6 +6,7 @@ import http.client
 import json
 import os
 import signal
+import socket
 import statistics
 import subprocess
 import sys
@@ -25,6 +26,7 @@ from websockets.exceptions import ConnectionClosed, InvalidStatus
 from websockets.sync.client import connect
 
 from sct_sim.errors import InvalidInputError
+from sct_sim.ui.cli import TOKEN_ENV, token_from_env
 from sct_sim.ui.gateway import (
     MESSAGE_RATE_HZ,
     Gateway,
@@ -32,6 +34,7 @@ from sct_sim.ui.gateway import (
     check_token,
     is_loopback,
     message_type,
+    reachable_host,
 )
 
 REPO = Path(__file__).resolve().parents[1]
@@ -87,6 +90,25 @@ def test_loopback_names_and_tokens():
     for bad in ["", "x" * 257, "a b", "a;b", "a=b", "é"]:
         with pytest.raises(InvalidInputError):
             check_token(bad)
+
+
+def test_a_wildcard_host_is_shown_as_an_address_of_this_machine():
+    for host in ["127.0.0.1", "::1", "10.1.2.3", "example.org"]:
+        assert reachable_host(host) == host
+    for wildcard, family in [("0.0.0.0", socket.AF_INET), ("", socket.AF_INET)]:
+        shown = reachable_host(wildcard)
+        assert shown not in ("0.0.0.0", "")
+        if shown != socket.gethostname():  # an address: this machine can listen on it
+            with socket.socket(family, socket.SOCK_STREAM) as s:
+                s.bind((shown, 0))
+    assert Gateway("0.0.0.0", 8080, 1).url == f"http://{reachable_host('0.0.0.0')}:8080"
+
+
+def test_a_token_from_the_environment_is_checked_and_named_in_its_error():
+    assert token_from_env({}) is None
+    assert token_from_env({TOKEN_ENV: TOKEN}) == TOKEN
+    with pytest.raises(InvalidInputError, match=r"^\$SCT_SIM_TOKEN: a token has"):
+        token_from_env({TOKEN_ENV: ""})
 
 
 def test_the_budget_drops_over_its_rate_and_closes_a_flood():
@@ -408,8 +430,8 @@ def test_a_flood_of_knob_messages_does_not_slow_the_simulation(session):
 
 
 # ---------------------------------------------------------------------- the console command
-def start_teleop(*flags):
-    env = {**os.environ, "PYTHONPATH": str(REPO), "PYTHONUNBUFFERED": "1"}
+def start_teleop(*flags, **environ):
+    env = {**os.environ, "PYTHONPATH": str(REPO), "PYTHONUNBUFFERED": "1", **environ}
     proc = subprocess.Popen(
         [sys.executable, "-m", "sct_sim.cli", "teleop", "--port", "0", *flags],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
@@ -433,7 +455,9 @@ def stop_teleop(proc, how=signal.SIGTERM):
 def test_the_command_beyond_loopback_prints_its_token_once_and_enforces_it():
     proc, url = start_teleop("--host", "0.0.0.0")
     try:
-        assert url.startswith("http://0.0.0.0:") and "/?token=" in url
+        # The address printed is one another machine can open: not the wildcard.
+        assert url.startswith(f"http://{reachable_host('0.0.0.0')}:") and "/?token=" in url
+        assert "0.0.0.0" not in url
         port, token = port_of(url), url.split("token=")[1]
         assert len(token) >= 32
         assert get(port)[0] == 401
@@ -469,6 +493,18 @@ def test_the_command_on_loopback_opens_as_the_readme_says_and_warns_without_a_to
     try:
         assert url.startswith("http://127.0.0.1:") and url.endswith(f"/?token={TOKEN}")
         assert get(port_of(url))[0] == 401
+    finally:
+        stop_teleop(proc)
+    # The same token from the environment: the session has it, the process list does not.
+    proc, url = start_teleop(SCT_SIM_TOKEN=TOKEN)
+    try:
+        assert url.endswith(f"/?token={TOKEN}") and get(port_of(url))[0] == 401
+        assert TOKEN not in Path(f"/proc/{proc.pid}/cmdline").read_text()
+    finally:
+        stop_teleop(proc)
+    proc, url = start_teleop("--no-token", SCT_SIM_TOKEN=TOKEN)  # the flag wins
+    try:
+        assert "token" not in url and get(port_of(url))[0] == 200
     finally:
         stop_teleop(proc)
 

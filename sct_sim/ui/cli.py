@@ -18,10 +18,12 @@ import concurrent.futures
 import contextlib
 import errno
 import io
+import os
 import signal
 import socket
 import sys
 import time
+from collections.abc import Mapping
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, NamedTuple
 
@@ -43,6 +45,8 @@ if TYPE_CHECKING:
     from sct_sim.ui.page import TeleopPage
 
 #: How long a host name may take to resolve before the command gives up, s.
+#: The environment variable a token can be given in (out of ``ps``, unlike ``--token``).
+TOKEN_ENV = "SCT_SIM_TOKEN"
 RESOLVE_TIMEOUT_S = 5.0
 
 
@@ -60,8 +64,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     access = parser.add_mutually_exclusive_group()
     access.add_argument(
         "--token", type=_token, default=None,
-        help="the token a browser must show (default: a random one when --host is not "
-        "loopback, none on loopback)",
+        help=f"the token a browser must show (default: ${TOKEN_ENV} if set, which other users "
+        "of this machine cannot read in the process list; else a random one when --host is "
+        "not loopback, none on loopback)",
     )
     access.add_argument("--no-token", action="store_true",
                         help="no token, even beyond loopback (warns)")
@@ -81,6 +86,21 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help=f"input profile: a preset ({', '.join(PRESETS)}) or a JSON file (default: "
         "default for a device, none for the page)",
     )
+
+
+def token_from_env(environ: Mapping[str, str] = os.environ) -> str | None:
+    """The token in :data:`TOKEN_ENV`, checked, or None if it is not set.
+
+    Raises:
+        InvalidInputError: The variable is set to something that is not a token.
+    """
+    text = environ.get(TOKEN_ENV)
+    if text is None:
+        return None
+    try:
+        return check_token(text)
+    except InvalidInputError as exc:
+        raise InvalidInputError(f"${TOKEN_ENV}: {exc}") from None
 
 
 def _token(text: str) -> str:
@@ -232,7 +252,8 @@ def _interrupt(signum, frame) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    served = serve(args.scenario, args.sct, args.host, args.port, token=args.token,
+    token = args.token if args.token is not None or args.no_token else token_from_env()
+    served = serve(args.scenario, args.sct, args.host, args.port, token=token,
                    no_token=args.no_token, max_browsers=args.max_browsers,
                    max_record_s=args.max_record_s, device=args.device,
                    profile=args.profile)

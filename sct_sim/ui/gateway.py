@@ -46,6 +46,7 @@ import http
 import ipaddress
 import logging
 import secrets
+import socket
 import string
 import threading
 import time
@@ -122,6 +123,28 @@ def is_loopback(host: str) -> bool:
         return ipaddress.ip_address(name).is_loopback
     except ValueError:
         return False
+
+
+def reachable_host(host: str) -> str:
+    """The host to put in the address to open: ``host`` itself, unless it is a wildcard
+    (``0.0.0.0``, ``::``), which no browser can open from another machine; then this machine's
+    outward address (the source address of a route to a public address; no packet is sent),
+    or its name when it has no route."""
+    name = host.strip().strip("[]")
+    try:
+        wildcard = ipaddress.ip_address(name).is_unspecified
+    except ValueError:
+        wildcard = name == ""
+    if not wildcard:
+        return host
+    family, probe = ((socket.AF_INET6, "2001:db8::1") if ":" in name
+                     else (socket.AF_INET, "192.0.2.1"))  # documentation ranges: never routed
+    try:
+        with socket.socket(family, socket.SOCK_DGRAM) as udp:
+            udp.connect((probe, 9))
+            return str(udp.getsockname()[0])
+    except OSError:
+        return socket.gethostname()
 
 
 def check_token(text: str) -> str:
@@ -285,7 +308,8 @@ class Gateway:
     @property
     def url(self) -> str:
         """The address to open: with ``?token=…`` when the session has one."""
-        host = f"[{self.host}]" if ":" in self.host else self.host
+        shown = reachable_host(self.host)
+        host = f"[{shown}]" if ":" in shown else shown
         base = f"http://{host}:{self.port}"
         return f"{base}/?{TOKEN_PARAM}={self.token}" if self.token else base
 
