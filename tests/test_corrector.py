@@ -193,7 +193,8 @@ def test_adapt_command(tmp_path, capsys):
     adapted = SharedControlTemplate.load(out)
     assert len(adapted.states[0].corrections) == 1
     captured = capsys.readouterr()
-    assert "NOT satisfied" in captured.out
+    assert rep["state"] == adapted.states[0].name == "approach"
+    assert "state 'approach': NOT satisfied" in captured.out
     assert "correcting" in captured.err and "strokes=" in captured.err  # the progress bar
     assert "sim s" in captured.err
 

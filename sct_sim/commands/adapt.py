@@ -65,9 +65,10 @@ def run(args: argparse.Namespace) -> int:
     if args.report:
         files.append((args.report, (json.dumps(report, indent=1) + "\n").encode()))
     path = atomic_write_many(files)[0]  # the SCT and its report, all or none
-    state = "satisfied" if report["satisfied"] else "NOT satisfied (time limit)"
+    verdict = "satisfied" if report["satisfied"] else "NOT satisfied (time limit)"
     print(
-        f"{args.user} corrector on {args.scenario}: {state}; modulation time "
+        f"{args.user} corrector on {args.scenario}, state {report['state']!r}: {verdict}; "
+        f"modulation time "
         f"{report['modulation_time_s']:.1f} s (in the mode {report['mode_time_s']:.1f} s), "
         f"{report['n_strokes']} strokes, {report['n_commands']} commands, deformation "
         f"{report['deformation_pct']:.1f} % -> {path}"

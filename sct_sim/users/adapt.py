@@ -32,7 +32,9 @@ def adapt(
 
     Returns:
         The adapted SCT (its ``source`` and ``scene`` say how it was made) and the report:
-        scenario, object (x, y), user, seed and the :func:`run_correction` record.
+        scenario, object (x, y), user, seed, the state corrected (the first: the corrector
+        knows the approach's problems, table clearance and grasp height) and the
+        :func:`run_correction` record.
 
     Raises:
         InvalidInputError: an unknown corrector (:data:`~sct_sim.users.CORRECTORS`),
@@ -53,6 +55,7 @@ def adapt(
         placement_checker(scenario).check(object_xy)
     sim.reset(seed=seed, object_xy=object_xy)
     runtime = Runtime(sim, sct, correction=CORRECTION_SETTINGS)
+    corrected = runtime.state.name  # the corrector bends the state the session starts in
     corrector = make_corrector(CorrectorTask(
         TableView.from_sim(sim), sim.object_pose()[0], sim.scenario.grasp_height, seed=seed
     ))
@@ -65,6 +68,7 @@ def adapt(
         "object_xy": sim.object_pose()[0][:2].tolist(),
         "user": user,
         "seed": seed,
+        "state": corrected,
         **report,
     }
     return sct, report
