@@ -92,6 +92,37 @@ def test_loopback_names_and_tokens():
             check_token(bad)
 
 
+@pytest.mark.parametrize("gateway", [{"request_rate_hz": 2.0, "request_burst": 4}],
+                         indirect=True)
+def test_an_address_over_its_request_rate_is_told_to_wait(gateway):
+    port = gateway.get_port()
+    assert [get(port)[0] for _ in range(4)] == [200] * 4  # the burst
+    status, headers, body = get(port)
+    assert status == 429 and headers["Retry-After"] == "5" and b"too many requests" in body
+    with pytest.raises(InvalidStatus, match="429"):
+        ws(port).close()  # a websocket handshake is a request like any other
+    assert gateway.counts.throttled == 2
+    time.sleep(0.6)  # one request's worth of allowance back
+    assert get(port)[0] == 200
+
+
+def test_the_request_allowances_forget_idle_addresses_first(monkeypatch):
+    import sct_sim.ui.gateway as gw
+
+    monkeypatch.setattr(gw, "MAX_TRACKED_ADDRESSES", 3)
+    g = Gateway("127.0.0.1", 0, 1, request_rate_hz=1000.0, request_burst=2)
+
+    class Peer:
+        def __init__(self, address):
+            self.remote_address = (address, 1)
+
+    for address in ["10.0.0.1", "10.0.0.2", "10.0.0.3"]:
+        assert g._request_allowed(Peer(address)) and g._request_allowed(Peer(address))
+    time.sleep(0.01)  # all three refill: idle
+    assert g._request_allowed(Peer("10.0.0.4"))
+    assert list(g._requests) == ["10.0.0.4"]  # the idle ones were forgotten, not the new one
+
+
 def test_a_wildcard_host_is_shown_as_an_address_of_this_machine():
     for host in ["127.0.0.1", "::1", "10.1.2.3", "example.org"]:
         assert reachable_host(host) == host

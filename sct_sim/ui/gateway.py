@@ -17,6 +17,10 @@ passed these checks:
   still name that site. A websocket from a page of another origin is refused at any address.
 - **Browsers.** At most ``max_browsers`` websockets at once; the next browser's page is a 503
   saying why (its websocket, if it gets that far, a 503 too).
+- **Requests.** One address may make :data:`REQUEST_RATE_HZ` requests (page files, websocket
+  handshakes) a second in bursts of :data:`REQUEST_BURST`; the rest get a 429 with a
+  ``Retry-After``. A page load is a few requests (viser's client is one HTML file), so only a
+  script opening connections in a loop, or guessing tokens, meets the limit.
 - **Messages.** A browser may send :data:`MESSAGE_RATE_HZ` messages a second in bursts of up to
   :data:`MESSAGE_BURST`: the rest are dropped and counted, and one that sends at more than twice
   that rate for a second is disconnected (1008, policy violation). A message larger than
@@ -85,6 +89,13 @@ MAX_BROWSERS_LIMIT = 64
 #: and a held button repeats on the server; a browser sends at most ~100 a second.
 MESSAGE_RATE_HZ = 200.0
 MESSAGE_BURST = 400
+#: Requests one remote address may make per second, sustained, and in one burst; how many
+#: addresses' allowances are kept (idle ones, whose allowance is full again, are forgotten
+#: first) and what a throttled request is told to wait, s.
+REQUEST_RATE_HZ = 10.0
+REQUEST_BURST = 60
+MAX_TRACKED_ADDRESSES = 4096
+RETRY_AFTER_S = 5
 #: Largest message a browser may send. The page asks a browser for nothing bigger than a few
 #: kilobytes (the first-frame render is 8 × 8 pixels).
 MAX_MESSAGE_BYTES = 1 << 20
@@ -211,6 +222,10 @@ class MessageBudget:
         self._dropped_in_window += 1
         return "close" if self._dropped_in_window > self.rate_hz else "drop"
 
+    def idle(self) -> bool:
+        """True once the allowance has refilled: forgetting this sender changes nothing."""
+        return self._level + (self.clock() - self._at) * self.rate_hz >= self.burst
+
 
 @dataclass
 class Counts:
@@ -219,6 +234,7 @@ class Counts:
 
     relayed: int = 0  # browsers' messages relayed to viser
     refused: int = 0  # requests without a valid token (401, 403)
+    throttled: int = 0  # requests over their address's rate (429)
     foreign: int = 0  # requests naming another host, websockets from another origin (403)
     full: int = 0  # browsers turned away at max_browsers (503)
     dropped: int = 0  # messages over a browser's rate, dropped
@@ -242,6 +258,7 @@ class Gateway:
         max_message_bytes: Largest message a browser may send.
         inputs: The session's input channels (None: the page is relayed without the input
             script, and its file and websocket are viser's 404).
+        request_rate_hz, request_burst: Each remote address's request allowance.
 
     Attributes:
         counts: What was refused and dropped (:class:`Counts`).
@@ -252,7 +269,9 @@ class Gateway:
                  max_browsers: int = MAX_BROWSERS, rate_hz: float = MESSAGE_RATE_HZ,
                  burst: int = MESSAGE_BURST,
                  max_message_bytes: int = MAX_MESSAGE_BYTES,
-                 inputs: InputChannels | None = None) -> None:
+                 inputs: InputChannels | None = None,
+                 request_rate_hz: float = REQUEST_RATE_HZ,
+                 request_burst: int = REQUEST_BURST) -> None:
         self.host, self.port, self.upstream_port = host, port, upstream_port
         self.token = None if token is None else check_token(token)
         self.max_browsers, self.rate_hz, self.burst = max_browsers, rate_hz, burst
@@ -262,6 +281,8 @@ class Gateway:
         self.browsers = 0
         self.inputs = inputs
         self.input_sockets = 0
+        self.request_rate_hz, self.request_burst = request_rate_hz, request_burst
+        self._requests: dict[str, MessageBudget] = {}  # by remote address
         self._loop: asyncio.AbstractEventLoop | None = None
         self._stopping: asyncio.Event | None = None
         self._thread: threading.Thread | None = None
@@ -345,6 +366,12 @@ class Gateway:
         query = urllib.parse.parse_qsl(parts.query, keep_blank_values=True)
         given = [value for key, value in query if key == TOKEN_PARAM]
         upgrade = request.headers.get("Upgrade", "").lower() == "websocket"
+        if not self._request_allowed(connection):
+            self.counts.throttled += 1
+            response = connection.respond(http.HTTPStatus.TOO_MANY_REQUESTS, (
+                "sct-sim teleop: too many requests from this address; wait a few seconds\n"))
+            response.headers["Retry-After"] = str(RETRY_AFTER_S)
+            return response
         if not self._host_allowed(request.headers.get("Host")):
             self.counts.foreign += 1
             return connection.respond(http.HTTPStatus.FORBIDDEN, (
@@ -399,6 +426,20 @@ class Gateway:
                                if k.lower() != "accept-encoding"])  # to insert the tag
             return with_input_script(await self._fetch(_without_token(request.path), headers))
         return await self._fetch(_without_token(request.path), request.headers)
+
+    def _request_allowed(self, connection: ServerConnection) -> bool:
+        """Charge one request to the remote address's allowance (:data:`REQUEST_RATE_HZ`)."""
+        peer = connection.remote_address
+        address = str(peer[0]) if peer else ""
+        budget = self._requests.get(address)
+        if budget is None:
+            if len(self._requests) >= MAX_TRACKED_ADDRESSES:
+                self._requests = {a: b for a, b in self._requests.items() if not b.idle()}
+                if len(self._requests) >= MAX_TRACKED_ADDRESSES:  # all busy: the oldest goes
+                    del self._requests[next(iter(self._requests))]
+            budget = self._requests[address] = MessageBudget(self.request_rate_hz,
+                                                             self.request_burst)
+        return budget.admit() == "pass"
 
     def _full_text(self) -> str:
         return (f"This teleop session already has {self.max_browsers} browsers connected "
