@@ -342,11 +342,11 @@ def test_far_points_project_into_the_cylinder(state):
 def test_the_last_resort_pulls_in_towards_the_directrix(monkeypatch):
     """Without re-projection steps every far result comes from the bisection towards c(u):
     still admissible, and inside points are untouched."""
-    from sct_sim.constraints import cylinder
+    from sct_sim.constraints import projection
     from sct_sim.resources import OBJECT_ONLY_SCT
     from sct_sim.sct import SharedControlTemplate
 
-    monkeypatch.setattr(cylinder, "_REPROJECT", 0)
+    monkeypatch.setattr(projection, "_REPROJECT", 0)
     gc = SharedControlTemplate.load(OBJECT_ONLY_SCT).states[0].constraint
     rng = np.random.default_rng(3)
     p = rng.uniform(gc.centers.min(0) - 0.15, gc.centers.max(0) + 0.15, (1500, 3))
