@@ -150,6 +150,31 @@ def test_inside_unchanged_outside_on_boundary_idempotent(seed, n):
         assert gc.contains(p[k], tol=0.0) == inside[k]
 
 
+@SETTINGS
+@given(st.integers(0, 2**32 - 1), st.integers(2, 100))
+def test_one_point_path_matches_the_batch_path(seed, n):
+    """The one-point path (plain floats, plane sides from a matrix product where certain) and
+    the batch path (numpy blocks, plane sides element by element) are computed apart: project,
+    contains and closest agree on points in, around and far from the tube and beyond its ends."""
+    means, covs = smooth_cylinder(seed, n)
+    gc = GeneralizedCylinder.from_distribution(means, covs, n_std=N_STD)
+    rng = np.random.default_rng(seed + 7)
+    radius = gc.semi_axes.max()
+    ends = [means[e] + s * rng.uniform(0.0, 3.0 * radius, (50, 1)) * gc.tangents[e]
+            + rng.normal(0.0, radius, (50, 3)) for e, s in ((0, -1.0), (-1, 1.0))]  # fmt: skip
+    far = means[rng.integers(0, n, 50)] + rng.normal(0.0, 10.0 * radius, (50, 3))
+    p = np.concatenate([near_points(means, covs, rng, 300), far, *ends])
+    proj = gc.project(p)
+    np.testing.assert_allclose([gc.project(q) for q in p], proj, rtol=0, atol=1e-12)
+    for tol in (0.0, 1e-9):
+        np.testing.assert_array_equal([gc.contains(q, tol=tol) for q in p], gc.contains(p, tol))
+    s, index, offset = gc.closest(p)
+    one = [gc.closest(q) for q in p]
+    np.testing.assert_allclose([o[0] for o in one], s, rtol=0, atol=1e-12)
+    np.testing.assert_array_equal([o[1] for o in one], index)
+    np.testing.assert_allclose([o[2] for o in one], offset, rtol=0, atol=1e-12)
+
+
 @pytest.mark.slow
 @SETTINGS
 @given(st.integers(0, 2**32 - 1))

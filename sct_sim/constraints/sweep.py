@@ -34,6 +34,9 @@ import numpy as np
 from sct_sim.errors import InvalidInputError
 
 _DEGENERATE = 1e-20  # squared norm below which a blended unit vector has no direction
+# Margin on F_i per unit of |x| + |y| + |z| + max|k| beyond which a matrix product's sign is
+# certain: it and plane_sides each err by at most 4 roundings (4 · 2⁻⁵³ ≈ 4.4e-16); 4.5x that.
+_F_ROUNDING = 4e-15
 
 Vec3 = tuple[float, float, float]
 
@@ -62,6 +65,15 @@ class Section(NamedTuple):
     qc: float
 
 
+_new_section = tuple.__new__  # builds a Section from a tuple without NamedTuple's keyword layer
+
+
+def _side(x: Any, y: Any, z: Any, tx: Any, ty: Any, tz: Any, k: Any) -> Any:
+    """F = (p − μ)·t = t·p − k, term by term in one fixed order: floats or arrays alike, so the
+    one-point and block paths get F bit for bit alike (see :meth:`SweptPlanes.plane_sides`)."""
+    return x * tx + y * ty + z * tz - k
+
+
 def _segment_root(a: float, b: float, c: float) -> float:
     """Root in [0, 1] of c + b u + a u², which changes sign between u = 0 and u = 1."""
     disc = b * b - 4.0 * a * c
@@ -69,12 +81,15 @@ def _segment_root(a: float, b: float, c: float) -> float:
     if qq == 0.0:  # then c = 0 (a sign change with b = 0 and disc = 0 means a root at 0)
         return 0.0
     u = c / qq  # the smaller root in magnitude; stable form, exact also when a = 0
+    if 0.0 <= u <= 1.0:
+        return u
     if a != 0.0:
-        u2 = qq / a
         # Rounding may push the true root a hair outside [0, 1]: take the nearer one.
-        if max(-u2, u2 - 1.0, 0.0) < max(-u, u - 1.0, 0.0):
+        u2 = qq / a
+        d2 = -u2 if u2 < 0.0 else (u2 - 1.0 if u2 > 1.0 else 0.0)
+        if d2 < (-u if u < 0.0 else u - 1.0):
             u = u2
-    return min(max(u, 0.0), 1.0)
+    return 0.0 if u < 0.0 else (1.0 if u > 1.0 else u)
 
 
 def _segment_roots(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> np.ndarray:
@@ -115,12 +130,23 @@ class SweptPlanes:
         self._end = c[-1]
         self._dt = np.einsum("ij,ij->i", d, t[:-1])
         self._dm = np.einsum("ij,ij->i", d, m)
-        # Plain-float rows for the one-point path, where numpy overhead on 3-vectors dominates.
-        self._rows = np.concatenate(
-            [c[:-1], d, m, self._dt[:, None], self._dm[:, None], t[:-1], e1[:-1], de, qv[:-1], dq],
-            axis=1,
-        ).tolist()
+        # Plain-float rows for the one-point path, where numpy overhead on 3-vectors dominates:
+        # what the place search needs of segment j, and what its section frame needs.
+        self._place_rows = [tuple(r) for r in np.concatenate(
+            [c[:-1], d, m, self._dt[:, None], self._dm[:, None], t[:-1], self._k[:-1, None]], axis=1
+        ).tolist()]  # fmt: skip
+        self._frame_rows = [tuple(r) for r in np.concatenate(
+            [c[:-1], d, t[:-1], m, e1[:-1], de, qv[:-1], dq], axis=1
+        ).tolist()]  # fmt: skip
         self._ends = (c[0].tolist(), c[-1].tolist())
+        self._last_plane = (*t[-1].tolist(), float(self._k[-1]))
+        self._reach = 10.0 * (1.0 + float(np.abs(c).sum(axis=1).max()))  # bounds |x|+|y|+|z|
+        margin = _F_ROUNDING * (self._reach + float(np.abs(self._k).max()))
+        # t_i·p ≥ k_i + margin (F_i surely ≥ 0) in the first N entries, t_i·p ≥ k_i − margin
+        # (F_i not surely < 0) in the last N, from one matrix product.
+        self._t2 = np.ascontiguousarray(np.concatenate([t, t]))
+        self._k2 = np.concatenate([self._k + margin, self._k - margin])
+        self._n = len(c)
         self._last: tuple[list[float] | None, Any] = (None, None)  # see section_one
 
     def plane_sides(self, x: Any, y: Any, z: Any) -> tuple[np.ndarray, np.ndarray]:
@@ -132,36 +158,86 @@ class SweptPlanes:
         an end plane whose cap crosses the plane before it (a bent or stopping end) the sign
         of F then changed which places the point has, and contains() disagreed.
         """
-        f = x * self._tx + y * self._ty + z * self._tz - self._k
+        f = _side(x, y, z, self._tx, self._ty, self._tz, self._k)
         return f, f >= 0.0
 
     # ------------------------------------------------------------------ one point (hot path)
 
-    def place_one(self, x: float, y: float, z: float) -> tuple[int, float, float]:
-        """(segment j, parameter u, end-plane shift) of the nearest place of one point."""
-        f, pos = self.plane_sides(x, y, z)
-        best, best_d2 = (0, 0.0, 0.0), math.inf
-        rows = self._rows
-        for j in np.flatnonzero(pos[:-1] != pos[1:]).tolist():
-            cx, cy, cz, dx, dy, dz, mx, my, mz, dt, dm = rows[j][:11]
+    def _sides_one(self, p: np.ndarray, x: float, y: float, z: float) -> bytes:
+        """The signs F_i ≥ 0 of :meth:`plane_sides` for one point, one byte (0 or 1) each.
+
+        One matrix product gives every t_i·p to within a few roundings of terms no larger than
+        |x| + |y| + |z| (|t_i| = 1), and plane_sides is as close to the exact F_i; so where
+        t_i·p clears k_i by ``_F_ROUNDING`` (reach + max|k|) the sign is certain. The rare F_i
+        closer to 0 (a point on a plane, such as the end caps projection clamps onto) are
+        recomputed as plane_sides does, so the decision stays bit for bit that of a block.
+        """
+        if abs(x) + abs(y) + abs(z) > self._reach:
+            return self.plane_sides(x, y, z)[1].tobytes()
+        n = self._n
+        both = (self._t2.dot(p) >= self._k2).tobytes()
+        sure = both[:n]
+        if sure == both[n:]:
+            return sure
+        sides = bytearray(sure)
+        tx, ty, tz, k = self._tx, self._ty, self._tz, self._k
+        for i in range(n):
+            if both[i] != both[n + i]:
+                f = _side(x, y, z, float(tx[i]), float(ty[i]), float(tz[i]), float(k[i]))
+                sides[i] = f >= 0.0
+        return bytes(sides)
+
+    def place_one(self, p: np.ndarray, x: float, y: float, z: float) -> tuple[int, float, float]:
+        """(segment j, parameter u, end-plane shift) of the nearest place of one point p =
+        (x, y, z): the candidates of the module docstring, nearest centre first, ties to the
+        lowest segment and then the ends, as :meth:`section_batch` breaks them."""
+        sides = self._sides_one(p, x, y, z)
+        first_behind = sides.find(0)
+        if first_behind < 0 or sides.find(1, first_behind) < 0:
+            # On or beyond planes 0 … m − 1 and behind the rest: one candidate only.
+            if first_behind < 0:
+                tx, ty, tz, k = self._last_plane
+                return self._n - 2, 1.0, _side(x, y, z, tx, ty, tz, k)
+            if first_behind == 0:
+                tx, ty, tz, k = self._place_rows[0][11:]
+                return 0, 0.0, _side(x, y, z, tx, ty, tz, k)
+            j = first_behind - 1
+            cx, cy, cz, _, _, _, mx, my, mz, dt, dm, tx, ty, tz, k = self._place_rows[j]
             qx, qy, qz = x - cx, y - cy, z - cz
-            u = _segment_root(-dm, qx * mx + qy * my + qz * mz - dt, float(f[j]))
+            f = _side(x, y, z, tx, ty, tz, k)  # F_j exactly as plane_sides has it
+            return j, _segment_root(-dm, qx * mx + qy * my + qz * mz - dt, f), 0.0
+        segments = []
+        for edge in (b"\x01\x00", b"\x00\x01"):  # F changes sign across segment j
+            j = sides.find(edge)
+            while j >= 0:
+                segments.append(j)
+                j = sides.find(edge, j + 1)
+        segments.sort()
+        best, best_d2 = (0, 0.0, 0.0), math.inf
+        rows = self._place_rows
+        for j in segments:
+            cx, cy, cz, dx, dy, dz, mx, my, mz, dt, dm, tx, ty, tz, k = rows[j]
+            f = _side(x, y, z, tx, ty, tz, k)
+            qx, qy, qz = x - cx, y - cy, z - cz
+            u = _segment_root(-dm, qx * mx + qy * my + qz * mz - dt, f)
             vx, vy, vz = qx - u * dx, qy - u * dy, qz - u * dz
             d2 = vx * vx + vy * vy + vz * vz
             if d2 < best_d2:
                 best, best_d2 = (j, u, 0.0), d2
-        if not pos[0]:  # behind the first end plane
+        if sides[0] == 0:  # behind the first end plane
             cx, cy, cz = self._ends[0]
             vx, vy, vz = x - cx, y - cy, z - cz
             d2 = vx * vx + vy * vy + vz * vz
             if d2 < best_d2:
-                best, best_d2 = (0, 0.0, float(f[0])), d2
-        if pos[-1]:  # on or beyond the last end plane
+                tx, ty, tz, k = rows[0][11:]
+                best, best_d2 = (0, 0.0, _side(x, y, z, tx, ty, tz, k)), d2
+        if sides[-1] == 1:  # on or beyond the last end plane
             cx, cy, cz = self._ends[1]
             vx, vy, vz = x - cx, y - cy, z - cz
             d2 = vx * vx + vy * vy + vz * vz
             if d2 < best_d2:
-                best = (len(rows) - 1, 1.0, float(f[-1]))
+                tx, ty, tz, k = self._last_plane
+                best = (len(rows) - 1, 1.0, _side(x, y, z, tx, ty, tz, k))
         return best
 
     def section_one(self, p: np.ndarray) -> Section:
@@ -178,9 +254,9 @@ class SweptPlanes:
         x, y, z = key
         if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(z)):
             raise InvalidInputError("p: expected finite values, got NaN or inf")
-        j, u, shift = self.place_one(x, y, z)
-        (cx, cy, cz, dx, dy, dz, mx, my, mz, _, _, tx, ty, tz,
-         ex, ey, ez, gx, gy, gz, qa, qb, qc, ra, rb, rc) = self._rows[j]  # fmt: skip
+        j, u, shift = self.place_one(p, x, y, z)
+        (cx, cy, cz, dx, dy, dz, tx, ty, tz, mx, my, mz,
+         ex, ey, ez, gx, gy, gz, qa, qb, qc, ra, rb, rc) = self._frame_rows[j]  # fmt: skip
         nx, ny, nz = tx + u * mx, ty + u * my, tz + u * mz
         nn = nx * nx + ny * ny + nz * nz
         if nn < _DEGENERATE:  # tangents reversing across a stall: use the vertex frame
@@ -199,11 +275,11 @@ class SweptPlanes:
         ex, ey, ez = ex * inv, ey * inv, ez * inv
         fx, fy, fz = ny * ez - nz * ey, nz * ex - nx * ez, nx * ey - ny * ex  # e2 = n × e1
         vx, vy, vz = bx - cx - u * dx, by - cy - u * dy, bz - cz - u * dz
-        y0 = vx * ex + vy * ey + vz * ez
-        y1 = vx * fx + vy * fy + vz * fz
-        qa, qb, qc = qa + u * ra, qb + u * rb, qc + u * rc
-        sec = Section(j, u, shift, (bx, by, bz), (ex, ey, ez), (fx, fy, fz), (vx, vy, vz),
-                      y0, y1, qa, qb, qc)  # fmt: skip
+        sec = _new_section(Section, (
+            j, u, shift, (bx, by, bz), (ex, ey, ez), (fx, fy, fz), (vx, vy, vz),
+            vx * ex + vy * ey + vz * ez, vx * fx + vy * fy + vz * fz,
+            qa + u * ra, qb + u * rb, qc + u * rc,
+        ))  # fmt: skip
         self._last = (key, sec)
         return sec
 
