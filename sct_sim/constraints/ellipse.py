@@ -36,12 +36,17 @@ def principal_axes(qa: float, qb: float, qc: float) -> tuple[float, float, float
         (a, b, cos θ, sin θ): semi-axes a ≥ b and the unit major-axis direction (cos θ, sin θ);
         the minor axis is (−sin θ, cos θ).
     """
-    h = math.hypot(0.5 * (qa - qc), qb)
+    half = 0.5 * (qa - qc)
+    h = math.hypot(half, qb)
     lmax = 0.5 * (qa + qc) + h
     lmin = (qa * qc - qb * qb) / lmax  # det / λmax: no cancellation for elongated ellipses
-    # The λmax eigenvector has angle ½·atan2(2qb, qa − qc); the major axis (λmin) is ⟂ to it.
-    phi = 0.5 * math.atan2(2.0 * qb, qa - qc)
-    return 1.0 / math.sqrt(lmin), 1.0 / math.sqrt(lmax), -math.sin(phi), math.cos(phi)
+    # The major axis is the λmin eigenvector, (qb, λmin − qa) or (λmin − qc, qb): the one in
+    # which λmin − q = −(|half| + h) has no cancellation (and no trigonometry on the hot path).
+    vx, vy = (qb, -(half + h)) if half >= 0.0 else (half - h, qb)
+    norm = math.hypot(vx, vy)
+    if norm == 0.0:  # a circle: any axis
+        return 1.0 / math.sqrt(lmin), 1.0 / math.sqrt(lmax), 1.0, 0.0
+    return 1.0 / math.sqrt(lmin), 1.0 / math.sqrt(lmax), vx / norm, vy / norm
 
 
 def closest_on_ellipse(
