@@ -33,8 +33,11 @@ if TYPE_CHECKING:
 __all__ = ["GeneralizedCylinder", "Predictor"]
 
 
+_F64 = np.dtype(np.float64)
+
+
 def _as_points(p: ArrayLike, name: str = "p") -> np.ndarray:
-    if isinstance(p, np.ndarray) and p.shape == (3,) and p.dtype == np.float64:
+    if type(p) is np.ndarray and p.dtype is _F64 and p.shape == (3,):
         return p  # hot path: finiteness is checked on the floats in SweptPlanes.section_one
     arr = np.asarray(p, dtype=float)
     if not (arr.shape == (3,) or (arr.ndim == 2 and arr.shape[1] == 3)):

@@ -19,12 +19,13 @@ from __future__ import annotations
 import numpy as np
 
 from sct_sim.constraints.ellipse import closest_on_ellipse, closest_on_ellipses
-from sct_sim.constraints.sweep import SweptPlanes
+from sct_sim.constraints.sweep import Section, SweptPlanes
 
 BATCH = 4096  # rows per block in batched queries: bounds the (K, N) temporaries
 _REPROJECT = 8  # re-projections of a result whose own place judges it outside (project_one)
 _PULL_STEPS = 40  # bisection steps of the last resort towards the directrix (2⁻⁴⁰ of the radius)
 CONSISTENT_TOL = 1e-9  # the result must pass contains() at its default tolerance
+_KEPT_R2 = (1.0 + CONSISTENT_TOL) ** 2
 
 
 def _r2(yy: np.ndarray, qv: np.ndarray) -> np.ndarray:
@@ -50,42 +51,53 @@ def contains_batch(planes: SweptPlanes, length: float, p: np.ndarray, tol: float
     return np.concatenate(out)
 
 
-def _project_step(planes: SweptPlanes, length: float, p: np.ndarray) -> tuple[np.ndarray, bool]:
-    """One projection in the section plane at p's place; True if p was inside (then
-    the result is p)."""
-    sec = planes.section_one(p)
-    base, e, f, y0, y1 = sec.base, sec.e1, sec.e2, sec.y0, sec.y1
-    r2 = sec.qa * y0 * y0 + 2.0 * sec.qb * y0 * y1 + sec.qc * y1 * y1
-    # What contains() accepts stays where it is: a boundary or end-plane point moved by
-    # rounding (1e-17) can get another place, where a bend puts it millimetres outside.
-    if r2 <= (1.0 + CONSISTENT_TOL) ** 2 and abs(sec.shift) <= CONSISTENT_TOL * length:
-        return p.copy(), True
+def _moved(sec: Section, r2: float) -> np.ndarray:
+    """The point of ``sec`` moved into its section: its base (clamped onto the end plane) if
+    that is inside, else base + B (y' − y) with y' the closest boundary point (only the
+    in-plane offset moves, the component along n is kept)."""
+    base = sec.base
     if r2 <= 1.0:
-        return np.array(base), False
+        return np.array(base)
+    y0, y1 = sec.y0, sec.y1
     z0, z1 = closest_on_ellipse(sec.qa, sec.qb, sec.qc, y0, y1)
-    # p + B (y' − y): only the in-plane offset moves, the component along n is kept.
+    e, f = sec.e1, sec.e2
     dy0, dy1 = z0 - y0, z1 - y1
     return np.array(
         [base[0] + dy0 * e[0] + dy1 * f[0], base[1] + dy0 * e[1] + dy1 * f[1],
          base[2] + dy0 * e[2] + dy1 * f[2]]
-    ), False  # fmt: skip
+    )  # fmt: skip
+
+
+def _project_step(planes: SweptPlanes, length: float, p: np.ndarray) -> np.ndarray | None:
+    """One projection in the section plane at p's place; None if p is inside."""
+    sec = planes.section_one(p)
+    y0, y1 = sec.y0, sec.y1
+    r2 = sec.qa * y0 * y0 + 2.0 * sec.qb * y0 * y1 + sec.qc * y1 * y1
+    # What contains() accepts stays where it is: a boundary or end-plane point moved by
+    # rounding (1e-17) can get another place, where a bend puts it millimetres outside.
+    if r2 <= _KEPT_R2 and abs(sec.shift) <= CONSISTENT_TOL * length:
+        return None
+    return _moved(sec, r2)
 
 
 def project_one(planes: SweptPlanes, length: float, p: np.ndarray) -> np.ndarray:
     """The admissible point for one target (module docstring)."""
-    q, inside = _project_step(planes, length, p)
-    if inside:
-        return q
+    q = _project_step(planes, length, p)
+    if q is None:
+        return p.copy()
     # A point farther out than the local radius of curvature lies in several section
     # planes. Its boundary point in the plane of its own place can have a place with a
     # nearer centre, where it is outside the section (contains() judges it there): then
     # project again from that place. This settles within one or two steps (at most two
     # of 75 000 random points around the shipped tubes); should it not, the point is
     # pulled in along its section plane towards the directrix, which is always inside.
+    # The first check usually passes, and it leaves q's section cached for the tick's next
+    # questions about the target (its orientation and progress).
     for _ in range(_REPROJECT):
-        if contains_one(planes, length, q, CONSISTENT_TOL):
+        stepped = _project_step(planes, length, q)  # None: q is inside (as contains() judges)
+        if stepped is None:
             return q
-        q = _project_step(planes, length, q)[0]
+        q = stepped
     if contains_one(planes, length, q, CONSISTENT_TOL):
         return q
     return _pull_in(planes, length, q)
@@ -122,7 +134,7 @@ def project_batch(planes: SweptPlanes, length: float, p: np.ndarray) -> np.ndarr
             target[outside] = closest_on_ellipses(q2, yy[outside])
         dy = target - yy
         block = base + dy[:, :1] * e + dy[:, 1:] * e2
-        kept = (r2 <= (1.0 + CONSISTENT_TOL) ** 2) & (
+        kept = (r2 <= _KEPT_R2) & (
             np.abs(shift) <= CONSISTENT_TOL * length
         )  # as in _project_step: what contains() accepts stays
         block[kept] = rows[kept]
