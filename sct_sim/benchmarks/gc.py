@@ -4,7 +4,8 @@ The cylinder comes from a KMP (N = 100, paper hyper-parameters) fitted on the sy
 approach demonstrations of ``sct-sim bench kmp``. Measured in one run:
 
 * one-point ``project`` (the SCT control loop's hot path) for inside and outside targets, plus
-  ``closest`` and the orientation lookup, as µs and as a fraction of a 1 kHz control tick;
+  ``closest`` and the orientation lookup, as µs and as a fraction of a 1 kHz control tick; the
+  targets are spread over this cylinder and the shipped SCT's (``_targets``);
 * one-point ``project`` over one ``mj_step`` of the ``cup-edge`` scene (holding its rest pose),
   timed in alternation, the median of the per-repeat ratios;
 * batch ``project`` throughput for K = 10⁴ points, and its per-point cost over the one-point
@@ -36,6 +37,8 @@ from sct_sim.benchmarks.kmp import synthetic_approach_demos
 from sct_sim.constraints import GeneralizedCylinder
 from sct_sim.fileio import JSON_REPORT, atomic_write_text, check_outputs
 from sct_sim.learning import KMP, align_demos, reference_distribution, spread_actions
+from sct_sim.resources import OBJECT_ONLY_SCT
+from sct_sim.sct import SharedControlTemplate
 from sct_sim.sim import load_scenario
 
 TICK_S = 1e-3  # 1 kHz control loop
@@ -76,24 +79,39 @@ def _mj_steps(n: int) -> Callable[[], object]:
     return partial(mujoco.mj_step, m, d, nstep=n)
 
 
-def _each(query: Callable[[np.ndarray], object], points: list[np.ndarray]) -> list[object]:
-    """One query per point: the per-tick use the benchmark times."""
-    return [query(p) for p in points]
+def _targets(
+    tubes: list[GeneralizedCylinder], rng: np.random.Generator, inside: bool, k: int = 100
+) -> list[tuple[GeneralizedCylinder, np.ndarray]]:
+    """``k`` (tube, target) pairs, taking the tubes in turn, all inside or all outside.
+
+    A target is at a random place along the whole directrix (a random segment and a random
+    point on it, not a section's own plane), at a random angle and 0-0.8 (inside) or 1.5-4
+    (outside) times the interpolated semi-axes; a draw that contains() does not class as
+    asked (possible near a bend) is drawn again.
+    """
+    out: list[tuple[GeneralizedCylinder, np.ndarray]] = []
+    while len(out) < k:
+        gc = tubes[len(out) % len(tubes)]
+        i = int(rng.integers(0, len(gc.centers) - 1))
+        u, angle = rng.uniform(), rng.uniform(0.0, 2.0 * np.pi)
+        frac = rng.uniform(0.0, 0.8) if inside else rng.uniform(1.5, 4.0)
+        a = (1.0 - u) * gc.semi_axes[i] + u * gc.semi_axes[i + 1]
+        p = (
+            (1.0 - u) * gc.centers[i]
+            + u * gc.centers[i + 1]
+            + frac * (a[0] * np.cos(angle) * gc.axes[i, 0] + a[1] * np.sin(angle) * gc.axes[i, 1])
+        )
+        if bool(gc.contains(p, tol=0.0)) == inside:
+            out.append((gc, p))
+    return out
 
 
-def _targets(gc: GeneralizedCylinder, rng: np.random.Generator, inside: bool) -> np.ndarray:
-    """100 targets along the whole directrix, all inside or all outside the cylinder."""
-    i = rng.integers(1, N_POINTS - 1, 100)
-    angle = rng.uniform(0.0, 2.0 * np.pi, (100, 1))
-    frac = rng.uniform(0.0, 0.8, (100, 1)) if inside else rng.uniform(1.5, 4.0, (100, 1))
-    a = gc.semi_axes[i]
-    p = (
-        gc.centers[i]
-        + frac * a[:, :1] * np.cos(angle) * gc.axes[i, 0]
-        + frac * a[:, 1:] * np.sin(angle) * gc.axes[i, 1]
-    )
-    assert np.all(gc.contains(p, tol=0.0) == inside)
-    return p
+def _each_project(targets: list[tuple[GeneralizedCylinder, np.ndarray]]) -> list[np.ndarray]:
+    return [gc.project(p) for gc, p in targets]
+
+
+def _each_closest(targets: list[tuple[GeneralizedCylinder, np.ndarray]]) -> list[object]:
+    return [gc.closest(p) for gc, p in targets]
 
 
 def run_benchmark(repeats: int, progress: bool = True) -> dict:
@@ -103,14 +121,17 @@ def run_benchmark(repeats: int, progress: bool = True) -> dict:
     kmp = KMP().fit(s, mu, sigma)
     s_star = np.linspace(0.0, 1.0, N_POINTS)
     gc = GeneralizedCylinder.from_kmp(kmp, n_points=N_POINTS)
+    states = SharedControlTemplate.load(OBJECT_ONLY_SCT).states
+    shipped = [getattr(st, "constraint", None) for st in states]  # hand-coded states have none
+    tubes = [gc] + [c for c in shipped if isinstance(c, GeneralizedCylinder)]
     rng = np.random.default_rng(0)
     quat = Rotation.random(N_POINTS, random_state=1).as_quat()
     loops: dict[str, Callable[[], object]] = {}
     for name, inside in (("inside", True), ("outside", False)):
-        pts = list(_targets(gc, rng, inside))
-        loops[f"project_{name}"] = partial(_each, gc.project, pts)
-        loops[f"closest_{name}"] = partial(_each, gc.closest, pts)
-    pts = list(_targets(gc, rng, False))
+        targets = _targets(tubes, rng, inside)
+        loops[f"project_{name}"] = partial(_each_project, targets)
+        loops[f"closest_{name}"] = partial(_each_closest, targets)
+    pts = [p for _, p in _targets([gc], rng, False)]
     loops["orientation"] = lambda: [gc.orientation(p, quat) for p in pts]
     batch = gc.centers[rng.integers(0, N_POINTS, BATCH)] + rng.normal(size=(BATCH, 3)) * (
         2.0 * gc.semi_axes.max()
@@ -134,8 +155,9 @@ def run_benchmark(repeats: int, progress: bool = True) -> dict:
         times[name] = _median(fn, repeats) / per
     one = {k: times[k] for k in loops}
     steps = _mj_steps(100)  # one step per point of a 100-point loop
-    over_step = {k: _median_ratio(loops[k], steps, repeats) for k in ("project_inside",
-                                                                     "project_outside")}
+    over_step = {
+        k: _median_ratio(loops[k], steps, repeats) for k in ("project_inside", "project_outside")
+    }
     return {
         "one_point_us": {k: 1e6 * v for k, v in one.items()},
         "one_point_over_mj_step": over_step,
