@@ -260,7 +260,8 @@ class GeneralizedCylinder:
         n1 = len(self.centers) - 1
         if arr.ndim == 1:
             sec = self._planes.section_one(arr)
-            offset = arr + np.subtract(sec.offset, sec.base)  # p − c(u), c(u) = base − offset
+            (x, y, z), (bx, by, bz), (vx, vy, vz) = arr.tolist(), sec.base, sec.offset
+            offset = np.array((x + (vx - bx), y + (vy - by), z + (vz - bz)))  # p − c(u)
             j, u = sec.segment, sec.u
             return (j + u) / n1, int(math.floor(j + u + 0.5)), offset
         ss, idx, offs = [], [], []

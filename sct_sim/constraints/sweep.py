@@ -263,7 +263,10 @@ class SweptPlanes:
             nx, ny, nz, nn, gx, gy, gz = tx, ty, tz, 1.0, 0.0, 0.0, 0.0
         inv = 1.0 / math.sqrt(nn)
         nx, ny, nz = nx * inv, ny * inv, nz * inv
-        bx, by, bz = x - shift * nx, y - shift * ny, z - shift * nz  # clamp onto the end plane
+        if shift:  # clamp onto the end plane
+            bx, by, bz = x - shift * nx, y - shift * ny, z - shift * nz
+        else:
+            bx, by, bz = x, y, z
         ex, ey, ez = ex + u * gx, ey + u * gy, ez + u * gz
         k = ex * nx + ey * ny + ez * nz
         ex, ey, ez = ex - k * nx, ey - k * ny, ez - k * nz
