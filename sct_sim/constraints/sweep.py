@@ -21,7 +21,9 @@ planes and the nearest one can switch; any projection onto a non-convex set jump
 here only far outside the tube.)
 
 One point goes through plain Python floats (the control loop's hot path, where numpy overhead
-on 3-vectors dominates), blocks through numpy; both decide by the same :meth:`plane_sides`.
+on 3-vectors dominates), blocks through numpy; both decide by :meth:`plane_sides`: a block calls
+it, one point reads the same signs off one matrix product wherever rounding cannot flip them
+and recomputes the rest with plane_sides' own expression (:meth:`SweptPlanes._sides_one`).
 """
 
 from __future__ import annotations
@@ -35,8 +37,10 @@ from sct_sim.errors import InvalidInputError
 
 _DEGENERATE = 1e-20  # squared norm below which a blended unit vector has no direction
 # Margin on F_i per unit of |x| + |y| + |z| + max|k| beyond which a matrix product's sign is
-# certain: it and plane_sides each err by at most 4 roundings (4 · 2⁻⁵³ ≈ 4.4e-16); 4.5x that.
+# plane_sides' sign: each errs by at most 4 roundings of such terms, together 8 · 2⁻⁵³ ≈ 8.9e-16;
+# the margin is 4.5 times that.
 _F_ROUNDING = 4e-15
+_PRUNE_SLACK = 1.0 + 1e-9  # a skipped segment's bound beats the best by far more than rounding
 
 Vec3 = tuple[float, float, float]
 
@@ -147,6 +151,7 @@ class SweptPlanes:
         self._t2 = np.ascontiguousarray(np.concatenate([t, t]))
         self._k2 = np.concatenate([self._k + margin, self._k - margin])
         self._n = len(c)
+        self._lengths = np.linalg.norm(d, axis=1).tolist()
         self._last: tuple[list[float] | None, Any] = (None, None)  # see section_one
 
     def plane_sides(self, x: Any, y: Any, z: Any) -> tuple[np.ndarray, np.ndarray]:
@@ -212,18 +217,29 @@ class SweptPlanes:
             while j >= 0:
                 segments.append(j)
                 j = sides.find(edge, j + 1)
-        segments.sort()
-        best, best_d2 = (0, 0.0, 0.0), math.inf
-        rows = self._place_rows
+        rows, lengths = self._place_rows, self._lengths
+        # Nearest start first: a centre on segment j is no nearer than |p − μ_j| − |d_j|, so
+        # a segment that cannot come within the best distance found is skipped (its d2 would
+        # be larger, never equal, so the choice — ties to the lowest segment — is unchanged).
+        order = []
         for j in segments:
+            cx, cy, cz = rows[j][:3]
+            qx, qy, qz = x - cx, y - cy, z - cz
+            order.append((qx * qx + qy * qy + qz * qz, j))
+        order.sort()
+        best, best_d2, best_j, best_r = (0, 0.0, 0.0), math.inf, -1, math.inf
+        for e2, j in order:
+            reach = best_r + lengths[j]
+            if e2 > reach * reach * _PRUNE_SLACK:
+                continue
             cx, cy, cz, dx, dy, dz, mx, my, mz, dt, dm, tx, ty, tz, k = rows[j]
             f = _side(x, y, z, tx, ty, tz, k)
             qx, qy, qz = x - cx, y - cy, z - cz
             u = _segment_root(-dm, qx * mx + qy * my + qz * mz - dt, f)
             vx, vy, vz = qx - u * dx, qy - u * dy, qz - u * dz
             d2 = vx * vx + vy * vy + vz * vz
-            if d2 < best_d2:
-                best, best_d2 = (j, u, 0.0), d2
+            if d2 < best_d2 or (d2 == best_d2 and j < best_j):
+                best, best_d2, best_j, best_r = (j, u, 0.0), d2, j, math.sqrt(d2)
         if sides[0] == 0:  # behind the first end plane
             cx, cy, cz = self._ends[0]
             vx, vy, vz = x - cx, y - cy, z - cz
