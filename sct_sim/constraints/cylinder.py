@@ -293,7 +293,11 @@ class GeneralizedCylinder:
             p: (3,) or (K, 3).
             quaternions: (N, 4) scalar-last table, see :meth:`orientation_at`.
         """
-        return self.orientation_at(self.closest(p)[0], quaternions)
+        arr = _as_points(p)
+        if arr.ndim == 1:  # the tick's path: only the place s = (j + u) / (N − 1) is needed
+            sec = self._planes.section_one(arr)
+            return self.orientation_at((sec.segment + sec.u) / (len(self.centers) - 1), quaternions)
+        return self.orientation_at(self.closest(arr)[0], quaternions)
 
     def to_trimesh(self, n_around: int = 32) -> trimesh.Trimesh:
         """Watertight triangle mesh of the cylinder: one ring per section plus two end caps

@@ -18,11 +18,13 @@ from sct_sim.errors import InvalidInputError
 
 def slerp(a: list[float], b: list[float], w: float) -> list[float]:
     """Slerp of two (unnormalized) quaternions along the shorter arc, plain floats."""
-    na = math.sqrt(sum(v * v for v in a))
-    nb = math.sqrt(sum(v * v for v in b))
+    a0, a1, a2, a3 = a
+    b0, b1, b2, b3 = b
+    na = math.sqrt(a0 * a0 + a1 * a1 + a2 * a2 + a3 * a3)
+    nb = math.sqrt(b0 * b0 + b1 * b1 + b2 * b2 + b3 * b3)
     if not (na > 0.0 and nb > 0.0):
         raise InvalidInputError("quaternions: expected non-zero quaternions, got a zero row")
-    dot = sum(u * v for u, v in zip(a, b, strict=True)) / (na * nb)
+    dot = (a0 * b0 + a1 * b1 + a2 * b2 + a3 * b3) / (na * nb)
     sign = 1.0 if dot >= 0.0 else -1.0  # q and −q are the same rotation
     angle = math.acos(min(abs(dot), 1.0))
     sin = math.sin(angle)
@@ -31,9 +33,9 @@ def slerp(a: list[float], b: list[float], w: float) -> list[float]:
     else:
         w0, w1 = math.sin((1.0 - w) * angle) / sin, math.sin(w * angle) / sin
     w0, w1 = w0 / na, sign * w1 / nb
-    q = [w0 * u + w1 * v for u, v in zip(a, b, strict=True)]
-    k = 1.0 / math.sqrt(sum(v * v for v in q))
-    return [v * k for v in q]
+    q0, q1, q2, q3 = w0 * a0 + w1 * b0, w0 * a1 + w1 * b1, w0 * a2 + w1 * b2, w0 * a3 + w1 * b3
+    k = 1.0 / math.sqrt(q0 * q0 + q1 * q1 + q2 * q2 + q3 * q3)
+    return [q0 * k, q1 * k, q2 * k, q3 * k]
 
 
 def orientation_at(s: ArrayLike, quaternions: ArrayLike, n: int) -> np.ndarray:
