@@ -230,8 +230,13 @@ def test_the_ik_solves_minks_qp_near_the_table_and_the_limits(sim):
         pos = c.configuration.data.site_xpos[tcp] + rng.normal(0, 0.05, 3)
         pos[2] -= rng.uniform(0, 0.3)  # pressed down toward the table
         quat = rng.normal(size=4)
-        c.frame_task.set_target(mink.SE3(np.concatenate([quat / np.linalg.norm(quat), pos])))
+        c._goal[:] = np.concatenate([quat / np.linalg.norm(quat), pos])  # the QP's target
+        c.frame_task.set_target(mink.SE3(c._goal.copy()))  # mink's, for the reference
         near_rows += len(c.collisions.rows(c.configuration.data, c.dt)[1]) > 0
+        # The controller's FrameTask residual is the FrameTask's own, bit for bit.
+        for ours, minks in zip(c._frame_residual(),
+                               c.frame_task.compute_qp_residual(c.configuration), strict=True):
+            assert np.array_equal(ours, minks)
         v = c._solve()
         expected = _mink_step(c, q)
         np.testing.assert_allclose(v, expected, atol=1e-7 * (1 + np.abs(expected).max()))

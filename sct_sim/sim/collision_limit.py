@@ -110,10 +110,13 @@ class CollisionRows:
         # Sphere against box, for all such pairs at once: with a box's frame (R, o) and half
         # sizes h, the centre c is  max(|R^T (c - o)| - h, 0)  away from the box per axis,
         # which is  max(A c - b, 0)  over the two signs: one matrix A for all pairs.
-        self._moving = sorted({g for _, g, *_ in box})
-        slot = {g: i for i, g in enumerate(self._moving)}
+        # The centres are read as one block of geom_xpos (a view, no gather), from the first
+        # moving geom to the last; the columns of the geoms between stay zero.
+        movers = sorted({g for _, g, *_ in box})
+        self._block = slice(movers[0], movers[-1] + 1) if movers else slice(0, 0)
+        slot = {g: g - self._block.start for g in movers}
         n_box = len(box)
-        self._to_box = np.zeros((6 * n_box, 3 * len(self._moving)))
+        self._to_box = np.zeros((6 * n_box, 3 * (self._block.stop - self._block.start)))
         self._box_bound = np.zeros(6 * n_box)
         self._box_sum = np.zeros((n_box, 6 * n_box))
         for row, (_, g, rot_t, offset, half_size) in enumerate(box):
@@ -124,6 +127,8 @@ class CollisionRows:
             self._box_sum[row, 6 * row : 6 * row + 6] = 1.0
         self._box_reach2 = (model.geom_rbound[[g for _, g, *_ in box]] + self.detection) ** 2
         self._box_pairs = np.array([k for k, *_ in box], dtype=int)
+        self._outside = np.empty(6 * n_box)
+        self._gap2 = np.empty(n_box)
         # Sphere against sphere, both moving.
         self._ss_pairs = np.array([k for k, _, _ in spheres], dtype=int)
         self._ss_a = np.array([a for _, a, _ in spheres], dtype=int)
@@ -133,17 +138,23 @@ class CollisionRows:
         self._fromto = np.empty(6)
         self._jac1 = np.empty((3, model.nv))
         self._jac2 = np.empty((3, model.nv))
-        self._none = (np.zeros((0, model.nv)), np.zeros(0))
+        self._g = np.empty((len(self.pairs), model.nv))
+        self._h = np.empty(len(self.pairs))
 
     def candidates(self, data: mujoco.MjData) -> list[int]:
         """Indices of the pairs that may be within ``detection`` (a superset of those that
         are): the others are provably farther apart."""
         near = list(self._always)
         if len(self._box_pairs):
-            centres = data.geom_xpos[self._moving].ravel()
-            outside = np.maximum(self._to_box @ centres - self._box_bound, 0.0)
-            gap2 = self._box_sum @ (outside * outside)
-            near.extend(self._box_pairs[gap2 < self._box_reach2].tolist())
+            outside, gap2 = self._outside, self._gap2
+            np.dot(self._to_box, data.geom_xpos[self._block].reshape(-1), outside)
+            np.subtract(outside, self._box_bound, outside)
+            np.maximum(outside, 0.0, out=outside)
+            np.multiply(outside, outside, outside)
+            np.dot(self._box_sum, outside, gap2)
+            hits = (gap2 < self._box_reach2).nonzero()[0]
+            if len(hits):
+                near.extend(self._box_pairs[hits].tolist())
         if len(self._ss_pairs):
             diff = data.geom_xpos[self._ss_a] - data.geom_xpos[self._ss_b]
             near.extend(self._ss_pairs[(diff * diff).sum(1) < self._ss_reach2].tolist())
@@ -151,11 +162,12 @@ class CollisionRows:
 
     def rows(self, data: mujoco.MjData, dt: float) -> tuple[np.ndarray, np.ndarray]:
         """``(G, h)`` with ``G dq <= h`` for every pair within ``detection``; (0, nv) and (0,)
-        when none is. ``data`` needs its kinematics and ``mj_comPos`` (for ``mj_jac``)."""
+        when none is. ``data`` needs its kinematics and ``mj_comPos`` (for ``mj_jac``). Both
+        are views into buffers the next call overwrites."""
         m = self.model
         fromto, jac1, jac2 = self._fromto, self._jac1, self._jac2
-        g_rows: list[np.ndarray] = []
-        h_rows: list[float] = []
+        g_rows, h_rows = self._g, self._h
+        n = 0
         for k in self.candidates(data):
             a, b = self.pairs[k]
             dist = mujoco.mj_geomDistance(m, data, a, b, self.detection, fromto)
@@ -166,9 +178,8 @@ class CollisionRows:
             mujoco.mj_jac(m, data, jac1, None, fromto[:3], m.geom_bodyid[a])
             mujoco.mj_jac(m, data, jac2, None, fromto[3:], m.geom_bodyid[b])
             closing = normal @ (jac2 - jac1)  # d(distance)/d(dq) for separated geoms
-            g_rows.append(-closing if dist >= 0 else closing)
+            g_rows[n] = -closing if dist >= 0 else closing
             clearance = dist - self.min_distance
-            h_rows.append(self.gain * clearance / dt if clearance > 0 else 0.0)
-        if not g_rows:
-            return self._none
-        return np.array(g_rows), np.array(h_rows)
+            h_rows[n] = self.gain * clearance / dt if clearance > 0 else 0.0
+            n += 1
+        return g_rows[:n], h_rows[:n]

@@ -29,6 +29,7 @@ from collections.abc import Sequence
 
 import daqp
 import mink
+import mink.tasks.frame_task
 import mujoco
 import numpy as np
 
@@ -60,6 +61,10 @@ JOINT_LIMIT_MARGIN = 0.03
 COLLISION_MIN_DISTANCE = 0.005
 COLLISION_DETECTION = 0.05
 
+#: mink's compiled SE(3) operations, exactly those its FrameTask computes with (None when mink
+#: runs without them: then the FrameTask itself computes the residual, a little slower).
+_SE3_OPS = getattr(mink.tasks.frame_task, "_native", None)
+
 
 def arm_model(spec: mujoco.MjSpec) -> mujoco.MjModel:
     """Compile the IK's model from a scenario spec: the arm and the static world only.
@@ -81,16 +86,18 @@ def arm_model(spec: mujoco.MjSpec) -> mujoco.MjModel:
     return spec.compile()
 
 
-def _clamp_quat_step(q_from: np.ndarray, q_to: np.ndarray, max_angle: float) -> np.ndarray:
-    """Rotate ``q_from`` toward ``q_to`` by at most ``max_angle`` radians (shortest way)."""
-    err = np.empty(3)
+def _clamp_quat_step(
+    out: np.ndarray, q_from: np.ndarray, q_to: np.ndarray, max_angle: float, err: np.ndarray
+) -> None:
+    """``out`` = ``q_from`` rotated toward ``q_to`` by at most ``max_angle`` radians (shortest
+    way); ``err`` (3,) is scratch space."""
     mujoco.mju_subQuat(err, q_to, q_from)  # q_from * exp(err) = q_to, err in the local frame
-    angle = math.sqrt(err @ err)
+    angle = math.sqrt(err.dot(err))
     if angle <= max_angle:
-        return np.array(q_to, dtype=float)
-    out = np.array(q_from, dtype=float)
+        out[:] = q_to
+        return
+    out[:] = q_from
     mujoco.mju_quatIntegrate(out, err / angle, max_angle)
-    return out
 
 
 class DiffIKController:
@@ -169,8 +176,25 @@ class DiffIKController:
         self._tcp_id = model.site("tcp").id
         self._stale = False  # the IK data's kinematics lag its qpos (after command)
         self._max_step = self.max_joint_speed * self.dt
-        self._sense = np.zeros(model.nv + len(self.collisions.pairs), dtype=np.int32)
-        self._unbounded = np.full(len(self.collisions.pairs), -1e30)
+        # Views into the IK data and buffers reused every tick: a tick runs a few dozen small
+        # array operations, and their per-call cost is most of the IK's time.
+        d = self.configuration.data
+        self._qpos = d.qpos
+        self._tcp_xpos = d.site_xpos[self._tcp_id]
+        self._tcp_xmat = d.site_xmat[self._tcp_id]
+        self._goal = np.empty(7)  # this tick's clamped target, mink's (w, x, y, z, x, y, z)
+        self._quat = np.empty(4)
+        self._quat_err = np.empty(3)
+        self._gap = np.empty(model.nv)
+        self._jac = np.empty((6, model.nv))
+        self._hessian = np.empty((model.nv, model.nv))
+        self._hessian_diag = self._hessian.reshape(-1)[:: model.nv + 1]
+        self._gradient = np.empty(model.nv)
+        self._cost_column = self.frame_task.cost[:, None]
+        n_bounds = model.nv + len(self.collisions.pairs)
+        self._upper = np.empty(n_bounds)  # simple bounds, then the collision rows' h
+        self._lower = np.full(n_bounds, -1e30)  # the rows have no lower bound
+        self._sense = np.zeros(n_bounds, dtype=np.int32)
 
     @property
     def q(self) -> np.ndarray:
@@ -184,26 +208,37 @@ class DiffIKController:
 
     def tcp_pose(self) -> tuple[np.ndarray, np.ndarray]:
         """TCP position and quaternion (w, x, y, z) of the IK configuration."""
+        self._fresh()
+        quat = np.empty(4)
+        mujoco.mju_mat2Quat(quat, self._tcp_xmat)
+        return self._tcp_xpos.copy(), quat
+
+    def _fresh(self) -> None:
         if self._stale:
             self.configuration.update()
             self._stale = False
-        d = self.configuration.data
-        quat = np.empty(4)
-        mujoco.mju_mat2Quat(quat, d.site_xmat[self._tcp_id])
-        return d.site_xpos[self._tcp_id].copy(), quat
 
     def clamp_target(
         self, target_pos: np.ndarray, target_quat: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray]:
         """Limit the target to one tick's worth of motion from the IK's TCP pose."""
-        pos, quat = self.tcp_pose()
-        step = np.asarray(target_pos, dtype=float) - pos
-        dist = math.sqrt(step @ step)
+        self._fresh()
+        self._clamp(np.asarray(target_pos, dtype=float), np.asarray(target_quat, dtype=float))
+        return self._goal[4:].copy(), self._goal[:4].copy()
+
+    def _clamp(self, target_pos: np.ndarray, target_quat: np.ndarray) -> None:
+        """:meth:`clamp_target` into ``_goal``, from the IK data's current kinematics."""
+        pos, quat = self._tcp_xpos, self._quat
+        mujoco.mju_mat2Quat(quat, self._tcp_xmat)
+        step = target_pos - pos
+        dist = math.sqrt(step.dot(step))
         max_step = self.max_linear_speed * self.dt
         if dist > max_step:
             step *= max_step / dist
-        quat_goal = _clamp_quat_step(quat, target_quat, self.max_angular_speed * self.dt)
-        return pos + step, quat_goal
+        np.add(pos, step, out=self._goal[4:])
+        _clamp_quat_step(
+            self._goal[:4], quat, target_quat, self.max_angular_speed * self.dt, self._quat_err
+        )
 
     def command(
         self, q_measured: np.ndarray, target_pos: np.ndarray, target_quat: np.ndarray
@@ -217,21 +252,42 @@ class DiffIKController:
         """
         q_measured = np.asarray(q_measured, dtype=float)
         # Anti-windup: stay within sync_tolerance of the measured arm (see module docstring).
-        tol = self.sync_tolerance
-        gap = self.configuration.data.qpos - q_measured
-        self.configuration.update(q_measured + np.minimum(np.maximum(gap, -tol), tol))
+        tol, gap, q = self.sync_tolerance, self._gap, self._qpos
+        np.subtract(q, q_measured, out=gap)
+        np.maximum(gap, -tol, out=gap)
+        np.minimum(gap, tol, out=gap)
+        np.add(q_measured, gap, out=q)
+        self.configuration.update()
         self._stale = False
 
-        pos, quat = self.clamp_target(target_pos, target_quat)
-        self.frame_task.set_target(mink.SE3(np.concatenate([quat, pos])))
+        self._clamp(np.asarray(target_pos, dtype=float), np.asarray(target_quat, dtype=float))
         v = self._solve()
         # q_ik += v dt; the kinematics wait for the next tick's update (or tcp_pose).
-        mujoco.mj_integratePos(self.model, self.configuration.data.qpos, v, self.dt)
+        mujoco.mj_integratePos(self.model, q, v, self.dt)
         self._stale = True
-        return self.configuration.q
+        return q.copy()
+
+    def _frame_residual(self) -> tuple[np.ndarray, np.ndarray, float]:
+        """mink's ``FrameTask.compute_qp_residual`` toward ``_goal``: the cost-weighted Jacobian
+        ``W`` (6, nv), weighted error ``e`` (6,) and Levenberg-Marquardt term ``mu``, computed
+        with the FrameTask's own SE(3) operations and weights, so bit for bit its result."""
+        task = self.frame_task
+        if _SE3_OPS is None:
+            task.set_target(mink.SE3(self._goal.copy()))
+            return task.compute_qp_residual(self.configuration)
+        ops, goal, xmat = _SE3_OPS, self._goal, self._tcp_xmat
+        frame = ops.xmat_xpos_to_wxyz_xyz(xmat, self._tcp_xpos)
+        jac = self._jac
+        mujoco.mj_jacSite(self.model, self.configuration.data, jac[:3], jac[3:], self._tcp_id)
+        body_jac = ops.se3_rotation_adjoint_from_xmat(xmat) @ jac  # in the TCP frame
+        error = ops.se3_rminus(goal, frame)
+        jacobian = -ops.se3_jlog(ops.se3_inverse_multiply(goal, frame)) @ body_jac
+        w_err = task.cost * (-task.gain * error)
+        w_err_sq = w_err.dot(w_err)
+        return self._cost_column * jacobian, w_err, task.lm_damping * float(w_err_sq)
 
     def _solve(self) -> np.ndarray:
-        """This tick's QP, solved by daqp: the joint velocity ``v`` (nv,).
+        """This tick's QP toward ``_goal``, solved by daqp: the joint velocity ``v`` (nv,).
 
         ``min ½ dq^T H dq + c^T dq`` over the step ``dq = v dt``, with the FrameTask's weighted
         residual ``(W, e, mu)`` and the posture cost ``p``:
@@ -240,24 +296,29 @@ class DiffIKController:
         collision rows ``G dq <= h``. An infeasible QP (which the limits' gains make unlikely)
         holds the arm still instead of raising in the middle of a trial.
         """
-        cfg = self.configuration
-        q = cfg.data.qpos
-        w_jac, w_err, mu = self.frame_task.compute_qp_residual(cfg)
+        nv, q = self.model.nv, self._qpos
+        w_jac, w_err, mu = self._frame_residual()
         p2 = self.posture_cost**2
-        hessian = w_jac.T @ w_jac
-        hessian.flat[:: self.model.nv + 1] += DAMPING + mu + p2
-        gradient = p2 * (q - self.posture) - w_err @ w_jac
-        step = self._max_step
-        upper = np.minimum(LIMIT_GAIN * (self.q_max - q), step)
-        lower = np.maximum(LIMIT_GAIN * (self.q_min - q), -step)
-        g_rows, h_rows = self.collisions.rows(cfg.data, self.dt)
-        n = len(h_rows)
-        if n:  # general rows after the simple bounds; no lower bound on them
-            upper = np.concatenate([upper, h_rows])
-            lower = np.concatenate([lower, self._unbounded[:n]])
+        hessian = self._hessian
+        np.matmul(w_jac.T, w_jac, out=hessian)
+        self._hessian_diag += DAMPING + mu + p2
+        gradient = self._gradient
+        np.subtract(q, self.posture, out=gradient)
+        gradient *= p2
+        gradient -= w_err @ w_jac
+        upper, lower, step = self._upper, self._lower, self._max_step
+        np.subtract(self.q_max, q, out=upper[:nv])
+        upper[:nv] *= LIMIT_GAIN
+        np.minimum(upper[:nv], step, out=upper[:nv])
+        np.subtract(self.q_min, q, out=lower[:nv])
+        lower[:nv] *= LIMIT_GAIN
+        np.maximum(lower[:nv], -step, out=lower[:nv])
+        g_rows, h_rows = self.collisions.rows(self.configuration.data, self.dt)
+        n = nv + len(h_rows)
+        upper[nv:n] = h_rows  # the rows' bounds follow the simple bounds
         dq, _, exitflag, _ = daqp.solve(
-            hessian, gradient, g_rows, upper, lower, self._sense[: self.model.nv + n]
+            hessian, gradient, g_rows, upper[:n], lower[:n], self._sense[:n]
         )
         if exitflag < 1:
-            return np.zeros(self.model.nv)
+            return np.zeros(nv)
         return dq / self.dt
