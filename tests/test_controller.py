@@ -265,8 +265,9 @@ def test_the_near_pairs_include_every_pair_within_detection(sim):
 
 
 def test_a_step_is_mj_step_then_a_forward_pass_bit_for_bit():
-    """The physics of a tick, one position stage cheaper, computes exactly what mj_step over
-    the substeps and a closing mj_forward do, contacts and grasp included."""
+    """The physics of a tick, one position and one acceleration stage cheaper, computes exactly
+    what mj_step over the substeps and a closing mj_forward do, contacts, grasp and (when
+    asked for) contact forces included."""
     from sct_sim.sim.scripted import densify, pick_waypoints
 
     sim = load_scenario("cup-edge")
@@ -284,4 +285,10 @@ def test_a_step_is_mj_step_then_a_forward_pass_bit_for_bit():
         mujoco.mj_forward(m, ref)
         assert np.array_equal(sim.data.qpos, ref.qpos) and np.array_equal(sim.data.qvel, ref.qvel)
         assert np.array_equal(sim.data.qacc_warmstart, ref.qacc_warmstart)
-    assert sim.grasped() and np.array_equal(sim.data.efc_force, ref.efc_force)
+        if k % 50 == 0:  # the forces, computed when asked for, are the forward pass's too
+            sim.compute_forces()
+            assert np.array_equal(sim.data.efc_force, ref.efc_force)
+            assert np.array_equal(sim.data.qacc, ref.qacc)
+    assert sim.grasped()
+    sim.compute_forces()
+    assert np.array_equal(sim.data.efc_force, ref.efc_force)

@@ -24,13 +24,9 @@ from sct_sim.sim.scenarios import Scenario, get_scenario
 #: (time, qpos, qvel, act, warm start, ctrl, applied forces, mocap, equality activation).
 STATE_SPEC = mujoco.mjtState.mjSTATE_INTEGRATION
 
-_BAD_WARNINGS = np.array(
-    [
-        mujoco.mjtWarning.mjWARN_BADQACC,
-        mujoco.mjtWarning.mjWARN_BADQPOS,
-        mujoco.mjtWarning.mjWARN_BADQVEL,
-    ],
-    dtype=int,
+#: MuJoCo's warnings of a diverged state: bad position, velocity, acceleration (consecutive).
+_BAD_WARNINGS = slice(
+    int(mujoco.mjtWarning.mjWARN_BADQPOS), int(mujoco.mjtWarning.mjWARN_BADQACC) + 1
 )
 
 #: One integration step of the MuJoCo integrators, as mj_step dispatches it after its forward
@@ -106,6 +102,12 @@ def _index(ids: list[int]) -> slice | np.ndarray:
     return np.array(ids)
 
 
+def _all_finite(x: np.ndarray) -> bool:
+    """No NaN or inf in ``x``: either makes the dot product non-finite (so does an entry beyond
+    1e154, far past what MuJoCo itself calls a diverged state, ``mjMAXVAL`` = 1e10)."""
+    return math.isfinite(x.dot(x))
+
+
 def _quat_tilt_deg(quat: np.ndarray) -> float:
     """Angle between the body's z axis and the world's z axis, degrees."""
     _w, x, y, _z = quat.tolist()
@@ -173,6 +175,7 @@ class Simulation:
         obj_joint = m.joint("object")
         self._obj_qadr = obj_joint.qposadr[0]
         self._obj_body = m.body("object").id
+        self._bad_warnings = self.data.warning.number[_BAD_WARNINGS]  # a view: live counts
         self.rest_key = m.key("rest").id
         self.home_key = m.key("home").id
 
@@ -205,6 +208,7 @@ class Simulation:
         self.controller = DiffIKController(arm_model(spec), self.control_dt, posture=home)
         self.object_rest_z = 0.0
         self.unstable = False
+        self._forces_stale = False  # see _physics
         self.reset()
 
     # ----------------------------------------------------------------------------- reset
@@ -262,6 +266,7 @@ class Simulation:
             d.mocap_pos[self._head_mocap] += np.asarray(self.scenario.head_offset, dtype=float)
             d.mocap_pos[self._head_mocap] += rng.uniform(-jitter, jitter, size=3)
         mujoco.mj_forward(m, d)
+        self._forces_stale = False
         self.object_rest_z = float(d.qpos[a + 2])
         self.controller.reset(arm_q)
         self.unstable = False
@@ -290,9 +295,9 @@ class Simulation:
             raise SimUnstable("the simulation is unstable; call reset() first")
         pos = np.asarray(target_pos, dtype=float)
         quat = np.asarray(target_quat, dtype=float)
-        if pos.shape != (3,) or not np.isfinite(pos).all():
+        if pos.shape != (3,) or not all(map(math.isfinite, pos.tolist())):
             raise InvalidInputError(f"target_pos must be 3 finite numbers, got {target_pos!r}")
-        norm = math.sqrt(quat @ quat) if quat.shape == (4,) else 0.0
+        norm = math.sqrt(quat.dot(quat)) if quat.shape == (4,) else 0.0
         if not (math.isfinite(norm) and norm > 1e-9):
             raise InvalidInputError(
                 f"target_quat must be 4 finite numbers (w, x, y, z), not zero, got {target_quat!r}"
@@ -312,25 +317,27 @@ class Simulation:
         step = FINGER_SPEED * self.control_dt
         current = float(d.ctrl[self._grip_act])
         d.ctrl[self._grip_act] = current + min(max(opening * FINGER_TRAVEL - current, -step), step)
-        counts = d.warning.number[_BAD_WARNINGS]
+        counts = self._bad_warnings.tolist()
         self._physics(m, d)
-        bad = (d.warning.number[_BAD_WARNINGS] > counts).any()
-        if bad or not (np.isfinite(d.qpos).all() and np.isfinite(d.qvel).all()):
+        bad = self._bad_warnings.tolist() != counts
+        if bad or not (_all_finite(d.qpos) and _all_finite(d.qvel)):
             self.unstable = True
             raise SimUnstable(f"physics diverged at t={d.time:.3f} s in {self.scenario.name}")
 
     def _physics(self, m: mujoco.MjModel, d: mujoco.MjData) -> None:
         """``n_substeps`` physics steps, bit for bit what ``mj_step(m, d, nstep)`` then
-        ``mj_forward`` compute, one position stage cheaper.
+        ``mj_forward`` compute, one position stage and one acceleration stage cheaper.
 
-        Every way into a step (the previous step, :meth:`reset`, :meth:`set_state`) ends with a
-        forward pass at the current state, and only ``ctrl`` has changed since: so the first
-        substep reuses that pass's position and velocity stages (kinematics, contacts,
-        constraint Jacobians, passive forces, which ``ctrl`` does not enter) and recomputes
-        from actuation on, as ``mj_forwardSkip`` allows, before the scene's integrator. The
-        closing forward pass makes every observation (TCP, contacts, contact forces) match
-        the state reached, as after :meth:`set_state`; a caller that writes the state outside
-        those methods must run ``mj_forward`` before the next step.
+        Every way into a step (the previous step, :meth:`reset`, :meth:`set_state`) ends with
+        the position and velocity stages at the current state, and only ``ctrl`` has changed
+        since: so the first substep reuses them (kinematics, contacts, constraint Jacobians,
+        passive forces, which ``ctrl`` does not enter) and recomputes from actuation on, as
+        ``mj_forwardSkip`` allows, before the scene's integrator. The closing pass makes the
+        positions, velocities and contacts observed match the state reached, as after
+        :meth:`set_state`; the acceleration stage (actuator and contact forces, ``qacc``),
+        which the next substep recomputes and nothing in a step reads, waits for
+        :meth:`compute_forces`. A caller that writes the state outside those methods must run
+        ``mj_forward`` before the next step.
         """
         if self._integrate is None:
             mujoco.mj_step(m, d, nstep=self.n_substeps)
@@ -342,7 +349,11 @@ class Simulation:
             self._integrate(m, d)
             if self.n_substeps > 1:
                 mujoco.mj_step(m, d, nstep=self.n_substeps - 1)
-        mujoco.mj_forward(m, d)
+        mujoco.mj_fwdPosition(m, d)
+        mujoco.mj_sensorPos(m, d)
+        mujoco.mj_fwdVelocity(m, d)
+        mujoco.mj_sensorVel(m, d)
+        self._forces_stale = True
 
     # ------------------------------------------------------------------------ observing
     @property
@@ -422,6 +433,7 @@ class Simulation:
         geom and any other geom (the arm, the gripper, the object): what the person feels; a
         drink must keep it low (docs/design.md §5.1). Zero in scenes without a person.
         """
+        self.compute_forces()
         m, d = self.model, self.data
         bit = self._bit["person"]
         bits = self._geom_bits
@@ -433,6 +445,14 @@ class Simulation:
                 mujoco.mj_contactForce(m, d, i, force)
                 total += abs(float(force[0]))
         return total
+
+    def compute_forces(self) -> None:
+        """Bring the acceleration stage of ``data`` (actuator and contact forces, ``qacc``,
+        acceleration sensors) to the current state, as ``mj_forward`` would: a step leaves it
+        for the first reader (:meth:`person_force` calls this itself)."""
+        if self._forces_stale:
+            mujoco.mj_forwardSkip(self.model, self.data, mujoco.mjtStage.mjSTAGE_VEL, 0)
+            self._forces_stale = False
 
     def contacts(self) -> Contacts:
         """Which geom groups are in contact now (from the last physics step)."""
@@ -501,6 +521,7 @@ class Simulation:
         n = mujoco.mj_stateSize(self.model, STATE_SPEC)
         mujoco.mj_setState(self.model, self.data, state[:n], STATE_SPEC)
         mujoco.mj_forward(self.model, self.data)
+        self._forces_stale = False
         self.controller.reset(state[n : n + len(ARM_JOINTS)])
         self.object_rest_z = float(state[-1])
         self.unstable = False
