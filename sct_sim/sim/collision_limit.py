@@ -177,7 +177,7 @@ class CollisionRows:
             mujoco.mju_normalize3(normal)
             mujoco.mj_jac(m, data, jac1, None, fromto[:3], m.geom_bodyid[a])
             mujoco.mj_jac(m, data, jac2, None, fromto[3:], m.geom_bodyid[b])
-            closing = normal @ (jac2 - jac1)  # d(distance)/d(dq) for separated geoms
+            closing = normal.dot(jac2 - jac1)  # d(distance)/d(dq) for separated geoms
             g_rows[n] = -closing if dist >= 0 else closing
             clearance = dist - self.min_distance
             h_rows[n] = self.gain * clearance / dt if clearance > 0 else 0.0

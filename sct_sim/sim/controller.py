@@ -176,6 +176,9 @@ class DiffIKController:
         self._tcp_id = model.site("tcp").id
         self._stale = False  # the IK data's kinematics lag its qpos (after command)
         self._max_step = self.max_joint_speed * self.dt
+        self._min_step = -self._max_step
+        self._q_limits = np.stack([self.q_max, self.q_min])
+        self._room = np.empty((2, model.nv))
         # Views into the IK data and buffers reused every tick: a tick runs a few dozen small
         # array operations, and their per-call cost is most of the IK's time.
         d = self.configuration.data
@@ -279,9 +282,9 @@ class DiffIKController:
         frame = ops.xmat_xpos_to_wxyz_xyz(xmat, self._tcp_xpos)
         jac = self._jac
         mujoco.mj_jacSite(self.model, self.configuration.data, jac[:3], jac[3:], self._tcp_id)
-        body_jac = ops.se3_rotation_adjoint_from_xmat(xmat) @ jac  # in the TCP frame
+        body_jac = ops.se3_rotation_adjoint_from_xmat(xmat).dot(jac)  # in the TCP frame
         error = ops.se3_rminus(goal, frame)
-        jacobian = -ops.se3_jlog(ops.se3_inverse_multiply(goal, frame)) @ body_jac
+        jacobian = (-ops.se3_jlog(ops.se3_inverse_multiply(goal, frame))).dot(body_jac)
         w_err = task.cost * (-task.gain * error)
         w_err_sq = w_err.dot(w_err)
         return self._cost_column * jacobian, w_err, task.lm_damping * float(w_err_sq)
@@ -300,24 +303,23 @@ class DiffIKController:
         w_jac, w_err, mu = self._frame_residual()
         p2 = self.posture_cost**2
         hessian = self._hessian
-        np.matmul(w_jac.T, w_jac, out=hessian)
+        w_jac.T.dot(w_jac, out=hessian)  # ndarray.dot: matmul's result, cheaper to call
         self._hessian_diag += DAMPING + mu + p2
         gradient = self._gradient
         np.subtract(q, self.posture, out=gradient)
         gradient *= p2
-        gradient -= w_err @ w_jac
-        upper, lower, step = self._upper, self._lower, self._max_step
-        np.subtract(self.q_max, q, out=upper[:nv])
-        upper[:nv] *= LIMIT_GAIN
-        np.minimum(upper[:nv], step, out=upper[:nv])
-        np.subtract(self.q_min, q, out=lower[:nv])
-        lower[:nv] *= LIMIT_GAIN
-        np.maximum(lower[:nv], -step, out=lower[:nv])
+        gradient -= w_err.dot(w_jac)
+        room = self._room  # gain (q_max - q) and gain (q_min - q), one row each
+        np.subtract(self._q_limits, q, out=room)
+        room *= LIMIT_GAIN
+        np.minimum(room[0], self._max_step, out=self._upper[:nv])
+        np.maximum(room[1], self._min_step, out=self._lower[:nv])
         g_rows, h_rows = self.collisions.rows(self.configuration.data, self.dt)
         n = nv + len(h_rows)
+        upper = self._upper
         upper[nv:n] = h_rows  # the rows' bounds follow the simple bounds
         dq, _, exitflag, _ = daqp.solve(
-            hessian, gradient, g_rows, upper[:n], lower[:n], self._sense[:n]
+            hessian, gradient, g_rows, upper[:n], self._lower[:n], self._sense[:n]
         )
         if exitflag < 1:
             return np.zeros(nv)
