@@ -32,6 +32,7 @@ Hand-coded states (:class:`~sct_sim.sct.tilt.TiltState`) have no learned constra
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
@@ -59,9 +60,15 @@ def check_command(u: Any) -> np.ndarray:
         raise InvalidInputError(f"joystick command must be 3 numbers, got {u!r}") from None
     if arr.shape != (3,):
         raise InvalidInputError(f"joystick command must have 3 components, got shape {arr.shape}")
-    if not np.isfinite(arr).all():
+    if not all(map(math.isfinite, arr.tolist())):
         raise InvalidInputError(f"joystick command has a NaN or inf component: {arr.tolist()}")
     return np.minimum(np.maximum(arr, -1.0), 1.0)  # np.clip, at a third of its call cost
+
+
+def _norm(v: np.ndarray) -> float:
+    """Euclidean length of a vector: ``np.linalg.norm``'s value (the same dot product and
+    square root), without its per-call dispatch."""
+    return math.sqrt(v.dot(v))
 
 
 #: The target has reached the end of its constraint within this arc length of the last
@@ -210,19 +217,19 @@ class Runtime:
         if not self.entering:
             self.target = self.constraint.project(before + step)
         else:
-            moved = float(np.linalg.norm(step))
+            moved = _norm(step)
             if moved == 0.0:
                 return
             free = before + step
             way_in = self._way_in - free
-            gap = float(np.linalg.norm(way_in))
+            gap = _norm(way_in)
             delta = step if gap == 0.0 else step + way_in * (min(gap, moved) / gap)
-            norm = float(np.linalg.norm(delta))
+            norm = _norm(delta)
             if norm > moved:  # never faster than the user commands
                 delta *= moved / norm
             self.target = before + delta
             self.entering = not bool(self.constraint.contains(self.target))
-        self._travelled += float(np.linalg.norm(self.target - before))
+        self._travelled += _norm(self.target - before)
         self.target_quat = self._orientation(self.target)
 
     def _gripper_closed(self) -> bool:
@@ -267,7 +274,7 @@ class Runtime:
             return None
         if self.entering:
             way_in = self._way_in - self.target
-            norm = float(np.linalg.norm(way_in))
+            norm = _norm(way_in)
             if norm > 0.0:
                 return way_in / norm
         _, index, _ = self.constraint.closest(self.target)

@@ -167,6 +167,8 @@ class Simulation:
         self._grip_act = m.actuator("gripper").id
         self._finger_qadr = [m.joint(n).qposadr[0] for n in ("finger_left", "finger_right")]
         self._tcp = m.site("tcp").id
+        self._tcp_xpos = self.data.site_xpos[self._tcp]  # views: live
+        self._tcp_xmat = self.data.site_xmat[self._tcp]
         # The seated person: a static body `person` and a mocap body `head`, in the drinking
         # scenes only; everything below works without them.
         names = {m.body(b).name for b in range(m.nbody)}
@@ -203,6 +205,7 @@ class Simulation:
             bits[ids] |= self._bit[k]
         self._geom_bits: list[int] = bits.tolist()
         self._pair_flags: dict[tuple[int, int], int] = {}  # see contacts()
+        self._contacts_of: dict[int, Contacts] = {}
 
         home = m.key_qpos[self.home_key][self._arm_qadr]
         self.controller = DiffIKController(arm_model(spec), self.control_dt, posture=home)
@@ -364,8 +367,8 @@ class Simulation:
     def tcp_pose(self) -> tuple[np.ndarray, np.ndarray]:
         """Measured TCP position (3,) and orientation (w, x, y, z) in the world frame."""
         quat = np.empty(4)
-        mujoco.mju_mat2Quat(quat, self.data.site_xmat[self._tcp])
-        return self.data.site_xpos[self._tcp].copy(), quat
+        mujoco.mju_mat2Quat(quat, self._tcp_xmat)
+        return self._tcp_xpos.copy(), quat
 
     def object_pose(self) -> tuple[np.ndarray, np.ndarray]:
         """Object position (3,) (centre of its base) and orientation (w, x, y, z)."""
@@ -465,9 +468,12 @@ class Simulation:
             if found is None:
                 found = self._pair_flags[pair] = self._flags(*pair)
             touching |= found
-        return Contacts(
-            **{name: bool(touching >> i & 1) for i, name in enumerate(_CONTACT_GROUPS)}
-        )
+        seen = self._contacts_of.get(touching)
+        if seen is None:  # Contacts is immutable: one instance per set of touching groups
+            seen = self._contacts_of[touching] = Contacts(
+                **{name: bool(touching >> i & 1) for i, name in enumerate(_CONTACT_GROUPS)}
+            )
+        return seen
 
     def _flags(self, p: int, q: int) -> int:
         """Bit i set when geoms of group bits ``p`` and ``q`` touching is the i-th field of

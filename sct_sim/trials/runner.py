@@ -207,7 +207,8 @@ class TrialRunner:
                 observer.tick(u)
             c = sim.contacts()
             tcp = sim.tcp_pose()[0]
-            path += float(np.linalg.norm(tcp - prev))
+            moved_by = tcp - prev
+            path += math.sqrt(moved_by.dot(moved_by))  # np.linalg.norm's value, cheaper
             prev = tcp
             sample = Sample(
                 sim.time,
