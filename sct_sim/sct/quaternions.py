@@ -10,14 +10,16 @@ from __future__ import annotations
 
 import numpy as np
 
+#: Where each component of the other order is (one gather: the runtime converts every tick).
+_TO_WXYZ = np.array([3, 0, 1, 2])
+_TO_XYZW = np.array([1, 2, 3, 0])
+
 
 def xyzw_to_wxyz(q: np.ndarray) -> np.ndarray:
     """Scalar-last ``(..., 4)`` quaternions as scalar-first (a new float array)."""
-    q = np.asarray(q, dtype=float)
-    return np.concatenate([q[..., 3:], q[..., :3]], axis=-1)
+    return np.asarray(q, dtype=float).take(_TO_WXYZ, axis=-1)
 
 
 def wxyz_to_xyzw(q: np.ndarray) -> np.ndarray:
     """Scalar-first ``(..., 4)`` quaternions as scalar-last (a new float array)."""
-    q = np.asarray(q, dtype=float)
-    return np.concatenate([q[..., 1:], q[..., :1]], axis=-1)
+    return np.asarray(q, dtype=float).take(_TO_XYZW, axis=-1)

@@ -102,6 +102,9 @@ def _index(ids: list[int]) -> slice | np.ndarray:
     return np.array(ids)
 
 
+_BOOLS = (bool, np.bool_)  # a gripper command that opens or closes
+
+
 def _all_finite(x: np.ndarray) -> bool:
     """No NaN or inf in ``x``: either makes the dot product non-finite (so does an entry beyond
     1e154, far past what MuJoCo itself calls a diverged state, ``mjMAXVAL`` = 1e10)."""
@@ -305,7 +308,7 @@ class Simulation:
             raise InvalidInputError(
                 f"target_quat must be 4 finite numbers (w, x, y, z), not zero, got {target_quat!r}"
             )
-        if isinstance(gripper, bool | np.bool_):
+        if isinstance(gripper, _BOOLS):
             opening = 0.0 if gripper else 1.0
         else:
             opening = float(gripper)
