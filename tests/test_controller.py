@@ -230,8 +230,13 @@ def test_the_ik_solves_minks_qp_near_the_table_and_the_limits(sim):
         pos = c.configuration.data.site_xpos[tcp] + rng.normal(0, 0.05, 3)
         pos[2] -= rng.uniform(0, 0.3)  # pressed down toward the table
         quat = rng.normal(size=4)
-        c.frame_task.set_target(mink.SE3(np.concatenate([quat / np.linalg.norm(quat), pos])))
+        c._goal[:] = np.concatenate([quat / np.linalg.norm(quat), pos])  # the QP's target
+        c.frame_task.set_target(mink.SE3(c._goal.copy()))  # mink's, for the reference
         near_rows += len(c.collisions.rows(c.configuration.data, c.dt)[1]) > 0
+        # The controller's FrameTask residual is the FrameTask's own, bit for bit.
+        for ours, minks in zip(c._frame_residual(),
+                               c.frame_task.compute_qp_residual(c.configuration), strict=True):
+            assert np.array_equal(ours, minks)
         v = c._solve()
         expected = _mink_step(c, q)
         np.testing.assert_allclose(v, expected, atol=1e-7 * (1 + np.abs(expected).max()))
@@ -260,8 +265,9 @@ def test_the_near_pairs_include_every_pair_within_detection(sim):
 
 
 def test_a_step_is_mj_step_then_a_forward_pass_bit_for_bit():
-    """The physics of a tick, one position stage cheaper, computes exactly what mj_step over
-    the substeps and a closing mj_forward do, contacts and grasp included."""
+    """The physics of a tick, one position and one acceleration stage cheaper, computes exactly
+    what mj_step over the substeps and a closing mj_forward do, contacts, grasp and (when
+    asked for) contact forces included."""
     from sct_sim.sim.scripted import densify, pick_waypoints
 
     sim = load_scenario("cup-edge")
@@ -279,4 +285,10 @@ def test_a_step_is_mj_step_then_a_forward_pass_bit_for_bit():
         mujoco.mj_forward(m, ref)
         assert np.array_equal(sim.data.qpos, ref.qpos) and np.array_equal(sim.data.qvel, ref.qvel)
         assert np.array_equal(sim.data.qacc_warmstart, ref.qacc_warmstart)
-    assert sim.grasped() and np.array_equal(sim.data.efc_force, ref.efc_force)
+        if k % 50 == 0:  # the forces, computed when asked for, are the forward pass's too
+            sim.compute_forces()
+            assert np.array_equal(sim.data.efc_force, ref.efc_force)
+            assert np.array_equal(sim.data.qacc, ref.qacc)
+    assert sim.grasped()
+    sim.compute_forces()
+    assert np.array_equal(sim.data.efc_force, ref.efc_force)
