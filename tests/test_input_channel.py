@@ -159,9 +159,14 @@ def test_a_held_key_moves_the_target_and_a_release_stops_it_next_tick(session): 
         code = re.search(r'data-sct-pair="([0-9a-f]+)"',
                          session.page.panels[cid].pairing.content).group(1)
         port = session.gateway.get_port()
+        # Without the script, viser's hold messages move the arm; while it is paired, its own
+        # press and release do, and viser's (late) ones move nothing.
+        assert app.hold(cid, 2, 1.0, press=1) and app.holding
+        assert app.release(cid, 2, press=1) and not app.holding
         with connect(f"ws://127.0.0.1:{port}{INPUT_PATH}", open_timeout=30) as inp:
             inp.send(json.dumps({"pair": code}))
             wait_until(lambda: app.inputs.paired(cid), 10, "pairing")
+            assert app.hold(cid, 2, 1.0, press=2) is False and not app.holding
             assert app.hold(cid, 2, 1.0, 0.3) is False  # a leased hotkey moves nothing now
             z0 = app.snapshot().target[2]
             inp.send(state(1, (0, 0, 1)))

@@ -1,6 +1,7 @@
-"""The page script's held keys and gamepad (sct_sim/ui/input.js) in real headless Chromium, at
-the teleop URL through the gateway: a held key moves continuously and stops on key-up, a
-gamepad (a replaced ``navigator.getGamepads``) drives the arm, a watcher's keys do not."""
+"""The page script's held keys, hold buttons and gamepad (sct_sim/ui/input.js) in real headless
+Chromium, at the teleop URL through the gateway: a held key or hold button moves continuously
+and stops on its release (also the bend in correction mode), a gamepad (a replaced
+``navigator.getGamepads``) drives the arm, a watcher's keys do not."""
 
 import time
 
@@ -54,17 +55,22 @@ def hold_key(s, key, seconds, repeat_s=0.033):
 
 
 @pytest.mark.parametrize("seconds", [1.0, 0.1])
-def test_a_held_key_moves_continuously_and_stops_within_a_tick_of_key_up(s, seconds):
+def test_a_held_key_moves_continuously_and_stops_within_a_tick_of_key_up(s, seconds,
+                                                                        monkeypatch):
     """The target moves v_max while U is held, and after the key-up no more than the ticks the
-    key-up needs to reach the session (≤ 1 cm, #27; the numbers go into the summary)."""
+    key-up needs to reach the session (≤ 1 cm, #27; the numbers go into the summary). viser's
+    hotkey never sees the key (its lease would move a tap for 0.3 s)."""
     app = s.app
+    hotkeys = []
+    hold = app.hold
+    monkeypatch.setattr(app, "hold", lambda *a, **k: hotkeys.append(a) or hold(*a, **k))
     s.tab.mouse.click(5, 300)  # focus the page, not a text field
     dt, v_max = app.sim.control_dt, app.runtime.sct.v_max
     for _ in range(3):
         s.reset()
         start = target(app)
         samples, held_s, up_at = hold_key(s, "KeyU", seconds)
-        assert not app.holding  # viser's hotkey lease did not also move the arm
+        wait_until(lambda: not app.holding, 5.0, "the key-up to arrive")
         run_ticks(app, 0.5)
         end = target(app)
         run_ticks(app, 0.3)
@@ -72,6 +78,7 @@ def test_a_held_key_moves_continuously_and_stops_within_a_tick_of_key_up(s, seco
         moved = float(np.linalg.norm(up_at - start))
         overrun = float(np.linalg.norm(end - up_at))
         KEY_CM.append((100 * moved, held_s, 100 * overrun))
+        assert hotkeys == []
         # The sim runs at most real time: held for held_s, it moved at most that long.
         assert moved + overrun <= v_max * (held_s + 2 * dt) + 1e-4
         assert overrun <= 0.01, (overrun, v_max, dt)
@@ -123,3 +130,126 @@ def test_a_watchers_keys_do_not_steer(s):
         assert app.pilot == s.pilot
     finally:
         ctx.close()
+
+
+#: What the hold-button tests measured, printed at the end of the module (``-s``): (what,
+#: moved while held, s between the events' time stamps, s between their handlers, moved after
+#: the release, s held as timed around the calls).
+BUTTON_CM: list[tuple[str, float, float, float, float, float]] = []
+
+#: Page-side times of the pointer's press and release on any button (performance.now(), ms).
+POINTER_TIMES = """
+window.__sctPointer = [];
+for (const type of ["pointerdown", "pointerup"]) {
+  window.addEventListener(type, (e) => window.__sctPointer.push(
+    [type, e.timeStamp, performance.now()]), true);
+}
+"""
+
+
+@pytest.fixture(scope="module", autouse=True)
+def print_buttons():
+    yield
+    for what, moved, page_s, ran_s, overrun, held_s in BUTTON_CM:
+        print(f"teleop page: {what}: moved {moved:.2f} while held (events {page_s:.2f} s "
+              f"apart, handled {ran_s:.2f} s apart, the test's calls {held_s:.2f} s), "
+              f"{overrun:.2f} after the release (headless Chromium)")
+
+
+def press_button(s, name, seconds, measure):
+    """Press the hold button ``name`` for ``seconds`` with the mouse; ``measure()`` at the
+    release (when playwright's ``mouse.up`` returned) and, once the release has reached the
+    session and 0.5 s of ticks have run, after it. Returns (at the press, at the release,
+    after it, s held as timed around the calls, s between the events' time stamps, s between
+    the page running their handlers)."""
+    s.point_at(s.tab, name)
+    s.tab.evaluate(POINTER_TIMES)
+    before = measure()
+    began = time.monotonic()
+    s.tab.mouse.down()
+    time.sleep(max(0.0, seconds - (time.monotonic() - began)))
+    s.tab.mouse.up()
+    held_s = time.monotonic() - began
+    released = measure()
+    wait_until(lambda: not s.app.holding, 5.0, "the release to arrive")
+    run_ticks(s.app, 0.5)
+    after = measure()
+    times = {t: (stamp, ran) for t, stamp, ran in s.tab.evaluate("window.__sctPointer")}
+    down, up = times["pointerdown"], times["pointerup"]
+    return before, released, after, held_s, (up[0] - down[0]) / 1000, (up[1] - down[1]) / 1000
+
+
+@pytest.mark.parametrize("seconds", [1.0, 0.1])
+def test_a_hold_button_moves_while_held_and_stops_within_a_tick_of_its_release(
+        s, seconds, monkeypatch):
+    """Through the page script, a hold button moves the target v_max for as long as the page
+    script saw it pressed, and not a tick after its release reaches the session (#27 item 0);
+    viser's own hold messages, which come late, move nothing while the script is paired.
+
+    Measured 2026-12-23 (headless Chromium, software WebGL, the 2 cores shared; docs/notes.md):
+    after the release arrived the target moved 0.00 cm in every press. A 0.1 s tap moved
+    0.30 cm when the page handled its release at once and 3.6–3.7 cm when the release's
+    handler ran 0.64–0.66 s after the event (the page's one thread drawing the moving arm
+    with software WebGL): the distance is bounded by the handlers' interval, not asserted
+    ≤ 1 cm. A 1 s press moved 7.2 cm (v_max 0.1 m/s; the sim runs slower than real time
+    under load)."""
+    app = s.app
+    dt, v_max = app.sim.control_dt, app.runtime.sct.v_max
+    moved_by_viser = []
+    hold = app.hold
+
+    def counted(*a, **k):
+        held = hold(*a, **k)
+        if held:
+            moved_by_viser.append(a)
+        return held
+
+    monkeypatch.setattr(app, "hold", counted)
+    for _ in range(3):
+        s.reset()
+        (start, t0), (up_at, t1), (end, _), held_s, page_s, ran_s = press_button(
+            s, "+z up", seconds, lambda: (target(app), app.sim.time))
+        run_ticks(app, 0.3)
+        np.testing.assert_array_equal(target(app), end)  # stopped
+        moved = float(np.linalg.norm(up_at - start))
+        overrun = float(np.linalg.norm(end - up_at))
+        BUTTON_CM.append((f"+z up pressed {seconds:g} s, cm", 100 * moved, page_s, ran_s,
+                          100 * overrun, held_s))
+        assert moved_by_viser == []  # viser's hold messages were refused
+        assert end[2] > start[2]  # it moved up
+        # The sim runs at most real time: it moved at most as long as the script held the
+        # button (the two messages' network delays differ by far less than 0.1 s here).
+        assert moved + overrun <= v_max * (min(held_s, ran_s + 0.1) + 2 * dt) + 1e-4
+        assert overrun <= 0.01, (overrun, v_max, dt)
+        if seconds >= 1.0:  # it moved for most of the sim's time the page saw it pressed
+            assert moved > v_max * (min(page_s, t1 - t0) - 0.4), (moved, page_s, t1 - t0)
+
+
+def test_in_correction_mode_the_bend_stops_growing_on_release(s):
+    """A hold button in correction mode bends the path while held (+z slides the red sphere
+    along the rising start and bends it up); after the release reaches the session the bend
+    does not grow (#27 item 0). The bend: the mean's largest displacement, cm."""
+    app = s.app
+    s.reset()
+    original = app.runtime.constraint.centers.copy()
+
+    def bend():
+        with app.lock:
+            return 100 * float(np.abs(app.runtime.preview_constraint.centers - original).max())
+
+    assert app.toggle_correction(s.pilot), app.notice
+    try:
+        for _ in range(2):
+            app.undo(s.pilot)  # (nothing bent yet, the first time)
+            start, up_at, end, held_s, page_s, ran_s = press_button(s, "+z up", 1.0, bend)
+            run_ticks(app, 0.3)
+            assert bend() == end  # stopped growing
+            assert up_at > start + 0.1, (start, up_at)  # it bent while held
+            BUTTON_CM.append(("correction, +z up pressed 1 s, bend cm", up_at - start,
+                              page_s, ran_s, end - up_at, held_s))
+            # What grows after the release is the bend of the ticks the release takes to
+            # arrive, as the target's overrun above.
+            assert end - up_at <= 0.5 * (up_at - start) / held_s, (start, up_at, end)
+    finally:
+        app.undo(s.pilot)
+        app.toggle_correction(s.pilot)

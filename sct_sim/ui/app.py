@@ -105,10 +105,12 @@ class TeleopApp(RecordingControls, PlaybackControls):
 
     @property
     def holding(self) -> bool:
-        """True while a hold button or hotkey deflects an axis (its lease still runs)."""
+        """True while a hold button or hotkey deflects an axis: its lease still runs, or the
+        pilot's input script holds something."""
         with self.lock:
             now = time.monotonic()
-            return any(expiry > now for _, expiry, _ in self._leases.values())
+            return (any(expiry > now for _, expiry, _ in self._leases.values())
+                    or self.inputs.holds(self.pilot))
 
     @pilot_only
     def hand_over(self, client: int) -> bool:
@@ -139,15 +141,18 @@ class TeleopApp(RecordingControls, PlaybackControls):
         ``press`` numbers the presses of the axis's buttons (the page counts them, in the
         order the browser sent them): a hold of a press already released (:meth:`release`),
         arriving late, is refused, so a release ends its press whatever order the two messages
-        reach the session in. None (the hotkeys, which have no release): a new lease, unless
-        the browser's input script is paired: its own key-down and key-up move the axis then,
-        and the lease would move it twice.
+        reach the session in. None (the hotkeys, which have no release): a new lease.
+
+        While the browser's input script is paired, viser's hold messages and hotkeys are
+        refused: the script sends the buttons' real press and release (viser's release comes
+        up to 0.36 s late on a busy page) and the keys' key-down and key-up, and a lease would
+        move the axis twice.
         """
         if axis not in (0, 1, 2):
             return False
         if press is not None and press <= self._released.get((client, axis), 0):
             return False
-        if press is None and self.inputs.paired(client):  # the page script has real key-up
+        if self.inputs.paired(client):  # the page script sends real releases
             return False
         self._leases[axis] = (float(np.sign(sign)), time.monotonic() + lease_s, press)
         return True

@@ -1,10 +1,15 @@
-// sct-sim teleop: held keys and the browser's gamepad, sent to the session over a websocket of
-// the page's own (docs/design.md §8; the server's side is sct_sim/ui/input_channel.py).
+// sct-sim teleop: held keys, held hold buttons and the browser's gamepad, sent to the session
+// over a websocket of the page's own (docs/design.md §8; the server's side is
+// sct_sim/ui/input_channel.py).
 //
 // The page's panel holds a pairing code for this browser (an element with data-sct-pair); it is
 // the channel's first message, so the session knows which viser client the input belongs to.
 // Every later message is the whole state, sent when it changes and every HEARTBEAT_MS while
 // something is held (the session counts a state older than 0.5 s as zero).
+//
+// The hold buttons (the same element's data-sct-holds: {label: [axis, sign]}) are found in
+// viser's panel by their label, and their real pointer press and release are sent here: viser's
+// own hold messages come late on a busy page (its release up to 0.36 s after the pointer's).
 (() => {
   "use strict";
   const HEARTBEAT_MS = 100;  // input_channel.HEARTBEAT_S
@@ -15,6 +20,8 @@
     KeyI: [0, 1], KeyK: [0, -1], KeyJ: [1, 1], KeyL: [1, -1], KeyU: [2, 1], KeyO: [2, -1],
   };
   const held = new Set();
+  let holds = {};  // hold button label -> [axis, sign]
+  const buttons = new Map();  // pointerId -> {axis, sign, element, touch} of a held hold button
   let pad = null;  // {axes, buttons} of the first standard-layout gamepad, or null
   let socket = null;
   let open = false;
@@ -28,6 +35,7 @@
       const [axis, sign] = KEYS[code];
       v[axis] += sign;
     }
+    for (const {axis, sign} of buttons.values()) v[axis] += sign;
     return v.map((x) => Math.max(-1, Math.min(1, x)));
   }
 
@@ -39,7 +47,7 @@
     if (!open) return;
     const state = JSON.stringify({keys: keysVector(), pad});
     const now = performance.now();
-    const busy = held.size > 0 || active();
+    const busy = held.size > 0 || buttons.size > 0 || active();
     if (!force && state === last && !(busy && now - lastSent >= HEARTBEAT_MS)) return;
     last = state;
     lastSent = now;
@@ -49,6 +57,7 @@
 
   function releaseAll() {
     held.clear();
+    buttons.clear();
     pad = null;
     send(true);
   }
@@ -75,6 +84,47 @@
     held.delete(e.code);
     send(true);
   }, true);
+
+  // A press on a hold button (left button, finger or pen); any sign that it ended ends it: the
+  // pointer's release or cancel, its leaving the button, the loss of viser's pointer capture,
+  // the last finger lifted.
+  function holdButton(target) {
+    const element = target instanceof Element ? target.closest("button") : null;
+    if (!element || element.disabled) return null;
+    const place = holds[element.textContent.trim()];
+    return place ? {axis: place[0], sign: place[1], element} : null;
+  }
+  window.addEventListener("pointerdown", (e) => {
+    if (!open || e.button !== 0) return;  // no channel: viser's hold messages steer as before
+    const found = holdButton(e.target);
+    if (!found) return;
+    buttons.set(e.pointerId, {...found, touch: e.pointerType === "touch"});
+    send(true);
+  }, true);
+  function endPointer(e) {
+    const pressed = buttons.get(e.pointerId);
+    if (!pressed) return;
+    // (pointerleave does not bubble but reaches this capture listener for every element
+    // left: only the button's own counts; viser captures the pointer on the button or a part)
+    if (e.type === "pointerleave" && e.target !== pressed.element) return;
+    if (e.type === "lostpointercapture" &&
+        !(e.target instanceof Node && pressed.element.contains(e.target))) return;
+    buttons.delete(e.pointerId);
+    send(true);
+  }
+  for (const type of ["pointerup", "pointercancel", "pointerleave", "lostpointercapture"]) {
+    window.addEventListener(type, endPointer, true);
+  }
+  function endTouches(e) {
+    if (e.touches.length > 0) return;
+    let ended = false;
+    for (const [id, pressed] of buttons) {
+      if (pressed.touch) ended = buttons.delete(id) || ended;
+    }
+    if (ended) send(true);
+  }
+  window.addEventListener("touchend", endTouches, true);
+  window.addEventListener("touchcancel", endTouches, true);
   window.addEventListener("blur", releaseAll);
   window.addEventListener("pagehide", releaseAll);
   document.addEventListener("visibilitychange", () => {
@@ -100,6 +150,11 @@
       return;
     }
     const code = element.getAttribute("data-sct-pair");
+    try {
+      holds = JSON.parse(element.getAttribute("data-sct-holds") || "{}");
+    } catch {
+      holds = {};
+    }
     const scheme = location.protocol === "https:" ? "wss:" : "ws:";
     socket = new WebSocket(`${scheme}//${location.host}/sct_sim/input`);
     socket.onopen = () => {
@@ -111,6 +166,7 @@
     socket.onclose = () => {
       open = false;
       held.clear();
+      buttons.clear();
       setTimeout(connect, RETRY_MS);  // a new viser connection shows a new code
     };
   }

@@ -1,9 +1,10 @@
-"""The page's own input channel: held keys and the browser's gamepad, per browser, paired with
-the viser client they belong to (docs/design.md §8).
+"""The page's own input channel: held keys, held hold buttons and the browser's gamepad, per
+browser, paired with the viser client they belong to (docs/design.md §8).
 
-viser's hotkeys send no key-up and it has no gamepad, so the page carries a small script of its
-own (``sct_sim/ui/input.js``, inserted by the gateway) that sends the browser's input state over
-a websocket of its own. This module is the session's side of it:
+viser's hotkeys send no key-up, its hold buttons' release comes late on a busy page, and it has
+no gamepad, so the page carries a small script of its own (``sct_sim/ui/input.js``, inserted by
+the gateway) that sends the browser's input state over a websocket of its own. This module is
+the session's side of it:
 
 - **Pairing.** Each viser client is given a random :data:`CODE_BYTES`-byte code
   (:meth:`InputChannels.code_for`), shown only to that browser (hidden in its panel). The
@@ -11,7 +12,9 @@ a websocket of its own. This module is the session's side of it:
   first message names no current code is closed. So a channel speaks for exactly one client and
   the pilot/watcher rule applies to it as to the knob.
 - **State.** Every later message is the whole state: ``{"seq": n, "keys": [x, y, z],
-  "pad": {"axes": [...], "buttons": [...]} | null}`` (the held keys' axes in [−1, 1], the
+  "pad": {"axes": [...], "buttons": [...]} | null}`` (the held keys' and hold buttons' axes
+  in [−1, 1] (the buttons found in the panel by the labels the panel gives,
+  :func:`~sct_sim.ui.panel.hold_buttons_json`), the
   standard-layout gamepad's ``axes`` and buttons' ``pressed``, seq increasing). It replaces the
   client's :class:`~sct_sim.devices.RemoteDevice` state, so a release (all zero) stops the arm
   on the next control tick. A channel silent for more than
@@ -106,6 +109,15 @@ class InputChannels:
         and viser's leased hotkeys must not move the arm as well."""
         with self._lock:
             return self._open.get(client, 0) > 0 if client is not None else False
+
+    def holds(self, client: int | None) -> bool:
+        """True while ``client``'s channel holds a deflection that is not stale."""
+        with self._lock:
+            device = self._devices.get(client) if client is not None else None
+            if device is None:
+                return False
+            reading = device.read()
+            return bool(np.any(reading.command)) and not is_stale(reading, self._clock())
 
     def take(self, client: int | None) -> tuple[np.ndarray, frozenset[Button]]:
         """``client``'s command now (zero when it has none or it is stale) and the buttons that

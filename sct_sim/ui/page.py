@@ -19,11 +19,13 @@ so it stays in view whichever tab is open.
 The joystick: every browser gets its own transform-controls knob (translation only). Its offset
 from the anchor divided by :data:`KNOB_RADIUS` (clipped to [−1, 1]) is the command; on release
 it springs back and the command is zero. Hold-to-move buttons (viser ``on_hold``) and
-command-palette hotkeys deflect one axis each. viser has no key-up events, so the page's own
-script (:mod:`sct_sim.ui.input_channel`) sends held keys and the gamepad; it takes the move
-keys before viser's hotkeys see them, and while it is paired the session ignores those hotkeys.
-Without it a hotkey press deflects its axis for :data:`~sct_sim.ui.app.KEY_LEASE_S` and the
-browser's key repeat renews it. With a device on the session's machine steering (``--device``)
+command-palette hotkeys deflect one axis each. viser has no key-up events and its buttons'
+release comes late on a busy page, so the page's own script (:mod:`sct_sim.ui.input_channel`)
+sends held keys, the hold buttons' real press and release, and the gamepad; it takes the move
+keys before viser's hotkeys see them, and while it is paired the session ignores viser's hold
+messages and hotkeys. Without it a hold button moves from its first hold message to its release,
+and a hotkey press deflects its axis for :data:`~sct_sim.ui.app.KEY_LEASE_S` and the browser's
+key repeat renews it. With a device on the session's machine steering (``--device``)
 none of them steers and the knob's label says so (:func:`knob_label`).
 
 Threads. viser runs connect/disconnect and most widget callbacks in its thread pool, async

@@ -10,6 +10,8 @@ tab is open. viser calls ``on_update`` callbacks also when the page itself sets 
 
 from __future__ import annotations
 
+import html
+import json
 from dataclasses import replace
 from typing import TYPE_CHECKING, Any
 
@@ -43,6 +45,12 @@ AXES = (
 )
 
 
+def hold_buttons_json() -> str:
+    """The hold buttons for the page script: ``{label: [axis, sign]}`` (it finds them in the
+    panel by their label and sends their real press and release)."""
+    return json.dumps({label: [axis, sign] for label, axis, sign, _key in AXES})
+
+
 class BrowserPanel:
     """One browser's panel: role line, status, and the controls in two tabs.
 
@@ -55,8 +63,8 @@ class BrowserPanel:
             (demos are numbered from 1, as the saves number them).
         connected_at: When it connected (the session's clock).
         status, role, grasp, correct: Handles the redraw thread updates.
-        pairing: The hidden element with this browser's input pairing code (the page script
-            reads it, :mod:`sct_sim.ui.input_channel`).
+        pairing: The hidden element with this browser's input pairing code and the hold
+            buttons' labels (the page script reads them, :mod:`sct_sim.ui.input_channel`).
     """
 
     demo_path: Any  # (made on the Files tab, read by the Drive tab's Stop & save demo)
@@ -72,9 +80,11 @@ class BrowserPanel:
         first = app.snapshot()
         self.role = gui.add_markdown(role_markdown(self.client, first))
         self.status = gui.add_markdown(status_markdown(self._news(first)))
-        # The page script's pairing code for this browser (sct_sim/ui/input_channel.py).
+        # The page script's pairing code for this browser and the hold buttons it watches
+        # (by label: sct_sim/ui/input_channel.py).
         self.pairing = gui.add_html(
-            f'<span data-sct-pair="{app.inputs.code_for(self.client)}" hidden></span>')
+            f'<span data-sct-pair="{app.inputs.code_for(self.client)}" '
+            f'data-sct-holds="{html.escape(hold_buttons_json(), quote=True)}" hidden></span>')
         self.controls: list[Any] = []  # enabled only for the pilot
         tabs = gui.add_tab_group()
         with tabs.add_tab("Drive"):
