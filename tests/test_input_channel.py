@@ -15,6 +15,7 @@ from websockets.exceptions import ConnectionClosed
 from websockets.sync.client import connect
 
 from sct_sim.devices import STALE_AFTER_S, Button
+from sct_sim.ui.app import KEY_LEASE_S
 from sct_sim.ui.gateway import INPUT_PATH, INPUT_SCRIPT, INPUT_SCRIPT_PATH, Gateway
 from sct_sim.ui.input_channel import MAX_INPUT_CHARS, InputChannels
 
@@ -167,7 +168,15 @@ def test_a_held_key_moves_the_target_and_a_release_stops_it_next_tick(session): 
             inp.send(json.dumps({"pair": code}))
             wait_until(lambda: app.inputs.paired(cid), 10, "pairing")
             assert app.hold(cid, 2, 1.0, press=2) is False and not app.holding
-            assert app.hold(cid, 2, 1.0, 0.3) is False  # a leased hotkey moves nothing now
+            # A Move entry picked in viser's command palette (the hotkeys' command, which the
+            # paired script keeps the keys from): one KEY_LEASE_S step, then still.
+            z = app.snapshot().target[2]
+            assert app.hold(cid, 2, 1.0, KEY_LEASE_S)
+            wait_until(lambda: not app.holding, 10, "the step to end")
+            time.sleep(0.1)
+            step = app.snapshot().target[2] - z
+            v_max, dt = app.runtime.sct.v_max, app.sim.control_dt
+            assert 0.5 * v_max * KEY_LEASE_S < step <= v_max * (KEY_LEASE_S + 2 * dt), step
             z0 = app.snapshot().target[2]
             inp.send(state(1, (0, 0, 1)))
             wait_until(lambda: app.snapshot().target[2] > z0 + 0.01, 10, "the target rising")

@@ -143,16 +143,17 @@ class TeleopApp(RecordingControls, PlaybackControls):
         arriving late, is refused, so a release ends its press whatever order the two messages
         reach the session in. None (the hotkeys, which have no release): a new lease.
 
-        While the browser's input script is paired, viser's hold messages and hotkeys are
-        refused: the script sends the buttons' real press and release (viser's release comes
-        up to 0.36 s late on a busy page) and the keys' key-down and key-up, and a lease would
-        move the axis twice.
+        While the browser's input script is paired, viser's hold messages are refused: the
+        script sends the buttons' real press and release (viser's release comes up to 0.36 s
+        late on a busy page), and a lease would move the axis twice. A hotkey's lease is not:
+        the script takes the move keys before viser's hotkeys see them, so one then comes
+        from the command palette's *Move* entry, a step the user chose
+        (:meth:`~sct_sim.ui.page.TeleopPage._build_commands`).
         """
         if axis not in (0, 1, 2):
             return False
-        if press is not None and press <= self._released.get((client, axis), 0):
-            return False
-        if self.inputs.paired(client):  # the page script sends real releases
+        if press is not None and (press <= self._released.get((client, axis), 0)
+                                  or self.inputs.paired(client)):
             return False
         self._leases[axis] = (float(np.sign(sign)), time.monotonic() + lease_s, press)
         return True

@@ -23,10 +23,11 @@ command-palette hotkeys deflect one axis each. viser has no key-up events and it
 release comes late on a busy page, so the page's own script (:mod:`sct_sim.ui.input_channel`)
 sends held keys, the hold buttons' real press and release, and the gamepad; it takes the move
 keys before viser's hotkeys see them, and while it is paired the session ignores viser's hold
-messages and hotkeys. Without it a hold button moves from its first hold message to its release,
-and a hotkey press deflects its axis for :data:`~sct_sim.ui.app.KEY_LEASE_S` and the browser's
-key repeat renews it. With a device on the session's machine steering (``--device``)
-none of them steers and the knob's label says so (:func:`knob_label`).
+messages. Without it a hold button moves from its first hold message to its release, and a
+hotkey press deflects its axis for :data:`~sct_sim.ui.app.KEY_LEASE_S` and the browser's key
+repeat renews it; picked in the command palette, a *Move* entry moves that one step. With a
+device on the session's machine steering (``--device``) none of them steers and the knob's
+label says so (:func:`knob_label`).
 
 Threads. viser runs connect/disconnect and most widget callbacks in its thread pool, async
 ones on its event loop, and calls ``on_update`` callbacks *synchronously* in whichever thread
@@ -348,12 +349,19 @@ class TeleopPage:
 
     # ------------------------------------------------------------------ controls
     def _build_commands(self) -> None:
-        """Hotkeys (and viser's command palette); they act for the pilot only."""
+        """Hotkeys (and viser's command palette); they act for the pilot only.
+
+        A *Move* entry picked in the palette moves one step, :data:`KEY_LEASE_S` at full
+        deflection, as one press of its hotkey does without the page's input script (which,
+        when paired, takes the keys, so viser's hotkeys never fire and the palette's entry is
+        the only way to trigger the command).
+        """
         gui, app = self.server.gui, self.app
         for label, axis, sign, key in AXES:
-            gui.add_command(f"Move {label}", hotkey=key).on_trigger(
-                lambda e, a=axis, s=sign: app.hold(e.client_id, a, s, KEY_LEASE_S)
-            )
+            gui.add_command(
+                f"Move {label}", hotkey=key,
+                description=f"a {KEY_LEASE_S:g} s step; hold {key} or the button to go on",
+            ).on_trigger(lambda e, a=axis, s=sign: app.hold(e.client_id, a, s, KEY_LEASE_S))
         gui.add_command(GRASP_LABEL, hotkey="G").on_trigger(lambda e: app.trigger(e.client_id))
         gui.add_command("Mode: translation / rotation (recording)", hotkey="M").on_trigger(
             lambda e: app.switch_mode(e.client_id)
