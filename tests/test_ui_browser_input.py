@@ -253,3 +253,84 @@ def test_in_correction_mode_the_bend_stops_growing_on_release(s):
     finally:
         app.undo(s.pilot)
         app.toggle_correction(s.pilot)
+
+
+#: A sweep of the fake gamepad to its limits (each held 0.25 s, the page polls every frame),
+#: the south button (grasp) pressed on the way, then let go: the rest reading alternates
+#: between two values (a stick's noise) until window.__sctRest is cleared.
+SWEEP = """async ([limits, rest]) => {
+  const wait = (ms) => new Promise((done) => setTimeout(done, ms));
+  for (const axes of limits) {
+    window.__sctPad.axes = axes.slice();
+    await wait(250);
+  }
+  window.__sctPad.buttons[0] = true;
+  await wait(250);
+  window.__sctPad.buttons[0] = false;
+  let k = 0;
+  window.__sctRest = setInterval(() => { window.__sctPad.axes = rest[k++ % 2].slice(); }, 40);
+  await wait(1500);
+}"""
+
+
+def test_calibrating_the_browser_gamepad_saves_the_sweeps_profile(s, tmp_path, monkeypatch):
+    """Calibrate in the page (#27 item 2): the fake gamepad swept to its limits and let go
+    gives a saved profile whose ranges, centre and dead zone are the sweep's, named with its
+    absolute path in the notice, loaded by load_profile (what --profile reads); the arm holds
+    still and the pad's grasp button does nothing meanwhile."""
+    from sct_sim.devices import load_profile
+    from sct_sim.devices.gamepad import standard_gamepad
+    from sct_sim.ui import calibration
+    from sct_sim.ui.panel import CALIBRATE_LABEL, FINISH_CALIBRATION_LABEL
+
+    rests = []  # the readings the session took as the stick at rest
+    measure = calibration.calibrate
+    monkeypatch.setattr(calibration, "calibrate",
+                        lambda base, rest, seen: rests.append(rest) or measure(base, rest, seen))
+
+    s.reset()
+    app = s.app
+    path = tmp_path / "pad.json"
+    limits = [[-0.85, 0, 0, 0], [0.9, 0, 0, 0], [0, -0.75, 0, 0], [0, 0.8, 0, 0],
+              [0, 0, 0, -0.7], [0, 0, 0, 0.95]]
+    rest = [[0.03, -0.02, 0, 0.02], [0.05, -0.02, 0, 0.01]]
+    s.open_tab_of(s.tab, "Files")
+    try:
+        s.page.panels[s.pilot].profile_path.value = str(path)
+        s.tab.bring_to_front()
+        s.click(s.tab, CALIBRATE_LABEL)
+        wait_until(lambda: app.calibrating, 10, "the calibration to start")
+        s.button(s.tab, FINISH_CALIBRATION_LABEL).wait_for(timeout=30_000)
+        start, state = target(app), app.runtime.state.name
+        s.tab.evaluate(SWEEP, [limits, rest])
+        np.testing.assert_array_equal(target(app), start)  # the arm held still
+        assert app.runtime.state.name == state  # the grasp button did nothing
+        s.click(s.tab, FINISH_CALIBRATION_LABEL)
+        wait_until(lambda: not app.calibrating, 10, "the calibration to finish")
+        s.tab.evaluate("clearInterval(window.__sctRest); window.__sctPad.axes = [0, 0, 0, 0]")
+        assert path.exists(), app.notice
+        assert f"saved to {path.absolute()}" in app.notice and "dead zone" in app.notice
+        saved = load_profile(path)
+        assert saved == app.profile  # in use now
+        # Independently, in the command's frame (standard_gamepad, as the session reads it).
+        seen = np.array([standard_gamepad(a, [False] * 17)[0] for a in limits + rest])
+        np.testing.assert_allclose(saved.low, seen.min(axis=0), atol=1e-12)
+        np.testing.assert_allclose(saved.high, seen.max(axis=0), atol=1e-12)
+        # The rest: the let-go readings, which the session sampled every tick (which of the
+        # two it saw depends on the page's frames: a frame that takes 0.5 s shows it one).
+        at_rest = np.array([standard_gamepad(a, [False] * 17)[0] for a in rest])
+        (sampled,) = rests
+        assert all(np.any(np.all(np.isclose(at_rest, r), axis=1)) for r in sampled)
+        c = np.asarray(saved.centre)
+        np.testing.assert_allclose(c, np.median(sampled, axis=0), atol=1e-12)
+        hi, lo = np.asarray(saved.high), np.asarray(saved.low)
+        noise = max(float(np.max(np.where(r >= c, (r - c) / (hi - c), (c - r) / (c - lo))))
+                    for r in sampled)
+        assert saved.dead_zone == pytest.approx(1.5 * noise)
+        assert 0.0 <= saved.dead_zone < 0.2
+    finally:
+        s.tab.evaluate("clearInterval(window.__sctRest); window.__sctPad.axes = [0, 0, 0, 0]")
+        if app.calibrating:
+            app.finish_calibration(s.pilot, tmp_path / "discarded.json")
+        app.profile = None
+        s.open_tab_of(s.tab, "Drive")

@@ -50,6 +50,8 @@ class Tick:
         status: ``"live"``, ``"stale"`` (no fresh reading), ``"dead-man"`` (not held) or
             ``"lost"`` (the device stopped answering).
         notice: One line for the page when the status changed for the worse (None otherwise).
+        raw: The fresh reading's command before the profile (what calibration measures), or
+            None when there was none (stale or lost).
     """
 
     command: np.ndarray
@@ -57,6 +59,7 @@ class Tick:
     held: frozenset[Button] = field(default_factory=frozenset)
     status: Status = "live"
     notice: str | None = None
+    raw: np.ndarray | None = None
 
 
 class DeviceInput:
@@ -110,10 +113,10 @@ class DeviceInput:
             tick = self._idle("dead-man", f"{self.device.name}: hold the dead-man button to "
                                           "steer")
             return Tick(tick.command, held=held & {Button.DEAD_MAN}, status=tick.status,
-                        notice=tick.notice)
+                        notice=tick.notice, raw=reading.command)
         command, self._filtered = apply_profile(self.profile, reading.command, self._filtered, dt)
         self._status = "live"
-        return Tick(command, pressed, held, "live")
+        return Tick(command, pressed, held, "live", raw=reading.command)
 
     def _idle(self, status: Status, notice: str | None) -> Tick:
         """No command; the filter forgets; a notice when the status changes to this one. Outside

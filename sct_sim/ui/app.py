@@ -37,6 +37,7 @@ from sct_sim.sct import SharedControlTemplate, check_command
 from sct_sim.sct.tilt import TiltState
 from sct_sim.sct.transitions import UserTrigger
 from sct_sim.sim import SCENARIOS, SimUnstable
+from sct_sim.ui.calibration import CalibrationControls
 from sct_sim.ui.files import PATH_ERRORS, is_sct, reason, user_path
 from sct_sim.ui.playback import PlaybackControls
 from sct_sim.ui.recording import RecordingControls, skill_sites
@@ -77,7 +78,7 @@ STIFF_NOTICE = ("the path barely moves here: the demonstrations agree closely (b
                 "the tube is wider, or push longer)")
 
 
-class TeleopApp(RecordingControls, PlaybackControls):
+class TeleopApp(RecordingControls, PlaybackControls, CalibrationControls):
     """One teleop session: a scenario's simulation driven by an SCT from browser commands.
 
     Its arguments (scenario, SCT file, seed, correction settings, recording limit) and
@@ -221,9 +222,11 @@ class TeleopApp(RecordingControls, PlaybackControls):
             # page script's input gets the default one's dead zone, as a local gamepad does.
             if self.profile is None:
                 keys = apply_profile(PRESETS["default"], keys)[0]
-            self._press(pressed if tick is None else tick.pressed)
-            trigger, self._trigger = self._trigger, False
-            switch, self._switch = self._switch, False
+            calibrating = self._calibration_tick(tick)  # then the arm holds still
+            if not calibrating:
+                self._press(pressed if tick is None else tick.pressed)
+            trigger, self._trigger = self._trigger and not calibrating, False
+            switch, self._switch = self._switch and not calibrating, False
             try:
                 try:
                     u = check_command(self._command(keys) if tick is None else tick.command)
@@ -233,6 +236,8 @@ class TeleopApp(RecordingControls, PlaybackControls):
                 except (InvalidInputError, ValueError, TypeError) as exc:
                     self.notice = f"joystick input ignored: {one_line(exc)}"
                     self._knob, u = np.zeros(3), np.zeros(3)
+                if calibrating:
+                    u = np.zeros(3)
                 if self._first_move_at is None and (trigger or np.any(u)):
                     self._first_move_at = self.sim.time  # the attempt's clock starts
                 if self._direct is not None:
@@ -482,6 +487,7 @@ class TeleopApp(RecordingControls, PlaybackControls):
                 recording_phase=None if self._recorder is None else
                 self._skill.state_names[self._phase],
                 input_line=self._input_line(),
+                calibrating=self._calibration is not None,
             )
 
     def _input_line(self) -> str:

@@ -78,6 +78,7 @@ class InputChannels:
         self._open: dict[int, int] = {}  # client -> its open, paired channels
         self._taker: int | None = None  # the client the last take was for (the pilot)
         self._latched: set[int] = set()  # took over holding something: zero until released
+        self._sticks: dict[int, np.ndarray] = {}  # client -> its pad's sticks (calibration)
         self.malformed = 0
         self.unpaired = 0
 
@@ -94,6 +95,7 @@ class InputChannels:
         with self._lock:
             self._codes = {c: k for c, k in self._codes.items() if k != client}
             device = self._devices.pop(client, None)
+            self._sticks.pop(client, None)
             self._up_seen.pop(client, None)
             self._open.pop(client, None)
             self._latched.discard(client)
@@ -109,6 +111,16 @@ class InputChannels:
         and viser's leased hotkeys must not move the arm as well."""
         with self._lock:
             return self._open.get(client, 0) > 0 if client is not None else False
+
+    def sticks(self, client: int | None) -> np.ndarray | None:
+        """``client``'s gamepad sticks as its last state gave them (3,), before any profile and
+        without its held keys and buttons (what calibration measures); None while it has no
+        open channel or its page sees no gamepad."""
+        with self._lock:
+            if client is None or self._open.get(client, 0) == 0:
+                return None
+            sticks = self._sticks.get(client)
+            return None if sticks is None else sticks.copy()
 
     def holds(self, client: int | None) -> bool:
         """True while ``client``'s channel holds a deflection that is not stale."""
@@ -179,6 +191,13 @@ class InputChannels:
         if self._steers is not None:
             self._steers(client)
 
+    def _set_sticks(self, client: int, sticks: np.ndarray | None) -> None:
+        with self._lock:
+            if sticks is None:
+                self._sticks.pop(client, None)
+            else:
+                self._sticks[client] = sticks
+
     def _drop(self) -> None:
         with self._lock:
             self.malformed += 1
@@ -209,7 +228,7 @@ class Channel:
             self._device.push(np.zeros(3))  # paired: live, nothing held
             return True
         try:
-            seq, axes, buttons = parse_state(message)
+            seq, axes, buttons, sticks = parse_message(message)
         except InvalidInputError:
             self._owner._drop()
             return True
@@ -220,12 +239,14 @@ class Channel:
         if np.any(axes) or buttons:  # a watcher's is kept (it may be handed control) and counted
             self._owner._ask_steers(self._client)
         self._device.push(axes, buttons)  # (checked already: cannot raise)
+        self._owner._set_sticks(self._client, sticks)
         return True
 
     def close(self) -> None:
         """The websocket ended: whatever it held is released at once."""
         if self._device is not None:
             self._device.push(np.zeros(3))
+            self._owner._set_sticks(self._client, None)
             self._owner._closed(self._client)
             self._device = None
 
@@ -245,6 +266,18 @@ def parse_state(message: str | bytes) -> tuple[int, np.ndarray, frozenset[Button
     """A state message's (seq, command, buttons held): the held keys' axes plus the gamepad's
     sticks (:func:`~sct_sim.devices.standard_gamepad`, the same mapping as a local gamepad),
     clipped to [−1, 1]³.
+
+    Raises:
+        InvalidInputError: As :func:`parse_message`.
+    """
+    seq, command, buttons, _ = parse_message(message)
+    return seq, command, buttons
+
+
+def parse_message(message: str | bytes
+                  ) -> tuple[int, np.ndarray, frozenset[Button], np.ndarray | None]:
+    """A state message's (seq, command, buttons held, the gamepad's sticks alone or None
+    without a gamepad): :func:`parse_state` and the sticks.
 
     Raises:
         InvalidInputError: Not text, longer than MAX_INPUT_CHARS, not JSON, or a field missing
@@ -268,6 +301,7 @@ def parse_state(message: str | bytes) -> tuple[int, np.ndarray, frozenset[Button
             and all(abs(k) <= 1.0 for k in keys)):
         raise InvalidInputError("input message keys: expected three numbers in [-1, 1]")
     command, buttons = np.asarray(keys, dtype=float), frozenset[Button]()
+    sticks = None
     pad = data.get("pad")
     if pad is not None:
         if not (isinstance(pad, dict) and isinstance(pad.get("axes"), list)
@@ -278,7 +312,7 @@ def parse_state(message: str | bytes) -> tuple[int, np.ndarray, frozenset[Button
                                     f"numbers) and buttons (at most {MAX_PAD_BUTTONS})")
         sticks, buttons = standard_gamepad(pad["axes"], pad["buttons"])
         command = command + sticks
-    return seq, np.clip(command, -1.0, 1.0), buttons
+    return seq, np.clip(command, -1.0, 1.0), buttons, sticks
 
 
 def _number(value: Any) -> bool:

@@ -18,6 +18,7 @@ from typing import TYPE_CHECKING, Any
 import viser
 
 from sct_sim.sim import SCENARIOS
+from sct_sim.ui.calibration import PROFILE_SAVE_PATH
 from sct_sim.ui.files import DEMO_PATH, LEARNED_SCT_PATH, SCT_SAVE_PATH
 from sct_sim.ui.snapshot import Snapshot
 from sct_sim.ui.status import role_markdown, status_markdown
@@ -32,6 +33,9 @@ RECIPE = (
     f"lift, *Stop & save demo*), then in a shell `sct-sim learn {DEMO_PATH} --out "
     f"{LEARNED_SCT_PATH}` and `sct-sim teleop --sct {LEARNED_SCT_PATH}`."
 )
+#: The calibration button's two labels (sct_sim/ui/calibration.py).
+CALIBRATE_LABEL = "Calibrate gamepad"
+FINISH_CALIBRATION_LABEL = "Finish calibration"
 #: The button (and hotkey command) that grasps or goes on to the next state.
 GRASP_LABEL = "Grasp / next"
 #: (label, axis, sign, hotkey) of the hold buttons and hotkeys; +x is forward, +y left.
@@ -134,6 +138,12 @@ class BrowserPanel:
             self.playing = self._control(gui.add_checkbox("Play", False))
             self._from_browser(self.playing, lambda v: app.play(self.client, bool(v)))
             self._button(gui, "Stop playback", app.stop_playback)
+            gui.add_divider()
+            # The gamepad's (or --device's) calibration: one button starts and finishes it.
+            self.profile_path = gui.add_text("Profile file", PROFILE_SAVE_PATH)
+            self.calibrate = self._button(gui, CALIBRATE_LABEL, lambda c: (
+                app.finish_calibration(c, self.profile_path.value) if app.calibrating
+                else app.start_calibration(c)))
 
     def _news(self, s: Snapshot) -> Snapshot:
         """The snapshot as this browser shows it: without a notice said before it came."""
@@ -175,6 +185,8 @@ class BrowserPanel:
         self._set("status", status_markdown(self._news(s)),
                   lambda v: setattr(self.status, "content", v))
         self._set("steering", steering, self._enable)
+        label = FINISH_CALIBRATION_LABEL if s.calibrating else CALIBRATE_LABEL
+        self._set("calibrate", label, lambda v: setattr(self.calibrate, "label", v))
         correcting = s.mode == "correction"
         label = "Leave correction mode" if correcting else "Enter correction mode"
         self._set("correct", label, lambda v: setattr(self.correct, "label", v))

@@ -12,7 +12,7 @@ import threading
 import time
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -32,6 +32,9 @@ from sct_sim.ui.input_channel import InputChannels
 from sct_sim.ui.roles import Roles
 from sct_sim.ui.status import NOTICES
 from sct_sim.ui.ticking import ErrorLog
+
+if TYPE_CHECKING:
+    from sct_sim.ui.calibration import Calibration
 
 MODES = ("teleop", "correction", "done", "recording", "playback")
 #: A teleop session has no time limit; the trials' judge needs a finite one.
@@ -93,6 +96,7 @@ class Session:
         self.device = device
         self.profile = profile
         self._page_filter: np.ndarray | None = None  # the profile's smoothing of the page
+        self._calibration: Calibration | None = None  # a calibration running (the page's)
         if sct_path is None:
             sct_path = default_sct(task_of(scenario))
         self.sct = SharedControlTemplate.load(sct_path)

@@ -42,3 +42,4 @@ class Snapshot:
     recording_phase: str | None = None  # the phase being recorded
     notice_at: float = 0.0  # when the notice was said (the session's clock)
     input_line: str = ""  # which input steers, and whether it is stale or lost (input_words)
+    calibrating: bool = False  # a calibration runs (the page's Calibrate button)
