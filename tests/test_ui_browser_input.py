@@ -187,12 +187,12 @@ def test_a_hold_button_moves_while_held_and_stops_within_a_tick_of_its_release(
     viser's own hold messages, which come late, move nothing while the script is paired.
 
     Measured 2026-12-23 (headless Chromium, software WebGL, the 2 cores shared; docs/notes.md):
-    after the release arrived the target moved 0.00 cm in every press. A 0.1 s tap moved
-    0.30 cm when the page handled its release at once and 3.6–3.7 cm when the release's
-    handler ran 0.64–0.66 s after the event (the page's one thread drawing the moving arm
-    with software WebGL): the distance is bounded by the handlers' interval, not asserted
-    ≤ 1 cm. A 1 s press moved 7.2 cm (v_max 0.1 m/s; the sim runs slower than real time
-    under load)."""
+    after the release arrived the target moved 0.00 cm in every press (two runs, 12 presses).
+    A 0.1 s tap moved 0.30 cm when the page handled its release at once and 1.9–3.7 cm when
+    the release's handler ran 0.15–0.66 s after the event (the page's one thread drawing the
+    moving arm with software WebGL): the distance is bounded by the handlers' interval, not
+    asserted ≤ 1 cm. A 1 s press moved 7.2–9.3 cm (v_max 0.1 m/s; the sim runs slower than
+    real time under load)."""
     app = s.app
     dt, v_max = app.sim.control_dt, app.runtime.sct.v_max
     moved_by_viser = []
@@ -306,7 +306,9 @@ def test_calibrating_the_browser_gamepad_saves_the_sweeps_profile(s, tmp_path, m
         np.testing.assert_array_equal(target(app), start)  # the arm held still
         assert app.runtime.state.name == state  # the grasp button did nothing
         s.click(s.tab, FINISH_CALIBRATION_LABEL)
-        wait_until(lambda: not app.calibrating, 10, "the calibration to finish")
+        # (the run ends under the session's lock; the file is written, then said, outside it)
+        wait_until(lambda: not app.calibrating and not app.notice.startswith("calibrating "),
+                   10, "the calibration to finish")
         s.tab.evaluate("clearInterval(window.__sctRest); window.__sctPad.axes = [0, 0, 0, 0]")
         assert path.exists(), app.notice
         assert f"saved to {path.absolute()}" in app.notice and "dead zone" in app.notice
@@ -334,3 +336,36 @@ def test_calibrating_the_browser_gamepad_saves_the_sweeps_profile(s, tmp_path, m
             app.finish_calibration(s.pilot, tmp_path / "discarded.json")
         app.profile = None
         s.open_tab_of(s.tab, "Drive")
+
+
+def test_without_the_page_script_viser_hold_messages_still_steer(s):
+    """A browser that cannot load the page script (here refused by the browser itself) has no
+    channel: the hold buttons move the arm through viser's hold messages as before, and it
+    stops after their release."""
+    from sct_sim.ui.headless import TIMEOUT_MS
+
+    s.reset()
+    app = s.app
+    ctx = s.browser.new_context(viewport={"width": 800, "height": 600})
+    ctx.route("**/sct_sim/input.js", lambda route: route.abort())
+    try:
+        tab = ctx.new_page()
+        n = len(app.clients)
+        tab.goto(s.url)
+        tab.get_by_role("button", name="Grasp / next").wait_for(timeout=TIMEOUT_MS)
+        wait_until(lambda: len(app.clients) > n, 30, "the client to connect")
+        client = app.clients[-1]
+        assert app.hand_over(s.pilot) and app.pilot == client
+        time.sleep(1.0)
+        assert not app.inputs.paired(client)  # no script, no channel
+        z0 = target(app)[2]
+        s.hold(tab, "+z up", lambda: target(app)[2] > z0 + 0.01)  # waits for the release
+        run_ticks(app, 0.1)
+        rest = target(app)
+        run_ticks(app, 0.3)
+        np.testing.assert_array_equal(target(app), rest)
+    finally:
+        if app.pilot != s.pilot:
+            app.hand_over(app.pilot)
+        ctx.close()
+        wait_until(lambda: app.pilot == s.pilot, 10, "control back with the first browser")
