@@ -108,3 +108,17 @@ def test_a_file_that_is_not_a_profile_is_not_replaced(tmp_path):
     assert not app.finish_calibration(PILOT, other)
     assert "could not save the profile" in app.notice and str(other) in app.notice
     assert other.read_text() == '{"mine": 1}'
+
+
+def test_a_hand_over_or_the_pilot_leaving_discards_the_run(tmp_path):
+    app, clock = calibrating_app(sweep())
+    tick(app, clock)
+    app.connect(PILOT + 1)
+    assert app.start_calibration(PILOT)
+    tick(app, clock, 100)
+    assert app.hand_over(PILOT) and not app.calibrating
+    assert "calibration was discarded" in app.notice
+    assert app.start_calibration(PILOT + 1)
+    app.disconnect(PILOT + 1)
+    assert not app.calibrating and "left during a calibration" in app.notice
+

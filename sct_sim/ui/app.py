@@ -93,12 +93,16 @@ class TeleopApp(RecordingControls, PlaybackControls, CalibrationControls):
             self.roles.connect(client)
 
     def disconnect(self, client: int) -> None:
-        """A browser left. A pilot leaving mid-correction discards that correction."""
+        """A browser left. A pilot leaving mid-correction discards that correction, and one
+        leaving mid-calibration that calibration."""
         self.inputs.forget(client)
         with self.lock:
             if not self.roles.disconnect(client):
                 return
             self._release_stick()
+            if self._calibration is not None:
+                self._calibration = None
+                self.notice = "the pilot left during a calibration: it was discarded"
             if self.runtime.correction is not None:
                 self.runtime.leave_correction(commit=False)
                 self._check_geometry()
@@ -120,7 +124,10 @@ class TeleopApp(RecordingControls, PlaybackControls, CalibrationControls):
             self.notice = "no other browser is connected"
             return False
         self._release_stick()
-        self.notice = f"control handed over to {self.name(self.pilot)}"
+        # A calibration measures one person's stick: the next pilot's is not it.
+        dropped = "; the calibration was discarded" if self._calibration is not None else ""
+        self._calibration = None
+        self.notice = f"control handed over to {self.name(self.pilot)}{dropped}"
         return True
 
     # ------------------------------------------------------------------ joystick
