@@ -369,3 +369,32 @@ def test_without_the_page_script_viser_hold_messages_still_steer(s):
             app.hand_over(app.pilot)
         ctx.close()
         wait_until(lambda: app.pilot == s.pilot, 10, "control back with the first browser")
+
+
+def test_a_move_entry_of_the_command_palette_moves_one_step_while_paired(s):
+    """viser's command palette (Ctrl+K) triggers the hotkeys' commands; while the page script
+    is paired (it takes the keys, so only the palette triggers them) a *Move* entry moves one
+    KEY_LEASE_S step at v_max, then the arm stops."""
+    from sct_sim.ui.app import KEY_LEASE_S
+
+    s.reset()
+    app = s.app
+    v_max, dt = app.runtime.sct.v_max, app.sim.control_dt
+    s.tab.mouse.click(5, 300)
+    s.tab.keyboard.press("Control+KeyK")
+    search = s.tab.get_by_placeholder("Search commands...")
+    search.wait_for(timeout=30_000)
+    search.fill("Move +z up")
+    entry = s.tab.locator(".mantine-Spotlight-action", has_text="Move +z up").first
+    entry.wait_for(timeout=30_000)
+    start = target(app)
+    entry.dispatch_event("click")
+    wait_until(lambda: target(app)[2] > start[2] + 0.005, 10, "the step")
+    wait_until(lambda: not app.holding, 5, "the step to end")
+    run_ticks(app, 0.1)
+    end = target(app)
+    run_ticks(app, 0.3)
+    np.testing.assert_array_equal(target(app), end)
+    step = float(np.linalg.norm(end - start))
+    assert 0.5 * v_max * KEY_LEASE_S < step <= v_max * (KEY_LEASE_S + 2 * dt) + 1e-4, step
+    s.tab.keyboard.press("Escape")
