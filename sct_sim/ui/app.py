@@ -37,6 +37,7 @@ from sct_sim.sct import SharedControlTemplate, check_command
 from sct_sim.sct.tilt import TiltState
 from sct_sim.sct.transitions import UserTrigger
 from sct_sim.sim import SCENARIOS, SimUnstable
+from sct_sim.ui.calibration import CalibrationControls
 from sct_sim.ui.files import PATH_ERRORS, is_sct, reason, user_path
 from sct_sim.ui.playback import PlaybackControls
 from sct_sim.ui.recording import RecordingControls, skill_sites
@@ -77,7 +78,7 @@ STIFF_NOTICE = ("the path barely moves here: the demonstrations agree closely (b
                 "the tube is wider, or push longer)")
 
 
-class TeleopApp(RecordingControls, PlaybackControls):
+class TeleopApp(RecordingControls, PlaybackControls, CalibrationControls):
     """One teleop session: a scenario's simulation driven by an SCT from browser commands.
 
     Its arguments (scenario, SCT file, seed, correction settings, recording limit) and
@@ -92,12 +93,16 @@ class TeleopApp(RecordingControls, PlaybackControls):
             self.roles.connect(client)
 
     def disconnect(self, client: int) -> None:
-        """A browser left. A pilot leaving mid-correction discards that correction."""
+        """A browser left. A pilot leaving mid-correction discards that correction, and one
+        leaving mid-calibration that calibration."""
         self.inputs.forget(client)
         with self.lock:
             if not self.roles.disconnect(client):
                 return
             self._release_stick()
+            if self._calibration is not None:
+                self._calibration = None
+                self.notice = "the pilot left during a calibration: it was discarded"
             if self.runtime.correction is not None:
                 self.runtime.leave_correction(commit=False)
                 self._check_geometry()
@@ -105,10 +110,12 @@ class TeleopApp(RecordingControls, PlaybackControls):
 
     @property
     def holding(self) -> bool:
-        """True while a hold button or hotkey deflects an axis (its lease still runs)."""
+        """True while a hold button or hotkey deflects an axis: its lease still runs, or the
+        pilot's input script holds something."""
         with self.lock:
             now = time.monotonic()
-            return any(expiry > now for _, expiry, _ in self._leases.values())
+            return (any(expiry > now for _, expiry, _ in self._leases.values())
+                    or self.inputs.holds(self.pilot))
 
     @pilot_only
     def hand_over(self, client: int) -> bool:
@@ -117,7 +124,10 @@ class TeleopApp(RecordingControls, PlaybackControls):
             self.notice = "no other browser is connected"
             return False
         self._release_stick()
-        self.notice = f"control handed over to {self.name(self.pilot)}"
+        # A calibration measures one person's stick: the next pilot's is not it.
+        dropped = "; the calibration was discarded" if self._calibration is not None else ""
+        self._calibration = None
+        self.notice = f"control handed over to {self.name(self.pilot)}{dropped}"
         return True
 
     # ------------------------------------------------------------------ joystick
@@ -139,15 +149,19 @@ class TeleopApp(RecordingControls, PlaybackControls):
         ``press`` numbers the presses of the axis's buttons (the page counts them, in the
         order the browser sent them): a hold of a press already released (:meth:`release`),
         arriving late, is refused, so a release ends its press whatever order the two messages
-        reach the session in. None (the hotkeys, which have no release): a new lease, unless
-        the browser's input script is paired: its own key-down and key-up move the axis then,
-        and the lease would move it twice.
+        reach the session in. None (the hotkeys, which have no release): a new lease.
+
+        While the browser's input script is paired, viser's hold messages are refused: the
+        script sends the buttons' real press and release (viser's release comes up to 0.36 s
+        late on a busy page), and a lease would move the axis twice. A hotkey's lease is not:
+        the script takes the move keys before viser's hotkeys see them, so one then comes
+        from the command palette's *Move* entry, a step the user chose
+        (:meth:`~sct_sim.ui.page.TeleopPage._build_commands`).
         """
         if axis not in (0, 1, 2):
             return False
-        if press is not None and press <= self._released.get((client, axis), 0):
-            return False
-        if press is None and self.inputs.paired(client):  # the page script has real key-up
+        if press is not None and (press <= self._released.get((client, axis), 0)
+                                  or self.inputs.paired(client)):
             return False
         self._leases[axis] = (float(np.sign(sign)), time.monotonic() + lease_s, press)
         return True
@@ -215,9 +229,11 @@ class TeleopApp(RecordingControls, PlaybackControls):
             # page script's input gets the default one's dead zone, as a local gamepad does.
             if self.profile is None:
                 keys = apply_profile(PRESETS["default"], keys)[0]
-            self._press(pressed if tick is None else tick.pressed)
-            trigger, self._trigger = self._trigger, False
-            switch, self._switch = self._switch, False
+            calibrating = self._calibration_tick(tick)  # then the arm holds still
+            if not calibrating:
+                self._press(pressed if tick is None else tick.pressed)
+            trigger, self._trigger = self._trigger and not calibrating, False
+            switch, self._switch = self._switch and not calibrating, False
             try:
                 try:
                     u = check_command(self._command(keys) if tick is None else tick.command)
@@ -227,6 +243,8 @@ class TeleopApp(RecordingControls, PlaybackControls):
                 except (InvalidInputError, ValueError, TypeError) as exc:
                     self.notice = f"joystick input ignored: {one_line(exc)}"
                     self._knob, u = np.zeros(3), np.zeros(3)
+                if calibrating:
+                    u = np.zeros(3)
                 if self._first_move_at is None and (trigger or np.any(u)):
                     self._first_move_at = self.sim.time  # the attempt's clock starts
                 if self._direct is not None:
@@ -476,6 +494,7 @@ class TeleopApp(RecordingControls, PlaybackControls):
                 recording_phase=None if self._recorder is None else
                 self._skill.state_names[self._phase],
                 input_line=self._input_line(),
+                calibrating=self._calibration is not None,
             )
 
     def _input_line(self) -> str:

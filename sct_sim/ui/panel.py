@@ -10,12 +10,15 @@ tab is open. viser calls ``on_update`` callbacks also when the page itself sets 
 
 from __future__ import annotations
 
+import html
+import json
 from dataclasses import replace
 from typing import TYPE_CHECKING, Any
 
 import viser
 
 from sct_sim.sim import SCENARIOS
+from sct_sim.ui.calibration import PROFILE_SAVE_PATH
 from sct_sim.ui.files import DEMO_PATH, LEARNED_SCT_PATH, SCT_SAVE_PATH
 from sct_sim.ui.snapshot import Snapshot
 from sct_sim.ui.status import role_markdown, status_markdown
@@ -30,6 +33,9 @@ RECIPE = (
     f"lift, *Stop & save demo*), then in a shell `sct-sim learn {DEMO_PATH} --out "
     f"{LEARNED_SCT_PATH}` and `sct-sim teleop --sct {LEARNED_SCT_PATH}`."
 )
+#: The calibration button's two labels (sct_sim/ui/calibration.py).
+CALIBRATE_LABEL = "Calibrate gamepad"
+FINISH_CALIBRATION_LABEL = "Finish calibration"
 #: The button (and hotkey command) that grasps or goes on to the next state.
 GRASP_LABEL = "Grasp / next"
 #: (label, axis, sign, hotkey) of the hold buttons and hotkeys; +x is forward, +y left.
@@ -41,6 +47,12 @@ AXES = (
     ("+z up", 2, +1.0, "U"),
     ("-z down", 2, -1.0, "O"),
 )
+
+
+def hold_buttons_json() -> str:
+    """The hold buttons for the page script: ``{label: [axis, sign]}`` (it finds them in the
+    panel by their label and sends their real press and release)."""
+    return json.dumps({label: [axis, sign] for label, axis, sign, _key in AXES})
 
 
 class BrowserPanel:
@@ -55,8 +67,8 @@ class BrowserPanel:
             (demos are numbered from 1, as the saves number them).
         connected_at: When it connected (the session's clock).
         status, role, grasp, correct: Handles the redraw thread updates.
-        pairing: The hidden element with this browser's input pairing code (the page script
-            reads it, :mod:`sct_sim.ui.input_channel`).
+        pairing: The hidden element with this browser's input pairing code and the hold
+            buttons' labels (the page script reads them, :mod:`sct_sim.ui.input_channel`).
     """
 
     demo_path: Any  # (made on the Files tab, read by the Drive tab's Stop & save demo)
@@ -72,9 +84,11 @@ class BrowserPanel:
         first = app.snapshot()
         self.role = gui.add_markdown(role_markdown(self.client, first))
         self.status = gui.add_markdown(status_markdown(self._news(first)))
-        # The page script's pairing code for this browser (sct_sim/ui/input_channel.py).
+        # The page script's pairing code for this browser and the hold buttons it watches
+        # (by label: sct_sim/ui/input_channel.py).
         self.pairing = gui.add_html(
-            f'<span data-sct-pair="{app.inputs.code_for(self.client)}" hidden></span>')
+            f'<span data-sct-pair="{app.inputs.code_for(self.client)}" '
+            f'data-sct-holds="{html.escape(hold_buttons_json(), quote=True)}" hidden></span>')
         self.controls: list[Any] = []  # enabled only for the pilot
         tabs = gui.add_tab_group()
         with tabs.add_tab("Drive"):
@@ -124,6 +138,12 @@ class BrowserPanel:
             self.playing = self._control(gui.add_checkbox("Play", False))
             self._from_browser(self.playing, lambda v: app.play(self.client, bool(v)))
             self._button(gui, "Stop playback", app.stop_playback)
+            gui.add_divider()
+            # The gamepad's (or --device's) calibration: one button starts and finishes it.
+            self.profile_path = gui.add_text("Profile file", PROFILE_SAVE_PATH)
+            self.calibrate = self._button(gui, CALIBRATE_LABEL, lambda c: (
+                app.finish_calibration(c, self.profile_path.value) if app.calibrating
+                else app.start_calibration(c)))
 
     def _news(self, s: Snapshot) -> Snapshot:
         """The snapshot as this browser shows it: without a notice said before it came."""
@@ -165,6 +185,8 @@ class BrowserPanel:
         self._set("status", status_markdown(self._news(s)),
                   lambda v: setattr(self.status, "content", v))
         self._set("steering", steering, self._enable)
+        label = FINISH_CALIBRATION_LABEL if s.calibrating else CALIBRATE_LABEL
+        self._set("calibrate", label, lambda v: setattr(self.calibrate, "label", v))
         correcting = s.mode == "correction"
         label = "Leave correction mode" if correcting else "Enter correction mode"
         self._set("correct", label, lambda v: setattr(self.correct, "label", v))
