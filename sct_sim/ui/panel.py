@@ -34,7 +34,7 @@ RECIPE = (
     f"{LEARNED_SCT_PATH}` and `sct-sim teleop --sct {LEARNED_SCT_PATH}`."
 )
 #: The calibration button's two labels (sct_sim/ui/calibration.py).
-CALIBRATE_LABEL = "Calibrate gamepad"
+CALIBRATE_LABEL = "Calibrate stick"
 FINISH_CALIBRATION_LABEL = "Finish calibration"
 #: The button (and hotkey command) that grasps or goes on to the next state.
 GRASP_LABEL = "Grasp / next"
