@@ -50,7 +50,13 @@ def lazy_exports(
         module = where.get(name)
         if module is None:
             raise AttributeError(f"module {package!r} has no attribute {name!r}")
-        value = getattr(importlib.import_module(module), name)
+        # Any failure is an ImportError naming its cause: an AttributeError would read as "no
+        # such name" to `from pkg import name` and hasattr(), which would hide the real error.
+        try:
+            value = getattr(importlib.import_module(module), name)
+        except Exception as exc:
+            raise ImportError(f"{package}.{name}: importing it from {module} failed: "
+                              f"{type(exc).__name__}: {exc}") from exc
         namespace[name] = value  # once: later uses are plain attribute reads
         return value
 

@@ -50,6 +50,28 @@ def test_exports_that_disagree_with_the_imports_are_refused(tmp_path):
         lazy_exports({**namespace, "__all__": ["dumps", "dump"]})
 
 
+def test_an_error_inside_the_module_is_reported_not_hidden(tmp_path, monkeypatch):
+    # A module that fails while importing with an AttributeError (an API gone from a
+    # dependency) must not read as "no such name" (`from pkg import name` would then say only
+    # "cannot import name" and import the module twice).
+    package = tmp_path / "lazypkg"
+    package.mkdir()
+    (package / "__init__.py").write_text(textwrap.dedent("""\
+        from typing import TYPE_CHECKING
+        from sct_sim.lazy import lazy_exports
+        if TYPE_CHECKING:
+            from lazypkg.broken import thing
+        __all__ = ["thing"]
+        __getattr__, __dir__ = lazy_exports(globals())
+    """))
+    (package / "broken.py").write_text("import math\nthing = math.no_such_function()\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    with pytest.raises(ImportError, match=r"lazypkg\.thing: importing it from lazypkg\.broken "
+                       r"failed: AttributeError: .*no_such_function") as info:
+        exec("from lazypkg import thing")
+    assert isinstance(info.value.__cause__, AttributeError)
+
+
 def _modules_after(code: str) -> set[str]:
     out = subprocess.run(
         [sys.executable, "-c", code + "\nimport sys; print(' '.join(sys.modules))"],

@@ -18,10 +18,10 @@ import numpy as np
 
 from sct_sim.errors import InvalidInputError
 
-#: Failure reasons in the order they are checked and reported.
 #: Trial length of each task by default, s (then the judge says ``timeout``): a pick takes a
 #: pilot 5-15 s; a drink 25-35 s with the SCT and 45-70 s with mode switching.
 TIME_LIMITS = {"pick": 30.0, "drink": 90.0}
+#: Failure reasons in the order they are checked and reported.
 FAILURE_REASONS = ("finger_table_contact", "knocked_over", "dropped", "sim_unstable", "timeout")
 _EPS = 1e-9
 

@@ -44,9 +44,9 @@ from sct_sim.ui.session import MAX_RECORD_LIMIT_S, MAX_RECORD_S
 if TYPE_CHECKING:
     from sct_sim.ui.page import TeleopPage
 
-#: How long a host name may take to resolve before the command gives up, s.
 #: The environment variable a token can be given in (out of ``ps``, unlike ``--token``).
 TOKEN_ENV = "SCT_SIM_TOKEN"
+#: How long a host name may take to resolve before the command gives up, s.
 RESOLVE_TIMEOUT_S = 5.0
 
 

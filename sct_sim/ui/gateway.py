@@ -17,10 +17,11 @@ passed these checks:
   still name that site. A websocket from a page of another origin is refused at any address.
 - **Browsers.** At most ``max_browsers`` websockets at once; the next browser's page is a 503
   saying why (its websocket, if it gets that far, a 503 too).
-- **Requests.** One address may make :data:`REQUEST_RATE_HZ` requests (page files, websocket
-  handshakes) a second in bursts of :data:`REQUEST_BURST`; the rest get a 429 with a
-  ``Retry-After``. A page load is a few requests (viser's client is one HTML file), so only a
-  script opening connections in a loop, or guessing tokens, meets the limit.
+- **Requests.** Past the Host and Origin checks, one address may make :data:`REQUEST_RATE_HZ`
+  requests (page files, websocket handshakes, token guesses) a second in bursts of
+  :data:`REQUEST_BURST`; the rest get a 429 with a ``Retry-After``. A page load is about five
+  requests (viser's client is one HTML file), so only a script opening connections in a loop,
+  or guessing tokens, meets the limit; a foreign site's page is refused before it is counted.
 - **Messages.** A browser may send :data:`MESSAGE_RATE_HZ` messages a second in bursts of up to
   :data:`MESSAGE_BURST`: the rest are dropped and counted, and one that sends at more than twice
   that rate for a second is disconnected (1008, policy violation). A message larger than
@@ -366,12 +367,6 @@ class Gateway:
         query = urllib.parse.parse_qsl(parts.query, keep_blank_values=True)
         given = [value for key, value in query if key == TOKEN_PARAM]
         upgrade = request.headers.get("Upgrade", "").lower() == "websocket"
-        if not self._request_allowed(connection):
-            self.counts.throttled += 1
-            response = connection.respond(http.HTTPStatus.TOO_MANY_REQUESTS, (
-                "sct-sim teleop: too many requests from this address; wait a few seconds\n"))
-            response.headers["Retry-After"] = str(RETRY_AFTER_S)
-            return response
         if not self._host_allowed(request.headers.get("Host")):
             self.counts.foreign += 1
             return connection.respond(http.HTTPStatus.FORBIDDEN, (
@@ -381,6 +376,14 @@ class Gateway:
             self.counts.foreign += 1
             return connection.respond(http.HTTPStatus.FORBIDDEN,
                                       "sct-sim teleop: a websocket from another site\n")
+        # Charged after the Host and Origin checks: on loopback every local tab is 127.0.0.1,
+        # and another site's page looping on the port must not use up the user's allowance.
+        if not self._request_allowed(connection):
+            self.counts.throttled += 1
+            response = connection.respond(http.HTTPStatus.TOO_MANY_REQUESTS, (
+                "sct-sim teleop: too many requests from this address; wait a few seconds\n"))
+            response.headers["Retry-After"] = str(RETRY_AFTER_S)
+            return response
         by_query = any(self._matches(value) for value in given)
         if self.token is not None and not (by_query or self._matches(self._cookie(request))):
             self.counts.refused += 1

@@ -125,7 +125,7 @@ class Corrector:
         table: The table as the person sees it.
         object_pos: The object's base position (world).
         grasp_height: Where the person wants to grab, above the object's base, m.
-        params: Skill parameters (see :data:`CORRECTOR_PRESETS`).
+        params: Skill parameters (see :data:`~sct_sim.users.corrector_presets.CORRECTOR_PRESETS`).
         seed: Seed of the noise.
 
     Attributes:
