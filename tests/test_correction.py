@@ -39,6 +39,15 @@ def test_arm_holds_still_in_correction_mode(runtime):
     assert runtime.state.name == "approach" and runtime.mode == "correction"
 
 
+def test_has_constraint_says_whether_there_is_a_preview_without_building_it(runtime):
+    assert runtime.has_constraint and runtime.preview_constraint is not None
+    runtime.enter_correction()
+    assert runtime.has_constraint and runtime.preview_constraint is not None
+    runtime.leave_correction(commit=False)
+    runtime.constraint = None  # what a hand-coded state (the drink's tilt) has
+    assert not runtime.has_constraint and runtime.preview_constraint is None
+
+
 def test_slide_and_bend_at_the_same_time(runtime):
     """u∥ moves ŝ while u⊥ bends (paper §IV-B); only a dominant u∥ suppresses the bend."""
     runtime.enter_correction()

@@ -374,6 +374,12 @@ class Runtime:
         return self.correction.preview.transformed(np.eye(3), self.frame_origin)
 
     @property
+    def has_constraint(self) -> bool:
+        """:attr:`preview_constraint` is not None; said without building the bent tube in the
+        world frame (the page asks at every status refresh)."""
+        return self.correction is not None or self.constraint is not None
+
+    @property
     def correction_point(self) -> np.ndarray | None:
         """World position of μ(ŝ) while correcting (the red sphere), else None."""
         if self.correction is None:

@@ -489,7 +489,7 @@ class TeleopApp(RecordingControls, PlaybackControls, CalibrationControls):
                 travel_direction=self._travel_direction(),
                 names=dict(self.names),
                 tilt_deg=None if self._direct else rt.tilt_deg,
-                has_constraint=rt.preview_constraint is not None,
+                has_constraint=rt.has_constraint,
                 stick_mode=self._direct.mode if self._direct else None,
                 recording_phase=None if self._recorder is None else
                 self._skill.state_names[self._phase],
