@@ -5,6 +5,34 @@ import pytest
 from helpers import KEY_CM, PAGE_LOAD_S, TAP_CM
 
 
+def pytest_collection_modifyitems(config, items):
+    """Groups for pytest-xdist's ``--dist loadgroup`` (the README's test command): a module's
+    tests run in one worker, so that its module fixtures (a served session, a browser, a
+    scene) are set up once; the Ray tests run in one worker, one after another (two local
+    Rays at once would each take the machine's CPUs)."""
+    if not config.pluginmanager.hasplugin("xdist"):
+        return
+    for item in items:
+        group = "ray" if item.get_closest_marker("ray") else item.nodeid.split("::")[0]
+        item.add_marker(pytest.mark.xdist_group(group))
+
+
+def pytest_sessionfinish(session):
+    workeroutput = getattr(session.config, "workeroutput", None)
+    if workeroutput is not None:  # an xdist worker: its measurements go to the controller
+        workeroutput["measured"] = [PAGE_LOAD_S, TAP_CM, KEY_CM]
+
+
+@pytest.hookimpl(optionalhook=True)
+def pytest_testnodedown(node, error):
+    """The controller gathers what its xdist workers measured, for the summary below."""
+    page_load_s, tap_cm, key_cm = getattr(node, "workeroutput", {}).get("measured", ({}, [], []))
+    for what, times in page_load_s.items():
+        PAGE_LOAD_S[what].extend(times)
+    TAP_CM.extend(map(tuple, tap_cm))
+    KEY_CM.extend(map(tuple, key_cm))
+
+
 def pytest_terminal_summary(terminalreporter):
     for what, times in PAGE_LOAD_S.items():
         if times:
@@ -56,3 +84,23 @@ def flag_error(capsys):
         return err[-1]
 
     return refused
+
+
+@pytest.fixture(scope="module")
+def viser_port():
+    """A bare viser server on loopback: what a module's gateways relay."""
+    import viser
+
+    server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    yield server.get_port()
+    server.stop()
+
+
+@pytest.fixture(scope="module")
+def session():
+    """One served teleop session (app, page, gateway on free loopback ports) per module."""
+    from sct_sim.ui import serve
+
+    s = serve(port=0)
+    yield s
+    s.stop()

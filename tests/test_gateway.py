@@ -2,7 +2,6 @@
 the token and its cookie, Host and Origin, the browser limit, the message limits, and the
 console command as a user starts and stops it."""
 
-import http.client
 import json
 import os
 import signal
@@ -18,11 +17,18 @@ from pathlib import Path
 
 import msgspec
 import pytest
-import viser
-from test_ui_browser import wait_until
+from helpers import (
+    TOKEN,
+    connect_pilot,
+    encode,
+    get,
+    refused_with,
+    viser_protocol,
+    wait_until,
+    ws,
+)
 from viser import _messages as messages
-from websockets.exceptions import ConnectionClosed, InvalidStatus
-from websockets.sync.client import connect
+from websockets.exceptions import ConnectionClosed
 
 from sct_sim.errors import InvalidInputError
 from sct_sim.ui.gateway import (
@@ -35,40 +41,6 @@ from sct_sim.ui.gateway import (
 )
 
 REPO = Path(__file__).resolve().parents[1]
-PROTOCOL = f"viser-v{viser.__version__}"
-TOKEN = "tok-" + "x" * 20
-
-
-def get(port, path="/", headers=None, host="127.0.0.1"):
-    """One GET without following redirects: (status, headers, body)."""
-    conn = http.client.HTTPConnection(host, port, timeout=30)
-    try:
-        conn.request("GET", path, headers=headers or {})
-        response = conn.getresponse()
-        return response.status, response.headers, response.read()
-    finally:
-        conn.close()
-
-
-def ws(port, path="/", **kwargs):
-    """A websocket to the gateway as viser's client opens it (its subprotocol)."""
-    return connect(f"ws://127.0.0.1:{port}{path}", subprotocols=[PROTOCOL], open_timeout=30,
-                   **kwargs)
-
-
-def refused_with(status, port, path="/", **kwargs):
-    with pytest.raises(InvalidStatus) as info:
-        ws(port, path, **kwargs).close()
-    assert info.value.response.status_code == status
-    return info.value.response
-
-
-@pytest.fixture(scope="module")
-def viser_port():
-    """A bare viser server on loopback: what the gateways of this module relay."""
-    server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
-    yield server.get_port()
-    server.stop()
 
 
 @pytest.fixture()
@@ -248,45 +220,6 @@ def test_stopping_closes_the_websockets_and_ends_the_thread(viser_port):
 
 
 # ---------------------------------------------------------------------- a served session
-@pytest.fixture(scope="module")
-def session():
-    from sct_sim.ui import serve
-
-    s = serve(port=0)
-    yield s
-    s.stop()
-
-
-def connect_pilot(session):
-    """A websocket client that viser and the page take for a browser: (connection, its id,
-    its knob's name), with a thread reading what viser sends."""
-    before = set(session.app.clients)
-    conn = ws(session.gateway.get_port())
-    conn.send(CAMERA)
-    threading.Thread(target=_drain, args=(conn,), daemon=True).start()
-    deadline = time.monotonic() + 30
-    while not (set(session.app.clients) - before) and time.monotonic() < deadline:
-        time.sleep(0.05)
-    (cid,) = set(session.app.clients) - before
-    while cid not in session.page._knobs and time.monotonic() < deadline:
-        time.sleep(0.05)
-    return conn, cid, session.page._knobs[cid].name
-
-
-def _drain(conn):
-    try:
-        for _ in conn:
-            pass
-    except ConnectionClosed:
-        pass
-
-
-def encode(message):
-    """A message as viser's client sends it (msgpack, its type's name in ``type``)."""
-    return msgspec.msgpack.encode({"type": type(message).__name__,
-                                   **message.as_serializable_dict()})
-
-
 def knob_message(name, cid, z):
     """The browser dragging its knob ``z`` m above its anchor."""
     from sct_sim.ui.page import KNOB_ANCHOR
@@ -294,12 +227,6 @@ def knob_message(name, cid, z):
     return encode(messages.TransformControlsUpdateMessage(
         name=name, wxyz=(1.0, 0.0, 0.0, 0.0), position=tuple(KNOB_ANCHOR + [0.0, 0.0, z]),
         owner=str(cid)))
-
-
-#: viser takes a websocket for a browser once it has sent its camera.
-CAMERA = encode(messages.ViewerCameraMessage(
-    wxyz=(1.0, 0.0, 0.0, 0.0), position=(0.0, 0.0, 1.0), fov=1.0, near=0.01, far=100.0,
-    image_height=600, image_width=800, look_at=(0.0, 0.0, 0.0), up_direction=(0.0, 0.0, 1.0)))
 
 
 def test_malformed_huge_and_share_messages_are_dropped_and_the_session_goes_on(session):
@@ -358,7 +285,7 @@ def flood(session, knob, cid, rate, seconds, url=None):
     """Flood the session's gateway (or ``url``) with knob messages from another process, as a
     browser on another machine would: {"sent", "code"} and the sim's pace meanwhile."""
     proc = subprocess.Popen(
-        [sys.executable, "-c", FLOODER, url or session.url.replace("http", "ws"), PROTOCOL,
+        [sys.executable, "-c", FLOODER, url or session.url.replace("http", "ws"), viser_protocol(),
          knob_message(knob, cid, 0.02).hex(), str(rate), str(seconds)],
         stdout=subprocess.PIPE, text=True)
     assert proc.stdout.readline().strip() == "flooding"

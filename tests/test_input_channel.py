@@ -9,8 +9,7 @@ import time
 
 import numpy as np
 import pytest
-from test_gateway import TOKEN, connect_pilot, get, refused_with, session, viser_port  # noqa: F401
-from test_ui_browser import wait_until
+from helpers import TOKEN, connect_pilot, get, refused_with, wait_until
 from websockets.exceptions import ConnectionClosed
 from websockets.sync.client import connect
 
@@ -32,7 +31,7 @@ class Clock:
 
 
 @pytest.fixture()
-def inputs_gateway(viser_port, request):  # noqa: F811
+def inputs_gateway(viser_port, request):
     g = Gateway("127.0.0.1", 0, viser_port, inputs=InputChannels(),
                 **getattr(request, "param", {}))
     g.start()
@@ -151,7 +150,7 @@ def test_a_key_held_while_watching_moves_nothing_after_a_handover_until_let_go()
 
 
 # ---------------------------------------------------------------- through a session
-def test_a_held_key_moves_the_target_and_a_release_stops_it_next_tick(session):  # noqa: F811
+def test_a_held_key_moves_the_target_and_a_release_stops_it_next_tick(session):
     app = session.app
     conn, cid, _ = connect_pilot(session)
     try:

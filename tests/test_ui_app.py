@@ -12,7 +12,7 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
-from helpers import follow_the_arrow
+from helpers import PILOT, WATCHER, follow_the_arrow, run, teleop_app
 from scipy.spatial.transform import Rotation
 
 from sct_sim.demos import DemoSet
@@ -21,21 +21,10 @@ from sct_sim.sct import SharedControlTemplate
 from sct_sim.ui import DEFAULT_SCT, TeleopApp
 from sct_sim.ui.page import KNOB_ANCHOR, KNOB_RADIUS, knob_command
 
-PILOT, WATCHER = 7, 9
-
 
 @pytest.fixture()
 def app():
-    a = TeleopApp()
-    a.connect(PILOT)
-    a.connect(WATCHER)
-    return a
-
-
-def run(app, u, n):
-    app.set_command(PILOT, np.asarray(u, dtype=float))
-    for _ in range(n):
-        app.step_once()
+    return teleop_app(PILOT, WATCHER)
 
 
 def bend(app, n=350):

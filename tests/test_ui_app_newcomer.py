@@ -9,7 +9,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 import viser
-from helpers import follow_the_arrow
+from helpers import PILOT, WATCHER, follow_the_arrow, run, teleop_app
 
 from sct_sim.cli import main
 from sct_sim.demos import DemoSet
@@ -21,31 +21,21 @@ from sct_sim.ui.page import BrowserPanel, status_markdown
 from sct_sim.ui.panel import RECIPE
 from sct_sim.ui.session import NOTICE_S
 
-PILOT, WATCHER = 7, 9
 README = Path(__file__).resolve().parents[1] / "README.md"
 
 
 @pytest.fixture()
 def app():
-    a = TeleopApp()
-    a.connect(PILOT)
-    return a
-
-
-def run(app, u, n):
-    app.set_command(PILOT, np.asarray(u, dtype=float))
-    for _ in range(n):
-        app.step_once()
-    app.set_command(PILOT, np.zeros(3))
+    return teleop_app(PILOT)
 
 
 def record(app, path, side=0.0):
     """Record a short demonstration (forward and down, close, lift) and save it to ``path``."""
     assert app.start_recording(PILOT)
-    run(app, [1.0, side, -0.3], 60)
+    run(app, [1.0, side, -0.3], 60, release=True)
     assert app.trigger(PILOT)
-    run(app, [0.0, 0.0, 0.0], 40)
-    run(app, [0.0, 0.0, 1.0], 60)
+    run(app, [0.0, 0.0, 0.0], 40, release=True)
+    run(app, [0.0, 0.0, 1.0], 60, release=True)
     assert app.stop_recording(PILOT, path), app.notice
     return app.notice
 
@@ -90,7 +80,7 @@ def test_the_sim_waits_for_a_browser_and_the_result_counts_from_the_first_move()
         assert not app.step_once()
     assert app.sim.time == 0.0  # nobody steers: nothing runs
     app.connect(PILOT)
-    run(app, [0.0, 0.0, 0.0], 150)  # the pilot reads the page for 1.5 s
+    run(app, [0.0, 0.0, 0.0], 150, release=True)  # the pilot reads the page for 1.5 s
     first_move = app.sim.time
     assert first_move == pytest.approx(1.5)
 
@@ -159,7 +149,7 @@ def test_every_state_and_mode_of_a_pick_says_what_to_do_next(app, tmp_path):
 def test_a_recording_is_judged_as_it_goes(app):
     assert app.start_recording(PILOT)
     for _ in range(400):  # straight forward from rest: the fingers run into the table's edge
-        run(app, [1.0, 0.0, 0.0], 1)
+        run(app, [1.0, 0.0, 0.0], 1, release=True)
         if app.snapshot().outcome is not None:
             break
     snap = app.snapshot()
@@ -234,7 +224,7 @@ def test_a_held_button_slides_the_sphere_slower_than_the_full_knob(app):
     u = np.zeros(3)
     u[axis] = sign
     s1 = corr.s_hat
-    run(app, u, 50)
+    run(app, u, 50, release=True)
     knob = corr.s_hat - s1
     assert knob > 0.05 and held == pytest.approx(CORRECTION_HOLD * knob, rel=0.2)
 
@@ -247,14 +237,14 @@ def test_a_stiff_place_is_named_and_a_soft_one_is_not(app):
     def push_across(seconds):
         t = corr.tangent()
         across = np.cross(t, [0.0, 1.0, 0.0])
-        run(app, across / np.linalg.norm(across), int(seconds / app.sim.control_dt))
+        run(app, across / np.linalg.norm(across), int(seconds / app.sim.control_dt), release=True)
 
     push_across(1.5)
     assert app.notice == STIFF_NOTICE
     assert re.match(r"the path barely moves here: the demonstrations agree closely", STIFF_NOTICE)
     assert app.undo(PILOT)
     corr = app.runtime.correction
-    run(app, corr.tangent(), 120)  # slide on to where the demonstrations differ
+    run(app, corr.tangent(), 120, release=True)  # slide on to where the demonstrations differ
     assert corr.s_hat > 0.2
     before = corr.mean.copy()
     push_across(1.5)

@@ -4,7 +4,6 @@ One server and one browser serve the whole module; every test starts from a rese
 Button presses go through the page's DOM; the effects are checked on the server.
 """
 
-import contextlib
 import io
 import socket
 import threading
@@ -13,177 +12,19 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from helpers import PAGE_LOAD_S, TAP_CM, follow_the_arrow
-
-from sct_sim.ui.headless import (
-    CHROMIUM,
-    CHROMIUM_ARGS,
-    LARGEST_CANVAS,
-    TIMEOUT_MS,
-    VIEW_POINTS,
-    canvas_drawn,
-    view_pixels,
+from helpers import (
+    BROWSER_TESTS,
+    TAP_CM,
+    follow_the_arrow,
+    pixel,
+    run_ticks,
+    session_in_chromium,
+    wait_until,
 )
 
-pytestmark = [
-    pytest.mark.browser,
-    pytest.mark.skipif(
-        not Path(CHROMIUM).exists(),
-        reason=f"{CHROMIUM} is missing (CI installs the chromium package)",
-    ),
-]
+from sct_sim.ui.headless import LARGEST_CANVAS, TIMEOUT_MS, VIEW_POINTS, canvas_drawn, view_pixels
 
-
-def wait_until(cond, timeout=15.0, what="condition"):
-    end = time.monotonic() + timeout
-    while time.monotonic() < end:
-        if cond():
-            return
-        time.sleep(0.05)
-    raise AssertionError(f"timed out waiting for {what}")
-
-
-def pixel(cam, p):
-    """Where world point ``p`` appears in the browser (CSS px), from the client's camera
-    (viser cameras: OpenCV convention, vertical field of view)."""
-    import viser.transforms as vtf
-
-    pc = vtf.SO3(cam.wxyz).as_matrix().T @ (np.asarray(p) - cam.position)
-    f = cam.image_height / 2 / np.tan(cam.fov / 2)
-    return cam.image_width / 2 + f * pc[0] / pc[2], cam.image_height / 2 + f * pc[1] / pc[2]
-
-
-def run_ticks(app, seconds=0.3):
-    """Wait until the sim thread has run ``seconds`` of simulated time (ticks happened)."""
-    t0 = app.sim.time
-    wait_until(lambda: app.sim.time >= t0 + seconds, 30.0, f"{seconds} s of ticks")
-
-
-class Session:
-    def __init__(self, served, browser, init_script=None):
-        self.served, self.browser, self.init_script = served, browser, init_script
-        self.server, self.app, self.page = served.server, served.app, served.page
-        self.url = served.url  # the gateway's: the page is tested as users reach it
-
-    def open_tab(self, width=800, height=600):
-        """A new browser on the page, once it is usable: connected, its panel and the
-        scene's bodies drawn (the time it takes goes into the test summary)."""
-        ctx = self.browser.new_context(viewport={"width": width, "height": height})
-        if self.init_script is not None:  # run in every page before the page's own scripts
-            ctx.add_init_script(self.init_script)
-        tab = ctx.new_page()
-        n = len(self.app.clients)
-        start = time.monotonic()
-        tab.goto(self.url)
-        tab.get_by_role("button", name="Grasp / next").wait_for(timeout=TIMEOUT_MS)
-        wait_until(lambda: len(self.app.clients) > n, what="the client to connect")
-        PAGE_LOAD_S["panel usable"].append(time.monotonic() - start)
-        wait_until(lambda: canvas_drawn(tab), TIMEOUT_MS / 1000, "the scene to be drawn")
-        PAGE_LOAD_S["scene drawn"].append(time.monotonic() - start)
-        return ctx, tab, self.app.clients[-1]
-
-    def open_tab_of(self, tab, name):
-        """Open one of the panel's tabs. The click skips playwright's wait for the tab to be
-        "stable" over animation frames (software WebGL hands them out slowly); whether it took
-        is checked on the tab itself, and the click repeated if something was in the way."""
-        handle = tab.get_by_role("tab", name=name)
-        for _ in range(10):
-            handle.click(timeout=TIMEOUT_MS, force=True)
-            try:
-                wait_until(lambda: handle.get_attribute("aria-selected") == "true", 5.0)
-                return
-            except AssertionError:
-                continue
-        raise AssertionError(f"the {name!r} tab does not open")
-
-    def button(self, tab, name):
-        return tab.get_by_role("button", name=name, exact=True)
-
-    def point_at(self, tab, name):
-        """Move the mouse onto a button without playwright's actionability wait (which needs
-        animation frames, slow under software WebGL)."""
-        button = self.button(tab, name)
-        button.wait_for(timeout=TIMEOUT_MS)
-        for _ in range(50):  # until the button itself is under the pointer (no scroll running)
-            button.scroll_into_view_if_needed(timeout=TIMEOUT_MS)
-            box = button.bounding_box()
-            x, y = box["x"] + box["width"] / 2, box["y"] + box["height"] / 2
-            hit = tab.evaluate(
-                "([x, y]) => document.elementFromPoint(x, y)?.closest('button')?.textContent",
-                [x, y],
-            )
-            if hit is not None and hit.strip() == name:
-                break
-            time.sleep(0.2)
-        else:
-            raise AssertionError(f"button {name!r} stays covered or moving")
-        tab.mouse.move(x, y)
-
-    def click(self, tab, name):
-        """Click a button the user can see and reach. The click goes to the button element
-        itself: the panel's status can gain a line between aiming and pressing, which shifts
-        the buttons under a pointer click (a disabled button receives no click either way)."""
-        self.point_at(tab, name)
-        self.button(tab, name).dispatch_event("click", timeout=TIMEOUT_MS)
-
-    def hold(self, tab, name, until, timeout=40.0, what="the effect of holding"):
-        """Hold a button until ``until()`` holds: a loaded machine runs the sim slower."""
-        self.point_at(tab, name)
-        tab.mouse.down()
-        try:
-            wait_until(until, timeout, what)
-        except AssertionError as exc:
-            app = self.app
-            raise AssertionError(
-                f"{exc} (mode {app.mode}, pilot {app.pilot}, clients {app.clients}, "
-                f"notice {app.notice!r})"
-            ) from None
-        finally:
-            tab.mouse.up()
-        wait_until(lambda: not self.app.holding, 10.0, "the button's release to arrive")
-
-    def drag_knob_up(self, tab, client, until, what):
-        """Drag ``client``'s joystick knob upward by its z arrow until ``until()`` holds."""
-        from sct_sim.ui.page import KNOB_ANCHOR, KNOB_SCALE
-
-        cam = self.server.get_clients()[client].camera
-        wait_until(lambda: cam.image_height > 0, what="the browser's camera")
-        x, y = pixel(cam, KNOB_ANCHOR + [0.0, 0.0, 0.7 * KNOB_SCALE])  # on the knob's z arrow
-        tab.mouse.move(x, y)
-        tab.mouse.down()
-        try:
-            for k in range(8):
-                tab.mouse.move(x, y - 8 * (k + 1))
-            wait_until(until, 30.0, what)
-        finally:
-            tab.mouse.up()
-
-    def reset(self):
-        if self.tab.get_by_role("tab", name="Drive").get_attribute("aria-selected") != "true":
-            self.open_tab_of(self.tab, "Drive")  # a test that failed may have left Files open
-        assert self.app.reset(self.pilot), self.app.notice
-        wait_until(lambda: self.page.drawn_geometry == self.app.geometry_version, 5.0,
-                   "the page to draw the reset constraint")
-
-
-@contextlib.contextmanager
-def session_in_chromium(init_script=None):
-    """A served session and headless Chromium with one tab open on it (the pilot's)."""
-    from playwright.sync_api import sync_playwright
-
-    from sct_sim.ui import serve
-
-    served = serve(port=0)
-    pw = sync_playwright().start()
-    browser = pw.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS, headless=True)
-    session = Session(served, browser, init_script)
-    try:
-        session.ctx, session.tab, session.pilot = session.open_tab()
-        yield session
-    finally:
-        browser.close()
-        pw.stop()
-        served.stop()
+pytestmark = BROWSER_TESTS
 
 
 @pytest.fixture(scope="module")

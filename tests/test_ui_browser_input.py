@@ -6,8 +6,9 @@ import time
 
 import numpy as np
 import pytest
-from helpers import KEY_CM
-from test_ui_browser import pytestmark, run_ticks, session_in_chromium, wait_until  # noqa: F401
+from helpers import KEY_CM, browser_tests, run_ticks, session_in_chromium, wait_until
+
+pytestmark = browser_tests()
 
 #: A standard-layout gamepad the test sets from Python (window.__sctPad); the real
 #: navigator.getGamepads is replaced before the page's scripts run.

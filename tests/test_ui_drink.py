@@ -6,6 +6,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 import viser
+from helpers import PILOT, run, teleop_app
 
 from sct_sim.demos import DemoSet
 from sct_sim.errors import InvalidInputError
@@ -16,27 +17,17 @@ from sct_sim.ui import TeleopApp, TeleopPage
 from sct_sim.ui.app import tilt_hint
 from sct_sim.ui.page import BrowserPanel, status_markdown
 
-PILOT = 7
 TILT_HINT = "tilt: pull back (−x) to tip the cup, push forward to bring it upright"
 HAND_CODED = "state 'tilt' is hand-coded: it has no learned constraint to correct"
 
 
 def started(scenario="drink", sct=None):
-    app = TeleopApp(scenario, sct)
-    app.connect(PILOT)
-    return app
+    return teleop_app(PILOT, scenario=scenario, sct_path=sct)
 
 
 @pytest.fixture()
 def app():
     return started()
-
-
-def run(app, u, n):
-    app.set_command(PILOT, np.asarray(u, dtype=float))
-    for _ in range(n):
-        app.step_once()
-    app.set_command(PILOT, np.zeros(3))
 
 
 class Drinker:
@@ -114,8 +105,10 @@ def test_a_scenario_of_another_task_loads_its_shipped_sct_and_one_of_the_same_ke
 
 
 def commit_a_bend(app):
+    """Commit a 0.6 s bend: a correction of the SCT, which is all the tests here need (each
+    tick of a bend re-solves the KMP: seconds of a full 3.5 s one cost tens of seconds)."""
     assert app.toggle_correction(PILOT)
-    run(app, [0.0, 0.0, 1.0], 350)  # slide along the rising start and bend it up
+    run(app, [0.0, 0.0, 1.0], 60, release=True)  # slide along the rising start and bend it up
     assert app.toggle_correction(PILOT) and app.notice.startswith("correction committed")
 
 
@@ -145,7 +138,7 @@ def test_a_demo_of_another_tasks_scene_plays_back_with_that_tasks_sct():
     assert app.scenario == "cup-edge" and app.sct.name == "pick"
     assert app.notice.endswith("; cup-edge runs with the shipped pick SCT assets/sct/pick_cup.json")
     assert app.stop_playback(PILOT)
-    run(app, [0.0, 0.0, 1.0], 5)  # the pick SCT drives the pick scene
+    run(app, [0.0, 0.0, 1.0], 5, release=True)  # the pick SCT drives the pick scene
     assert app.runtime.state.name == "approach" and app.sim.scenario.name == "cup-edge"
 
 
@@ -156,7 +149,7 @@ def test_the_tilt_state_shows_its_angle_no_constraint_no_arrow_and_cannot_be_cor
     assert app.display_constraint()[1] is None
     assert snap.hint == TILT_HINT
     assert "**state** tilt 0° · **scenario** drink" in status_markdown(snap)
-    run(app, [-1.0, 0.0, 0.0], 77)  # 0.77 s of pull at 30°/s
+    run(app, [-1.0, 0.0, 0.0], 77, release=True)  # 0.77 s of pull at 30°/s
     snap = app.snapshot()
     assert snap.tilt_deg == pytest.approx(23.0, abs=0.5)
     assert status_markdown(snap).startswith("**mode** teleop · **state** tilt 23° ·")
@@ -166,14 +159,14 @@ def test_the_tilt_state_shows_its_angle_no_constraint_no_arrow_and_cannot_be_cor
     assert app.geometry_version == version
     np.testing.assert_array_equal(app.runtime.target, target)
     assert not app.undo(PILOT) and app.notice == "no correction to undo"
-    run(app, [1.0, 0.0, 0.0], 10)  # push forward: back toward upright
+    run(app, [1.0, 0.0, 0.0], 10, release=True)  # push forward: back toward upright
     assert app.snapshot().tilt_deg == pytest.approx(20.0, abs=0.5)
 
 
 def test_nothing_held_to_tilt_is_the_hint_and_the_angle_stays(app, monkeypatch):
     to_tilt(app)
     monkeypatch.setattr(app.sim, "grasped", lambda: False)
-    run(app, [-1.0, 0.0, 0.0], 20)
+    run(app, [-1.0, 0.0, 0.0], 20, release=True)
     snap = app.snapshot()
     assert snap.hint == "nothing held to tilt" and snap.tilt_deg == 0.0
 
@@ -248,12 +241,12 @@ def test_the_grasp_check_runs_only_when_the_gripper_closes(app):
     monkeypatch = pytest.MonkeyPatch()
     try:  # the cup "slips" as the carry begins: no grasp check there (nothing closed)
         monkeypatch.setattr(app.sim, "grasped", lambda: False)
-        run(app, np.zeros(3), int(app.runtime.close_time / app.sim.control_dt) + 2)
+        run(app, np.zeros(3), int(app.runtime.close_time / app.sim.control_dt) + 2, release=True)
     finally:
         monkeypatch.undo()
     assert "closed on nothing" not in app.notice, snap
     assert app.reset(PILOT) and app.trigger(PILOT)  # far from the cup: closes on nothing
-    run(app, np.zeros(3), int(app.runtime.close_time / app.sim.control_dt) + 2)
+    run(app, np.zeros(3), int(app.runtime.close_time / app.sim.control_dt) + 2, release=True)
     assert app.notice.startswith("the gripper closed on nothing")
 
 
@@ -265,26 +258,27 @@ def test_recording_a_drink_labels_its_phases_and_switches_the_sticks_mode(app, t
     assert app.notice == "recording: drive freely, grasp toggles the gripper, Next phase moves on"
     snap = app.snapshot()
     assert (snap.recording_phase, snap.stick_mode) == ("approach", "translation")
-    run(app, [0.0, 0.0, 1.0], 10)
+    run(app, [0.0, 0.0, 1.0], 10, release=True)
     assert not app.next_phase(PILOT)
     assert app.notice == "the approach ends with the grasp: close the gripper (Grasp / next) first"
     assert app.trigger(PILOT)
-    run(app, np.zeros(3), 5)
+    run(app, np.zeros(3), 5, release=True)
     assert app.snapshot().recording_phase == "lift"
     assert app.switch_mode(PILOT)
     pos, quat = app.snapshot().target, app.snapshot().target_quat
-    run(app, [0.0, 1.0, 0.0], 30)  # rotation mode: the stick turns the gripper, moves nothing
+    # rotation mode: the stick turns the gripper, moves nothing
+    run(app, [0.0, 1.0, 0.0], 30, release=True)
     snap = app.snapshot()
     assert snap.stick_mode == "rotation"
     np.testing.assert_array_equal(snap.target, pos)
     assert abs(float(np.dot(snap.target_quat, quat))) < np.cos(np.radians(4.0))  # 9° turned
     assert "**phase** lift · **stick** rotation" in status_markdown(snap)
     assert app.switch_mode(PILOT)
-    run(app, [1.0, 0.0, 0.0], 5)
+    run(app, [1.0, 0.0, 0.0], 5, release=True)
     assert app.snapshot().stick_mode == "translation"
     for phase in ("carry", "tilt", "return"):
         assert app.next_phase(PILOT) and app.notice == f"recording the {phase} phase"
-        run(app, [0.0, 0.0, 0.5], 5)
+        run(app, [0.0, 0.0, 0.5], 5, release=True)
     assert not app.next_phase(PILOT)
     assert app.notice == "return is the last phase: Stop & save demo ends it"
     mouth = app.sim.site_pos("mouth").copy()
@@ -301,7 +295,7 @@ def test_recording_a_drink_labels_its_phases_and_switches_the_sticks_mode(app, t
 
 def test_a_drink_recording_is_leashed_and_a_short_one_names_its_missing_phases(app, tmp_path):
     assert app.start_recording(PILOT)
-    run(app, [0.0, 0.0, 1.0], 200)  # 2 s of push: 20 cm for the target alone
+    run(app, [0.0, 0.0, 1.0], 200, release=True)  # 2 s of push: 20 cm for the target alone
     assert np.linalg.norm(app.snapshot().target - app.sim.tcp_pose()[0]) <= 0.03 + 1e-9
     path = tmp_path / "short.npz"
     assert app.stop_recording(PILOT, path)
