@@ -28,7 +28,8 @@ def app():
 
 
 def bend(app, n=350):
-    """Correction mode, +z held: ŝ slides along the rising start while the mean bends up."""
+    """Correction mode, +z held: ŝ slides along the rising start while the mean bends up (each
+    tick of a bend re-solves the KMP: where any correction will do, a short one)."""
     assert app.toggle_correction(PILOT)
     run(app, [0.0, 0.0, 1.0], n)
     app.set_command(PILOT, np.zeros(3))
@@ -483,7 +484,7 @@ def test_an_unsaved_demo_survives_a_reload_and_keeps_its_scene(app, tmp_path):
 
 @pytest.mark.slow
 def test_a_scenario_switch_says_it_discarded_the_open_correction(app):
-    bend(app)
+    bend(app, 60)  # any correction will do: a short one
     assert app.set_scenario(PILOT, "thermos")
     assert app.notice == "loaded scenario thermos; the open correction was discarded"
     assert app.mode == "teleop" and app.sct.states[0].corrections == []
@@ -498,7 +499,7 @@ def test_save_sct_never_replaces_a_file_that_is_not_an_sct(app, tmp_path):
     assert app.notice == f"{notes} is not an SCT file; not overwritten"
     assert notes.read_text() == '{"my": "notes"}'
     assert not app.save(PILOT, str(tmp_path))  # a directory is no SCT either
-    bend(app)
+    bend(app, 60)  # any correction will do: a short one
     app.toggle_correction(PILOT)
     sct = tmp_path / "sct.json"
     SharedControlTemplate.load(DEFAULT_SCT).save(sct)
@@ -561,7 +562,7 @@ def test_undo_in_correction_mode_discards_only_the_open_bend(app):
 
 @pytest.mark.slow
 def test_a_watcher_changes_nothing(app, tmp_path):
-    bend(app)
+    bend(app, 60)  # any correction will do: a short one
     app.toggle_correction(PILOT)
     centers = app.runtime.constraint.centers.copy()
     assert not app.undo(WATCHER)
