@@ -26,6 +26,17 @@ def runtime(request):
                    SharedControlTemplate.load(SHIPPED_SCT_DIR / request.param))
 
 
+@pytest.fixture(scope="module", params=["pick_cup.json", "pick_cup_object.json"],
+                ids=["shipped", "object"])
+def softness(request):
+    """For tests that only read the state (a bend's preview leaves it as loaded): one runtime
+    per SCT for the module, its first state, its directrix as loaded, and the dense
+    projector's softness (its Q × Q × D × D projector is the costly part)."""
+    sct = SharedControlTemplate.load(SHIPPED_SCT_DIR / request.param)
+    state = Runtime(load_scenario("cup-edge"), sct).state
+    return state, state.constraint.centers.copy(), *_dense_softness(state)
+
+
 def test_arm_holds_still_in_correction_mode(runtime):
     sim = runtime.sim
     for _ in range(100):  # let the arm settle on its first target
@@ -205,18 +216,22 @@ def _dense_softness(state):
     return diag, diag.max(axis=0)
 
 
+def test_the_softness_is_the_dense_projectors_diagonal(softness):
+    state, _, diag, _ = softness
+    np.testing.assert_allclose(projector_softness(state), diag, rtol=1e-12)
+
+
 @pytest.mark.parametrize("gamma", [0.0, 0.5, 1.0])
 @pytest.mark.parametrize("n_actions", [1, 5, None])
 @pytest.mark.parametrize("i", [0, 30, 60, 95])
-def test_stroke_gain_per_axis(runtime, gamma, n_actions, i):
+def test_stroke_gain_per_axis(softness, gamma, n_actions, i):
     """One command-second on axis a moves the mean at ŝ by g (p_a(ŝ)/p_a,max)^(1−γ) metres,
     on every axis, for any P and ŝ (also where the spread is cut at s = 0): the softest place of
     each axis moves g. Measured on the rebuilt directrix against the dense projector."""
-    state = runtime.state
+    state, centers, diag, p_max = softness
+    np.testing.assert_array_equal(state.constraint.centers, centers)  # no test bent it for good
     g = 0.05
     settings = CorrectionSettings(gain=g, n_actions=n_actions, stiffness_compensation=gamma)
-    diag, p_max = _dense_softness(state)
-    np.testing.assert_allclose(projector_softness(state), diag, rtol=1e-12)
     want = g * (diag[i] / p_max) ** (1.0 - gamma)
     for axis in range(3):
         session = CorrectionSession(state, state.inputs[i], settings)

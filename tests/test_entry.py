@@ -30,15 +30,19 @@ def _legal_placements(n: int, seed: int) -> list[tuple[float, float]]:
     return out
 
 
-@pytest.mark.parametrize("sct_path", [DEFAULT_SCT, OBJECT_ONLY_SCT], ids=["shipped", "object"])
-def test_zero_command_from_rest_keeps_the_arm_still(sct_path):
+@pytest.mark.parametrize(("sct_path", "first", "end"), [
+    pytest.param(DEFAULT_SCT, 0, 6, id="shipped"),
+    # The rest of the shipped SCT's 50 placements: 5 s each, minutes on 2 cores.
+    pytest.param(DEFAULT_SCT, 6, 50, id="shipped-more", marks=pytest.mark.slow),
+    pytest.param(OBJECT_ONLY_SCT, 0, 12, id="object"),
+])
+def test_zero_command_from_rest_keeps_the_arm_still(sct_path, first, end):
     # 5 s of u = 0 at random legal placements: the TCP stays within 1 cm of where it rested
     # (settling only), with no contact, whichever SCT runs, including the paper's object-only
     # one whose tube starts inside the table top away from cup-edge.
     sim = load_scenario("cup-edge")
     sct = SharedControlTemplate.load(sct_path)
-    n = 50 if sct_path == DEFAULT_SCT else 12
-    for k, xy in enumerate(_legal_placements(n, seed=7)):
+    for k, xy in list(enumerate(_legal_placements(end, seed=7)))[first:]:
         sim.reset(seed=k, object_xy=xy)
         start = sim.tcp_pose()[0]
         rt = Runtime(sim, sct)
