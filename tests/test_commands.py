@@ -45,6 +45,7 @@ def test_learn_writes_a_loadable_sct(demo_file, tmp_path, capsys):
     assert set(inside) == {"approach", "lift"} and min(inside.values()) >= 85.0
 
 
+@pytest.mark.slow
 def test_learn_regularisers_set_sigma_at_the_grasp(demo_file, tmp_path, capsys):
     """--cov-floor and --reg-covar reach the reference covariance: at the grasp, where the demos
     agree to a fraction of a millimetre, the defaults let the sd fall below 0.5 mm, and 1e-6
@@ -63,6 +64,7 @@ def test_learn_regularisers_set_sigma_at_the_grasp(demo_file, tmp_path, capsys):
     np.testing.assert_allclose(sds[None][mid].sum(), sds["1e-6"][mid].sum(), rtol=0.5)
 
 
+@pytest.mark.slow
 def test_learn_follows_the_files_state_order(demo_file, tmp_path, capsys):
     assert cli.main(["learn", str(demo_file), "--out", str(tmp_path / "n.json")]) == 0
     normal = _inside_fractions(capsys.readouterr().out)
@@ -229,6 +231,7 @@ def test_a_directory_given_as_demos_is_said_to_be_one(tmp_path, capsys):
     assert "is a directory" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_learn_picks_the_frames_the_demonstrations_have(demo_file, tmp_path, capsys):
     from sct_sim.resources import SHIPPED_DEMOS
 
@@ -247,6 +250,7 @@ def test_learn_picks_the_frames_the_demonstrations_have(demo_file, tmp_path, cap
         "object", "start"]
 
 
+@pytest.mark.slow
 def test_shipped_files_are_found_by_name_from_any_folder(tmp_path, monkeypatch, capsys):
     import json
 

@@ -29,6 +29,7 @@ def drink_sct(drink_demos):
     return learn_sct(drink_demos, n_points=60)
 
 
+@pytest.mark.slow
 def test_the_demonstrations_name_the_drink_and_record_the_mouth(drink_demos, tmp_path):
     assert drink_demos.state_names == ("approach", "lift", "carry", "tilt", "return")
     path = drink_demos.save(tmp_path / "d.npz")
@@ -43,6 +44,7 @@ def test_the_demonstrations_name_the_drink_and_record_the_mouth(drink_demos, tmp
     np.testing.assert_allclose(mouth[0], sim.site_pos("mouth"))
 
 
+@pytest.mark.slow
 def test_the_learned_drink_has_its_states_anchors_and_frames(drink_sct, tmp_path):
     names = [s.name for s in drink_sct.states]
     assert drink_sct.name == "drink" and names == ["approach", "lift", "carry", "tilt", "return"]
@@ -55,6 +57,7 @@ def test_the_learned_drink_has_its_states_anchors_and_frames(drink_sct, tmp_path
     assert again.to_dict() == drink_sct.to_dict()
 
 
+@pytest.mark.slow
 def test_the_carry_ends_at_the_mouth_wherever_the_head_is(drink_sct):
     """Anchored at the mouth: the carry's end follows the head (here 5 cm forward)."""
     ends = []
@@ -69,6 +72,7 @@ def test_the_carry_ends_at_the_mouth_wherever_the_head_is(drink_sct):
     assert np.linalg.norm(ends[0]) < 0.08  # the TCP just in front of the lips
 
 
+@pytest.mark.slow
 def test_an_expert_drinks_with_the_learned_sct(drink_sct, tmp_path):
     path = drink_sct.save(tmp_path / "drink.json")
     runner = TrialRunner(TrialConfig(scenario="drink", user="expert", sct=str(path),
@@ -79,6 +83,7 @@ def test_an_expert_drinks_with_the_learned_sct(drink_sct, tmp_path):
     assert record["max_face_force_n"] <= 5.0 and record["closest_rim_to_mouth_m"] <= 0.03
 
 
+@pytest.mark.slow
 def test_the_mode_switching_baseline_switches_modes(tmp_path):
     runner = TrialRunner(TrialConfig(scenario="drink", user="expert", sct=None,
                                      time_limit=90.0))
@@ -88,6 +93,7 @@ def test_the_mode_switching_baseline_switches_modes(tmp_path):
     assert record["mode_switches"] >= 8, record
 
 
+@pytest.mark.slow
 def test_correction_bends_the_carry_and_refuses_the_tilt(drink_sct):
     sim = load_scenario("drink")
     sim.reset(seed=2)
@@ -124,6 +130,7 @@ def test_an_sct_of_another_skill_is_refused_in_one_line(capsys, tmp_path):
     assert not out.exists()
 
 
+@pytest.mark.slow
 def test_demonstrations_of_no_skill_are_refused_in_one_line(drink_demos, tmp_path, capsys):
     odd = DemoSet(drink_demos.demos, drink_demos.scene, state_names=(
         "approach", "lift", "carry", "sip", "return"), site_names=drink_demos.site_names)

@@ -83,6 +83,7 @@ def test_entry_stage_draws_the_target_in_only_as_the_user_pushes():
     assert rt.progress < 0.2
 
 
+@pytest.mark.slow
 def test_a_committed_bend_away_from_the_target_does_not_move_it():
     sim = load_scenario("cup-edge")
     rt = Runtime(sim, SharedControlTemplate.load(OBJECT_ONLY_SCT))

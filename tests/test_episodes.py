@@ -95,6 +95,7 @@ def test_the_baseline_records_gripper_states(tmp_path):
     assert replay_outcome(load_scenario("cup-edge"), episode).reason == record["reason"]
 
 
+@pytest.mark.slow
 def test_run_trials_with_episodes_gives_the_same_records(tmp_path):
     config = TrialConfig(scenario="cup-edge", user="novice", time_limit=3.0)
     plain = run_trials(config, n=2, seed=3, progress=False)
@@ -106,6 +107,7 @@ def test_run_trials_with_episodes_gives_the_same_records(tmp_path):
                      for i, t in enumerate(plain["trials"])]
 
 
+@pytest.mark.slow
 def test_filming_does_not_change_the_trial(tmp_path):
     import av
 
@@ -122,6 +124,7 @@ def test_filming_does_not_change_the_trial(tmp_path):
     assert frames == 1 + -(-ticks // 4)  # the reset, then every fourth of the ticks
 
 
+@pytest.mark.slow
 def test_video_shows_the_gripper_and_the_object(sim):
     """Segmentation through the video's own camera: the object's and the fingers' geoms are in
     the picture, at the start (the gripper far from the object) and at the grasp."""

@@ -146,6 +146,7 @@ def straight_in():
     PILOTS.unregister("straight-in")
 
 
+@pytest.mark.slow
 def test_a_registered_pilot_runs_trials_by_its_name(straight_in):
     config = TrialConfig(scenario="cup-edge", user=straight_in, time_limit=20.0)
     config.validate()
@@ -187,6 +188,7 @@ class OnePush:
         return np.zeros(3) if self.done else np.array([0.0, 0.0, 1.0])
 
 
+@pytest.mark.slow
 def test_a_registered_corrector_adapts_by_its_name():
     CORRECTORS.register("one-push", OnePush)
     try:

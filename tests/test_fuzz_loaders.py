@@ -100,6 +100,7 @@ def mutated_sct(draw):
     return json.dumps(data)
 
 
+@pytest.mark.slow
 @FUZZ
 @given(text=mutated_sct())
 def test_mutated_sct_gives_only_a_one_line_error(tmp_path, text):

@@ -186,6 +186,7 @@ def test_a_release_ends_its_press_whatever_order_the_messages_arrive_in(app):
     assert not app.holding
 
 
+@pytest.mark.slow
 def test_in_correction_mode_the_bend_stops_growing_on_release(app):
     assert app.toggle_correction(PILOT)
     axis = 2  # up: the red sphere slides along the rising start while the mean bends up
