@@ -13,8 +13,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 from helpers import (
-    BROWSER_TESTS,
     TAP_CM,
+    browser_tests,
     follow_the_arrow,
     pixel,
     run_ticks,
@@ -24,7 +24,7 @@ from helpers import (
 
 from sct_sim.ui.headless import LARGEST_CANVAS, TIMEOUT_MS, VIEW_POINTS, canvas_drawn, view_pixels
 
-pytestmark = BROWSER_TESTS
+pytestmark = browser_tests()
 
 
 @pytest.fixture(scope="module")
