@@ -9,12 +9,15 @@ def pytest_collection_modifyitems(config, items):
     """Groups for pytest-xdist's ``--dist loadgroup`` (the README's test command): a module's
     tests run in one worker, so that its module fixtures (a served session, a browser, a
     scene) are set up once; the Ray tests run in one worker, one after another (two local
-    Rays at once would each take the machine's CPUs)."""
-    if not config.pluginmanager.hasplugin("xdist"):
+    Rays at once would each take the machine's CPUs). The modules with browser tests, the
+    longest groups by far, go first: started last, one of them kept one worker busy alone."""
+    if getattr(config.option, "dist", "no") == "no":  # one process: nothing to group
         return
     for item in items:
         group = "ray" if item.get_closest_marker("ray") else item.nodeid.split("::")[0]
         item.add_marker(pytest.mark.xdist_group(group))
+    browser = {item.path for item in items if item.get_closest_marker("browser")}
+    items.sort(key=lambda item: item.path not in browser)  # stable: each module keeps its order
 
 
 def pytest_sessionfinish(session):
