@@ -24,6 +24,27 @@ KEY_CM: list[tuple[float, float, float]] = []
 
 #: Where tests keep the teleop app's two browsers.
 PILOT, WATCHER = 7, 9
+#: The teleop session's control period, s.
+DT = 0.01
+
+
+class Clock:
+    """The session's clock, moved on by each tick (so a test needs no real time)."""
+
+    def __init__(self) -> None:
+        self.t = 100.0
+
+    def __call__(self) -> float:
+        return self.t
+
+
+def tick(app, clock, n=1):
+    """``n`` of the session's control ticks, the clock moved on by each."""
+    for _ in range(n):
+        app.step_once()
+        clock.t += DT
+
+
 #: A session token of the allowed characters.
 TOKEN = "tok-" + "x" * 20
 

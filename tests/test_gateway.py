@@ -29,7 +29,7 @@ from helpers import (
     ws,
 )
 from viser import _messages as messages
-from websockets.exceptions import ConnectionClosed
+from websockets.exceptions import ConnectionClosed, InvalidStatus
 
 from sct_sim.errors import InvalidInputError
 from sct_sim.ui.cli import TOKEN_ENV, token_from_env

@@ -6,7 +6,7 @@ import json
 
 import numpy as np
 import pytest
-from test_ui_device import DT, PILOT, Clock, tick
+from helpers import DT, PILOT, Clock, tick
 
 from sct_sim.devices import Button, DeviceInput, Profile, ReplayDevice, load_profile
 from sct_sim.ui import TeleopApp

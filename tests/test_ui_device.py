@@ -5,24 +5,12 @@ import sys
 
 import numpy as np
 import pytest
+from helpers import DT, PILOT, Clock, tick
 
 from sct_sim.devices import Button, DeviceInput, Profile, ReplayDevice
 from sct_sim.errors import DeviceError
 from sct_sim.ui import TeleopApp
 from sct_sim.ui.status import status_markdown
-
-PILOT = 7
-DT = 0.01  # the session's control period
-
-
-class Clock:
-    """The session's clock, moved on by each tick (so a test needs no real time)."""
-
-    def __init__(self) -> None:
-        self.t = 100.0
-
-    def __call__(self) -> float:
-        return self.t
 
 
 def steered(commands, buttons=None, device_cls=ReplayDevice, scenario="cup-edge"):
@@ -32,12 +20,6 @@ def steered(commands, buttons=None, device_cls=ReplayDevice, scenario="cup-edge"
     device = device_cls(np.arange(n) * DT, commands, buttons, name="replay", clock=clock)
     app = TeleopApp(scenario, device=DeviceInput(device, Profile(dead_zone=0.0), clock))
     return app, clock
-
-
-def tick(app, clock, n=1):
-    for _ in range(n):
-        app.step_once()
-        clock.t += DT
 
 
 def test_a_device_steers_only_while_a_browser_pilot_is_connected_and_alone():
