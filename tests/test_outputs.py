@@ -20,8 +20,8 @@ from sct_sim.trials.output import OUTPUT_KINDS
 
 FILES = ["d.npz", "old.png", "other.json", "sct.json"]
 PNG = b"\x89PNG\r\n\x1a\n" + b"\0" * 16
-REPORT = {"satisfied": True, "modulation_time_s": 1.0, "mode_time_s": 2.0, "n_strokes": 1,
-          "n_commands": 3, "deformation_pct": 4.0}  # fmt: skip
+REPORT = {"state": "approach", "satisfied": True, "modulation_time_s": 1.0, "mode_time_s": 2.0,
+          "n_strokes": 1, "n_commands": 3, "deformation_pct": 4.0}  # fmt: skip
 
 
 def _no_work(*args, **kwargs):
@@ -60,9 +60,9 @@ COMMANDS = {
                         "sct_sim.commands.playback.DemoSet"),
     "playback --plot": (["playback", "d.npz", "--plot", "OUT"],
                         "sct_sim.commands.playback.DemoSet"),
-    "trials": (["trials", "--n", "1", "--out", "OUT"], "sct_sim.commands.trials.run_trials"),
+    "trials": (["trials", "--n", "1", "--out", "OUT"], "sct_sim.trials.run_trials"),
     "trials --plot": (["trials", "--n", "1", "--plot", "OUT"],
-                      "sct_sim.commands.trials.run_trials"),
+                      "sct_sim.trials.run_trials"),
     "bench gc": (["bench", "gc", "--json", "OUT"], "sct_sim.benchmarks.gc.run_benchmark"),
     "bench kmp": (["bench", "kmp", "--json", "OUT"], "sct_sim.benchmarks.kmp.run_benchmark"),
     "bench kmp --png": (["bench", "kmp", "--png", "OUT"], "sct_sim.benchmarks.kmp.run_benchmark"),
@@ -174,7 +174,7 @@ def test_a_hard_link_to_an_input_as_output_is_refused(files, capsys):
     ],
 )  # fmt: skip
 def test_two_outputs_on_one_file_are_refused_before_the_work(argv, files, monkeypatch, capsys):
-    for worker in ("sct_sim.commands.adapt.adapt", "sct_sim.commands.trials.run_trials",
+    for worker in ("sct_sim.commands.adapt.adapt", "sct_sim.trials.run_trials",
                    "sct_sim.benchmarks.kmp.run_benchmark", "sct_sim.commands.playback.DemoSet"):
         monkeypatch.setattr(worker, _no_work)
     assert cli.main(argv) == 2
