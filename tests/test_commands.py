@@ -93,6 +93,7 @@ def test_states_playback_is_exact(demo_file):
     assert playback_states(sim, demo).max_deviation == 0.0
 
 
+@pytest.mark.slow
 def test_targets_playback_of_a_fresh_recording_is_bit_exact(demo_file, tmp_path, capsys):
     """Same targets, same physics: deterministic MuJoCo and IK give the same states."""
     demo = DemoSet.load(demo_file).demos[0]

@@ -37,6 +37,7 @@ def softness(request):
     return state, state.constraint.centers.copy(), *_dense_softness(state)
 
 
+@pytest.mark.slow
 def test_arm_holds_still_in_correction_mode(runtime):
     sim = runtime.sim
     for _ in range(100):  # let the arm settle on its first target

@@ -199,6 +199,7 @@ def test_adapt_command(tmp_path, capsys):
     assert "sim s" in captured.err
 
 
+@pytest.mark.slow
 def test_strokes_are_human(tmp_path):
     """Every stroke lasts >= 0.3 s, at most 2 start per second, and the stick is released
     between them; the session counts them as the person made them. (On the thermos, which

@@ -273,6 +273,7 @@ def test_bad_queries_are_rejected():
     np.testing.assert_allclose(gc.project(np.zeros(3, dtype=int)), gc.project(np.zeros(3)))
 
 
+@pytest.mark.slow
 def test_bench_gc_smoke(tmp_path, capsys):
     """The benchmark runs end to end and writes its JSON (timings themselves are not checked)."""
     import json

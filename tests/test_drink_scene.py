@@ -250,6 +250,7 @@ def _check(report, log) -> None:
     assert set(log.phase) == set(PHASES)
 
 
+@pytest.mark.slow
 def test_a_scripted_drink_brings_the_cup_to_the_mouth(drink):
     drink.reset(seed=1)
     log = scripted_drink(drink, seed=1)
@@ -264,6 +265,7 @@ def test_a_scripted_drink_with_the_head_forward_elsewhere_on_the_table():
     _check(drink_report(log), log)
 
 
+@pytest.mark.slow
 def test_render_the_drink_scene(tmp_path):
     from sct_sim import cli
     from sct_sim.errors import SctSimError

@@ -31,10 +31,11 @@ def _legal_placements(n: int, seed: int) -> list[tuple[float, float]]:
 
 
 @pytest.mark.parametrize(("sct_path", "first", "end"), [
-    pytest.param(DEFAULT_SCT, 0, 6, id="shipped"),
+    pytest.param(DEFAULT_SCT, 0, 3, id="shipped"),
     # The rest of the shipped SCT's 50 placements: 5 s each, minutes on 2 cores.
-    pytest.param(DEFAULT_SCT, 6, 50, id="shipped-more", marks=pytest.mark.slow),
-    pytest.param(OBJECT_ONLY_SCT, 0, 12, id="object"),
+    pytest.param(DEFAULT_SCT, 3, 50, id="shipped-more", marks=pytest.mark.slow),
+    pytest.param(OBJECT_ONLY_SCT, 0, 4, id="object"),
+    pytest.param(OBJECT_ONLY_SCT, 4, 12, id="object-more", marks=pytest.mark.slow),
 ])
 def test_zero_command_from_rest_keeps_the_arm_still(sct_path, first, end):
     # 5 s of u = 0 at random legal placements: the TCP stays within 1 cm of where it rested

@@ -194,6 +194,7 @@ def mutated_arrays(draw):
 
 @settings(max_examples=60, deadline=None,
           suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])
+@pytest.mark.slow
 @given(arrays=mutated_arrays())
 def test_mutated_demo_file_gives_only_a_one_line_error(tmp_path, arrays):
     path = tmp_path / "fuzz.npz"

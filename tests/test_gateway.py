@@ -76,13 +76,18 @@ def test_an_address_over_its_request_rate_is_told_to_wait(gateway):
     assert gateway.counts.throttled == 2
     time.sleep(0.6)  # one request's worth of allowance back
     assert get(port)[0] == 200
-    # Another site's page looping on the port is refused before it is counted: it cannot use
-    # up the allowance of the user's own page (on loopback every tab is 127.0.0.1).
-    time.sleep(2.1)  # the burst back
+
+
+@pytest.mark.parametrize("gateway", [{"request_rate_hz": 0.01, "request_burst": 4}],
+                         indirect=True)
+def test_another_sites_page_cannot_use_up_the_users_allowance(gateway):
+    # Refused before it is counted: on loopback every tab is 127.0.0.1, and another site's page
+    # looping on the port would otherwise leave the user's own page a 429.
+    port = gateway.get_port()
     for _ in range(10):
         with pytest.raises(InvalidStatus, match="403"):
             ws(port, additional_headers={"Origin": "https://elsewhere.example"}).close()
-    assert get(port)[0] == 200 and gateway.counts.throttled == 2
+    assert [get(port)[0] for _ in range(4)] == [200] * 4 and gateway.counts.throttled == 0
 
 
 def test_the_request_allowances_forget_idle_addresses_first(monkeypatch):

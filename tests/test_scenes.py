@@ -158,6 +158,7 @@ def test_state_round_trip_replays_exactly(sims):
         sim.set_state(saved[:-1])
 
 
+@pytest.mark.slow
 def test_render_command_writes_a_picture(tmp_path):
     from sct_sim import cli
     from sct_sim.errors import SctSimError

@@ -89,6 +89,7 @@ def test_an_sct_of_another_skill_is_a_one_line_error_at_start_up(capsys):
             "(its shipped SCT: assets/sct/pick_cup.json)") in err
 
 
+@pytest.mark.slow
 def test_a_scenario_of_another_task_loads_its_shipped_sct_and_one_of_the_same_keeps_it():
     app = started("cup-edge")
     pick = app.sct
@@ -112,6 +113,7 @@ def commit_a_bend(app):
     assert app.toggle_correction(PILOT) and app.notice.startswith("correction committed")
 
 
+@pytest.mark.slow
 def test_unsaved_corrections_refuse_another_tasks_scenario_until_saved(tmp_path):
     app = started("cup-edge")
     commit_a_bend(app)
@@ -130,6 +132,7 @@ def test_unsaved_corrections_refuse_another_tasks_scenario_until_saved(tmp_path)
     assert app.set_scenario(PILOT, "cup-edge") and not app.sct.states[0].corrections
 
 
+@pytest.mark.slow
 def test_a_demo_of_another_tasks_scene_plays_back_with_that_tasks_sct():
     from sct_sim.resources import SHIPPED_DEMOS
 
@@ -163,6 +166,7 @@ def test_the_tilt_state_shows_its_angle_no_constraint_no_arrow_and_cannot_be_cor
     assert app.snapshot().tilt_deg == pytest.approx(20.0, abs=0.5)
 
 
+@pytest.mark.slow
 def test_nothing_held_to_tilt_is_the_hint_and_the_angle_stays(app, monkeypatch):
     to_tilt(app)
     monkeypatch.setattr(app.sim, "grasped", lambda: False)
@@ -177,6 +181,7 @@ def test_the_tilt_hint_speaks_the_states_own_mapping():
         "pour: push up (+z) to tip the cup, push down to bring it upright")
 
 
+@pytest.mark.slow
 def test_the_page_hides_the_constraint_in_the_tilt_and_shows_the_next_one():
     app = started()
     server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
