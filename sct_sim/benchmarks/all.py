@@ -19,13 +19,13 @@ with a ``ratios`` table of the headline figures:
 from __future__ import annotations
 
 import argparse
-import json
 import os
 from collections.abc import Callable
 from typing import Any
 
 from sct_sim.benchmarks import datasets, gc, kmp, sim, startup, sweep, trials
-from sct_sim.fileio import JSON_REPORT, atomic_write_text, check_outputs
+from sct_sim.benchmarks.report import add_json_flag, write_json
+from sct_sim.fileio import JSON_REPORT, check_outputs
 
 MODULES = {"sim": sim, "trials": trials, "gc": gc, "kmp": kmp, "startup": startup,
            "datasets": datasets, "sweep": sweep}  # fmt: skip
@@ -109,7 +109,7 @@ def run_benchmark(quick: bool = False) -> dict[str, Any]:
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--json", metavar="PATH", help="write every result as one JSON file")
+    add_json_flag(parser, "write every result as one JSON file")
     parser.add_argument(
         "--quick", action="store_true", help="every benchmark's smoke run, no sweep (CI)"
     )
@@ -121,8 +121,6 @@ def run(args: argparse.Namespace) -> int:
     for name, module in MODULES.items():
         if name in result:
             print(f"== bench {name}\n{module.format_table(result[name])}\n")
-    if args.json:
-        atomic_write_text(args.json, json.dumps(result, indent=2) + "\n")
-        print(f"wrote {args.json}")
+    write_json(args.json, result)
     print(summary_line(result["ratios"]))
     return 0

@@ -17,7 +17,6 @@ Measured in one run, in interleaved rounds so that every figure sees the same ma
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import platform
 import statistics
@@ -31,10 +30,11 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 # ruff: noqa: E402
 from tqdm import tqdm
 
+from sct_sim.benchmarks.report import add_json_flag, measure_and_report
 from sct_sim.commands.argtypes import int_in
 from sct_sim.datasets import robomimic_bytes
 from sct_sim.demos import DemoSet
-from sct_sim.fileio import JSON_REPORT, atomic_write_bytes, atomic_write_text, check_outputs
+from sct_sim.fileio import atomic_write_bytes
 from sct_sim.resources import DRINK_SCT, SHIPPED_DEMOS
 from sct_sim.trials import TrialConfig, TrialRunner
 from sct_sim.trials.episodes import EpisodeOutputs, EpisodeWriter, trial_meta
@@ -142,15 +142,9 @@ def format_table(r: dict) -> str:
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--json", metavar="PATH", help="write the measurements as JSON")
+    add_json_flag(parser)
     parser.add_argument("--rounds", type=int_in(1, 50), default=3, help="interleaved rounds")
 
 
 def run(args: argparse.Namespace) -> int:
-    check_outputs([("--json", args.json, JSON_REPORT)])
-    result = run_benchmark(rounds=args.rounds)
-    print(format_table(result))
-    if args.json:
-        atomic_write_text(args.json, json.dumps(result, indent=2) + "\n")
-        print(f"wrote {args.json}")
-    return 0
+    return measure_and_report(args, lambda: run_benchmark(rounds=args.rounds), format_table)

@@ -21,7 +21,6 @@ one-point timings runs over 100 different targets so the branch pattern is reali
 from __future__ import annotations
 
 import argparse
-import json
 import platform
 import statistics
 import time
@@ -34,8 +33,8 @@ from scipy.spatial.transform import Rotation
 from tqdm import tqdm
 
 from sct_sim.benchmarks.kmp import synthetic_approach_demos
+from sct_sim.benchmarks.report import add_json_flag, measure_and_report
 from sct_sim.constraints import GeneralizedCylinder
-from sct_sim.fileio import JSON_REPORT, atomic_write_text, check_outputs
 from sct_sim.learning import KMP, align_demos, reference_distribution, spread_actions
 from sct_sim.resources import OBJECT_ONLY_SCT
 from sct_sim.sct import SharedControlTemplate
@@ -200,15 +199,10 @@ def format_table(result: dict) -> str:
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--json", metavar="PATH", help="write the measurements as JSON")
+    add_json_flag(parser)
     parser.add_argument("--quick", action="store_true", help="few repeats (a smoke run)")
 
 
 def run(args: argparse.Namespace) -> int:
-    check_outputs([("--json", args.json, JSON_REPORT)])
-    result = run_benchmark(repeats=5 if args.quick else 101)
-    print(format_table(result))
-    if args.json:
-        atomic_write_text(args.json, json.dumps(result, indent=2) + "\n")
-        print(f"wrote {args.json}")
-    return 0
+    return measure_and_report(args, lambda: run_benchmark(repeats=5 if args.quick else 101),
+                              format_table)

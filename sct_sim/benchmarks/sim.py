@@ -15,7 +15,6 @@ median over rounds.
 from __future__ import annotations
 
 import argparse
-import json
 import platform
 import statistics
 import time
@@ -24,7 +23,7 @@ import mujoco
 import numpy as np
 from tqdm import tqdm
 
-from sct_sim.fileio import JSON_REPORT, atomic_write_text, check_outputs
+from sct_sim.benchmarks.report import add_json_flag, measure_and_report
 from sct_sim.sim import load_scenario
 from sct_sim.sim.scripted import densify, pick_waypoints
 
@@ -100,15 +99,11 @@ def format_table(result: dict) -> str:
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--json", metavar="PATH", help="write the measurements as JSON")
+    add_json_flag(parser)
     parser.add_argument("--quick", action="store_true", help="few short rounds (a smoke run)")
 
 
 def run(args: argparse.Namespace) -> int:
-    check_outputs([("--json", args.json, JSON_REPORT)])
-    result = run_benchmark(rounds=3, ticks=100) if args.quick else run_benchmark()
-    print(format_table(result))
-    if args.json:
-        atomic_write_text(args.json, json.dumps(result, indent=2) + "\n")
-        print(f"wrote {args.json}")
-    return 0
+    return measure_and_report(
+        args, lambda: run_benchmark(rounds=3, ticks=100) if args.quick else run_benchmark(),
+        format_table)

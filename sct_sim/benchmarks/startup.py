@@ -9,7 +9,6 @@ process of this interpreter; reported as medians and as the median of the per-ro
 from __future__ import annotations
 
 import argparse
-import json
 import statistics
 import subprocess
 import sys
@@ -17,7 +16,7 @@ import time
 
 from tqdm import tqdm
 
-from sct_sim.fileio import JSON_REPORT, atomic_write_text, check_outputs
+from sct_sim.benchmarks.report import add_json_flag, measure_and_report
 
 COMMAND = ("-m", "sct_sim.cli", "trials", "--help")
 IMPORTS = ("-c", "import numpy, mujoco, mink")
@@ -63,15 +62,10 @@ def format_table(result: dict) -> str:
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--json", metavar="PATH", help="write the measurements as JSON")
+    add_json_flag(parser)
     parser.add_argument("--quick", action="store_true", help="three rounds (a smoke run)")
 
 
 def run(args: argparse.Namespace) -> int:
-    check_outputs([("--json", args.json, JSON_REPORT)])
-    result = run_benchmark(rounds=3 if args.quick else 7)
-    print(format_table(result))
-    if args.json:
-        atomic_write_text(args.json, json.dumps(result, indent=2) + "\n")
-        print(f"wrote {args.json}")
-    return 0
+    return measure_and_report(args, lambda: run_benchmark(rounds=3 if args.quick else 7),
+                              format_table)

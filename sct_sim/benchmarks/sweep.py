@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import argparse
 import importlib.util
-import json
 import os
 import statistics
 import time
@@ -25,8 +24,8 @@ from typing import Any
 
 from tqdm import tqdm
 
+from sct_sim.benchmarks.report import add_json_flag, measure_and_report
 from sct_sim.commands.argtypes import int_in
-from sct_sim.fileio import JSON_REPORT, atomic_write_text, check_outputs
 from sct_sim.trials import DEFAULT_SCT, TrialConfig, trial_seeds
 from sct_sim.trials.executors import Task, make_executor
 
@@ -116,7 +115,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--trials", type=int_in(1, 1000), default=8, help="measured trials per phase"
     )
-    parser.add_argument("--json", metavar="PATH", help="write the measurements as JSON")
+    add_json_flag(parser)
     parser.add_argument(
         "--rounds", type=int_in(1, 100), default=2, help="rounds over the phases"
     )
@@ -124,13 +123,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    check_outputs([("--json", args.json, JSON_REPORT)])
-    if args.quick:
-        result = run_benchmark(trials=2, rounds=1)
-    else:
-        result = run_benchmark(trials=args.trials, rounds=args.rounds)
-    print(format_table(result))
-    if args.json:
-        atomic_write_text(args.json, json.dumps(result, indent=2) + "\n")
-        print(f"wrote {args.json}")
-    return 0
+    return measure_and_report(
+        args,
+        lambda: run_benchmark(trials=2, rounds=1) if args.quick
+        else run_benchmark(trials=args.trials, rounds=args.rounds),
+        format_table)

@@ -16,14 +16,13 @@ count), and that real-time factor over bare physics' real-time factor.
 from __future__ import annotations
 
 import argparse
-import json
 import statistics
 import time
 
 from tqdm import tqdm
 
+from sct_sim.benchmarks.report import add_json_flag, measure_and_report
 from sct_sim.benchmarks.sim import run_benchmark as bench_sim
-from sct_sim.fileio import JSON_REPORT, atomic_write_text, check_outputs
 from sct_sim.resources import DEFAULT_SCT
 from sct_sim.trials import TrialConfig, TrialRunner, trial_seeds
 
@@ -77,15 +76,12 @@ def format_table(result: dict) -> str:
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--json", metavar="PATH", help="write the measurements as JSON")
+    add_json_flag(parser)
     parser.add_argument("--quick", action="store_true", help="few short rounds (a smoke run)")
 
 
 def run(args: argparse.Namespace) -> int:
-    check_outputs([("--json", args.json, JSON_REPORT)])
-    result = run_benchmark(rounds=2, trials_per_round=1) if args.quick else run_benchmark()
-    print(format_table(result))
-    if args.json:
-        atomic_write_text(args.json, json.dumps(result, indent=2) + "\n")
-        print(f"wrote {args.json}")
-    return 0
+    return measure_and_report(
+        args,
+        lambda: run_benchmark(rounds=2, trials_per_round=1) if args.quick else run_benchmark(),
+        format_table)
