@@ -58,9 +58,11 @@ def hold_key(s, key, seconds, repeat_s=0.033):
 @pytest.mark.parametrize("seconds", [1.0, 0.1])
 def test_a_held_key_moves_continuously_and_stops_within_a_tick_of_key_up(s, seconds,
                                                                         monkeypatch):
-    """The target moves v_max while U is held, and after the key-up no more than the ticks the
-    key-up needs to reach the session (≤ 1 cm, #27; the numbers go into the summary). viser's
-    hotkey never sees the key (its lease would move a tap for 0.3 s)."""
+    """The target moves v_max while U is held, never longer than it was held (the session moves
+    a held key only for the time the page's messages say it was held), and after the key-up no
+    more than the ticks the key-up needs to reach the session (≤ 1 cm, #27; the numbers go
+    into the summary). viser's hotkey never sees the key (its lease would move a tap for
+    0.3 s)."""
     app = s.app
     hotkeys = []
     hold = app.hold
@@ -80,8 +82,8 @@ def test_a_held_key_moves_continuously_and_stops_within_a_tick_of_key_up(s, seco
         overrun = float(np.linalg.norm(end - up_at))
         KEY_CM.append((100 * moved, held_s, 100 * overrun))
         assert hotkeys == []
-        # The sim runs at most real time: held for held_s, it moved at most that long.
-        assert moved + overrun <= v_max * (held_s + 2 * dt) + 1e-4
+        # Held for at most held_s (timed around the driver's calls), it moved at most that long.
+        assert moved + overrun <= v_max * held_s + 1e-4
         assert overrun <= 0.01, (overrun, v_max, dt)
         if seconds >= 1.0:  # held for a second: it moved (a fifth of it at least, however
             # loaded the machine: the sim runs slower than real time then), and all along
@@ -184,17 +186,11 @@ def press_button(s, name, seconds, measure):
 @pytest.mark.parametrize("seconds", [1.0, 0.1])
 def test_a_hold_button_moves_while_held_and_stops_within_a_tick_of_its_release(
         s, seconds, monkeypatch):
-    """Through the page script, a hold button moves the target v_max for as long as the page
-    script saw it pressed, and not a tick after its release reaches the session (#27 item 0);
-    viser's own hold messages, which come late, move nothing while the script is paired.
-
-    Measured 2026-12-23 (headless Chromium, software WebGL, the 2 cores shared; docs/notes.md):
-    after the release arrived the target moved 0.00 cm in every press (two runs, 12 presses).
-    A 0.1 s tap moved 0.30 cm when the page handled its release at once and 1.9–3.7 cm when
-    the release's handler ran 0.15–0.66 s after the event (the page's one thread drawing the
-    moving arm with software WebGL): the distance is bounded by the handlers' interval, not
-    asserted ≤ 1 cm. A 1 s press moved 4.6–9.3 cm (v_max 0.1 m/s; the sim runs slower than
-    real time under load, and the handlers ran up to 0.97 s apart for a 0.1 s tap)."""
+    """Through the page script, a hold button moves the target v_max for at most as long as
+    the page saw it pressed (its events' time stamps; so a 0.1 s tap moves ≤ 1 cm however late
+    the page runs the release's handler), and not a tick after its release reaches the session
+    (#27 item 0); viser's own hold messages, which come late, move nothing while the script is
+    paired."""
     app = s.app
     dt, v_max = app.sim.control_dt, app.runtime.sct.v_max
     moved_by_viser = []
@@ -219,9 +215,9 @@ def test_a_hold_button_moves_while_held_and_stops_within_a_tick_of_its_release(
                           100 * overrun, held_s))
         assert moved_by_viser == []  # viser's hold messages were refused
         assert end[2] > start[2]  # it moved up
-        # The sim runs at most real time: it moved at most as long as the script held the
-        # button (the two messages' network delays differ by far less than 0.1 s here).
-        assert moved + overrun <= v_max * (min(held_s, ran_s + 0.1) + 2 * dt) + 1e-4
+        # It moved at most as long as the page saw the button held, however late it ran the
+        # release's handler.
+        assert moved + overrun <= v_max * page_s + 1e-4, (moved, overrun, page_s, ran_s)
         assert overrun <= 0.01, (overrun, v_max, dt)
         if seconds >= 1.0:  # it moved while held: a fifth of the second at least (a loaded
             # machine runs the sim slower than real time and the page's handlers late)

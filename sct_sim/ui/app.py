@@ -224,7 +224,7 @@ class TeleopApp(RecordingControls, PlaybackControls, CalibrationControls):
                 return False
             if self.pilot is None:
                 return False
-            keys, pressed = self.inputs.take(self.pilot)
+            keys, pressed = self.inputs.take(self.pilot, self.sim.control_dt)
             # A pad's sticks rest near, not at, zero: without a profile of the person's, the
             # page script's input gets the default one's dead zone, as a local gamepad does.
             if self.profile is None:

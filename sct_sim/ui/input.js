@@ -4,8 +4,11 @@
 //
 // The page's panel holds a pairing code for this browser (an element with data-sct-pair); it is
 // the channel's first message, so the session knows which viser client the input belongs to.
-// Every later message is the whole state, sent when it changes and every HEARTBEAT_MS while
-// something is held (the session counts a state older than 0.5 s as zero).
+// Every later message is the whole state and when it was true on the page's clock (an event's
+// time stamp, or the frame's time): sent when it changes, and while something is held every
+// frame (at most every PROOF_MS) or every HEARTBEAT_MS when no frame is drawn. The session
+// moves a held state only for as long as these times say it was held, and counts a state
+// older than 0.5 s as zero.
 //
 // The hold buttons (the same element's data-sct-holds: {label: [axis, sign]}) are found in
 // viser's panel by their label, and their real pointer press and release are sent here: viser's
@@ -13,6 +16,7 @@
 (() => {
   "use strict";
   const HEARTBEAT_MS = 100;  // input_channel.HEARTBEAT_S
+  const PROOF_MS = 15;  // input_channel.PROOF_S
   const RETRY_MS = 1000;
   // KeyboardEvent.code (the key's place, whatever the layout) -> [axis, sign]; the README's
   // I/K (±x), J/L (±y), U/O (±z), as panel.py's AXES.
@@ -27,7 +31,8 @@
   let open = false;
   let seq = 0;
   let last = "";
-  let lastSent = 0;
+  let lastSent = -Infinity;
+  let lastT = 0;
 
   function keysVector() {
     const v = [0, 0, 0];
@@ -43,23 +48,26 @@
     return pad !== null && (pad.axes.some((a) => a !== 0) || pad.buttons.some((b) => b));
   }
 
-  function send(force) {
+  // The state, true since `at` (an event's timeStamp; by default now): sent if it changed,
+  // or when forced, or (something held) to say it still holds PROOF_MS after the last.
+  function send(force, at) {
     if (!open) return;
     const state = JSON.stringify({keys: keysVector(), pad});
     const now = performance.now();
     const busy = held.size > 0 || buttons.size > 0 || active();
-    if (!force && state === last && !(busy && now - lastSent >= HEARTBEAT_MS)) return;
+    if (!force && state === last && !(busy && now - lastSent >= PROOF_MS)) return;
     last = state;
     lastSent = now;
+    lastT = Math.max(lastT, at === undefined ? now : at);  // never back in time
     seq += 1;
-    socket.send(JSON.stringify({seq, keys: keysVector(), pad}));
+    socket.send(JSON.stringify({seq, t: lastT, keys: keysVector(), pad}));
   }
 
-  function releaseAll() {
+  function releaseAll(e) {
     held.clear();
     buttons.clear();
     pad = null;
-    send(true);
+    send(true, e && e.timeStamp);
   }
 
   function typing(target) {
@@ -76,13 +84,13 @@
     e.preventDefault();
     if (e.repeat || held.has(e.code)) return;
     held.add(e.code);
-    send(true);
+    send(true, e.timeStamp);
   }, true);
   window.addEventListener("keyup", (e) => {
     if (!held.has(e.code)) return;
     e.stopImmediatePropagation();
     held.delete(e.code);
-    send(true);
+    send(true, e.timeStamp);
   }, true);
 
   // A press on a hold button (left button, finger or pen); any sign that it ended ends it: the
@@ -99,7 +107,7 @@
     const found = holdButton(e.target);
     if (!found) return;
     buttons.set(e.pointerId, {...found, touch: e.pointerType === "touch"});
-    send(true);
+    send(true, e.timeStamp);
   }, true);
   function endPointer(e) {
     const pressed = buttons.get(e.pointerId);
@@ -110,7 +118,7 @@
     if (e.type === "lostpointercapture" &&
         !(e.target instanceof Node && pressed.element.contains(e.target))) return;
     buttons.delete(e.pointerId);
-    send(true);
+    send(true, e.timeStamp);
   }
   for (const type of ["pointerup", "pointercancel", "pointerleave", "lostpointercapture"]) {
     window.addEventListener(type, endPointer, true);
@@ -121,14 +129,14 @@
     for (const [id, pressed] of buttons) {
       if (pressed.touch) ended = buttons.delete(id) || ended;
     }
-    if (ended) send(true);
+    if (ended) send(true, e.timeStamp);
   }
   window.addEventListener("touchend", endTouches, true);
   window.addEventListener("touchcancel", endTouches, true);
   window.addEventListener("blur", releaseAll);
   window.addEventListener("pagehide", releaseAll);
-  document.addEventListener("visibilitychange", () => {
-    if (document.visibilityState !== "visible") releaseAll();
+  document.addEventListener("visibilitychange", (e) => {
+    if (document.visibilityState !== "visible") releaseAll(e);
   });
 
   function poll() {
@@ -173,5 +181,7 @@
 
   connect();
   requestAnimationFrame(poll);
-  setInterval(() => send(false), HEARTBEAT_MS);  // rAF stops in a hidden tab; this does not
+  // rAF stops in a hidden tab (which released everything) and waits behind a slow frame; this
+  // says "still held" when no frame does.
+  setInterval(() => send(false), HEARTBEAT_MS);
 })();

@@ -11,16 +11,22 @@ the session's side of it:
   script reads it from the page and sends it as its channel's first message; a channel whose
   first message names no current code is closed. So a channel speaks for exactly one client and
   the pilot/watcher rule applies to it as to the knob.
-- **State.** Every later message is the whole state: ``{"seq": n, "keys": [x, y, z],
-  "pad": {"axes": [...], "buttons": [...]} | null}`` (the held keys' and hold buttons' axes
+- **State.** Every later message is the whole state: ``{"seq": n, "t": ms, "keys": [x, y, z],
+  "pad": {"axes": [...], "buttons": [...]} | null}`` (``t`` the page's clock, when the state was
+  true; the held keys' and hold buttons' axes
   in [−1, 1] (the buttons found in the panel by the labels the panel gives,
   :func:`~sct_sim.ui.panel.hold_buttons_json`), the
   standard-layout gamepad's ``axes`` and buttons' ``pressed``, seq increasing). It replaces the
   client's :class:`~sct_sim.devices.RemoteDevice` state, so a release (all zero) stops the arm
   on the next control tick. A channel silent for more than
   :data:`~sct_sim.devices.STALE_AFTER_S` while something is held counts as zero (the script
-  repeats such a state every :data:`HEARTBEAT_S`, and one holding nothing only once). A closed
+  repeats such a state every frame, at most every :data:`PROOF_S`, or every
+  :data:`HEARTBEAT_S` when no frame is drawn; one holding nothing only once). A closed
   channel counts as released.
+- **Held time.** A deflection moves the arm for at most as long as the page has seen it held
+  (:class:`HeldTime`): the page's clock between the messages that say so, not the time its
+  messages took to arrive. A page that runs its release's handler late (a slow frame) has not
+  vouched for the time in between, so a 0.1 s tap moves at most 0.1 s whatever the delay.
 - **Bad input.** A message that is not such a state (not JSON, wrong fields, out of range, too
   long, an old seq) is dropped and counted in :attr:`InputChannels.malformed`; the state stays.
 """
@@ -33,12 +39,12 @@ import secrets
 import threading
 import time
 from collections.abc import Callable
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
 from sct_sim.devices import Button, RemoteDevice
-from sct_sim.devices.device import is_stale
+from sct_sim.devices.device import STALE_AFTER_S, is_stale
 from sct_sim.devices.gamepad import standard_gamepad
 from sct_sim.errors import InvalidInputError
 
@@ -49,8 +55,50 @@ MAX_INPUT_CHARS = 1024
 #: Most axes and buttons a gamepad's state may have (the standard layout has 4 and 17).
 MAX_PAD_AXES = 16
 MAX_PAD_BUTTONS = 32
-#: How often the script repeats a state with something held, s (well under STALE_AFTER_S).
+#: How often the script repeats a state with something held, s, when the page draws no frame
+#: (it repeats it every frame otherwise, at most every PROOF_S).
 HEARTBEAT_S = 0.1
+#: Shortest interval between the script's repeats of a held state, s.
+PROOF_S = 0.015
+
+
+class HeldTime:
+    """How long the page has seen its current deflection held, and how long the session has
+    moved for it: the session moves a tick only while the page has vouched for that tick.
+
+    Each state message says, on the page's clock, when it was true; a deflection held from one
+    message to the next was held for the time between them (up to
+    :data:`~sct_sim.devices.STALE_AFTER_S`: a longer silence was a stall, which counts as
+    zero). So a press moves nothing until the page says it is still held (its next frame, about
+    17 ms later), and a release stops the arm and forgets what was not moved yet: the arm lags
+    the hand by a frame and never moves longer than the hand held. Messages from different
+    pages (a reload) are not compared: the first of a page starts its count.
+    """
+
+    def __init__(self) -> None:
+        self.seen = 0.0  # s of the current deflection the page vouched for
+        self.moved = 0.0  # s the session moved for it
+        self._page: object = None
+        self._last_t = 0.0
+        self._held = False
+
+    def message(self, page: object, t: float, held: bool) -> None:
+        """A state from ``page`` true at ``t`` (the page's clock, s) holds a deflection or not."""
+        same_page = page is self._page
+        if same_page and self._held:
+            self.seen += min(max(t - self._last_t, 0.0), STALE_AFTER_S)
+        if not held:
+            self.seen = self.moved = 0.0
+        self._last_t = max(t, self._last_t) if same_page else t
+        self._page, self._held = page, held
+
+    def spend(self, dt: float) -> bool:
+        """Whether the session may move one more tick of ``dt`` s for the deflection (and count
+        it as moved)."""
+        if self.moved + dt > self.seen + 1e-9:
+            return False
+        self.moved += dt
+        return True
 
 
 class InputChannels:
@@ -79,6 +127,7 @@ class InputChannels:
         self._taker: int | None = None  # the client the last take was for (the pilot)
         self._latched: set[int] = set()  # took over holding something: zero until released
         self._sticks: dict[int, np.ndarray] = {}  # client -> its pad's sticks (calibration)
+        self._held_time: dict[int, HeldTime] = {}
         self.malformed = 0
         self.unpaired = 0
 
@@ -96,6 +145,7 @@ class InputChannels:
             self._codes = {c: k for c, k in self._codes.items() if k != client}
             device = self._devices.pop(client, None)
             self._sticks.pop(client, None)
+            self._held_time.pop(client, None)
             self._up_seen.pop(client, None)
             self._open.pop(client, None)
             self._latched.discard(client)
@@ -131,10 +181,11 @@ class InputChannels:
             reading = device.read()
             return bool(np.any(reading.command)) and not is_stale(reading, self._clock())
 
-    def take(self, client: int | None) -> tuple[np.ndarray, frozenset[Button]]:
-        """``client``'s command now (zero when it has none or it is stale) and the buttons that
-        went down since the last take (each press once; a button held when the channel opened
-        or through a stall fires only after a release). The first take for a new ``client``
+    def take(self, client: int | None, dt: float) -> tuple[np.ndarray, frozenset[Button]]:
+        """``client``'s command for the next ``dt`` s (zero when it has none, it is stale or the
+        page has not yet seen it held that long, :class:`HeldTime`) and the buttons that went
+        down since the last take (each press once; a button held when the channel opened or
+        through a stall fires only after a release). The first take for a new ``client``
         (control handed over) gives zero until whatever it held is let go."""
         with self._lock:
             device = self._devices.get(client) if client is not None else None
@@ -163,7 +214,10 @@ class InputChannels:
                 return np.zeros(3), frozenset()
             pressed = reading.buttons & self._up_seen.get(client, frozenset())
             self._up_seen[client] = frozenset(Button) - reading.buttons
-            return reading.command, pressed
+            held_time = self._held_time.get(client)
+            if not np.any(reading.command) or (held_time is not None and held_time.spend(dt)):
+                return reading.command, pressed
+            return np.zeros(3), pressed
 
     # ------------------------------------------------------------------ for Channel
     def _pair(self, code: str) -> tuple[int, RemoteDevice] | None:
@@ -180,8 +234,10 @@ class InputChannels:
             self._open[client] = self._open.get(client, 0) + 1
             return client, device
 
-    def _closed(self, client: int) -> None:
+    def _closed(self, client: int, channel: Channel) -> None:
         with self._lock:
+            self._set_sticks(client, None)
+            self._held_time.setdefault(client, HeldTime()).message(channel, 0.0, False)
             if self._open.get(client, 0) > 1:
                 self._open[client] -= 1
             else:
@@ -191,12 +247,17 @@ class InputChannels:
         if self._steers is not None:
             self._steers(client)
 
-    def _set_sticks(self, client: int, sticks: np.ndarray | None) -> None:
+    def _received(self, client: int, channel: Channel, state: State, held: bool) -> None:
         with self._lock:
-            if sticks is None:
-                self._sticks.pop(client, None)
-            else:
-                self._sticks[client] = sticks
+            t = self._clock() if state.t is None else state.t
+            self._held_time.setdefault(client, HeldTime()).message(channel, t, held)
+            self._set_sticks(client, state.sticks)
+
+    def _set_sticks(self, client: int, sticks: np.ndarray | None) -> None:
+        if sticks is None:
+            self._sticks.pop(client, None)
+        else:
+            self._sticks[client] = sticks
 
     def _drop(self) -> None:
         with self._lock:
@@ -228,26 +289,26 @@ class Channel:
             self._device.push(np.zeros(3))  # paired: live, nothing held
             return True
         try:
-            seq, axes, buttons, sticks = parse_message(message)
+            state = parse_message(message)
         except InvalidInputError:
             self._owner._drop()
             return True
-        if seq <= self._seq:
+        if state.seq <= self._seq:
             self._owner._drop()
             return True
-        self._seq = seq
-        if np.any(axes) or buttons:  # a watcher's is kept (it may be handed control) and counted
+        self._seq = state.seq
+        held = bool(np.any(state.command))
+        if held or state.buttons:  # a watcher's is kept (it may be handed control) and counted
             self._owner._ask_steers(self._client)
-        self._device.push(axes, buttons)  # (checked already: cannot raise)
-        self._owner._set_sticks(self._client, sticks)
+        self._device.push(state.command, state.buttons)  # (checked already: cannot raise)
+        self._owner._received(self._client, self, state, held)
         return True
 
     def close(self) -> None:
         """The websocket ended: whatever it held is released at once."""
         if self._device is not None:
             self._device.push(np.zeros(3))
-            self._owner._set_sticks(self._client, None)
-            self._owner._closed(self._client)
+            self._owner._closed(self._client, self)
             self._device = None
 
 
@@ -262,22 +323,23 @@ def _pairing_code(message: str | bytes) -> str | None:
     return code if isinstance(code, str) else None
 
 
-def parse_state(message: str | bytes) -> tuple[int, np.ndarray, frozenset[Button]]:
-    """A state message's (seq, command, buttons held): the held keys' axes plus the gamepad's
-    sticks (:func:`~sct_sim.devices.standard_gamepad`, the same mapping as a local gamepad),
-    clipped to [−1, 1]³.
+class State(NamedTuple):
+    """One state message, checked (:func:`parse_message`)."""
 
-    Raises:
-        InvalidInputError: As :func:`parse_message`.
-    """
-    seq, command, buttons, _ = parse_message(message)
-    return seq, command, buttons
+    seq: int
+    #: When the page says the state was true, s on its clock; None when the message has no
+    #: time (the session then takes the time it arrived).
+    t: float | None
+    #: The held keys' axes plus the gamepad's sticks, clipped to [−1, 1]³.
+    command: np.ndarray
+    buttons: frozenset[Button]
+    #: The gamepad's sticks alone (:func:`~sct_sim.devices.standard_gamepad`, the same mapping
+    #: as a local gamepad), None without a gamepad.
+    sticks: np.ndarray | None
 
 
-def parse_message(message: str | bytes
-                  ) -> tuple[int, np.ndarray, frozenset[Button], np.ndarray | None]:
-    """A state message's (seq, command, buttons held, the gamepad's sticks alone or None
-    without a gamepad): :func:`parse_state` and the sticks.
+def parse_message(message: str | bytes) -> State:
+    """A state message, checked.
 
     Raises:
         InvalidInputError: Not text, longer than MAX_INPUT_CHARS, not JSON, or a field missing
@@ -296,6 +358,9 @@ def parse_message(message: str | bytes
     seq = data.get("seq")
     if not isinstance(seq, int) or isinstance(seq, bool) or seq < 0:
         raise InvalidInputError("input message seq: expected a whole number >= 0")
+    t = data.get("t")
+    if t is not None and not (_number(t) and t >= 0):
+        raise InvalidInputError("input message t: expected milliseconds >= 0")
     keys = data.get("keys")
     if not (isinstance(keys, list) and len(keys) == 3 and all(_number(k) for k in keys)
             and all(abs(k) <= 1.0 for k in keys)):
@@ -312,7 +377,8 @@ def parse_message(message: str | bytes
                                     f"numbers) and buttons (at most {MAX_PAD_BUTTONS})")
         sticks, buttons = standard_gamepad(pad["axes"], pad["buttons"])
         command = command + sticks
-    return seq, np.clip(command, -1.0, 1.0), buttons, sticks
+    return State(seq, None if t is None else t / 1000.0, np.clip(command, -1.0, 1.0), buttons,
+                 sticks)
 
 
 def _number(value: Any) -> bool:
