@@ -32,16 +32,10 @@ from viser import _messages as messages
 from websockets.exceptions import ConnectionClosed, InvalidStatus
 
 from sct_sim.errors import InvalidInputError
+from sct_sim.ui.access import check_token, is_loopback, reachable_host
 from sct_sim.ui.cli import TOKEN_ENV, token_from_env
-from sct_sim.ui.gateway import (
-    MESSAGE_RATE_HZ,
-    Gateway,
-    MessageBudget,
-    check_token,
-    is_loopback,
-    message_type,
-    reachable_host,
-)
+from sct_sim.ui.gateway import Gateway, message_type
+from sct_sim.ui.limits import MESSAGE_RATE_HZ, MessageBudget, RequestBudgets
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -91,20 +85,15 @@ def test_another_sites_page_cannot_use_up_the_users_allowance(gateway):
 
 
 def test_the_request_allowances_forget_idle_addresses_first(monkeypatch):
-    import sct_sim.ui.gateway as gw
+    import sct_sim.ui.limits as limits
 
-    monkeypatch.setattr(gw, "MAX_TRACKED_ADDRESSES", 3)
-    g = Gateway("127.0.0.1", 0, 1, request_rate_hz=1000.0, request_burst=2)
-
-    class Peer:
-        def __init__(self, address):
-            self.remote_address = (address, 1)
-
+    monkeypatch.setattr(limits, "MAX_TRACKED_ADDRESSES", 3)
+    budgets = RequestBudgets(rate_hz=1000.0, burst=2)
     for address in ["10.0.0.1", "10.0.0.2", "10.0.0.3"]:
-        assert g._request_allowed(Peer(address)) and g._request_allowed(Peer(address))
+        assert budgets.admit(address) and budgets.admit(address)
     time.sleep(0.01)  # all three refill: idle
-    assert g._request_allowed(Peer("10.0.0.4"))
-    assert list(g._requests) == ["10.0.0.4"]  # the idle ones were forgotten, not the new one
+    assert budgets.admit("10.0.0.4")
+    assert list(budgets._budgets) == ["10.0.0.4"]  # the idle ones were forgotten, not the new one
 
 
 def test_a_wildcard_host_is_shown_as_an_address_of_this_machine():

@@ -15,8 +15,9 @@ from websockets.sync.client import connect
 
 from sct_sim.devices import STALE_AFTER_S, Button
 from sct_sim.ui.app import KEY_LEASE_S
-from sct_sim.ui.gateway import INPUT_PATH, INPUT_SCRIPT, INPUT_SCRIPT_PATH, Gateway
+from sct_sim.ui.gateway import Gateway
 from sct_sim.ui.input_channel import MAX_INPUT_CHARS, InputChannels
+from sct_sim.ui.input_script import INPUT_PATH, INPUT_SCRIPT, INPUT_SCRIPT_PATH
 
 
 def state(seq, keys=(0, 0, 0), pad=None):

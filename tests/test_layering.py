@@ -24,7 +24,10 @@ def _layout() -> dict[str, set[str]]:
         cells = [c.strip() for c in line.strip().strip("|").split("|")]
         if len(cells) != 3 or not cells[0].startswith("`sct_sim"):
             continue
-        rows[cells[0].strip("`")] = set(re.findall(r"`([\w.]+)`", cells[2]))
+        # A row may name several modules of one package: `sct_sim.ui.gateway`, `.access`.
+        first, *more = re.findall(r"`([\w.]+)`", cells[0])
+        for name in [first] + [first.rsplit(".", 1)[0] + m for m in more]:
+            rows[name] = set(re.findall(r"`([\w.]+)`", cells[2]))
     return rows
 
 

@@ -30,15 +30,10 @@ from typing import TYPE_CHECKING, Any, NamedTuple
 from sct_sim.devices import INPUT_KINDS, PRESETS, open_input
 from sct_sim.errors import InvalidInputError
 from sct_sim.sim import SCENARIOS, get_scenario
+from sct_sim.ui.access import check_token, is_loopback, new_token
 from sct_sim.ui.app import TeleopApp
-from sct_sim.ui.gateway import (
-    MAX_BROWSERS,
-    MAX_BROWSERS_LIMIT,
-    Gateway,
-    check_token,
-    is_loopback,
-    new_token,
-)
+from sct_sim.ui.gateway import Gateway
+from sct_sim.ui.limits import MAX_BROWSERS, MAX_BROWSERS_LIMIT
 from sct_sim.ui.session import MAX_RECORD_LIMIT_S, MAX_RECORD_S
 
 if TYPE_CHECKING:

@@ -1,41 +1,17 @@
-"""The teleop session's front door: who may open the page, how many at once, how fast they may
-send (docs/design.md §8).
+"""The teleop session's front door (docs/design.md §8).
 
 viser has no hook to refuse a request, and it steers a robot arm for whoever connects first. So
 viser listens on a port of its own on 127.0.0.1, and :class:`Gateway` listens where the user
 asked and relays viser's HTTP responses and websocket messages unchanged, once a request has
-passed these checks:
+passed the checks of :mod:`sct_sim.ui.access` (the token; Host and Origin) and within the limits
+of :mod:`sct_sim.ui.limits` (browsers at once, requests per address, messages per browser). A
+message viser could not read is dropped and counted, where viser itself would end the
+connection with a traceback, and so is a request to share the session through viser's public
+relay (:data:`REFUSED_MESSAGES`).
 
-- **Token.** A session with a token (always, bound beyond loopback, unless ``--no-token``)
-  answers 401 to a page or asset request without it and refuses the websocket upgrade (403).
-  The first visit with ``?token=…`` gets the token in an HttpOnly, SameSite=Lax cookie named
-  after the port (two sessions on one machine keep their own) and a redirect to the same
-  address without it, so the token leaves the address bar and the browser's history. The token
-  goes no further: it is taken out of what viser is sent, and nothing logs a request's address.
-- **Host and Origin.** Bound to loopback, a request naming another host is refused (403): a
-  page of another site whose name was rebound to 127.0.0.1 reaches the port, but its requests
-  still name that site. A websocket from a page of another origin is refused at any address.
-- **Browsers.** At most ``max_browsers`` websockets at once; the next browser's page is a 503
-  saying why (its websocket, if it gets that far, a 503 too).
-- **Requests.** Past the Host and Origin checks, one address may make :data:`REQUEST_RATE_HZ`
-  requests (page files, websocket handshakes, token guesses) a second in bursts of
-  :data:`REQUEST_BURST`; the rest get a 429 with a ``Retry-After``. A page load is about five
-  requests (viser's client is one HTML file), so only a script opening connections in a loop,
-  or guessing tokens, meets the limit; a foreign site's page is refused before it is counted.
-- **Messages.** A browser may send :data:`MESSAGE_RATE_HZ` messages a second in bursts of up to
-  :data:`MESSAGE_BURST`: the rest are dropped and counted, and one that sends at more than twice
-  that rate for a second is disconnected (1008, policy violation). A message larger than
-  :data:`MAX_MESSAGE_BYTES` closes its connection (1009, too big, by websockets); one viser
-  could not read is dropped and counted, where viser itself would end the connection with a
-  traceback, and so is a request to share the session through viser's public relay
-  (:data:`REFUSED_MESSAGES`). A real browser stays well under the limits.
-
-- **The page's input script.** viser has no way to add a script to its page, and its hotkeys
-  send no key-up. So the gateway inserts one ``<script src="/sct_sim/input.js">`` into viser's
-  index page and serves that file (:data:`INPUT_SCRIPT`) itself; the script sends held keys and
-  the gamepad over a websocket of its own at :data:`INPUT_PATH`, which the gateway hands to the
-  session's :class:`~sct_sim.ui.input_channel.InputChannels`. Both pass the same checks as
-  everything else, and the channel's messages the same rate limit.
+The gateway also serves the page's input script (:mod:`sct_sim.ui.input_script`) and hands its
+websocket to the session's :class:`~sct_sim.ui.input_channel.InputChannels`; both pass the same
+checks as everything else, and the channel's messages the same rate limit.
 
 The gateway runs one asyncio loop in a thread of its own; :meth:`Gateway.stop` closes every
 connection (1001, going away) and ends the thread.
@@ -45,20 +21,12 @@ from __future__ import annotations
 
 import asyncio
 import errno
-import gzip
-import hmac
 import http
-import ipaddress
 import logging
-import secrets
-import socket
-import string
 import threading
-import time
 import urllib.parse
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
-from pathlib import Path
 
 from viser.infra import Message
 from websockets.asyncio.client import ClientConnection, connect
@@ -70,39 +38,38 @@ from websockets.http11 import Request, Response
 from websockets.typing import Subprotocol
 
 from sct_sim.errors import InvalidInputError
+from sct_sim.ui.access import (
+    TOKEN_PARAM,
+    check_token,
+    cookie,
+    is_loopback,
+    names_loopback,
+    reachable_host,
+    same_origin,
+    token_redirect,
+    tokens_match,
+    without_token,
+)
 from sct_sim.ui.input_channel import InputChannels
+from sct_sim.ui.input_script import (
+    INDEX_PATHS,
+    INPUT_PATH,
+    INPUT_SCRIPT_PATH,
+    script_response,
+    with_input_script,
+)
+from sct_sim.ui.limits import (
+    MAX_BROWSERS,
+    MAX_MESSAGE_BYTES,
+    MESSAGE_BURST,
+    MESSAGE_RATE_HZ,
+    REQUEST_BURST,
+    REQUEST_RATE_HZ,
+    RETRY_AFTER_S,
+    MessageBudget,
+    RequestBudgets,
+)
 
-#: The page's input script: where the page asks for it, the file, and the tag that asks.
-INPUT_SCRIPT_PATH = "/sct_sim/input.js"
-INPUT_SCRIPT = Path(__file__).with_name("input.js")
-INPUT_SCRIPT_TAG = f'<script src="{INPUT_SCRIPT_PATH}" defer></script>'.encode()
-#: The input script's websocket.
-INPUT_PATH = "/sct_sim/input"
-#: The paths of viser's index page.
-INDEX_PATHS = ("", "/", "/index.html")
-#: The query parameter of the start URL that carries the token.
-TOKEN_PARAM = "token"
-#: Browsers connected at once, by default, and the most ``--max-browsers`` may allow.
-MAX_BROWSERS = 8
-MAX_BROWSERS_LIMIT = 64
-#: Messages a browser may send per second, sustained, and in one burst. viser's client
-#: throttles itself: a camera message per 20 ms, a widget's or a gizmo's (the knob's) per 50 ms,
-#: and a held button repeats on the server; a browser sends at most ~100 a second.
-MESSAGE_RATE_HZ = 200.0
-MESSAGE_BURST = 400
-#: Requests one remote address may make per second, sustained, and in one burst; how many
-#: addresses' allowances are kept (idle ones, whose allowance is full again, are forgotten
-#: first) and what a throttled request is told to wait, s.
-REQUEST_RATE_HZ = 10.0
-REQUEST_BURST = 60
-MAX_TRACKED_ADDRESSES = 4096
-RETRY_AFTER_S = 5
-#: Largest message a browser may send. The page asks a browser for nothing bigger than a few
-#: kilobytes (the first-frame render is 8 × 8 pixels).
-MAX_MESSAGE_BYTES = 1 << 20
-#: Characters a token may have (URL-safe without escaping, and safe in a cookie) and its length.
-TOKEN_CHARS = frozenset(string.ascii_letters + string.digits + "-._~")
-MAX_TOKEN_LENGTH = 256
 #: How long viser may take to answer one relayed request or websocket handshake, s, and how
 #: long a browser's request may take in all (websockets' opening handshake timeout).
 UPSTREAM_TIMEOUT_S = 20.0
@@ -125,62 +92,6 @@ _wire_log = logging.getLogger("sct_sim.ui.gateway.wire")
 _wire_log.setLevel(logging.CRITICAL)
 
 
-def is_loopback(host: str) -> bool:
-    """True if ``host`` (a name or an address, IPv6 with or without brackets) is this machine's
-    loopback: ``localhost``, 127.0.0.0/8 or ::1."""
-    name = host.strip().strip("[]").lower()
-    if name == "localhost":
-        return True
-    try:
-        return ipaddress.ip_address(name).is_loopback
-    except ValueError:
-        return False
-
-
-def reachable_host(host: str) -> str:
-    """The host to put in the address to open: ``host`` itself, unless it is a wildcard
-    (``0.0.0.0``, ``::``), which no browser can open from another machine; then this machine's
-    outward address (the source address of a route to a public address; no packet is sent),
-    or its name when it has no route."""
-    name = host.strip().strip("[]")
-    try:
-        wildcard = ipaddress.ip_address(name).is_unspecified
-    except ValueError:
-        wildcard = name == ""
-    if not wildcard:
-        return host
-    family, probe = ((socket.AF_INET6, "2001:db8::1") if ":" in name
-                     else (socket.AF_INET, "192.0.2.1"))  # documentation ranges: never routed
-    try:
-        with socket.socket(family, socket.SOCK_DGRAM) as udp:
-            udp.connect((probe, 9))
-            return str(udp.getsockname()[0])
-    except OSError:
-        return socket.gethostname()
-
-
-def check_token(text: str) -> str:
-    """A token given by the user, checked: 1 to 256 characters of ``A-Z a-z 0-9 - . _ ~``.
-
-    Raises:
-        InvalidInputError: The token is empty, too long or has another character (it would
-            need escaping in the URL and could not go into a cookie as it is).
-    """
-    if not 0 < len(text) <= MAX_TOKEN_LENGTH:
-        raise InvalidInputError(
-            f"a token has 1 to {MAX_TOKEN_LENGTH} characters, got {len(text)}")
-    bad = sorted(set(text) - TOKEN_CHARS)
-    if bad:
-        raise InvalidInputError(
-            f"a token may have letters, digits and - . _ ~ only, got {''.join(bad)!r}")
-    return text
-
-
-def new_token() -> str:
-    """A random token: 32 URL-safe characters (192 bits) from :mod:`secrets`."""
-    return secrets.token_urlsafe(24)
-
-
 def message_type(message: str | bytes) -> str | None:
     """The type of a browser's message as viser reads it, or None if viser could not read it."""
     if not isinstance(message, bytes):  # viser's client sends binary msgpack only
@@ -189,43 +100,6 @@ def message_type(message: str | bytes) -> str | None:
         return type(Message.deserialize(message)).__name__
     except Exception:  # anything the decoder raises means viser would fail on it too
         return None
-
-
-class MessageBudget:
-    """A browser's message allowance: a token bucket of ``burst`` messages refilled at
-    ``rate_hz``, and a count of what it dropped in the last second.
-
-    Args:
-        rate_hz: Messages per second, sustained.
-        burst: Messages in one burst (the bucket's size).
-        clock: Monotonic time source (tests pass their own).
-    """
-
-    def __init__(self, rate_hz: float, burst: int,
-                 clock: Callable[[], float] = time.monotonic) -> None:
-        self.rate_hz, self.burst, self.clock = float(rate_hz), int(burst), clock
-        self._level = float(burst)
-        self._at = self._window = clock()
-        self._dropped_in_window = 0
-
-    def admit(self) -> str:
-        """What to do with the next message: ``"pass"``, ``"drop"`` (over the allowance) or
-        ``"close"`` (more than ``rate_hz`` messages dropped within one second: the sender
-        runs at more than twice the allowed rate)."""
-        now = self.clock()
-        self._level = min(self.burst, self._level + (now - self._at) * self.rate_hz)
-        self._at = now
-        if self._level >= 1.0 - 1e-9:  # (a refill of exactly one message, give or take)
-            self._level -= 1.0
-            return "pass"
-        if now - self._window > 1.0:
-            self._window, self._dropped_in_window = now, 0
-        self._dropped_in_window += 1
-        return "close" if self._dropped_in_window > self.rate_hz else "drop"
-
-    def idle(self) -> bool:
-        """True once the allowance has refilled: forgetting this sender changes nothing."""
-        return self._level + (self.clock() - self._at) * self.rate_hz >= self.burst
 
 
 @dataclass
@@ -283,7 +157,7 @@ class Gateway:
         self.inputs = inputs
         self.input_sockets = 0
         self.request_rate_hz, self.request_burst = request_rate_hz, request_burst
-        self._requests: dict[str, MessageBudget] = {}  # by remote address
+        self._requests = RequestBudgets(request_rate_hz, request_burst)
         self._loop: asyncio.AbstractEventLoop | None = None
         self._stopping: asyncio.Event | None = None
         self._thread: threading.Thread | None = None
@@ -367,25 +241,29 @@ class Gateway:
         query = urllib.parse.parse_qsl(parts.query, keep_blank_values=True)
         given = [value for key, value in query if key == TOKEN_PARAM]
         upgrade = request.headers.get("Upgrade", "").lower() == "websocket"
-        if not self._host_allowed(request.headers.get("Host")):
+        # Bound beyond loopback it is reached by any of the machine's names; the token
+        # guards it.
+        if self.loopback and not names_loopback(request.headers.get("Host")):
             self.counts.foreign += 1
             return connection.respond(http.HTTPStatus.FORBIDDEN, (
                 "sct-sim teleop listens on loopback and answers only to a loopback name "
                 "(127.0.0.1, localhost)\n"))
-        if upgrade and not _same_origin(request.headers):
+        if upgrade and not same_origin(request.headers):
             self.counts.foreign += 1
             return connection.respond(http.HTTPStatus.FORBIDDEN,
                                       "sct-sim teleop: a websocket from another site\n")
         # Charged after the Host and Origin checks: on loopback every local tab is 127.0.0.1,
         # and another site's page looping on the port must not use up the user's allowance.
-        if not self._request_allowed(connection):
+        peer = connection.remote_address
+        if not self._requests.admit(str(peer[0]) if peer else ""):
             self.counts.throttled += 1
             response = connection.respond(http.HTTPStatus.TOO_MANY_REQUESTS, (
                 "sct-sim teleop: too many requests from this address; wait a few seconds\n"))
             response.headers["Retry-After"] = str(RETRY_AFTER_S)
             return response
-        by_query = any(self._matches(value) for value in given)
-        if self.token is not None and not (by_query or self._matches(self._cookie(request))):
+        by_query = any(tokens_match(self.token, value) for value in given)
+        if self.token is not None and not (
+                by_query or tokens_match(self.token, cookie(request, self.cookie_name))):
             self.counts.refused += 1
             if upgrade:
                 return connection.respond(http.HTTPStatus.FORBIDDEN,
@@ -406,12 +284,8 @@ class Gateway:
                 return connection.respond(http.HTTPStatus.SERVICE_UNAVAILABLE, self._full_text())
             return None
         if given:  # the first visit: the token goes into a cookie and out of the address bar
-            headers = Headers([("Location", _without_token(request.path)),
-                               ("Cache-Control", "no-store"), ("Content-Length", "0")])
-            if by_query:
-                headers["Set-Cookie"] = (f"{self.cookie_name}={self.token}; Path=/; HttpOnly; "
-                                         "SameSite=Lax")
-            return Response(http.HTTPStatus.SEE_OTHER.value, "See Other", headers, b"")
+            return token_redirect(request.path, self.cookie_name if by_query else None,
+                                  self.token)
         if parts.path in ("", "/", "/index.html") and self.browsers >= self.max_browsers:
             self.counts.full += 1
             body = (f"<!doctype html><title>sct-sim teleop: full</title><p>{self._full_text()}"
@@ -420,53 +294,16 @@ class Gateway:
                             Headers([("Content-Type", "text/html; charset=utf-8"),
                                      ("Content-Length", str(len(body)))]), body)
         if parts.path == INPUT_SCRIPT_PATH and self.inputs is not None:
-            body = INPUT_SCRIPT.read_bytes()
-            return Response(http.HTTPStatus.OK.value, "OK", Headers([
-                ("Content-Type", "application/javascript; charset=utf-8"),
-                ("Content-Length", str(len(body))), ("Cache-Control", "no-cache")]), body)
+            return script_response()
         if parts.path in INDEX_PATHS and self.inputs is not None:
             headers = Headers([(k, v) for k, v in request.headers.raw_items()
                                if k.lower() != "accept-encoding"])  # to insert the tag
-            return with_input_script(await self._fetch(_without_token(request.path), headers))
-        return await self._fetch(_without_token(request.path), request.headers)
-
-    def _request_allowed(self, connection: ServerConnection) -> bool:
-        """Charge one request to the remote address's allowance (:data:`REQUEST_RATE_HZ`)."""
-        peer = connection.remote_address
-        address = str(peer[0]) if peer else ""
-        budget = self._requests.get(address)
-        if budget is None:
-            if len(self._requests) >= MAX_TRACKED_ADDRESSES:
-                self._requests = {a: b for a, b in self._requests.items() if not b.idle()}
-                if len(self._requests) >= MAX_TRACKED_ADDRESSES:  # all busy: the oldest goes
-                    del self._requests[next(iter(self._requests))]
-            budget = self._requests[address] = MessageBudget(self.request_rate_hz,
-                                                             self.request_burst)
-        return budget.admit() == "pass"
+            return with_input_script(await self._fetch(without_token(request.path), headers))
+        return await self._fetch(without_token(request.path), request.headers)
 
     def _full_text(self) -> str:
         return (f"This teleop session already has {self.max_browsers} browsers connected "
                 f"(--max-browsers {self.max_browsers}). Close one of them, then reload.")
-
-    def _host_allowed(self, host: str | None) -> bool:
-        if not self.loopback:  # reached by any of the machine's names; the token guards it
-            return True
-        if host is None:
-            return False
-        name = urllib.parse.urlsplit(f"//{host}").hostname
-        return name is not None and is_loopback(name)
-
-    def _matches(self, given: str | None) -> bool:
-        return (self.token is not None and given is not None
-                and hmac.compare_digest(given.encode(), self.token.encode()))
-
-    def _cookie(self, request: Request) -> str | None:
-        for header in request.headers.get_all("Cookie"):
-            for item in header.split(";"):
-                name, _, value = item.strip().partition("=")
-                if name == self.cookie_name:
-                    return value
-        return None
 
     async def _fetch(self, path: str, headers: Headers) -> Response:
         """viser's answer to ``GET path`` with the browser's headers (but its cookies)."""
@@ -504,7 +341,7 @@ class Gateway:
     async def _relay(self, browser: ServerConnection) -> None:
         """Relay one browser's websocket to viser and back until either side closes (the
         input script's goes to :meth:`_input`)."""
-        path = _without_token(browser.request.path if browser.request else "/")
+        path = without_token(browser.request.path if browser.request else "/")
         if urllib.parse.urlsplit(path).path == INPUT_PATH:
             await self._input(browser)
             return
@@ -605,53 +442,7 @@ class Gateway:
             await browser.send(message)
 
 
-def with_input_script(response: Response) -> Response:
-    """viser's index page with the input script's tag before ``</head>`` (a gzipped one is
-    unpacked first); any other response as it is."""
-    if response.status_code != 200 or not response.headers.get(
-            "Content-Type", "").startswith("text/html"):
-        return response
-    body = response.body
-    if response.headers.get("Content-Encoding", "identity") == "gzip":
-        body = gzip.decompress(body)
-    at = body.rfind(b"</head>")
-    if at < 0:
-        log.warning("viser's index page has no </head>: the input script is left out")
-        return response
-    body = body[:at] + INPUT_SCRIPT_TAG + body[at:]
-    headers = Headers([(k, v) for k, v in response.headers.raw_items()
-                       if k.lower() not in {"content-length", "content-encoding"}])
-    headers["Content-Length"] = str(len(body))
-    return Response(response.status_code, response.reason_phrase, headers, body)
-
-
 def _viser_subprotocol(connection: ServerConnection,
                        offered: Sequence[Subprotocol]) -> Subprotocol | None:
     """viser's rule: the client's ``viser-v<version>`` (viser checks the version itself)."""
     return next((p for p in offered if p.startswith("viser-v")), None)
-
-
-def _same_origin(headers: Headers) -> bool:
-    """True if a websocket comes from a page of the address it asks (or from no page)."""
-    origin = headers.get("Origin")
-    if origin is None:  # not a browser: a program that could as well send any Origin
-        return True
-    host = headers.get("Host")
-    if host is None:
-        return False
-    page = urllib.parse.urlsplit(origin)
-    asked = urllib.parse.urlsplit(f"//{host}")
-    default = {"http": 80, "https": 443}.get(page.scheme)
-    try:
-        return (default is not None and page.hostname == asked.hostname
-                and (page.port or default) == (asked.port or default))
-    except ValueError:  # a port that is not a number
-        return False
-
-
-def _without_token(path: str) -> str:
-    """``path`` with the token's query parameter taken out (the rest kept as it was)."""
-    parts = urllib.parse.urlsplit(path)
-    kept = [item for item in parts.query.split("&")
-            if item and urllib.parse.unquote_plus(item.partition("=")[0]) != TOKEN_PARAM]
-    return (parts.path or "/") + ("?" + "&".join(kept) if kept else "")
