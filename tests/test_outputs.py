@@ -15,7 +15,7 @@ from sct_sim.demos import DEMO_FILE
 from sct_sim.errors import InvalidInputError
 from sct_sim.fileio import JSON_REPORT, PNG_FILE, check_outputs
 from sct_sim.resources import DEFAULT_SCT, SHIPPED_DEMOS
-from sct_sim.sct.template import SCT_FILE
+from sct_sim.sct.sct_file import SCT_FILE
 from sct_sim.trials.output import OUTPUT_KINDS
 
 FILES = ["d.npz", "old.png", "other.json", "sct.json"]

@@ -9,7 +9,8 @@ from scipy.spatial.transform import Rotation
 
 from sct_sim.errors import InvalidInputError
 from sct_sim.sct import DirectTeleop, Reached, TiltedAndBack, TiltState, skill_for
-from sct_sim.sct.template import SharedControlTemplate, _state_from_dict
+from sct_sim.sct.sct_file import state_from_dict
+from sct_sim.sct.template import SharedControlTemplate
 from sct_sim.sct.tilt import TiltMotion
 from sct_sim.sct.transitions import LiftedAndHeld, UserTrigger, transition_from_dict
 from sct_sim.trials.drink_judge import DrinkJudge, DrinkSample
@@ -167,18 +168,18 @@ def test_tilt_is_limited_away_from_the_mouth_and_ignored_without_a_grasp():
 def test_tilt_state_round_trips_and_bad_entries_are_named():
     state = TiltState("tilt", Reached("mouth", 0.03, 0.5), axis=2, direction=1.0)
     d = json.loads(json.dumps(state.to_dict()))
-    assert _state_from_dict(d, "states[3]") == state
+    assert state_from_dict(d, "states[3]") == state
     bad = dict(d, input_mapping={"type": "tilt", "axis": 5, "direction": 1, "rate_dps": 30,
                                  "max_deg": 60})
     with pytest.raises(InvalidInputError, match=r"states\[3\]: .*axis must be 0, 1 or 2"):
-        _state_from_dict(bad, "states[3]")
+        state_from_dict(bad, "states[3]")
     with pytest.raises(InvalidInputError, match=r"states\[3\]\.kind: must be"):
-        _state_from_dict(dict(d, kind="juggle"), "states[3]")
+        state_from_dict(dict(d, kind="juggle"), "states[3]")
     no_rate = dict(d, input_mapping={k: v for k, v in d["input_mapping"].items()
                                      if k != "rate_dps"})
     with pytest.raises(InvalidInputError, match=r"missing entry 'states\[3\]\.input_mapping\."
                                                  r"rate_dps'"):
-        _state_from_dict(no_rate, "states[3]")
+        state_from_dict(no_rate, "states[3]")
 
 
 def test_a_learned_state_with_another_input_mapping_is_refused(tmp_path):
@@ -284,7 +285,7 @@ def test_drink_judge_times_out():
 def test_corrupt_tilt_entries_are_named_in_one_line(change, message):
     d = dict(TiltState("tilt", max_deg=45.0).to_dict(), **change)
     with pytest.raises(InvalidInputError, match=message) as info:
-        _state_from_dict(d, "states[3]")
+        state_from_dict(d, "states[3]")
     assert "\n" not in str(info.value)
 
 

@@ -15,7 +15,7 @@ from sct_sim.commands.argtypes import (
     sct_file,
 )
 from sct_sim.fileio import JSON_REPORT, atomic_write_many, check_outputs
-from sct_sim.sct.template import SCT_FILE
+from sct_sim.sct.sct_file import SCT_FILE
 from sct_sim.sim import SCENARIOS
 from sct_sim.sim.scenarios import get_scenario
 from sct_sim.users import CORRECTORS

@@ -17,9 +17,10 @@ from sct_sim.learning import KMP
 from sct_sim.learning.reference import COV_FLOOR, REG_COVAR
 from sct_sim.learning.taskframes import FrameKind
 from sct_sim.sct import learn_sct
+from sct_sim.sct.entries import MAX_ABS, MAX_N_POINTS, MAX_N_STD
 from sct_sim.sct.learn import MIN_TASK_FRAME_DEMOS, anchor_origin, auto_frames
+from sct_sim.sct.sct_file import SCT_FILE
 from sct_sim.sct.skills import skill_for
-from sct_sim.sct.template import MAX_ABS, MAX_N_POINTS, MAX_N_STD, SCT_FILE
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

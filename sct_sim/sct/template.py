@@ -15,33 +15,8 @@ correction mode (§IV-B). A state's constraint is always rebuilt from its refere
 distribution plus *all* committed corrections, so undo is exact (drop the last list) and the
 file keeps the provenance of every change.
 
-File format (JSON, written atomically)::
-
-    {"format": "sct_sim.sct", "version": 1, "name": ..., "object": ..., "scene": ...,
-     "created": ..., "source": ..., "input_mapping": {"type": "translation", "v_max": ...},
-     "states": [{"name", "gripper": "open"|"closed",
-                 "transition": {"type": "user_trigger"} | {"type": "lifted", "height", "hold_s"}
-                               (sct_sim.sct.transitions),
-                 "kmp": {"kernel": {"type": "matern", "nu", "length_scale"} | {"type": "rbf",
-                         "length_scale"}, "lambda1", "lambda2", "alpha"},
-                 "reference": {"s": [N], "mu": [N][3], "sigma": [N][3][3]},
-                 "cylinder": {"n_points", "n_std"},
-                 "orientation": {"convention": "xyzw", "quaternions": [n_points][4]},
-                 "decorrelate": true, "anchor": "object"|"entry"|"site:<name>",
-                 "corrections": [[{"s_hat", "xi_hat": [3]}, ...], ...]}, ...]}
-
-A state's ``"transition"`` is any condition of :mod:`sct_sim.sct.transitions` in its own file
-form (``user_trigger``, ``lifted``, ``reached``, ``tilted``). A learned state's
-``"input_mapping"`` is a mapping of :mod:`sct_sim.sct.input_mappings` (``{"type":
-"translation"}`` where it is absent). A hand-coded state has a
-``"kind"`` (``"tilt"``: :class:`sct_sim.sct.tilt.TiltState`, its own entries) instead of
-the learned entries.
-
-A task-parameterised state (sct_sim.learning.taskframes) has, instead of ``"reference"``,
-``"frames": [{"type": "object"|"start", "reference": {"s", "mu", "sigma"}}, ...]`` and
-``"default_start": [3]`` (where the state is situated until a runtime enters it: the
-demonstrations' mean start, object frame). Files without ``"frames"`` are the paper's
-object-only states.
+The file (JSON, written atomically) is :mod:`sct_sim.sct.sct_file`: its format, its checked
+reading and its writing.
 """
 
 from __future__ import annotations
@@ -52,55 +27,22 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Literal, cast, get_args
+from typing import Any, Literal, get_args
 
 import numpy as np
 
 from sct_sim.constraints import Constraint, GeneralizedCylinder
-from sct_sim.errors import (
-    FileFormatError,
-    InvalidInputError,
-    SctSimError,
-    check_int,
-    did_you_mean,
-    one_line,
-)
-from sct_sim.fileio import atomic_write_text, tagged_json_kind
+from sct_sim.errors import InvalidInputError, check_int
+from sct_sim.fileio import atomic_write_text
 from sct_sim.learning import KMP, NullSpaceAction
 from sct_sim.learning.kmp import check_reference
-from sct_sim.learning.taskframes import FRAME_KINDS, FrameKind, FrameReference, fuse_frames
+from sct_sim.learning.taskframes import FrameReference, fuse_frames
 from sct_sim.sct.anchors import check_anchor
-from sct_sim.sct.entries import (
-    MAX_ABS,
-    MAX_N_POINTS,
-    MAX_N_STD,
-    array,
-    choice,
-    corrections_from_list,
-    entry,
-    kernel_from_dict,
-    kernel_to_dict,
-    kind_of,
-    list_entry,
-    number,
-    reference_from_dict,
-    reference_to_dict,
-    string,
-)
-from sct_sim.sct.folds import FOLD_SCALE_M, MAX_TURN_DEG, first_fold
-from sct_sim.sct.input_mappings import (
-    INPUT_MAPPINGS,
-    InputMapping,
-    Translation,
-    input_mapping_from_dict,
-)
+from sct_sim.sct.entries import MAX_ABS, MAX_N_POINTS, MAX_N_STD
+from sct_sim.sct.input_mappings import InputMapping, Translation
 from sct_sim.sct.tilt import TiltState
-from sct_sim.sct.transitions import Transition, check_transition, transition_from_dict
+from sct_sim.sct.transitions import Transition, check_transition
 
-FORMAT = "sct_sim.sct"
-#: What an SCT output may replace (:func:`sct_sim.fileio.check_outputs`).
-SCT_FILE = tagged_json_kind("an SCT file", FORMAT)
-VERSION = 1
 #: The gripper command a state holds.
 GripperMode = Literal["open", "closed"]
 #: Where a state's frame is put when it is entered (see :class:`SctState`), in its file form:
@@ -335,134 +277,17 @@ class SctState:
 
     # ------------------------------------------------------------------ serialization
     def to_dict(self) -> dict[str, Any]:
-        return {
-            "name": self.name,
-            "gripper": self.gripper,
-            "transition": self.transition.to_dict(),
-            # The paper's translation is the default and is left out, so that files written
-            # before mappings were named load and save byte for byte.
-            **({} if self.input_mapping.to_dict() == Translation().to_dict()
-               else {"input_mapping": self.input_mapping.to_dict()}),
-            "kmp": {
-                "kernel": kernel_to_dict(self.kmp.kernel),
-                "lambda1": self.kmp.lambda1,
-                "lambda2": self.kmp.lambda2,
-                "alpha": self.kmp.alpha,
-            },
-            **self._reference_dict(),
-            "cylinder": {"n_points": self.n_points, "n_std": self.n_std},
-            "orientation": {"convention": "xyzw", "quaternions": self.orientations.tolist()},
-            "decorrelate": self.decorrelate,
-            "anchor": self.anchor,
-            "corrections": [
-                [{"s_hat": a.s_hat, "xi_hat": a.xi_hat.tolist()} for a in c]
-                for c in self.corrections
-            ],
-            "correction_records": [dict(r) for r in self.correction_records],
-        }
+        """The state's entry in the SCT file (:func:`sct_sim.sct.sct_file.state_to_dict`)."""
+        from sct_sim.sct.sct_file import state_to_dict
 
-    def _reference_dict(self) -> dict[str, Any]:
-        if not self.frames:
-            return {"reference": reference_to_dict(self.s, self.mu, self.sigma)}
-        assert self.default_start is not None  # checked in __post_init__
-        return {
-            "frames": [{"type": f.kind, "reference": reference_to_dict(f.s, f.mu, f.sigma)}
-                       for f in self.frames],
-            "default_start": np.asarray(self.default_start, dtype=float).tolist(),
-        }
+        return state_to_dict(self)
 
     @classmethod
     def from_dict(cls, d: Any, where: str = "state") -> SctState:
         """Read one state; every value is checked, and errors name it by ``where``."""
-        k = entry(d, "kmp", where)
-        kw, cw = f"{where}.kmp", f"{where}.cylinder"
-        ow = f"{where}.orientation"
-        default = Translation().to_dict()
-        mapping = input_mapping_from_dict(
-            d.get("input_mapping", default) if isinstance(d, dict) else None,
-            f"{where}.input_mapping")
-        orientation = entry(d, "orientation", where)
-        if entry(orientation, "convention", ow) != "xyzw":
-            raise InvalidInputError(
-                f"{ow}.convention must be 'xyzw', got {orientation['convention']!r}"
-            )
-        cylinder = entry(d, "cylinder", where)
-        n_points = int(number(cylinder, "n_points", cw, 2, MAX_N_POINTS, integer=True))
-        frames: list[FrameReference] = []
-        default_start = None
-        if isinstance(d, dict) and "frames" in d:
-            for i, f in enumerate(list_entry(d, "frames", where)):
-                fw = f"{where}.frames[{i}]"
-                kind = cast(FrameKind, choice(f, "type", fw, FRAME_KINDS))
-                frames.append(FrameReference(kind, *reference_from_dict(f, fw)))
-            if not frames:
-                raise InvalidInputError(f"{where}.frames: expected at least one frame, got none")
-            default_start = array(d, "default_start", where, (3,))
-            s, mu, sigma = frames[0].s, frames[0].mu, frames[0].sigma  # replaced by the product
-        else:
-            s, mu, sigma = reference_from_dict(d, where)
-        decorrelate = entry(d, "decorrelate", where)
-        if not isinstance(decorrelate, bool):
-            raise InvalidInputError(f"{where}.decorrelate: expected true or false, got "
-                                    f"{kind_of(decorrelate)}")
-        # Optional (files from before records were kept have none): a list of JSON objects.
-        records = d.get("correction_records", [])
-        if not isinstance(records, list) or not all(isinstance(r, dict) for r in records):
-            raise InvalidInputError(
-                f"{where}.correction_records: expected a list of records, got {kind_of(records)}"
-            )
-        return cls(
-            name=string(d, "name", where),
-            gripper=cast(GripperMode, choice(d, "gripper", where, GRIPPER_MODES)),
-            transition=transition_from_dict(entry(d, "transition", where),
-                                            f"{where}.transition"),
-            s=s,
-            mu=mu,
-            sigma=sigma,
-            orientations=array(orientation, "quaternions", ow, (n_points, 4)),
-            kmp=KMP(
-                kernel_from_dict(entry(k, "kernel", kw), f"{kw}.kernel"),
-                number(k, "lambda1", kw, 0.0, lo_open=True),
-                number(k, "lambda2", kw, 0.0, lo_open=True),
-                number(k, "alpha", kw, 0.0, lo_open=True),
-            ),
-            n_points=n_points,
-            n_std=number(cylinder, "n_std", cw, 0.0, MAX_N_STD, lo_open=True),
-            decorrelate=decorrelate,
-            anchor=string(d, "anchor", where),
-            corrections=corrections_from_list(d, where),
-            correction_records=records,
-            frames=tuple(frames),
-            default_start=default_start,
-            input_mapping=mapping,
-        )
+        from sct_sim.sct.sct_file import learned_state_from_dict
 
-
-
-#: Hand-coded state classes by their file ``"kind"``.
-HAND_CODED: dict[str, type[TiltState]] = {TiltState.kind: TiltState}
-
-
-def _state_from_dict(d: Any, where: str) -> SctState | TiltState:
-    kind = d.get("kind", "learned") if isinstance(d, dict) else "learned"
-    if kind == "learned":
-        state = SctState.from_dict(d, where)
-        fold = first_fold(state.fitted_kmp, state.inputs, state.corrections, state.decorrelate)
-        if fold is not None:
-            raise InvalidInputError(
-                f"{where}.corrections[{fold.correction}]: folds the path back at s = "
-                f"{fold.s:.2f} (a {FOLD_SCALE_M * 100:g} cm stretch turned {fold.turn_deg:.0f}"
-                f" deg from its learned direction, at most {MAX_TURN_DEG:g}): correction mode "
-                "refuses such a bend"
-            )
-        return state
-    if not isinstance(kind, str) or kind not in HAND_CODED:
-        raise InvalidInputError(
-            f"{where}.kind: must be 'learned' or one of {tuple(HAND_CODED)}, got {kind!r:.40}"
-        )
-    transition = transition_from_dict(entry(d, "transition", where), f"{where}.transition")
-    string(d, "name", where)
-    return HAND_CODED[kind].from_dict(d, where, transition)
+        return learned_state_from_dict(d, where)
 
 
 @dataclass
@@ -512,43 +337,17 @@ class SharedControlTemplate:
         raise InvalidInputError(f"no state {name!r}; states: {[s.name for s in self.states]}")
 
     def to_dict(self) -> dict[str, Any]:
-        return {
-            "format": FORMAT,
-            "version": VERSION,
-            "name": self.name,
-            "object": self.object_kind,
-            "scene": self.scene,
-            "created": self.created,
-            "source": self.source,
-            "input_mapping": {"type": "translation", "v_max": self.v_max},
-            "states": [s.to_dict() for s in self.states],
-        }
+        """The SCT file's content (:func:`sct_sim.sct.sct_file.sct_to_dict`)."""
+        from sct_sim.sct.sct_file import sct_to_dict
+
+        return sct_to_dict(self)
 
     @classmethod
     def from_dict(cls, d: Any) -> SharedControlTemplate:
         """Read a whole SCT; unknown extra entries are ignored (they carry no meaning here)."""
-        if not isinstance(d, dict) or d.get("format") != FORMAT:
-            raise InvalidInputError("not an sct_sim SCT file (no 'format': 'sct_sim.sct')")
-        if d.get("version") != VERSION:
-            raise InvalidInputError(
-                f"format version {d.get('version')!r} is not supported "
-                f"(this sct_sim reads version {VERSION})"
-            )
-        mapping = entry(d, "input_mapping", "")
-        try:  # the mappings' family; each state's own "input_mapping" says which one it uses
-            INPUT_MAPPINGS[entry(mapping, "type", "input_mapping")]
-        except InvalidInputError as exc:
-            raise InvalidInputError(f"input_mapping.type: {exc}") from None
-        states = list_entry(d, "states", "")
-        return cls(
-            name=string(d, "name", ""),
-            object_kind=string(d, "object", ""),
-            states=[_state_from_dict(s, f"states[{i}]") for i, s in enumerate(states)],
-            v_max=number(mapping, "v_max", "input_mapping", 0.0, lo_open=True),
-            scene=string(d, "scene", ""),
-            source=string(d, "source", ""),
-            created=string(d, "created", ""),
-        )
+        from sct_sim.sct.sct_file import sct_from_dict
+
+        return sct_from_dict(d)
 
     def to_json(self) -> str:
         """The SCT file's text."""
@@ -560,43 +359,12 @@ class SharedControlTemplate:
 
     @classmethod
     def load(cls, path: str | Path) -> SharedControlTemplate:
-        """Read and validate an SCT file.
+        """Read and validate an SCT file (:func:`sct_sim.sct.sct_file.load_sct`).
 
         Raises:
             FileFormatError: one line naming the file and the problem (missing, not JSON,
                 truncated, wrong format or version, missing entries, bad values).
         """
-        path = Path(path)
-        if path.is_dir():
-            raise FileFormatError(f"{path}: is a directory, not an SCT file")
-        if not path.is_file():
-            from sct_sim.resources import shipped_names
+        from sct_sim.sct.sct_file import load_sct
 
-            names = shipped_names("sct")
-            raise FileFormatError(
-                f"{path}: no such SCT file{did_you_mean(path.stem, names)} (shipped SCTs, by "
-                f"name: {', '.join(names)})"
-            )
-        try:
-            data = json.loads(path.read_text(encoding="utf-8"))
-        except OSError as exc:
-            raise FileFormatError(f"{path}: cannot read ({exc.strerror})") from exc
-        except UnicodeDecodeError as exc:
-            raise FileFormatError(f"{path}: not a text file ({exc.reason})") from exc
-        except json.JSONDecodeError as exc:
-            raise FileFormatError(
-                f"{path}: not valid JSON (line {exc.lineno}, column {exc.colno}: {exc.msg}); "
-                "is the file truncated?"
-            ) from exc
-        except RecursionError:
-            raise FileFormatError(f"{path}: JSON nested too deeply to be an SCT file") from None
-        try:
-            return cls.from_dict(data)
-        except SctSimError as exc:
-            raise FileFormatError(f"{path}: {one_line(exc)}") from exc
-        except (ArithmeticError, np.linalg.LinAlgError) as exc:
-            # Values that pass every range check but make the KMP singular or overflow.
-            raise FileFormatError(
-                f"{path}: its reference distribution cannot be fitted ({one_line(exc)})"
-            ) from exc
-
+        return load_sct(path)
