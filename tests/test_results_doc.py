@@ -10,10 +10,13 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parents[1]
 DOCS = REPO / "docs"
 SCRIPT = REPO / "scripts" / "make_results.py"
+sys.path.insert(0, str(SCRIPT.parent))  # as running the script does: its sections' package
 spec = importlib.util.spec_from_file_location("make_results", SCRIPT)
 make_results = importlib.util.module_from_spec(spec)
 sys.modules["make_results"] = make_results
 spec.loader.exec_module(make_results)
+from results_doc.common import USERS, Docs  # noqa: E402
+from results_doc.drink import readme_drink_rows  # noqa: E402
 
 STALE = "docs/results.md differs from the data: run python scripts/make_results.py and commit it"
 
@@ -87,9 +90,9 @@ def test_the_readme_drink_table_is_the_data():
     lines = (REPO / "README.md").read_text(encoding="utf-8").splitlines()
     start = lines.index(DRINK_HEADER)
     rows = [line for line in lines[start + 2:] if line.startswith("|")]
-    rows = rows[: len(make_results.USERS)]
-    assert [r.split("|")[1].strip() for r in rows] == [f"`{u}`" for u in make_results.USERS]
-    assert rows == make_results.readme_drink_rows(make_results.Docs(DOCS))
+    rows = rows[: len(USERS)]
+    assert [r.split("|")[1].strip() for r in rows] == [f"`{u}`" for u in USERS]
+    assert rows == readme_drink_rows(Docs(DOCS))
 
 
 DRINK_HEADER = "| pilot | drink SCT | median s | mode switching | median s | switches |"
