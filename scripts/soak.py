@@ -9,30 +9,25 @@ commit, discard, undo, reset, scenario switches, save, record, play back, watche
 clients connecting, handing over and disconnecting mid-correction. Events come at human rates:
 a reaction delay of at least 0.3 s and about 1.5 s between actions on average.
 
-After every event it checks: no exception escaped the app; nothing in the simulation, the
-runtime or the snapshot is NaN or infinite; the TCP target is inside the active constraint
-(teleop, correction and done modes); a saved SCT or demonstration file loads back and matches;
-the process's resident memory after warm-up (the first fifth of the run), sampled after a
-garbage collection and ``malloc_trim`` so that it counts what live objects hold, grows by less
-than 50 MB. ``--browser`` then drives a real session through headless Chromium pages (playwright,
-/usr/bin/chromium): tabs connect, click the controls, hand over and close mid-correction,
-with the same checks. It prints a summary and exits 1 if any check failed.
+After every event it checks (scripts/soak_checks.py): no exception escaped the app; nothing in
+the simulation, the runtime or the snapshot is NaN or infinite; the TCP target is inside the
+active constraint (teleop, correction and done modes); a saved SCT or demonstration file loads
+back and matches; the process's resident memory after warm-up (the first fifth of the run),
+sampled after a garbage collection and ``malloc_trim`` so that it counts what live objects hold,
+grows by less than 50 MB. ``--browser`` then drives a real session through headless Chromium
+pages (playwright, /usr/bin/chromium): tabs connect, click the controls, hand over and close
+mid-correction, with the same checks. It prints a summary and exits 1 if any check failed.
 """
 
 from __future__ import annotations
 
 import argparse
-import ctypes
-import gc
 import json
-import os
 import sys
 import tempfile
 import time
 import traceback
-from collections import Counter, deque
-from collections.abc import Callable
-from dataclasses import dataclass, field
+from collections import deque
 from pathlib import Path
 
 import numpy as np
@@ -42,17 +37,13 @@ from sct_sim.demos import DemoSet
 from sct_sim.sct import SharedControlTemplate
 from sct_sim.sim import SCENARIOS
 from sct_sim.ui import TeleopApp
+from soak_checks import RSS_LIMIT_MB, WARMUP_FRACTION, Result, check_app, rss_mb
 
 #: Reaction delay and mean pause between a person's actions, s.
 REACTION_S = 0.3
 MEAN_PAUSE_S = 1.5
-#: Allowed RSS growth after warm-up, MB, and the warm-up fraction of the run.
-RSS_LIMIT_MB = 50.0
-WARMUP_FRACTION = 0.2
 #: Demonstrations per demo file before the soak starts a new one (files stay small).
 DEMOS_PER_FILE = 4
-#: Tolerance of the containment check, m (the projection is exact to rounding).
-CONTAIN_TOL = 1e-6
 #: Events kept in the history that --dump-on-failure writes.
 HISTORY = 200
 
@@ -70,76 +61,6 @@ GARBAGE = ([np.nan, 0.0, 0.0], [0.0, np.inf, 0.0], [1.0, 2.0], "up", None, [np.n
 def _n_corrections(state) -> int:
     """Committed corrections of a state; a hand-coded state (the drink's tilt) has none."""
     return len(getattr(state, "corrections", ()))
-
-
-def _malloc_trim() -> Callable[[int], int] | None:
-    try:
-        return ctypes.CDLL("libc.so.6").malloc_trim  # glibc
-    except (OSError, AttributeError):
-        return None
-
-
-MALLOC_TRIM = _malloc_trim()
-
-
-def rss_mb(trim: bool = False) -> float:
-    """Resident memory of this process, MB (Linux /proc).
-
-    With ``trim``, first collect garbage and hand the allocator's free memory back to the
-    system (glibc ``malloc_trim``): what is left is held by live objects, so a leak still
-    shows, while a heap that grew to a transient peak (a large temporary of a KMP solve or a
-    file load, freed again) and was kept by the allocator does not.
-    """
-    if trim:
-        gc.collect()
-        if MALLOC_TRIM is not None:
-            MALLOC_TRIM(0)
-    with open("/proc/self/statm") as f:
-        pages = int(f.read().split()[1])
-    return pages * os.sysconf("SC_PAGE_SIZE") / 2**20
-
-
-@dataclass
-class Result:
-    events: Counter = field(default_factory=Counter)
-    crashes: list[str] = field(default_factory=list)
-    violations: list[str] = field(default_factory=list)
-    files_checked: int = 0
-    rss: list[tuple[float, float]] = field(default_factory=list)  # (sim s, MB), trimmed
-    raw_rss_max: float = 0.0  # the largest untrimmed sample, MB
-
-    def fail(self, kind: list[str], text: str) -> None:
-        kind.append(text)
-        if len(kind) <= 3:
-            tqdm.write(text.splitlines()[0] if kind is self.violations else text,
-                       file=sys.stderr)
-
-
-def check_app(app: TeleopApp, where: str, res: Result) -> None:
-    """The invariants that must hold between any two events."""
-    with app.lock:
-        d = app.sim.data
-        arrays = {"qpos": d.qpos, "qvel": d.qvel, "ctrl": d.ctrl, "act": d.act,
-                  "runtime target": app.runtime.target,
-                  "runtime target_quat": app.runtime.target_quat,
-                  "constraint": app.runtime.constraint.centers}
-        snap = app.snapshot()
-        for name in ("tcp_pos", "target", "target_quat", "body_xpos", "body_xmat"):
-            arrays[f"snapshot {name}"] = getattr(snap, name)
-        for name, arr in arrays.items():
-            if not np.all(np.isfinite(arr)):
-                res.fail(res.violations, f"{where}: {name} is not finite")
-        rt = app.runtime
-        in_mode = app.mode in ("teleop", "correction", "done")
-        if in_mode and not rt.entering and np.all(np.isfinite(rt.target)):
-            if not rt.constraint.contains(rt.target, tol=CONTAIN_TOL):
-                dist = np.linalg.norm(rt.constraint.project(rt.target) - rt.target)
-                res.fail(res.violations, f"{where}: target {dist * 1e3:.3f} mm outside "
-                                         f"the constraint in {app.mode} mode")
-        if app.pilot is not None and app.pilot not in app.clients:
-            res.fail(res.violations, f"{where}: pilot {app.pilot} is not connected")
-        if (app.pilot is None) != (not app.clients):
-            res.fail(res.violations, f"{where}: pilot {app.pilot} with clients {app.clients}")
 
 
 class HeadlessSoak:

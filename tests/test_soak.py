@@ -11,10 +11,12 @@ import pytest
 pytestmark = pytest.mark.slow
 
 SCRIPT = Path(__file__).resolve().parents[1] / "scripts" / "soak.py"
+sys.path.insert(0, str(SCRIPT.parent))  # as running the script does: its checks' module
 spec = importlib.util.spec_from_file_location("soak", SCRIPT)
 soak = importlib.util.module_from_spec(spec)
 sys.modules["soak"] = soak  # dataclasses look their module up there
 spec.loader.exec_module(soak)
+from soak_checks import Result, check_app  # noqa: E402
 
 #: Each event with the ones it needs before it (record before stop_record before playback...).
 SEQUENCE = [
@@ -28,32 +30,32 @@ SEQUENCE = [
 
 def test_every_event_keeps_the_invariants(tmp_path):
     assert set(SEQUENCE) == set(soak.WEIGHTS)
-    res = soak.Result()
+    res = Result()
     s = soak.HeadlessSoak(3, tmp_path, res)
     for name in SEQUENCE:
         s.event(name)
-        soak.check_app(s.app, name, res)
+        check_app(s.app, name, res)
         for _ in range(40):
             s.app.step_once()
-        soak.check_app(s.app, f"ticks after {name}", res)
+        check_app(s.app, f"ticks after {name}", res)
     assert res.crashes == [] and res.violations == []
     assert res.files_checked == 2  # the SCT and the demonstration were saved and read back
     assert len(s.app.runtime.state.corrections) + len(s.app.sct.states[1].corrections) <= 1
 
 
 def test_the_checks_catch_a_target_outside_the_constraint_and_a_nan(tmp_path):
-    res = soak.Result()
+    res = Result()
     s = soak.HeadlessSoak(0, tmp_path, res)
     s.app.runtime.target = s.app.runtime.target + np.array([0.0, 0.0, 0.5])
-    soak.check_app(s.app, "moved out", res)
+    check_app(s.app, "moved out", res)
     assert any("outside the constraint" in v for v in res.violations)
     s.app.runtime.target[0] = np.nan
-    soak.check_app(s.app, "nan", res)
+    check_app(s.app, "nan", res)
     assert any("runtime target is not finite" in v for v in res.violations)
 
 
 def test_a_short_soak_run_passes(tmp_path):
-    res = soak.Result()
+    res = Result()
     s = soak.HeadlessSoak(1, tmp_path, res)
     s.run(5.0)  # five simulated seconds
     assert sum(res.events.values()) >= 2
@@ -66,7 +68,7 @@ def test_demos_go_to_their_scene_s_file_across_scenario_switches(tmp_path):
     switch the soak records into the new scenario's file, and checks each save."""
     from sct_sim.demos import DemoSet
 
-    res = soak.Result()
+    res = Result()
     s = soak.HeadlessSoak(2, tmp_path, res)
     for scenario in ("cup-edge", "drink", "cup-edge"):
         if s.app.scenario != scenario:
@@ -85,7 +87,7 @@ def test_demos_go_to_their_scene_s_file_across_scenario_switches(tmp_path):
 
 
 def test_a_save_that_fails_is_a_violation(tmp_path):
-    res = soak.Result()
+    res = Result()
     s = soak.HeadlessSoak(2, tmp_path, res)
     (tmp_path / "sct.json").mkdir()  # the SCT's file cannot be written
     s.save_sct(s.pilot)
