@@ -6,10 +6,10 @@ import pytest
 
 from sct_sim.errors import InvalidInputError
 from sct_sim.sim import ARM_JOINTS, Contacts, load_scenario
+from sct_sim.sim.drink_report import drink_report
 from sct_sim.sim.scripted_drink import (
     PHASES,
     DrinkVariation,
-    drink_report,
     drink_waypoints,
     mouth_pose,
     scripted_drink,
