@@ -15,8 +15,9 @@ from sct_sim.cli import main
 from sct_sim.demos import DemoSet
 from sct_sim.resources import SHIPPED_DEMOS
 from sct_sim.ui import TeleopApp, TeleopPage
-from sct_sim.ui.app import CORRECTION_HOLD, STIFF_NOTICE
+from sct_sim.ui.app import STIFF_NOTICE
 from sct_sim.ui.files import DEMO_PATH, LEARNED_SCT_PATH, SCT_SAVE_PATH
+from sct_sim.ui.joystick import CORRECTION_HOLD
 from sct_sim.ui.page import BrowserPanel, status_markdown
 from sct_sim.ui.panel import RECIPE
 from sct_sim.ui.session import NOTICE_S

@@ -2,8 +2,10 @@
 and its runtime, who steers, the notice, and what a reload or a reset puts back
 (docs/design.md §8).
 
-:class:`Session` is the base of :class:`~sct_sim.ui.app.TeleopApp`; the recording
-(:mod:`sct_sim.ui.recording`) and playback (:mod:`sct_sim.ui.playback`) controls build on it.
+:class:`Session` is the base of :class:`~sct_sim.ui.app.TeleopApp`; the joystick
+(:mod:`sct_sim.ui.joystick`), recording (:mod:`sct_sim.ui.recording`), playback
+(:mod:`sct_sim.ui.playback`) and calibration controls and the page's view
+(:mod:`sct_sim.ui.view`) build on it.
 """
 
 from __future__ import annotations
