@@ -63,16 +63,17 @@ def measure(variant: str, tabs: int) -> list[tuple[float, float, float]]:
     from playwright.sync_api import sync_playwright
 
     import sct_sim.ui.page as page_module
+    import sct_sim.ui.scene as scene_module
     from sct_sim.ui import serve
 
     show_scene = page_module.TeleopPage._show_scene_when_drawn
-    coarse = page_module.coarse_capsules
+    coarse = scene_module.coarse_capsules  # patched where the scene's build looks it up
     if variant == "trimesh-capsules":
-        page_module.coarse_capsules = contextlib.nullcontext
+        scene_module.coarse_capsules = contextlib.nullcontext
     try:
         server, app, page, gateway = serve(port=0)
     finally:
-        page_module.coarse_capsules = coarse
+        scene_module.coarse_capsules = coarse
     if variant == "scene-first":  # no first-frame handshake (its capture would draw the scene)
         page_module.TeleopPage._show_scene_when_drawn = lambda self, client: None
     try:

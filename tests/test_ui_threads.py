@@ -15,7 +15,8 @@ import viser
 
 from sct_sim.ui import TeleopApp
 from sct_sim.ui.app import ErrorLog
-from sct_sim.ui.page import CAPSULE_COUNT, TeleopPage, coarse_capsules
+from sct_sim.ui.page import TeleopPage
+from sct_sim.ui.scene import CAPSULE_COUNT, coarse_capsules
 
 
 def _tracebacks(caplog):
