@@ -10,8 +10,6 @@ from pathlib import Path
 from typing import Any
 
 SCENARIOS = ("cup-edge", "cup-center", "thermos")
-
-
 USERS = ("expert", "novice", "low-bandwidth")
 
 
