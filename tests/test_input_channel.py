@@ -22,11 +22,9 @@ DT = 0.01  # a control period, s
 
 
 def state(seq, keys=(0, 0, 0), pad=None, t=None):
-    """A state message; ``t`` the page's time stamp, ms (none: the session's clock)."""
-    message = {"seq": seq, "keys": list(keys), "pad": pad}
-    if t is not None:
-        message["t"] = t
-    return json.dumps(message)
+    """A state message; ``t`` the page's time stamp, ms (by default 10 ms per seq)."""
+    return json.dumps({"seq": seq, "t": 10.0 * seq if t is None else t, "keys": list(keys),
+                       "pad": pad})
 
 
 class Clock:
@@ -106,6 +104,7 @@ def test_a_state_steers_only_once_paired_and_bad_messages_change_nothing():
            state(3, pad={"axes": [0.0] * 17, "buttons": []}),
            state(3, pad={"axes": [0, 0, 0, 0], "buttons": ["yes"]}),
            state(3, t=-1.0), state(3, t="soon"), '{"seq": 3, "t": Infinity, "keys": [0, 0, 0]}',
+           json.dumps({"seq": 3, "keys": [0, 0, 0], "pad": None}),  # no time stamp
            json.dumps({"seq": 3, "keys": [0, 0, 0], "pad": None, "x": "y" * MAX_INPUT_CHARS}),
            b"\x00\x01"]
     for message in bad:
@@ -218,32 +217,31 @@ def test_held_time_never_exceeds_the_pages_own_times(seed):
     assert len(moved) * DT <= sum(e - s for s, e in presses) / 1000 + 1e-9
 
 
-def test_held_time_credits_no_stall_and_compares_no_two_pages():
-    """A silence of over STALE_AFTER_S while held was a stall (zero): the next message credits
-    at most STALE_AFTER_S of it. A second page (a reload) has its own clock: its first state
-    starts its count."""
-    clock = Clock()
-    inputs, channel = paired_channel(clock)
+def ticks_moving(inputs, n):
+    return sum(bool(np.any(inputs.take(1, DT)[0])) for _ in range(n))
+
+
+def test_held_time_banks_little_and_compares_no_two_pages():
+    """Held time the session has not moved for (a stalled page vouching for 5 s at once, or
+    the sim paused) is kept for STALE_AFTER_S at most. A second page (a reload, the first still
+    open) has its own clock and count."""
+    inputs, channel = paired_channel(Clock())
     assert channel.receive(state(1, (1, 0, 0), t=0.0))
     assert channel.receive(state(2, (1, 0, 0), t=5000.0))
-    ticks = sum(bool(np.any(inputs.take(1, DT)[0])) for _ in range(200))
-    assert ticks * DT == pytest.approx(STALE_AFTER_S)
-    channel.close()
-    again = inputs.open()
+    assert ticks_moving(inputs, 100) * DT == pytest.approx(STALE_AFTER_S)
+    assert channel.receive(state(3, (1, 0, 0), t=5030.0))  # then held on: 30 ms more
+    assert ticks_moving(inputs, 100) == 3
+    for k in range(4, 24):  # 2 s held, 0.1 s apart, while the session took nothing
+        assert channel.receive(state(k, (1, 0, 0), t=5030.0 + 100 * (k - 3)))
+    assert ticks_moving(inputs, 300) * DT == pytest.approx(STALE_AFTER_S)
+    again = inputs.open()  # a second page, its own clock; the first still open and held
     assert again.receive(json.dumps({"pair": inputs.code_for(1)}))
-    assert again.receive(state(1, (1, 0, 0), t=9e6))  # another page's clock
-    np.testing.assert_array_equal(inputs.take(1, DT)[0], 0)
-    assert again.receive(state(2, (1, 0, 0), t=9e6 + 20))
-    assert sum(bool(np.any(inputs.take(1, DT)[0])) for _ in range(10)) == 2
-    # Without time stamps (another client), the session's clock at their arrival says when
-    # they were true.
-    again.close()
-    other = inputs.open()
-    assert other.receive(json.dumps({"pair": inputs.code_for(1)}))
-    assert other.receive(state(1, (0, 1, 0)))
-    clock.t += 0.03
-    assert other.receive(state(2, (0, 1, 0)))
-    assert sum(bool(np.any(inputs.take(1, DT)[0])) for _ in range(10)) == 3
+    assert again.receive(state(1, (0, 1, 0), t=9e6))
+    assert ticks_moving(inputs, 10) == 0  # nothing of the first page's count
+    assert again.receive(state(2, (0, 1, 0), t=9e6 + 20))
+    assert ticks_moving(inputs, 10) == 2
+    assert channel.receive(state(24, (1, 0, 0), t=7200.0))  # the first page again: afresh
+    assert ticks_moving(inputs, 10) == 0
 
 
 def test_a_watchers_state_is_counted_not_taken():

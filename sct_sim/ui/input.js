@@ -4,11 +4,13 @@
 //
 // The page's panel holds a pairing code for this browser (an element with data-sct-pair); it is
 // the channel's first message, so the session knows which viser client the input belongs to.
-// Every later message is the whole state and when it was true on the page's clock (an event's
-// time stamp, or the frame's time): sent when it changes, and while something is held every
-// frame (at most every PROOF_MS) or every HEARTBEAT_MS when no frame is drawn. The session
-// moves a held state only for as long as these times say it was held, and counts a state
-// older than 0.5 s as zero.
+// Every later message is the whole state and, on the page's clock, until when the page knows
+// its earlier state held: an event's time stamp, or for a repeat the time of the page's
+// previous check (a frame's poll or the heartbeat), by which every earlier input event had been
+// run (one that waited behind a slow frame may still be queued at the current check). It is
+// sent when it changes, and while something is held at every check (at most every PROOF_MS):
+// each frame, and every HEARTBEAT_MS when no frame is drawn. The session moves a held state
+// only for as long as these times say it was held, and counts one older than 0.5 s as zero.
 //
 // The hold buttons (the same element's data-sct-holds: {label: [axis, sign]}) are found in
 // viser's panel by their label, and their real pointer press and release are sent here: viser's
@@ -33,6 +35,7 @@
   let last = "";
   let lastSent = -Infinity;
   let lastT = 0;
+  let checked = performance.now();  // the previous check's time
 
   function keysVector() {
     const v = [0, 0, 0];
@@ -48,26 +51,36 @@
     return pad !== null && (pad.axes.some((a) => a !== 0) || pad.buttons.some((b) => b));
   }
 
-  // The state, true since `at` (an event's timeStamp; by default now): sent if it changed,
-  // or when forced, or (something held) to say it still holds PROOF_MS after the last.
-  function send(force, at) {
+  // The state: sent if it changed (holding from `changedAt`), or when forced (an event at
+  // `at`), or while something is held to say the state still held at `at`, PROOF_MS after the
+  // last message.
+  function send(force, at, changedAt = at) {
     if (!open) return;
     const state = JSON.stringify({keys: keysVector(), pad});
     const now = performance.now();
     const busy = held.size > 0 || buttons.size > 0 || active();
-    if (!force && state === last && !(busy && now - lastSent >= PROOF_MS)) return;
+    const changed = state !== last;
+    if (!force && !changed && !(busy && now - lastSent >= PROOF_MS)) return;
     last = state;
     lastSent = now;
-    lastT = Math.max(lastT, at === undefined ? now : at);  // never back in time
+    lastT = Math.max(lastT, changed ? changedAt : at);  // never back in time
     seq += 1;
     socket.send(JSON.stringify({seq, t: lastT, keys: keysVector(), pad}));
+  }
+
+  // A check (a frame's poll or the heartbeat): the state still held at the previous one; a
+  // pad's state that changed holds from now.
+  function check() {
+    const previous = checked;
+    checked = performance.now();
+    send(false, previous, checked);
   }
 
   function releaseAll(e) {
     held.clear();
     buttons.clear();
     pad = null;
-    send(true, e && e.timeStamp);
+    send(true, e ? e.timeStamp : performance.now());
   }
 
   function typing(target) {
@@ -147,7 +160,7 @@
       axes: [...found.axes].map((a) => (Number.isFinite(a) ? a : 0)),
       buttons: [...found.buttons].map((b) => !!b.pressed),
     } : null;
-    send(false);
+    check();
     requestAnimationFrame(poll);
   }
 
@@ -169,7 +182,7 @@
       socket.send(JSON.stringify({pair: code}));
       open = true;
       last = "";
-      send(true);
+      send(true, performance.now());
     };
     socket.onclose = () => {
       open = false;
@@ -183,5 +196,5 @@
   requestAnimationFrame(poll);
   // rAF stops in a hidden tab (which released everything) and waits behind a slow frame; this
   // says "still held" when no frame does.
-  setInterval(() => send(false), HEARTBEAT_MS);
+  setInterval(check, HEARTBEAT_MS);
 })();

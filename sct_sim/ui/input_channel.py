@@ -12,8 +12,8 @@ the session's side of it:
   first message names no current code is closed. So a channel speaks for exactly one client and
   the pilot/watcher rule applies to it as to the knob.
 - **State.** Every later message is the whole state: ``{"seq": n, "t": ms, "keys": [x, y, z],
-  "pad": {"axes": [...], "buttons": [...]} | null}`` (``t`` the page's clock, when the state was
-  true; the held keys' and hold buttons' axes
+  "pad": {"axes": [...], "buttons": [...]} | null}`` (``t`` on the page's clock, see
+  :class:`HeldTime`; the held keys' and hold buttons' axes
   in [−1, 1] (the buttons found in the panel by the labels the panel gives,
   :func:`~sct_sim.ui.panel.hold_buttons_json`), the
   standard-layout gamepad's ``axes`` and buttons' ``pressed``, seq increasing). It replaces the
@@ -26,7 +26,8 @@ the session's side of it:
 - **Held time.** A deflection moves the arm for at most as long as the page has seen it held
   (:class:`HeldTime`): the page's clock between the messages that say so, not the time its
   messages took to arrive. A page that runs its release's handler late (a slow frame) has not
-  vouched for the time in between, so a 0.1 s tap moves at most 0.1 s whatever the delay.
+  vouched for the time in between, so a 0.1 s tap moves at most 0.1 s however late its release
+  arrives (as long as the page runs an input event before its second check after it).
 - **Bad input.** A message that is not such a state (not JSON, wrong fields, out of range, too
   long, an old seq) is dropped and counted in :attr:`InputChannels.malformed`; the state stays.
 """
@@ -66,13 +67,17 @@ class HeldTime:
     """How long the page has seen its current deflection held, and how long the session has
     moved for it: the session moves a tick only while the page has vouched for that tick.
 
-    Each state message says, on the page's clock, when it was true; a deflection held from one
-    message to the next was held for the time between them (up to
-    :data:`~sct_sim.devices.STALE_AFTER_S`: a longer silence was a stall, which counts as
-    zero). So a press moves nothing until the page says it is still held (its next frame, about
-    17 ms later), and a release stops the arm and forgets what was not moved yet: the arm lags
-    the hand by a frame and never moves longer than the hand held. Messages from different
-    pages (a reload) are not compared: the first of a page starts its count.
+    Each state message says, on the page's clock, until when the page knows its state held (an
+    event's time stamp; a repeat, the time of the page's previous check, by which every earlier
+    event had been dispatched: a release during a slow frame reaches the session before a
+    repeat that would vouch for the time after it). A deflection held from one message to the
+    next was held for the time between them, however long the page took to say so; what the
+    session has not moved yet is kept for at most :data:`~sct_sim.devices.STALE_AFTER_S` (held
+    time older than that counts as zero, as any device's stale state). So a press
+    moves nothing until the page says it is still held (a frame or two later), and a release
+    stops the arm and forgets what was not moved: the arm lags the hand by a frame or two and
+    never moves longer than the hand held. Messages from different pages (a reload) are not
+    compared: the first of a page starts its count afresh.
     """
 
     def __init__(self) -> None:
@@ -83,14 +88,18 @@ class HeldTime:
         self._held = False
 
     def message(self, page: object, t: float, held: bool) -> None:
-        """A state from ``page`` true at ``t`` (the page's clock, s) holds a deflection or not."""
-        same_page = page is self._page
-        if same_page and self._held:
-            self.seen += min(max(t - self._last_t, 0.0), STALE_AFTER_S)
+        """A state from ``page`` that held until ``t`` (the page's clock, s) holds a deflection
+        from then on or not."""
+        if page is not self._page:
+            self.seen = self.moved = 0.0
+            self._page, self._last_t = page, t
+        if self._held:  # held from the last message to this one
+            self.seen = min(self.seen + max(t - self._last_t, 0.0),
+                            self.moved + STALE_AFTER_S)
         if not held:
             self.seen = self.moved = 0.0
-        self._last_t = max(t, self._last_t) if same_page else t
-        self._page, self._held = page, held
+        self._last_t = max(t, self._last_t)
+        self._held = held
 
     def spend(self, dt: float) -> bool:
         """Whether the session may move one more tick of ``dt`` s for the deflection (and count
@@ -247,10 +256,11 @@ class InputChannels:
         if self._steers is not None:
             self._steers(client)
 
-    def _received(self, client: int, channel: Channel, state: State, held: bool) -> None:
-        with self._lock:
-            t = self._clock() if state.t is None else state.t
-            self._held_time.setdefault(client, HeldTime()).message(channel, t, held)
+    def _received(self, client: int, channel: Channel, device: RemoteDevice, state: State,
+                  held: bool) -> None:
+        with self._lock:  # the state and its held time change together for take()
+            device.push(state.command, state.buttons)  # (checked already: cannot raise)
+            self._held_time.setdefault(client, HeldTime()).message(channel, state.t, held)
             self._set_sticks(client, state.sticks)
 
     def _set_sticks(self, client: int, sticks: np.ndarray | None) -> None:
@@ -300,8 +310,7 @@ class Channel:
         held = bool(np.any(state.command))
         if held or state.buttons:  # a watcher's is kept (it may be handed control) and counted
             self._owner._ask_steers(self._client)
-        self._device.push(state.command, state.buttons)  # (checked already: cannot raise)
-        self._owner._received(self._client, self, state, held)
+        self._owner._received(self._client, self, self._device, state, held)
         return True
 
     def close(self) -> None:
@@ -327,9 +336,9 @@ class State(NamedTuple):
     """One state message, checked (:func:`parse_message`)."""
 
     seq: int
-    #: When the page says the state was true, s on its clock; None when the message has no
-    #: time (the session then takes the time it arrived).
-    t: float | None
+    #: Until when the page knows its earlier state held, and this one holds from: s on the
+    #: page's clock (:class:`HeldTime`).
+    t: float
     #: The held keys' axes plus the gamepad's sticks, clipped to [−1, 1]³.
     command: np.ndarray
     buttons: frozenset[Button]
@@ -358,8 +367,8 @@ def parse_message(message: str | bytes) -> State:
     seq = data.get("seq")
     if not isinstance(seq, int) or isinstance(seq, bool) or seq < 0:
         raise InvalidInputError("input message seq: expected a whole number >= 0")
-    t = data.get("t")
-    if t is not None and not (_number(t) and t >= 0):
+    t: Any = data.get("t")
+    if not (_number(t) and t >= 0):
         raise InvalidInputError("input message t: expected milliseconds >= 0")
     keys = data.get("keys")
     if not (isinstance(keys, list) and len(keys) == 3 and all(_number(k) for k in keys)
@@ -377,8 +386,7 @@ def parse_message(message: str | bytes) -> State:
                                     f"numbers) and buttons (at most {MAX_PAD_BUTTONS})")
         sticks, buttons = standard_gamepad(pad["axes"], pad["buttons"])
         command = command + sticks
-    return State(seq, None if t is None else t / 1000.0, np.clip(command, -1.0, 1.0), buttons,
-                 sticks)
+    return State(seq, t / 1000.0, np.clip(command, -1.0, 1.0), buttons, sticks)
 
 
 def _number(value: Any) -> bool:
