@@ -6,11 +6,12 @@
 // the channel's first message, so the session knows which viser client the input belongs to.
 // Every later message is the whole state and, on the page's clock, until when the page knows
 // its earlier state held: an event's time stamp, or for a repeat the time of the page's
-// previous check (a frame's poll or the heartbeat), by which every earlier input event had been
-// run (one that waited behind a slow frame may still be queued at the current check). It is
-// sent when it changes, and while something is held at every check (at most every PROOF_MS):
-// each frame, and every HEARTBEAT_MS when no frame is drawn. The session moves a held state
-// only for as long as these times say it was held, and counts one older than 0.5 s as zero.
+// previous check (a frame's poll or the heartbeat) or INPUT_DELAY_MS ago, whichever is later:
+// an input event stamped before that has run by now (one that waited behind a slow frame runs
+// before the check after it). It is sent when it changes, and while something is held at every
+// check (at most every PROOF_MS): each frame, and every HEARTBEAT_MS when no frame is drawn. The
+// session moves a held state only for as long as these times say it was held, and keeps
+// unmoved held time for 0.5 s at most.
 //
 // The hold buttons (the same element's data-sct-holds: {label: [axis, sign]}) are found in
 // viser's panel by their label, and their real pointer press and release are sent here: viser's
@@ -19,6 +20,9 @@
   "use strict";
   const HEARTBEAT_MS = 100;  // input_channel.HEARTBEAT_S
   const PROOF_MS = 15;  // input_channel.PROOF_S
+  // Longest from an input event's time stamp to its handler running before the page's next
+  // check: the browser runs queued input before a frame's callbacks and timers.
+  const INPUT_DELAY_MS = 50;
   const RETRY_MS = 1000;
   // KeyboardEvent.code (the key's place, whatever the layout) -> [axis, sign]; the README's
   // I/K (±x), J/L (±y), U/O (±z), as panel.py's AXES.
@@ -68,12 +72,13 @@
     socket.send(JSON.stringify({seq, t: lastT, keys: keysVector(), pad}));
   }
 
-  // A check (a frame's poll or the heartbeat): the state still held at the previous one; a
-  // pad's state that changed holds from now.
+  // A check (a frame's poll or the heartbeat): the state still held at the previous check, or
+  // INPUT_DELAY_MS ago if that is later (an input event stamped before either has run by now);
+  // a pad's state that changed holds from now.
   function check() {
     const previous = checked;
     checked = performance.now();
-    send(false, previous, checked);
+    send(false, Math.max(previous, checked - INPUT_DELAY_MS), checked);
   }
 
   function releaseAll(e) {

@@ -27,7 +27,7 @@ the session's side of it:
   (:class:`HeldTime`): the page's clock between the messages that say so, not the time its
   messages took to arrive. A page that runs its release's handler late (a slow frame) has not
   vouched for the time in between, so a 0.1 s tap moves at most 0.1 s however late its release
-  arrives (as long as the page runs an input event before its second check after it).
+  arrives (as long as the page runs an input event before its next check once 50 ms old).
 - **Bad input.** A message that is not such a state (not JSON, wrong fields, out of range, too
   long, an old seq) is dropped and counted in :attr:`InputChannels.malformed`; the state stays.
 """
@@ -68,9 +68,9 @@ class HeldTime:
     moved for it: the session moves a tick only while the page has vouched for that tick.
 
     Each state message says, on the page's clock, until when the page knows its state held (an
-    event's time stamp; a repeat, the time of the page's previous check, by which every earlier
-    event had been dispatched: a release during a slow frame reaches the session before a
-    repeat that would vouch for the time after it). A deflection held from one message to the
+    event's time stamp; a repeat, the page's previous check or 50 ms ago, whichever is later,
+    by when every earlier input event has run: a release during a slow frame reaches the session
+    before a repeat that would vouch for the time after it). A deflection held from one message to the
     next was held for the time between them, however long the page took to say so; what the
     session has not moved yet is kept for at most :data:`~sct_sim.devices.STALE_AFTER_S` (held
     time older than that counts as zero, as any device's stale state). So a press
