@@ -4,11 +4,14 @@
 //
 // The page's panel holds a pairing code for this browser (an element with data-sct-pair); it is
 // the channel's first message, so the session knows which viser client the input belongs to.
-// Every later message is the whole state and when it was true on the page's clock (an event's
-// time stamp, or the frame's time): sent when it changes, and while something is held every
-// frame (at most every PROOF_MS) or every HEARTBEAT_MS when no frame is drawn. The session
-// moves a held state only for as long as these times say it was held, and counts a state
-// older than 0.5 s as zero.
+// Every later message is the whole state and, on the page's clock, until when the page knows
+// its earlier state held: an event's time stamp, or for a repeat the time of the page's
+// previous check (a frame's poll or the heartbeat) or INPUT_DELAY_MS ago, whichever is later:
+// an input event stamped before that has run by now (one that waited behind a slow frame runs
+// before the check after it). It is sent when it changes, and while something is held at every
+// check (at most every PROOF_MS): each frame, and every HEARTBEAT_MS when no frame is drawn. The
+// session moves a held state only for as long as these times say it was held, and keeps
+// unmoved held time for 0.5 s at most.
 //
 // The hold buttons (the same element's data-sct-holds: {label: [axis, sign]}) are found in
 // viser's panel by their label, and their real pointer press and release are sent here: viser's
@@ -17,6 +20,9 @@
   "use strict";
   const HEARTBEAT_MS = 100;  // input_channel.HEARTBEAT_S
   const PROOF_MS = 15;  // input_channel.PROOF_S
+  // Longest from an input event's time stamp to its handler running before the page's next
+  // check: the browser runs queued input before a frame's callbacks and timers.
+  const INPUT_DELAY_MS = 50;
   const RETRY_MS = 1000;
   // KeyboardEvent.code (the key's place, whatever the layout) -> [axis, sign]; the README's
   // I/K (±x), J/L (±y), U/O (±z), as panel.py's AXES.
@@ -33,6 +39,7 @@
   let last = "";
   let lastSent = -Infinity;
   let lastT = 0;
+  let checked = performance.now();  // the previous check's time
 
   function keysVector() {
     const v = [0, 0, 0];
@@ -48,26 +55,37 @@
     return pad !== null && (pad.axes.some((a) => a !== 0) || pad.buttons.some((b) => b));
   }
 
-  // The state, true since `at` (an event's timeStamp; by default now): sent if it changed,
-  // or when forced, or (something held) to say it still holds PROOF_MS after the last.
-  function send(force, at) {
+  // The state: sent if it changed (holding from `changedAt`), or when forced (an event at
+  // `at`), or while something is held to say the state still held at `at`, PROOF_MS after the
+  // last message.
+  function send(force, at, changedAt = at) {
     if (!open) return;
     const state = JSON.stringify({keys: keysVector(), pad});
     const now = performance.now();
     const busy = held.size > 0 || buttons.size > 0 || active();
-    if (!force && state === last && !(busy && now - lastSent >= PROOF_MS)) return;
+    const changed = state !== last;
+    if (!force && !changed && !(busy && now - lastSent >= PROOF_MS)) return;
     last = state;
     lastSent = now;
-    lastT = Math.max(lastT, at === undefined ? now : at);  // never back in time
+    lastT = Math.max(lastT, changed ? changedAt : at);  // never back in time
     seq += 1;
     socket.send(JSON.stringify({seq, t: lastT, keys: keysVector(), pad}));
+  }
+
+  // A check (a frame's poll or the heartbeat): the state still held at the previous check, or
+  // INPUT_DELAY_MS ago if that is later (an input event stamped before either has run by now);
+  // a pad's state that changed holds from now.
+  function check() {
+    const previous = checked;
+    checked = performance.now();
+    send(false, Math.max(previous, checked - INPUT_DELAY_MS), checked);
   }
 
   function releaseAll(e) {
     held.clear();
     buttons.clear();
     pad = null;
-    send(true, e && e.timeStamp);
+    send(true, e ? e.timeStamp : performance.now());
   }
 
   function typing(target) {
@@ -147,7 +165,7 @@
       axes: [...found.axes].map((a) => (Number.isFinite(a) ? a : 0)),
       buttons: [...found.buttons].map((b) => !!b.pressed),
     } : null;
-    send(false);
+    check();
     requestAnimationFrame(poll);
   }
 
@@ -169,7 +187,7 @@
       socket.send(JSON.stringify({pair: code}));
       open = true;
       last = "";
-      send(true);
+      send(true, performance.now());
     };
     socket.onclose = () => {
       open = false;
@@ -183,5 +201,5 @@
   requestAnimationFrame(poll);
   // rAF stops in a hidden tab (which released everything) and waits behind a slow frame; this
   // says "still held" when no frame does.
-  setInterval(() => send(false), HEARTBEAT_MS);
+  setInterval(check, HEARTBEAT_MS);
 })();
