@@ -11,8 +11,9 @@ from sct_sim.lazy import lazy_exports
 if TYPE_CHECKING:
     from sct_sim.sct.learn import learn_sct, learn_state
     from sct_sim.sct.quaternions import wxyz_to_xyzw, xyzw_to_wxyz
-    from sct_sim.sct.runtime import DirectTeleop, Runtime, check_command
+    from sct_sim.sct.runtime import Runtime
     from sct_sim.sct.skills import SKILLS, LearnedSpec, Skill, skill_for
+    from sct_sim.sct.teleop import DirectTeleop, check_command
     from sct_sim.sct.template import Anchor, GripperMode, SctState, SharedControlTemplate
     from sct_sim.sct.tilt import TiltState
     from sct_sim.sct.transitions import (
