@@ -5,38 +5,26 @@ forward, y left, z up), metres, seconds. Quaternions are MuJoCo's ``(w, x, y, z)
 
 Only :meth:`Simulation.reset` (and :meth:`Simulation.set_state`, which restores a saved state)
 write the physics configuration; :meth:`Simulation.step` moves the arm only through its
-position actuators.
+position actuators. The substeps of a control period are :mod:`sct_sim.sim.physics`, which
+geom groups touch :mod:`sct_sim.sim.contacts`.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 import mujoco
 import numpy as np
 
 from sct_sim.errors import InvalidInputError, SctSimError
+from sct_sim.sim.contacts import ContactGroups, Contacts
 from sct_sim.sim.controller import ARM_JOINTS, CONTROL_DT, DiffIKController, arm_model
+from sct_sim.sim.physics import ControlPeriod
 from sct_sim.sim.scenarios import Scenario, get_scenario
 
 #: MuJoCo state components saved by :meth:`Simulation.state`: everything mj_step depends on
 #: (time, qpos, qvel, act, warm start, ctrl, applied forces, mocap, equality activation).
 STATE_SPEC = mujoco.mjtState.mjSTATE_INTEGRATION
-
-#: MuJoCo's warnings of a diverged state: bad position, velocity, acceleration (consecutive).
-_BAD_WARNINGS = slice(
-    int(mujoco.mjtWarning.mjWARN_BADQPOS), int(mujoco.mjtWarning.mjWARN_BADQACC) + 1
-)
-
-#: One integration step of the MuJoCo integrators, as mj_step dispatches it after its forward
-#: pass (another integrator takes plain mj_step).
-_INTEGRATORS = {
-    int(mujoco.mjtIntegrator.mjINT_EULER): mujoco.mj_Euler,
-    int(mujoco.mjtIntegrator.mjINT_RK4): lambda m, d: mujoco.mj_RungeKutta(m, d, 4),
-    int(mujoco.mjtIntegrator.mjINT_IMPLICIT): mujoco.mj_implicit,
-    int(mujoco.mjtIntegrator.mjINT_IMPLICITFAST): mujoco.mj_implicit,
-}
 
 #: A jittered start pose keeps this far inside every joint's range, rad (about 3°): a joint
 #: started on its limit would have the IK's limit constraint active from the first tick.
@@ -57,44 +45,6 @@ class SimUnstable(SctSimError, RuntimeError):
     """
 
 
-@dataclass(frozen=True)
-class Contacts:
-    """Which groups of geoms touch right now.
-
-    ``finger`` means any gripper geom (fingers, pads, palm); ``arm`` means the arm links;
-    ``person`` the seated person's body and head (scenes without a person never touch it).
-    """
-
-    finger_table: bool
-    arm_table: bool
-    arm_wheelchair: bool
-    finger_wheelchair: bool
-    left_finger_object: bool
-    right_finger_object: bool
-    finger_person: bool = False
-    arm_person: bool = False
-    object_person: bool = False
-
-    @property
-    def grasped(self) -> bool:
-        """Both fingers on the object: what counts as holding it, everywhere."""
-        return self.left_finger_object and self.right_finger_object
-
-
-#: Each field of :class:`Contacts`: the two geom groups whose touching it reports.
-_CONTACT_GROUPS: dict[str, tuple[str, str]] = {
-    "finger_table": ("finger", "table"),
-    "arm_table": ("arm", "table"),
-    "arm_wheelchair": ("arm", "wheelchair"),
-    "finger_wheelchair": ("finger", "wheelchair"),
-    "left_finger_object": ("left", "object"),
-    "right_finger_object": ("right", "object"),
-    "finger_person": ("finger", "person"),
-    "arm_person": ("arm", "person"),
-    "object_person": ("object", "person"),
-}
-
-
 def _index(ids: list[int]) -> slice | np.ndarray:
     """A slice for consecutive ids (a view, cheaper to index with every tick), else the ids."""
     if ids == list(range(ids[0], ids[0] + len(ids))):
@@ -103,12 +53,6 @@ def _index(ids: list[int]) -> slice | np.ndarray:
 
 
 _BOOLS = (bool, np.bool_)  # a gripper command that opens or closes
-
-
-def _all_finite(x: np.ndarray) -> bool:
-    """No NaN or inf in ``x``: either makes the dot product non-finite (so does an entry beyond
-    1e154, far past what MuJoCo itself calls a diverged state, ``mjMAXVAL`` = 1e10)."""
-    return math.isfinite(x.dot(x))
 
 
 def _quat_tilt_deg(quat: np.ndarray) -> float:
@@ -159,7 +103,6 @@ class Simulation:
                 f"got {control_dt}"
             )
         self.n_substeps = n_sub
-        self._integrate = _INTEGRATORS.get(int(m.opt.integrator))
         self.control_dt = n_sub * m.opt.timestep
         self.object_jitter = float(object_jitter)
         self.start_jitter_rad = float(start_jitter_rad)
@@ -172,49 +115,23 @@ class Simulation:
         self._tcp = m.site("tcp").id
         self._tcp_xpos = self.data.site_xpos[self._tcp]  # views: live
         self._tcp_xmat = self.data.site_xmat[self._tcp]
-        # The seated person: a static body `person` and a mocap body `head`, in the drinking
-        # scenes only; everything below works without them.
+        # The seated person: a mocap body `head`, in the drinking scenes only; everything
+        # below works without it.
         names = {m.body(b).name for b in range(m.nbody)}
-        person_bodies = tuple(b for b in ("person", "head") if b in names)
         self._head_mocap = int(m.body_mocapid[m.body("head").id]) if "head" in names else -1
         obj_joint = m.joint("object")
         self._obj_qadr = obj_joint.qposadr[0]
         self._obj_body = m.body("object").id
-        self._bad_warnings = self.data.warning.number[_BAD_WARNINGS]  # a view: live counts
         self.rest_key = m.key("rest").id
         self.home_key = m.key("home").id
-
-        def body_geoms(*bodies: str) -> np.ndarray:
-            ids = {m.body(b).id for b in bodies}
-            return np.array([g for g in range(m.ngeom) if m.geom_bodyid[g] in ids], dtype=int)
-
-        finger_bodies = ("palm", "finger_left", "finger_right")
-        arm_bodies = tuple(f"link{i}" for i in range(8))
-        self._groups = {
-            "finger": body_geoms(*finger_bodies),
-            "arm": body_geoms(*arm_bodies),
-            "table": body_geoms("table"),
-            "wheelchair": body_geoms("wheelchair"),
-            "object": body_geoms("object"),
-            "left": body_geoms("finger_left"),
-            "right": body_geoms("finger_right"),
-            "person": body_geoms(*person_bodies),
-        }
-        # One bit per group and geom, as a Python list: contacts() loops over the few active
-        # contacts in Python, which is faster than numpy for ncon ~ 10.
-        self._bit = {k: 1 << i for i, k in enumerate(self._groups)}
-        bits = np.zeros(m.ngeom, dtype=int)
-        for k, ids in self._groups.items():
-            bits[ids] |= self._bit[k]
-        self._geom_bits: list[int] = bits.tolist()
-        self._pair_flags: dict[tuple[int, int], int] = {}  # see contacts()
-        self._contacts_of: dict[int, Contacts] = {}
+        self._contact_groups = ContactGroups(m)
 
         home = m.key_qpos[self.home_key][self._arm_qadr]
         self.controller = DiffIKController(arm_model(spec), self.control_dt, posture=home)
         self.object_rest_z = 0.0
         self.unstable = False
-        self._forces_stale = False  # see _physics
+        self._period = ControlPeriod(m, self.data, n_sub)
+        self._forces_stale = False  # the acceleration stage waits for compute_forces()
         self.reset()
 
     # ----------------------------------------------------------------------------- reset
@@ -316,50 +233,18 @@ class Simulation:
                 raise InvalidInputError(f"gripper opening must be in [0, 1], got {gripper!r}")
         # What this step was asked (an episode recorder keeps it: a replay of these is exact).
         self.last_command = (pos.copy(), quat.copy(), opening)
-        m, d = self.model, self.data
+        d = self.data
         d.ctrl[self._arm_act] = self.controller.command(
             d.qpos[self._arm_qadr], pos, quat / norm
         )
         step = FINGER_SPEED * self.control_dt
         current = float(d.ctrl[self._grip_act])
         d.ctrl[self._grip_act] = current + min(max(opening * FINGER_TRAVEL - current, -step), step)
-        counts = self._bad_warnings.tolist()
-        self._physics(m, d)
-        bad = self._bad_warnings.tolist() != counts
-        if bad or not (_all_finite(d.qpos) and _all_finite(d.qvel)):
+        diverged = self._period.advance()  # physics, see sct_sim.sim.physics
+        self._forces_stale = True
+        if diverged:
             self.unstable = True
             raise SimUnstable(f"physics diverged at t={d.time:.3f} s in {self.scenario.name}")
-
-    def _physics(self, m: mujoco.MjModel, d: mujoco.MjData) -> None:
-        """``n_substeps`` physics steps, bit for bit what ``mj_step(m, d, nstep)`` then
-        ``mj_forward`` compute, one position stage and one acceleration stage cheaper.
-
-        Every way into a step (the previous step, :meth:`reset`, :meth:`set_state`) ends with
-        the position and velocity stages at the current state, and only ``ctrl`` has changed
-        since: so the first substep reuses them (kinematics, contacts, constraint Jacobians,
-        passive forces, which ``ctrl`` does not enter) and recomputes from actuation on, as
-        ``mj_forwardSkip`` allows, before the scene's integrator. The closing pass makes the
-        positions, velocities and contacts observed match the state reached, as after
-        :meth:`set_state`; the acceleration stage (actuator and contact forces, ``qacc``),
-        which the next substep recomputes and nothing in a step reads, waits for
-        :meth:`compute_forces`. A caller that writes the state outside those methods must run
-        ``mj_forward`` before the next step.
-        """
-        if self._integrate is None:
-            mujoco.mj_step(m, d, nstep=self.n_substeps)
-        else:
-            mujoco.mj_checkPos(m, d)
-            mujoco.mj_checkVel(m, d)
-            mujoco.mj_forwardSkip(m, d, mujoco.mjtStage.mjSTAGE_VEL, 0)
-            mujoco.mj_checkAcc(m, d)
-            self._integrate(m, d)
-            if self.n_substeps > 1:
-                mujoco.mj_step(m, d, nstep=self.n_substeps - 1)
-        mujoco.mj_fwdPosition(m, d)
-        mujoco.mj_sensorPos(m, d)
-        mujoco.mj_fwdVelocity(m, d)
-        mujoco.mj_sensorVel(m, d)
-        self._forces_stale = True
 
     # ------------------------------------------------------------------------ observing
     @property
@@ -440,17 +325,7 @@ class Simulation:
         drink must keep it low (docs/design.md §5.1). Zero in scenes without a person.
         """
         self.compute_forces()
-        m, d = self.model, self.data
-        bit = self._bit["person"]
-        bits = self._geom_bits
-        total = 0.0
-        force = np.zeros(6)
-        for i in range(d.ncon):
-            g1, g2 = int(d.contact.geom1[i]), int(d.contact.geom2[i])
-            if bool(bits[g1] & bit) != bool(bits[g2] & bit):
-                mujoco.mj_contactForce(m, d, i, force)
-                total += abs(float(force[0]))
-        return total
+        return self._contact_groups.force_on("person", self.model, self.data)
 
     def compute_forces(self) -> None:
         """Bring the acceleration stage of ``data`` (actuator and contact forces, ``qacc``,
@@ -462,42 +337,13 @@ class Simulation:
 
     def contacts(self) -> Contacts:
         """Which geom groups are in contact now (from the last physics step)."""
-        d = self.data
-        bits = self._geom_bits
-        touching = 0
-        for g1, g2 in d.contact.geom[: d.ncon].tolist():
-            pair = (bits[g1], bits[g2])
-            found = self._pair_flags.get(pair)
-            if found is None:
-                found = self._pair_flags[pair] = self._flags(*pair)
-            touching |= found
-        seen = self._contacts_of.get(touching)
-        if seen is None:  # Contacts is immutable: one instance per set of touching groups
-            seen = self._contacts_of[touching] = Contacts(
-                **{name: bool(touching >> i & 1) for i, name in enumerate(_CONTACT_GROUPS)}
-            )
-        return seen
-
-    def _flags(self, p: int, q: int) -> int:
-        """Bit i set when geoms of group bits ``p`` and ``q`` touching is the i-th field of
-        :data:`_CONTACT_GROUPS` (either way round)."""
-        b = self._bit
-        out = 0
-        for i, (x, y) in enumerate(_CONTACT_GROUPS.values()):
-            bx, by = b[x], b[y]
-            if (p & bx and q & by) or (p & by and q & bx):
-                out |= 1 << i
-        return out
+        return self._contact_groups.touching(self.data)
 
     def geom_ids(self, group: str) -> np.ndarray:
         """Geom ids of a group: ``finger`` (palm, fingers, pads), ``arm``, ``table``,
         ``wheelchair``, ``object``, ``left`` / ``right`` (one finger each), ``person`` (body
         and head; empty in scenes without a person)."""
-        try:
-            return self._groups[group].copy()
-        except KeyError:
-            valid = ", ".join(self._groups)
-            raise InvalidInputError(f"unknown geom group {group!r}; valid: {valid}") from None
+        return self._contact_groups.geom_ids(group)
 
     def grasped(self) -> bool:
         """True when both fingers touch the object (:attr:`Contacts.grasped`)."""

@@ -1,0 +1,147 @@
+"""Which groups of a scene's geoms touch: the gripper, the arm, the table, the wheelchair, the
+object, the seated person (docs/design.md §5.1).
+
+:class:`ContactGroups` sorts a model's geoms into the groups by body once; at each tick it
+reads MuJoCo's active contacts and answers with one immutable :class:`Contacts`. The
+:class:`~sct_sim.sim.Simulation` asks it (``contacts()``, ``grasped()``, ``geom_ids()``,
+``person_force()``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from sct_sim.errors import InvalidInputError
+
+
+@dataclass(frozen=True)
+class Contacts:
+    """Which groups of geoms touch right now.
+
+    ``finger`` means any gripper geom (fingers, pads, palm); ``arm`` means the arm links;
+    ``person`` the seated person's body and head (scenes without a person never touch it).
+    """
+
+    finger_table: bool
+    arm_table: bool
+    arm_wheelchair: bool
+    finger_wheelchair: bool
+    left_finger_object: bool
+    right_finger_object: bool
+    finger_person: bool = False
+    arm_person: bool = False
+    object_person: bool = False
+
+    @property
+    def grasped(self) -> bool:
+        """Both fingers on the object: what counts as holding it, everywhere."""
+        return self.left_finger_object and self.right_finger_object
+
+
+#: Each field of :class:`Contacts`: the two geom groups whose touching it reports.
+CONTACT_GROUPS: dict[str, tuple[str, str]] = {
+    "finger_table": ("finger", "table"),
+    "arm_table": ("arm", "table"),
+    "arm_wheelchair": ("arm", "wheelchair"),
+    "finger_wheelchair": ("finger", "wheelchair"),
+    "left_finger_object": ("left", "object"),
+    "right_finger_object": ("right", "object"),
+    "finger_person": ("finger", "person"),
+    "arm_person": ("arm", "person"),
+    "object_person": ("object", "person"),
+}
+
+
+class ContactGroups:
+    """A model's geom groups, and which of them touch in a data.
+
+    Groups (by body): ``finger`` (palm, fingers, pads), ``arm`` (links 0–7), ``table``,
+    ``wheelchair``, ``object``, ``left`` / ``right`` (one finger each), ``person`` (the bodies
+    ``person`` and ``head``; empty in scenes without them).
+    """
+
+    def __init__(self, model: mujoco.MjModel) -> None:
+        m = model
+        names = {m.body(b).name for b in range(m.nbody)}
+
+        def body_geoms(*bodies: str) -> np.ndarray:
+            ids = {m.body(b).id for b in bodies}
+            return np.array([g for g in range(m.ngeom) if m.geom_bodyid[g] in ids], dtype=int)
+
+        self._groups = {
+            "finger": body_geoms("palm", "finger_left", "finger_right"),
+            "arm": body_geoms(*(f"link{i}" for i in range(8))),
+            "table": body_geoms("table"),
+            "wheelchair": body_geoms("wheelchair"),
+            "object": body_geoms("object"),
+            "left": body_geoms("finger_left"),
+            "right": body_geoms("finger_right"),
+            "person": body_geoms(*(b for b in ("person", "head") if b in names)),
+        }
+        # One bit per group and geom, as a Python list: touching() loops over the few active
+        # contacts in Python, which is faster than numpy for ncon ~ 10.
+        self._bit = {k: 1 << i for i, k in enumerate(self._groups)}
+        bits = np.zeros(m.ngeom, dtype=int)
+        for k, ids in self._groups.items():
+            bits[ids] |= self._bit[k]
+        self._geom_bits: list[int] = bits.tolist()
+        self._pair_flags: dict[tuple[int, int], int] = {}  # see touching()
+        self._contacts_of: dict[int, Contacts] = {}
+
+    def touching(self, data: mujoco.MjData) -> Contacts:
+        """Which groups are in contact in ``data`` (its contacts from the last step)."""
+        bits = self._geom_bits
+        touching = 0
+        for g1, g2 in data.contact.geom[: data.ncon].tolist():
+            pair = (bits[g1], bits[g2])
+            found = self._pair_flags.get(pair)
+            if found is None:
+                found = self._pair_flags[pair] = self._flags(*pair)
+            touching |= found
+        seen = self._contacts_of.get(touching)
+        if seen is None:  # Contacts is immutable: one instance per set of touching groups
+            seen = self._contacts_of[touching] = Contacts(
+                **{name: bool(touching >> i & 1) for i, name in enumerate(CONTACT_GROUPS)}
+            )
+        return seen
+
+    def _flags(self, p: int, q: int) -> int:
+        """Bit i set when geoms of group bits ``p`` and ``q`` touching is the i-th field of
+        :data:`CONTACT_GROUPS` (either way round)."""
+        b = self._bit
+        out = 0
+        for i, (x, y) in enumerate(CONTACT_GROUPS.values()):
+            bx, by = b[x], b[y]
+            if (p & bx and q & by) or (p & by and q & bx):
+                out |= 1 << i
+        return out
+
+    def geom_ids(self, group: str) -> np.ndarray:
+        """Geom ids of a group (see the class docstring), a copy.
+
+        Raises:
+            InvalidInputError: An unknown group; the message lists the valid ones.
+        """
+        try:
+            return self._groups[group].copy()
+        except KeyError:
+            valid = ", ".join(self._groups)
+            raise InvalidInputError(f"unknown geom group {group!r}; valid: {valid}") from None
+
+    def force_on(self, group: str, model: mujoco.MjModel, data: mujoco.MjData) -> float:
+        """Total normal contact force on a group's geoms from every other geom, N: the sum of
+        ``mj_contactForce``'s normal component over the contacts between the group and the
+        rest. ``data``'s acceleration stage must be current."""
+        bit = self._bit[group]
+        bits = self._geom_bits
+        total = 0.0
+        force = np.zeros(6)
+        for i in range(data.ncon):
+            g1, g2 = int(data.contact.geom1[i]), int(data.contact.geom2[i])
+            if bool(bits[g1] & bit) != bool(bits[g2] & bit):
+                mujoco.mj_contactForce(model, data, i, force)
+                total += abs(float(force[0]))
+        return total
