@@ -7,7 +7,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from sct_sim.errors import InvalidInputError, NotFittedError
-from sct_sim.learning import KMP, RBF, Matern
+from sct_sim.learning import KMP, RBF, Matern, NullSpaceAction
 
 
 def _problem(seed=0, n=15, d=3):
@@ -261,3 +261,25 @@ def test_repeated_queries_return_fresh_equal_arrays():
     mean3, cov3 = kmp.predict(q[:5])  # another grid replaces the cached one
     np.testing.assert_allclose(cov3, cov2[:5], atol=1e-14)
     np.testing.assert_allclose(mean3, mean2[:5], atol=1e-14)
+
+
+def test_with_means_is_a_fresh_fit_bit_for_bit_and_leaves_the_original():
+    s, mu, sigma = _problem(seed=4)
+    q = np.linspace(0.0, 1.0, 20)
+    kmp = KMP(lambda1=0.3, lambda2=0.5).fit(s, mu, sigma)
+    before = kmp.predict(q)  # fills the query cache the new KMP shares
+    other = mu + np.random.default_rng(5).normal(size=mu.shape)
+    moved = kmp.with_means(other)
+    fresh = KMP(lambda1=0.3, lambda2=0.5).fit(s, other, sigma)
+    assert np.array_equal(moved.psi_mu_, fresh.psi_mu_)
+    for a, b in zip(moved.predict(q), fresh.predict(q), strict=True):
+        assert np.array_equal(a, b)
+    action = [NullSpaceAction(0.4, np.array([0.01, -0.02, 0.0]))]
+    assert np.array_equal(moved.predict_mean(q, action), fresh.predict_mean(q, action))
+    assert np.array_equal(moved.predict([0.33])[0], fresh.predict([0.33])[0])  # another grid
+    for a, b in zip(kmp.predict(q), before, strict=True):
+        assert np.array_equal(a, b)
+    with pytest.raises(InvalidInputError, match="mu"):
+        kmp.with_means(other[:-1])
+    with pytest.raises(InvalidInputError, match="mu"):
+        kmp.with_means(np.full_like(other, np.nan))

@@ -178,6 +178,37 @@ class KMP:
         self.psi_mu_ = cho_solve(chol1, mu.ravel(), check_finite=False).reshape(n, d)
         return self
 
+    def with_means(self, mu: ArrayLike) -> KMP:
+        """A new KMP fitted on this one's inputs s_n and covariances Σn with other means μn.
+
+        K + λΣ does not depend on μ, so its Cholesky factors are shared, and so are the last
+        query's kernel rows k*_s, covariance (2) and k*_s Ψ_aa: only Ψμ (one solve) and the
+        query's mean (1) are computed again. Bit for bit what ``fit(s_, mu, sigma_)`` gives
+        (the same operations on the same operands), at a small share of its O(N³D³) cost: a
+        task-parameterised state refits this way each time the runtime situates it
+        (:meth:`sct_sim.sct.SctState.situate`). This KMP is left unchanged.
+
+        Raises:
+            InvalidInputError: ``mu`` is not (N, D) and finite.
+        """
+        self._check_fitted()
+        mu = np.asarray(mu, dtype=float)
+        if mu.shape != self.mu_.shape or not np.all(np.isfinite(mu)):
+            raise InvalidInputError(
+                f"mu: expected finite values of shape {self.mu_.shape}, got shape {mu.shape}"
+            )
+        new = KMP(self.kernel, self.lambda1, self.lambda2, self.alpha)
+        new._chol1, new._chol2 = self._chol1, self._chol2
+        new.s_, new.mu_, new.sigma_ = self.s_, mu, self.sigma_
+        new.psi_mu_ = cho_solve(self._chol1, mu.ravel(), check_finite=False).reshape(mu.shape)
+        new._query_cache = None
+        q = self._query_cache
+        if q is not None:  # the same grid, its μ-free parts shared (all read-only)
+            mean = q.kq @ new.psi_mu_
+            mean.flags.writeable = False
+            new._query_cache = _Query(q.s_ext, q.kq, mean, q.kq_psi, q.cov)
+        return new
+
     @staticmethod
     def _regularized(k_big: np.ndarray, sigma: np.ndarray, lam: float) -> np.ndarray:
         """K + λ·blockdiag(Σn), adding Σn onto the diagonal blocks in place of a block_diag."""

@@ -238,8 +238,16 @@ class SctState:
         return fuse_frames(self.frames, {"object": np.zeros(3), "start": start_offset})
 
     def _fit(self, s: np.ndarray, mu: np.ndarray, sigma: np.ndarray) -> None:
-        self._fitted = KMP(self.kmp.kernel, self.kmp.lambda1, self.kmp.lambda2, self.kmp.alpha)
-        self._fitted.fit(s, mu, sigma)
+        k = self.kmp
+        previous: KMP | None = getattr(self, "_fitted", None)
+        if (previous is not None
+                and (previous.kernel, previous.lambda1, previous.lambda2, previous.alpha)
+                == (k.kernel, k.lambda1, k.lambda2, k.alpha)
+                and np.array_equal(s, previous.s_) and np.array_equal(sigma, previous.sigma_)):
+            # Situating moves the fused μ only (see situate): the factors of K + λΣ stay.
+            self._fitted = previous.with_means(mu)
+        else:
+            self._fitted = KMP(k.kernel, k.lambda1, k.lambda2, k.alpha).fit(s, mu, sigma)
         self.s, self.mu, self.sigma = self._fitted.s_, self._fitted.mu_, self._fitted.sigma_
         self._original_length: float | None = None
 
