@@ -131,6 +131,13 @@ class ContactGroups:
             valid = ", ".join(self._groups)
             raise InvalidInputError(f"unknown geom group {group!r}; valid: {valid}") from None
 
+    def in_contact(self, group: str, data: mujoco.MjData) -> bool:
+        """Whether any of a group's geoms touches a geom outside it in ``data``."""
+        bit = self._bit[group]
+        bits = self._geom_bits
+        return any(bool(bits[g1] & bit) != bool(bits[g2] & bit)
+                   for g1, g2 in data.contact.geom[: data.ncon].tolist())
+
     def force_on(self, group: str, model: mujoco.MjModel, data: mujoco.MjData) -> float:
         """Total normal contact force on a group's geoms from every other geom, N: the sum of
         ``mj_contactForce``'s normal component over the contacts between the group and the

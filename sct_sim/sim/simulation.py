@@ -120,7 +120,9 @@ class Simulation:
         names = {m.body(b).name for b in range(m.nbody)}
         self._head_mocap = int(m.body_mocapid[m.body("head").id]) if "head" in names else -1
         obj_joint = m.joint("object")
-        self._obj_qadr = obj_joint.qposadr[0]
+        self._obj_qadr = a = int(obj_joint.qposadr[0])
+        self._obj_pos = self.data.qpos[a : a + 3]  # views: live
+        self._obj_quat = self.data.qpos[a + 3 : a + 7]
         self._obj_body = m.body("object").id
         self.rest_key = m.key("rest").id
         self.home_key = m.key("home").id
@@ -258,10 +260,13 @@ class Simulation:
         mujoco.mju_mat2Quat(quat, self._tcp_xmat)
         return self._tcp_xpos.copy(), quat
 
+    def tcp_position(self) -> np.ndarray:
+        """Measured TCP position (3,), world frame: :meth:`tcp_pose`'s first half."""
+        return self._tcp_xpos.copy()
+
     def object_pose(self) -> tuple[np.ndarray, np.ndarray]:
         """Object position (3,) (centre of its base) and orientation (w, x, y, z)."""
-        a = self._obj_qadr
-        return self.data.qpos[a : a + 3].copy(), self.data.qpos[a + 3 : a + 7].copy()
+        return self._obj_pos.copy(), self._obj_quat.copy()
 
     def joint_positions(self) -> np.ndarray:
         """Measured arm joint positions (7,), rad."""
@@ -277,11 +282,11 @@ class Simulation:
 
     def lift_height(self) -> float:
         """Object height above its rest height at reset, metres."""
-        return float(self.data.qpos[self._obj_qadr + 2] - self.object_rest_z)
+        return float(self._obj_pos[2]) - self.object_rest_z
 
     def tilt_deg(self) -> float:
         """Tilt of the object's axis from vertical, degrees."""
-        return _quat_tilt_deg(self.data.qpos[self._obj_qadr + 3 : self._obj_qadr + 7])
+        return _quat_tilt_deg(self._obj_quat)
 
     def site_pos(self, name: str) -> np.ndarray:
         """World position (3,) of the named site (``tcp``, ``object``, ``mouth``, ...)."""
@@ -324,8 +329,11 @@ class Simulation:
         geom and any other geom (the arm, the gripper, the object): what the person feels; a
         drink must keep it low (docs/design.md §5.1). Zero in scenes without a person.
         """
+        groups = self._contact_groups
+        if not groups.in_contact("person", self.data):
+            return 0.0  # and the forces need not be computed (a drink asks every tick)
         self.compute_forces()
-        return self._contact_groups.force_on("person", self.model, self.data)
+        return groups.force_on("person", self.model, self.data)
 
     def compute_forces(self) -> None:
         """Bring the acceleration stage of ``data`` (actuator and contact forces, ``qacc``,

@@ -25,7 +25,7 @@ def run_drink_trial(sim, ctl: Runtime | DirectTeleop, pilot: DrinkPilot,
     seed and placement, which the caller adds). ``observer`` (a
     :class:`~sct_sim.trials.runner.TickObserver`, started by the caller) sees every tick."""
     judge = DrinkJudge(time_limit=time_limit)
-    prev = sim.tcp_pose()[0]
+    prev = sim.tcp_position()
     path = max_lift = max_tilt = max_force = 0.0
     closest = np.inf
     outcome = None
@@ -46,7 +46,7 @@ def run_drink_trial(sim, ctl: Runtime | DirectTeleop, pilot: DrinkPilot,
             break
         if observer is not None:
             observer.tick(u)
-        tcp = sim.tcp_pose()[0]
+        tcp = sim.tcp_position()
         path += float(np.linalg.norm(tcp - prev))
         prev = tcp
         rim = float(sim.rim_distance(MOUTH))

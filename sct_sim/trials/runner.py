@@ -10,11 +10,12 @@ A trial resets the scenario (object and start-pose jitter from the trial's seed)
 from __future__ import annotations
 
 import math
+import sys
 from dataclasses import dataclass, replace
 from typing import Any, Protocol
 
 import numpy as np
-from threadpoolctl import threadpool_limits
+from threadpoolctl import ThreadpoolController, threadpool_limits
 
 from sct_sim.errors import InvalidInputError
 from sct_sim.pairing import check_pairing
@@ -145,6 +146,8 @@ class TrialRunner:
     def __init__(self, config: TrialConfig) -> None:
         with threadpool_limits(limits=1):  # see run()
             self._load(config)
+        self._threadpools = ThreadpoolController()
+        self._modules_seen = len(sys.modules)
 
     def _load(self, config: TrialConfig) -> None:
         self.config = config
@@ -162,9 +165,14 @@ class TrialRunner:
         BLAS and OpenMP run single-threaded here and while the runner loads: the thread count
         changes the order of the floating-point sums in the SCT's linear algebra and Ray's
         workers have one thread, so this keeps records bit-identical whichever executor runs
-        them (and one trial per worker already keeps the cores busy).
+        them (and one trial per worker already keeps the cores busy). The thread pools are
+        found once (finding them takes milliseconds, a few % of a trial), again only after
+        something new was imported (an observer's renderer, say).
         """
-        with threadpool_limits(limits=1):
+        if len(sys.modules) != self._modules_seen:
+            self._threadpools = ThreadpoolController()
+            self._modules_seen = len(sys.modules)
+        with self._threadpools.limit(limits=1):
             return self._run(seed, object_xy, observer)
 
     def _run(self, seed: int, object_xy: tuple[float, float] | None,
@@ -188,7 +196,7 @@ class TrialRunner:
             return _observed(observer, {"seed": int(seed), **record,
                                         "object_xy": [round(float(v), 6) for v in start_xy]})
         judge = OutcomeJudge(time_limit=cfg.time_limit)
-        prev = sim.tcp_pose()[0]
+        prev = sim.tcp_position()
         path = max_lift = max_tilt = 0.0
         contacts = 0
         outcome = None
@@ -203,7 +211,7 @@ class TrialRunner:
             if observer is not None:
                 observer.tick(u)
             c = sim.contacts()
-            tcp = sim.tcp_pose()[0]
+            tcp = sim.tcp_position()
             moved_by = tcp - prev
             path += math.sqrt(moved_by.dot(moved_by))  # np.linalg.norm's value, cheaper
             prev = tcp
