@@ -69,7 +69,7 @@ def _slerp(a: np.ndarray, b: np.ndarray, w: float) -> np.ndarray:
         b, dot = -b, -dot
     if dot > 0.9995:
         q = a + w * (b - a)
-        return q / np.linalg.norm(q)
+        return q / _norm(q)
     theta = np.arccos(dot)
     return (np.sin((1.0 - w) * theta) * a + np.sin(w * theta) * b) / np.sin(theta)
 
