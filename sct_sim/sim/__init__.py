@@ -8,6 +8,7 @@ from typing import TYPE_CHECKING
 from sct_sim.lazy import lazy_exports
 
 if TYPE_CHECKING:
+    from sct_sim.sim.contacts import Contacts
     from sct_sim.sim.controller import ARM_JOINTS, DiffIKController, arm_model
     from sct_sim.sim.scenarios import SCENARIOS, Scenario, get_scenario
     from sct_sim.sim.scripted import (
@@ -20,7 +21,7 @@ if TYPE_CHECKING:
         run_targets,
         scripted_pick,
     )
-    from sct_sim.sim.simulation import Contacts, Simulation, SimUnstable, load_scenario
+    from sct_sim.sim.simulation import Simulation, SimUnstable, load_scenario
 
 __all__ = [
     "ARM_JOINTS",
