@@ -35,7 +35,7 @@ from sct_sim.errors import InvalidInputError
 from sct_sim.ui.access import check_token, is_loopback, reachable_host
 from sct_sim.ui.cli import TOKEN_ENV, token_from_env
 from sct_sim.ui.gateway import Gateway, message_type
-from sct_sim.ui.limits import MESSAGE_RATE_HZ, MessageBudget, RequestBudgets
+from sct_sim.ui.limits import MESSAGE_RATE_HZ, MessageBudget, RequestBudgets, requester
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -94,6 +94,20 @@ def test_the_request_allowances_forget_idle_addresses_first(monkeypatch):
     time.sleep(0.01)  # all three refill: idle
     assert budgets.admit("10.0.0.4")
     assert list(budgets._budgets) == ["10.0.0.4"]  # the idle ones were forgotten, not the new one
+
+
+def test_an_ipv6_hosts_64_shares_one_request_allowance():
+    """A host given an IPv6 /64 may send from any address in it: the allowance is the /64's,
+    an IPv4 address's (also mapped into IPv6) its own."""
+    assert requester("2001:db8:1:2::1") == requester("2001:db8:1:2:ffff::9") == "2001:db8:1:2::/64"
+    assert requester("2001:db8:1:3::1") != requester("2001:db8:1:2::1")
+    assert requester("::ffff:10.0.0.7") == requester("10.0.0.7") == "10.0.0.7"
+    assert requester("fe80::1%eth0") == "fe80::/64"
+    assert requester("") == "" and requester("not an address") == "not an address"
+    budgets = RequestBudgets(rate_hz=1e-9, burst=3)
+    assert all(budgets.admit(f"2001:db8::{k:x}") for k in range(3))
+    assert not budgets.admit("2001:db8::ffff")  # the same /64: over its allowance
+    assert budgets.admit("2001:db8:0:1::1")  # the next /64 has its own
 
 
 def test_a_wildcard_host_is_shown_as_an_address_of_this_machine():

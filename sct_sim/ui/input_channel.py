@@ -68,15 +68,15 @@ class HeldTime:
     moved for it: the session moves a tick only while the page has vouched for that tick.
 
     Each state message says, on the page's clock, until when the page knows its state held (an
-    event's time stamp; a repeat, the page's previous check or 50 ms ago, whichever is later,
-    by when every earlier input event has run: a release during a slow frame reaches the session
-    before a repeat that would vouch for the time after it). A deflection held from one message to the
-    next was held for the time between them, however long the page took to say so; what the
-    session has not moved yet is kept for at most :data:`~sct_sim.devices.STALE_AFTER_S` (held
-    time older than that counts as zero, as any device's stale state). So a press
-    moves nothing until the page says it is still held (a frame or two later), and a release
-    stops the arm and forgets what was not moved: the arm lags the hand by a frame or two and
-    never moves longer than the hand held. Messages from different pages (a reload) are not
+    event's time stamp; a repeat, the page's previous check or 50 ms ago, whichever is later, by
+    when every earlier input event has run: a release during a slow frame reaches the session
+    before a repeat that would vouch for the time after it). A deflection held from one message
+    to the next was held for the time between them, however long the page took to say so; what
+    the session has not moved yet is kept for at most :data:`~sct_sim.devices.STALE_AFTER_S`
+    (held time older than that counts as zero, as any device's stale state). So a press moves
+    nothing until the page says it is still held (a frame or two later), and a release stops the
+    arm and forgets what was not moved: the arm lags the hand by a frame or two and never moves
+    longer than the hand held. Messages from different pages (a reload) are not
     compared: the first of a page starts its count afresh.
     """
 

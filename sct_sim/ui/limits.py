@@ -3,11 +3,12 @@ buckets that :class:`~sct_sim.ui.gateway.Gateway` charges.
 
 - **Browsers.** At most ``max_browsers`` websockets at once; the next browser's page is a 503
   saying why (its websocket, if it gets that far, a 503 too).
-- **Requests.** Past the Host and Origin checks, one address may make :data:`REQUEST_RATE_HZ`
-  requests (page files, websocket handshakes, token guesses) a second in bursts of
-  :data:`REQUEST_BURST`; the rest get a 429 with a ``Retry-After``. A page load is about five
-  requests (viser's client is one HTML file), so only a script opening connections in a loop,
-  or guessing tokens, meets the limit; a foreign site's page is refused before it is counted.
+- **Requests.** Past the Host and Origin checks, one address (an IPv6 one's /64 network, which
+  one host usually holds whole: :func:`requester`) may make :data:`REQUEST_RATE_HZ` requests
+  (page files, websocket handshakes, token guesses) a second in bursts of :data:`REQUEST_BURST`;
+  the rest get a 429 with a ``Retry-After``. A page load is about five requests (viser's client
+  is one HTML file), so only a script opening connections in a loop, or guessing tokens, meets
+  the limit; a foreign site's page is refused before it is counted.
 - **Messages.** A browser may send :data:`MESSAGE_RATE_HZ` messages a second in bursts of up to
   :data:`MESSAGE_BURST`: the rest are dropped and counted, and one that sends at more than twice
   that rate for a second is disconnected (1008, policy violation). A message larger than
@@ -17,6 +18,7 @@ buckets that :class:`~sct_sim.ui.gateway.Gateway` charges.
 
 from __future__ import annotations
 
+import ipaddress
 import time
 from collections.abc import Callable
 
@@ -77,17 +79,34 @@ class MessageBudget:
         return self._level + (self.clock() - self._at) * self.rate_hz >= self.burst
 
 
+def requester(address: str) -> str:
+    """Who a request from ``address`` is charged to: an IPv4 address itself (also when mapped
+    into IPv6), an IPv6 address's /64 network (a host is usually given a whole /64 and may pick
+    any address in it), anything else as it is."""
+    try:
+        ip = ipaddress.ip_address(address.split("%", 1)[0])  # (a zone index: fe80::1%eth0)
+    except ValueError:
+        return address
+    if isinstance(ip, ipaddress.IPv6Address):
+        if ip.ipv4_mapped is not None:
+            return str(ip.ipv4_mapped)
+        return str(ipaddress.IPv6Network((ip, 64), strict=False))
+    return str(ip)
+
+
 class RequestBudgets:
-    """Each remote address's request allowance (a :class:`MessageBudget` of ``burst``
-    requests refilled at ``rate_hz``), for at most :data:`MAX_TRACKED_ADDRESSES` addresses:
-    idle ones, whose allowance is full again, are forgotten first."""
+    """Each requester's (:func:`requester`) request allowance (a :class:`MessageBudget` of
+    ``burst`` requests refilled at ``rate_hz``), for at most :data:`MAX_TRACKED_ADDRESSES`
+    addresses: idle ones, whose allowance is full again, are forgotten first."""
 
     def __init__(self, rate_hz: float, burst: int) -> None:
         self.rate_hz, self.burst = rate_hz, burst
-        self._budgets: dict[str, MessageBudget] = {}  # by remote address
+        self._budgets: dict[str, MessageBudget] = {}  # by requester
 
     def admit(self, address: str) -> bool:
-        """Charge one request to ``address``; False if it is over its allowance."""
+        """Charge one request from ``address`` to its requester; False if it is over its
+        allowance."""
+        address = requester(address)
         budget = self._budgets.get(address)
         if budget is None:
             if len(self._budgets) >= MAX_TRACKED_ADDRESSES:
