@@ -104,20 +104,62 @@ def wait_until(cond, timeout=15.0, what="condition"):
     raise AssertionError(f"timed out waiting for {what}")
 
 
+def view_size(cam):
+    """The 3-D view's size (CSS px) from the client's camera, whose image is the canvas's
+    drawing buffer: PAGE_DPR device px per CSS px in the tests' browsers."""
+    return cam.image_width / PAGE_DPR, cam.image_height / PAGE_DPR
+
+
 def pixel(cam, p):
     """Where world point ``p`` appears in the browser (CSS px), from the client's camera
     (viser cameras: OpenCV convention, vertical field of view)."""
     import viser.transforms as vtf
 
+    width, height = view_size(cam)
     pc = vtf.SO3(cam.wxyz).as_matrix().T @ (np.asarray(p) - cam.position)
-    f = cam.image_height / 2 / np.tan(cam.fov / 2)
-    return cam.image_width / 2 + f * pc[0] / pc[2], cam.image_height / 2 + f * pc[1] / pc[2]
+    f = height / 2 / np.tan(cam.fov / 2)
+    return width / 2 + f * pc[0] / pc[2], height / 2 + f * pc[1] / pc[2]
 
 
 def run_ticks(app, seconds=0.3):
     """Wait until the sim thread has run ``seconds`` of simulated time (ticks happened)."""
     t0 = app.sim.time
     wait_until(lambda: app.sim.time >= t0 + seconds, 30.0, f"{seconds} s of ticks")
+
+
+#: What drawing the page costs the browser tests. Software WebGL (SwiftShader, on the CPU) took
+#: 100–330 ms of the GPU process's CPU per frame of the teleop scene in an 800 × 600 tab, and
+#: the page draws while anything in the scene moves, as often as it can: a tab took a core
+#: whenever the arm moved. Measured 2026-12-24 (docs/notes.md, *Test suite*): viser's
+#: ``fixedDpr=0.5`` (a quarter of the pixels) cut that to ~100 ms, and a cap on the page's
+#: animation frames bounds how many it draws. What the tests look at is unchanged: the layout
+#: is the CSS pixels' (the viewport), screenshots are of CSS pixels, the scene is upscaled.
+PAGE_DPR = 0.5
+PAGE_FPS = 5
+#: An init script: ``requestAnimationFrame`` callbacks run at most PAGE_FPS times a second (all
+#: those due together, as the browser runs them). viser draws, and applies the messages it
+#: receives, in animation frames; the page script polls the gamepad in them.
+FRAME_CAP = "(() => {\n  const FPS = " + str(PAGE_FPS) + """;
+  const raf = window.requestAnimationFrame.bind(window);
+  let due = new Map(), next = 1, scheduled = false, last = -Infinity;
+  const run = (t) => {
+    scheduled = false;
+    last = performance.now();
+    const callbacks = due;
+    due = new Map();
+    for (const callback of callbacks.values()) callback(t);
+  };
+  window.requestAnimationFrame = (callback) => {
+    due.set(next, callback);
+    if (!scheduled) {
+      scheduled = true;
+      const wait = last + 1000 / FPS - performance.now();
+      if (wait > 0) setTimeout(() => raf(run), wait); else raf(run);
+    }
+    return next++;
+  };
+  window.cancelAnimationFrame = (id) => { due.delete(id); };
+})();"""
 
 
 class Session:
@@ -129,16 +171,26 @@ class Session:
         self.timeout_ms = TIMEOUT_MS
         self.served, self.browser, self.init_script = served, browser, init_script
         self.server, self.app, self.page = served.server, served.app, served.page
-        self.url = served.url  # the gateway's: the page is tested as users reach it
+        # The gateway's address (the page is tested as users reach it), asking viser's client
+        # for a fixed canvas resolution (PAGE_DPR).
+        self.url = served.url.rstrip("/") + ("&" if "?" in served.url else "/?") + \
+            f"fixedDpr={PAGE_DPR}"
+
+    def new_context(self, width=800, height=600):
+        """A new browser (a playwright context: its own cookies and cache) whose pages draw
+        at most PAGE_FPS frames a second and run the module's init script."""
+        ctx = self.browser.new_context(viewport={"width": width, "height": height})
+        ctx.add_init_script(FRAME_CAP)
+        if self.init_script is not None:  # run in every page before the page's own scripts
+            ctx.add_init_script(self.init_script)
+        return ctx
 
     def open_tab(self, width=800, height=600):
         """A new browser on the page, once it is usable: connected, its panel and the
         scene's bodies drawn (the time it takes goes into the test summary)."""
         from sct_sim.ui.headless import canvas_drawn
 
-        ctx = self.browser.new_context(viewport={"width": width, "height": height})
-        if self.init_script is not None:  # run in every page before the page's own scripts
-            ctx.add_init_script(self.init_script)
+        ctx = self.new_context(width, height)
         tab = ctx.new_page()
         n = len(self.app.clients)
         start = time.monotonic()

@@ -19,6 +19,7 @@ from helpers import (
     pixel,
     run_ticks,
     session_in_chromium,
+    view_size,
     wait_until,
 )
 
@@ -60,7 +61,7 @@ def test_the_cup_is_drawn_red_as_sct_sim_render_draws_it(s):
     tab.set_viewport_size({"width": 1280, "height": 800})
     try:
         cam = s.server.get_clients()[s.pilot].camera
-        wait_until(lambda: cam.image_width == 1280, what="the camera of the new size")
+        wait_until(lambda: view_size(cam) == (1280, 800), what="the camera of the new size")
         with s.app.lock:
             cup = s.app.sim.data.body("object").xpos.copy()
         toward = cam.position - cup
@@ -91,7 +92,7 @@ def test_the_software_webgl_notice_leaves_the_task_in_view(s):
     box = box.bounding_box(timeout=TIMEOUT_MS)
     cam = s.server.get_clients()[s.pilot].camera
     wait_until(lambda: cam.image_height > 0, what="the browser's camera")
-    assert pixel(cam, cam.look_at) == pytest.approx((cam.image_width / 2, cam.image_height / 2))
+    assert pixel(cam, cam.look_at) == pytest.approx(np.divide(view_size(cam), 2))
     path = s.app.runtime.constraint.centers
     task = {
         "gripper": s.app.sim.tcp_pose()[0], "object": s.app.sim.object_pose()[0],
@@ -460,7 +461,7 @@ def test_a_new_browser_is_shown_the_scene_once_it_has_drawn_its_panel(s, monkeyp
         return render(self, *args, **kwargs)
 
     monkeypatch.setattr(viser.ClientHandle, "get_render", held_back)
-    ctx = s.browser.new_context(viewport={"width": 800, "height": 600})
+    ctx = s.new_context()
     try:
         tab = ctx.new_page()
         tab.goto(s.url)

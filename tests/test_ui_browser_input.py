@@ -349,7 +349,7 @@ def test_without_the_page_script_viser_hold_messages_still_steer(s):
 
     s.reset()
     app = s.app
-    ctx = s.browser.new_context(viewport={"width": 800, "height": 600})
+    ctx = s.new_context()
     ctx.route("**/sct_sim/input.js", lambda route: route.abort())
     try:
         tab = ctx.new_page()
