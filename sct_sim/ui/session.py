@@ -266,15 +266,19 @@ class Session:
         self._trigger = self._switch = False
         self._check_geometry()
 
-    def _bump_geometry(self) -> None:
+    def _geometry_key(self) -> tuple[Any, Any]:
+        """What the drawn geometry is made of: the constraint and, in correction mode, the
+        bent directrix (replaced by each bend; the bent tube is built only when the page
+        draws it, not every tick)."""
         rt = self.runtime
-        self._geom_key = (rt.constraint, rt.correction.preview if rt.correction else None)
+        return rt.constraint, rt.correction.mean if rt.correction else None
+
+    def _bump_geometry(self) -> None:
+        self._geom_key = self._geometry_key()
         self.geometry_version += 1
 
     def _check_geometry(self) -> None:
-        rt = self.runtime
-        key = (rt.constraint, rt.correction.preview if rt.correction else None)
-        if any(a is not b for a, b in zip(key, self._geom_key, strict=True)):
+        if any(a is not b for a, b in zip(self._geometry_key(), self._geom_key, strict=True)):
             self._bump_geometry()
 
     @property
