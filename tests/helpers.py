@@ -132,14 +132,16 @@ def run_ticks(app, seconds=0.3):
 #: the page draws while anything in the scene moves, as often as it can: a tab took a core
 #: whenever the arm moved. Measured 2026-12-24 (docs/notes.md, *Test suite*): viser's
 #: ``fixedDpr=0.5`` (a quarter of the pixels) cut that to ~100 ms, and a cap on the page's
-#: animation frames bounds how many it draws. What the tests look at is unchanged: the layout
-#: is the CSS pixels' (the viewport), screenshots are of CSS pixels, the scene is upscaled.
+#: animation frames (PAGE_FPS, unless a module asks for more) bounds how many it draws. What
+#: the tests look at is unchanged: the layout is the CSS pixels' (the viewport), screenshots
+#: are of CSS pixels, the scene is upscaled.
 PAGE_DPR = 0.5
 PAGE_FPS = 5
-#: An init script: ``requestAnimationFrame`` callbacks run at most PAGE_FPS times a second (all
+#: An init script: ``requestAnimationFrame`` callbacks run at most FPS times a second (all
 #: those due together, as the browser runs them). viser draws, and applies the messages it
 #: receives, in animation frames; the page script polls the gamepad in them.
-FRAME_CAP = "(() => {\n  const FPS = " + str(PAGE_FPS) + """;
+FRAME_CAP = """(() => {
+  const FPS = %s;
   const raf = window.requestAnimationFrame.bind(window);
   let due = new Map(), next = 1, scheduled = false, last = -Infinity;
   const run = (t) => {
@@ -165,11 +167,11 @@ FRAME_CAP = "(() => {\n  const FPS = " + str(PAGE_FPS) + """;
 class Session:
     """A served session, headless Chromium, and how a user's hands reach the page in it."""
 
-    def __init__(self, served, browser, init_script=None):
+    def __init__(self, served, browser, init_script=None, fps=PAGE_FPS):
         from sct_sim.ui.headless import TIMEOUT_MS
 
         self.timeout_ms = TIMEOUT_MS
-        self.served, self.browser, self.init_script = served, browser, init_script
+        self.served, self.browser, self.init_script, self.fps = served, browser, init_script, fps
         self.server, self.app, self.page = served.server, served.app, served.page
         # The gateway's address (the page is tested as users reach it), asking viser's client
         # for a fixed canvas resolution (PAGE_DPR).
@@ -178,9 +180,9 @@ class Session:
 
     def new_context(self, width=800, height=600):
         """A new browser (a playwright context: its own cookies and cache) whose pages draw
-        at most PAGE_FPS frames a second and run the module's init script."""
+        at most ``fps`` frames a second and run the module's init script."""
         ctx = self.browser.new_context(viewport={"width": width, "height": height})
-        ctx.add_init_script(FRAME_CAP)
+        ctx.add_init_script(FRAME_CAP % self.fps)
         if self.init_script is not None:  # run in every page before the page's own scripts
             ctx.add_init_script(self.init_script)
         return ctx
@@ -287,7 +289,7 @@ class Session:
 
 
 @contextlib.contextmanager
-def session_in_chromium(init_script=None):
+def session_in_chromium(init_script=None, fps=PAGE_FPS):
     """A served session and headless Chromium with one tab open on it (the pilot's)."""
     from playwright.sync_api import sync_playwright
 
@@ -297,7 +299,7 @@ def session_in_chromium(init_script=None):
     served = serve(port=0)
     pw = sync_playwright().start()
     browser = pw.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS, headless=True)
-    session = Session(served, browser, init_script)
+    session = Session(served, browser, init_script, fps)
     try:
         session.ctx, session.tab, session.pilot = session.open_tab()
         yield session

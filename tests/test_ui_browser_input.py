@@ -25,7 +25,9 @@ navigator.getGamepads = () => [{
 
 @pytest.fixture(scope="module")
 def s():
-    with session_in_chromium(FAKE_GAMEPAD) as session:
+    # 10 frames a second (not helpers.PAGE_FPS): the page script polls the gamepad in its
+    # animation frames, and the calibration's sweep holds each limit for 0.25 s.
+    with session_in_chromium(FAKE_GAMEPAD, fps=10) as session:
         wait_until(lambda: session.app.inputs.paired(session.pilot), 30, "the input channel")
         yield session
 
