@@ -163,7 +163,7 @@ def test_hotkeys_move_the_tcp(s):
     s.tab.mouse.click(5, 300)  # focus the page, not a text field
 
     def pressed():
-        s.tab.keyboard.press("U")  # "U": +z for a key lease; key repeat would renew it
+        s.tab.keyboard.press("U", delay=300)  # held 0.3 s: the page sees it held, it moves
         return s.app.sim.tcp_pose()[0][2] - z0 > 0.02
 
     wait_until(pressed, 30.0, "the TCP to rise on U")

@@ -216,7 +216,9 @@ def test_a_hold_button_moves_while_held_and_stops_within_a_tick_of_its_release(
         BUTTON_CM.append((f"+z up pressed {seconds:g} s, cm", 100 * moved, page_s, ran_s,
                           100 * overrun, held_s))
         assert moved_by_viser == []  # viser's hold messages were refused
-        assert end[2] > start[2]  # it moved up
+        # It moved up, or not at all: a tap whose press and release the page ran with no frame
+        # or heartbeat between them was never seen held.
+        assert end[2] >= start[2]
         # It moved at most as long as the page saw the button held, however late it ran the
         # release's handler.
         assert moved + overrun <= v_max * page_s + 1e-4, (moved, overrun, page_s, ran_s)
