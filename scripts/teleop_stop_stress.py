@@ -131,7 +131,7 @@ def main(argv: list[str] | None = None) -> int:
                         busy, connected = True, connected + 1
                         end = time.monotonic() + rng.uniform(0.5, 4.0)
                         while time.monotonic() < end:
-                            tab.keyboard.press("u")  # +z, 0.3 s a press (KEY_LEASE_S)
+                            tab.keyboard.press("u", delay=200)  # +z, held 0.2 s
                             time.sleep(0.1)
                 except PlaywrightError:
                     pass  # stop it all the same; the line says no browser drove it
