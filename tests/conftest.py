@@ -1,8 +1,19 @@
 """Shared fixtures (helpers that tests import are in tests/helpers.py); the browser tests'
 page-load times are printed in the summary."""
 
-import pytest
-from helpers import KEY_CM, PAGE_LOAD_S, TAP_CM
+import os
+
+# One BLAS thread per test process, set before numpy loads: the suite runs a process per core
+# (pytest-xdist), and each one's BLAS starting a thread per core made numpy-heavy tests contend
+# (the inner tier on 2 cores: 94 s wall and 177 s CPU, against 62 s and 114 s with one).
+for _name in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_name, "1")
+
+import pytest  # noqa: E402
+from helpers import KEY_CM, PAGE_LOAD_S, TAP_CM  # noqa: E402
+from threadpoolctl import threadpool_limits  # noqa: E402
+
+threadpool_limits(limits=1)  # (in case a plugin loaded numpy's BLAS before this file)
 
 
 def pytest_collection_modifyitems(config, items):
