@@ -58,7 +58,7 @@ def pytest_terminal_summary(terminalreporter):
     for target, tcp, held in TAP_CM:
         terminalreporter.write_line(
             f"teleop page: a 0.1 s tap on +z up moved the target {target:.1f} cm and the TCP "
-            f"{tcp:.1f} cm; the server heard it held {held:.2f} s (headless Chromium)"
+            f"{tcp:.1f} cm; held {held:.2f} s as the test timed it (headless Chromium)"
         )
     for moved, held, overrun in KEY_CM:
         terminalreporter.write_line(

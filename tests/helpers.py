@@ -16,7 +16,7 @@ import pytest
 #: Chromium, software WebGL); conftest.py prints them in the summary.
 PAGE_LOAD_S: dict[str, list[float]] = {"panel usable": [], "scene drawn": []}
 #: What a 0.1 s tap on a hold button moved in the browser tests: (target cm, TCP cm, s held as
-#: the server heard it).
+#: timed around the test's calls).
 TAP_CM: list[tuple[float, float, float]] = []
 #: A held key in the browser tests (tests/test_ui_browser_input.py): (cm the target moved while
 #: held, s held, cm it moved after the key-up).

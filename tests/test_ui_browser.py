@@ -113,36 +113,24 @@ def test_holding_a_joystick_button_moves_the_tcp(s):
     assert s.app.runtime.state.name == "approach"
 
 
-def test_a_tap_on_a_hold_button_moves_only_while_the_server_saw_it_held(s, monkeypatch):
-    """A 0.1 s tap moves the target v_max for as long as the session saw the button held (its
-    first hold message to its release), and not a tick more (#27). How long that is depends on
-    the browser: software WebGL delays the release (viser's panel sends it after a throttle
-    timer, which waits behind a slow frame), so the distance is printed, not asserted small."""
+def test_a_tap_on_a_hold_button_moves_at_most_as_long_as_it_was_held(s):
+    """A 0.1 s tap moves the target v_max for at most as long as the button was held, however
+    late the page runs its handlers or viser sends its own (late) hold messages, and not a tick
+    after the release reaches the session (#27): the page's script stamps the press and release
+    with the page's clock, and the session moves only the time they vouch for."""
     s.reset()
     app = s.app
-    heard: dict[str, float] = {}
-    hold, release = app.hold, app.release
-
-    def timed_hold(*a, **k):
-        heard.setdefault("hold", time.monotonic())
-        return hold(*a, **k)
-
-    def timed_release(*a, **k):
-        heard.setdefault("release", time.monotonic())
-        return release(*a, **k)
-
-    monkeypatch.setattr(app, "hold", timed_hold)
-    monkeypatch.setattr(app, "release", timed_release)
     v_max = app.runtime.sct.v_max
     for _ in range(3):
-        heard.clear()
         s.point_at(s.tab, "+z up")
         with app.lock:
             target0, tcp0 = app.runtime.target.copy(), app.sim.tcp_pose()[0].copy()
+        began = time.monotonic()
         s.tab.mouse.down()
         time.sleep(0.1)
         s.tab.mouse.up()
-        wait_until(lambda: "release" in heard and not app.holding, 10.0, "the release")
+        held_s = time.monotonic() - began  # an upper bound on the page's interval
+        wait_until(lambda: not app.holding, 10.0, "the release")
         run_ticks(app, 0.05)  # the tick after the release has run
         with app.lock:
             target1 = app.runtime.target.copy()
@@ -150,10 +138,8 @@ def test_a_tap_on_a_hold_button_moves_only_while_the_server_saw_it_held(s, monke
         with app.lock:
             target2, tcp2 = app.runtime.target.copy(), app.sim.tcp_pose()[0].copy()
         np.testing.assert_array_equal(target2, target1)  # released: not a tick more
-        held_s = heard["release"] - heard["hold"]
         moved = float(np.linalg.norm(target2 - target0))
-        # Wall-clock time held bounds the sim's (its thread runs at most real time), + a tick.
-        assert moved <= v_max * (held_s + 2 * app.sim.control_dt) + 1e-4
+        assert moved <= v_max * held_s + 1e-4, (moved, held_s)
         TAP_CM.append((100 * moved, 100 * float(np.linalg.norm(tcp2 - tcp0)), held_s))
 
 
