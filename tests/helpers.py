@@ -258,7 +258,8 @@ class Session:
             app = self.app
             raise AssertionError(
                 f"{exc} (mode {app.mode}, pilot {app.pilot}, clients {app.clients}, "
-                f"notice {app.notice!r})"
+                f"notice {app.notice!r}, input script paired {app.inputs.paired(app.pilot)}, "
+                f"holding {app.holding})"
             ) from None
         finally:
             tab.mouse.up()
