@@ -44,9 +44,9 @@ from pathlib import Path
 
 import numpy as np
 
-from sct_sim.errors import FileFormatError, InvalidInputError, did_you_mean, one_line
+from sct_sim.errors import FileFormatError, InvalidInputError, one_line
 from sct_sim.fileio import FileKind, atomic_savez
-from sct_sim.resources import shipped_names
+from sct_sim.resources import check_is_file
 
 FORMAT = "sct_sim.demos"
 VERSION = 1
@@ -247,14 +247,7 @@ class DemoSet:
                 version, or its arrays are inconsistent. The message names the file.
         """
         path = Path(path)
-        if path.is_dir():
-            raise FileFormatError(f"{path}: is a directory, not a demonstration file")
-        if not path.is_file():
-            names = shipped_names("demos")
-            raise FileFormatError(
-                f"{path}: no such demonstration file{did_you_mean(path.stem, names)} (shipped "
-                f"demonstrations, by name: {', '.join(names)})"
-            )
+        check_is_file(path, "demos")
         data = _read_npz(path)
         meta_arr = data.get("meta")
         if meta_arr is None or meta_arr.ndim != 0 or meta_arr.dtype.kind != "U":

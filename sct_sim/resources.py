@@ -12,7 +12,7 @@ from __future__ import annotations
 from importlib.resources import files
 from pathlib import Path
 
-from sct_sim.errors import SctSimError
+from sct_sim.errors import FileFormatError, SctSimError, did_you_mean
 
 
 class MissingResourceError(SctSimError):
@@ -73,6 +73,29 @@ def shipped_names(kind: str) -> list[str]:
     """Stems of the shipped files of a kind: ``"sct"`` or ``"demos"``."""
     suffix = ".json" if kind == "sct" else ".npz"
     return sorted(p.stem for p in (ASSETS_DIR / kind).glob(f"*{suffix}"))
+
+
+#: What a kind's files are called in messages: (with its article, plural).
+_KIND_NAMES = {"sct": ("an SCT", "SCTs"), "demos": ("a demonstration", "demonstrations")}
+
+
+def check_is_file(path: Path, kind: str) -> None:
+    """Raise the loader's one-line error if ``path`` is a folder or missing (naming the
+    shipped files of ``kind``, ``"sct"`` or ``"demos"``, and the closest of them).
+
+    Raises:
+        FileFormatError: ``path`` is a directory, or no file.
+    """
+    called, plural = _KIND_NAMES[kind]
+    noun = called.split(" ", 1)[1]
+    if path.is_dir():
+        raise FileFormatError(f"{path}: is a directory, not {called} file")
+    if not path.is_file():
+        names = shipped_names(kind)
+        raise FileFormatError(
+            f"{path}: no such {noun} file{did_you_mean(path.stem, names)} (shipped {plural}, "
+            f"by name: {', '.join(names)})"
+        )
 
 
 def find_shipped(text: str, kind: str) -> str:

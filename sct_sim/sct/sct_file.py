@@ -39,7 +39,7 @@ from typing import Any, cast
 
 import numpy as np
 
-from sct_sim.errors import FileFormatError, InvalidInputError, SctSimError, did_you_mean, one_line
+from sct_sim.errors import FileFormatError, InvalidInputError, SctSimError, one_line
 from sct_sim.fileio import tagged_json_kind
 from sct_sim.learning import KMP
 from sct_sim.learning.taskframes import FRAME_KINDS, FrameKind, FrameReference
@@ -253,17 +253,10 @@ def load_sct(path: str | Path) -> SharedControlTemplate:
         FileFormatError: one line naming the file and the problem (missing, not JSON,
             truncated, wrong format or version, missing entries, bad values).
     """
-    path = Path(path)
-    if path.is_dir():
-        raise FileFormatError(f"{path}: is a directory, not an SCT file")
-    if not path.is_file():
-        from sct_sim.resources import shipped_names
+    from sct_sim.resources import check_is_file
 
-        names = shipped_names("sct")
-        raise FileFormatError(
-            f"{path}: no such SCT file{did_you_mean(path.stem, names)} (shipped SCTs, by "
-            f"name: {', '.join(names)})"
-        )
+    path = Path(path)
+    check_is_file(path, "sct")
     try:
         data = json.loads(path.read_text(encoding="utf-8"))
     except OSError as exc:
