@@ -69,22 +69,3 @@ def test_one_point_and_batch_agree_on_end_planes(tube, block):
             _judged_alike(gc, planar, tol, block)
         _judged_alike(gc, projected, 1e-9, block)
         assert gc.contains(projected).all()
-
-
-@SETTINGS
-@given(bent_tubes())
-def test_one_point_plane_sides_are_the_blocks_bit_for_bit(tube):
-    """One point reads the signs of F off one matrix product where they are certain and
-    recomputes the rest as plane_sides does: the signs must be plane_sides' own, on every plane
-    (where the product cannot tell), a hair off it, at random, and beyond the product's reach."""
-    gc, rng = tube
-    planes = gc._planes
-    n = len(gc.centers)
-    ab = rng.uniform(-2.0, 2.0, (n, 2)) * gc.semi_axes.max()
-    on = gc.centers + ab[:, :1] * gc.frames[:, 0] + ab[:, 1:] * gc.frames[:, 1]
-    off = on + rng.normal(0.0, 1e-13, (n, 1)) * gc.tangents
-    around = gc.centers[rng.integers(0, n, 100)] + rng.normal(0.0, 0.05, (100, 3))
-    far = rng.normal(0.0, 1e3, (10, 3))
-    for p in np.concatenate([on, off, around, far]):
-        x, y, z = p.tolist()
-        assert planes._sides_one(p, x, y, z) == planes.plane_sides(x, y, z)[1].tobytes()

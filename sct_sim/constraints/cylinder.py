@@ -38,13 +38,25 @@ _F64 = np.dtype(np.float64)
 
 def _as_points(p: ArrayLike, name: str = "p") -> np.ndarray:
     if type(p) is np.ndarray and p.dtype is _F64 and p.shape == (3,):
-        return p  # hot path: finiteness is checked on the floats in SweptPlanes.section_one
+        return p  # hot path: finiteness is checked on the floats in _floats
     arr = np.asarray(p, dtype=float)
     if not (arr.shape == (3,) or (arr.ndim == 2 and arr.shape[1] == 3)):
         raise InvalidInputError(f"{name}: expected shape (3,) or (K, 3), got shape {arr.shape}")
     if not np.isfinite(arr).all():
         raise InvalidInputError(f"{name}: expected finite values, got NaN or inf")
     return arr
+
+
+def _floats(p: np.ndarray) -> tuple[float, float, float]:
+    """One point's coordinates as floats, for the compiled one-point queries."""
+    x, y, z = p.tolist()
+    if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(z)):
+        raise InvalidInputError("p: expected finite values, got NaN or inf")
+    return x, y, z
+
+
+def _rows(p: np.ndarray) -> np.ndarray:
+    return np.ascontiguousarray(p, dtype=np.float64)
 
 
 class GeneralizedCylinder:
@@ -221,9 +233,10 @@ class GeneralizedCylinder:
             Array of the same shape.
         """
         arr = _as_points(p)
+        planes, segments = self._planes.planes, self._planes.segments
         if arr.ndim == 1:
-            return projection.project_one(self._planes, self.length, arr)
-        return projection.project_batch(self._planes, self.length, arr)
+            return np.array(projection.project_one(planes, segments, self.length, *_floats(arr)))
+        return projection.project_batch(planes, segments, self.length, _rows(arr))
 
     def contains(self, p: ArrayLike, tol: float = 1e-9) -> bool | np.ndarray:
         """Whether points lie in the cylinder (between its end planes, inside the section).
@@ -238,9 +251,10 @@ class GeneralizedCylinder:
             bool for one point, (K,) bool array for many.
         """
         arr = _as_points(p)
+        planes, segments, tol = self._planes.planes, self._planes.segments, float(tol)
         if arr.ndim == 1:
-            return bool(projection.contains_one(self._planes, self.length, arr, tol))
-        return projection.contains_batch(self._planes, self.length, arr, tol)
+            return bool(projection.contains_one(planes, segments, self.length, *_floats(arr), tol))
+        return projection.contains_batch(planes, segments, self.length, _rows(arr), tol)
 
     def closest(self, p: ArrayLike) -> tuple[Any, Any, np.ndarray]:
         """Place of points along the directrix.
@@ -259,19 +273,13 @@ class GeneralizedCylinder:
         arr = _as_points(p)
         n1 = len(self.centers) - 1
         if arr.ndim == 1:
-            sec = self._planes.section_one(arr)
-            (x, y, z), (bx, by, bz), (vx, vy, vz) = arr.tolist(), sec.base, sec.offset
+            x, y, z = _floats(arr)
+            sec = self._planes.section(x, y, z)
+            j, u, (bx, by, bz), (vx, vy, vz) = sec[0], sec[1], sec[3:6], sec[12:15]
             offset = np.array((x + (vx - bx), y + (vy - by), z + (vz - bz)))  # p − c(u)
-            j, u = sec.segment, sec.u
             return (j + u) / n1, int(math.floor(j + u + 0.5)), offset
-        ss, idx, offs = [], [], []
-        for start in range(0, len(arr), projection.BATCH):
-            block = arr[start : start + projection.BATCH]
-            jb, ub, _, base, _, _, v, _, _ = self._planes.section_batch(block)
-            ss.append((jb + ub) / n1)
-            idx.append(np.floor(jb + ub + 0.5).astype(int))
-            offs.append(block - (base - v))
-        return np.concatenate(ss), np.concatenate(idx), np.concatenate(offs)
+        jb, ub, offset = self._planes.places(arr)
+        return (jb + ub) / n1, np.floor(jb + ub + 0.5).astype(int), offset
 
     def orientation_at(self, s: ArrayLike, quaternions: ArrayLike) -> np.ndarray:
         """Slerp an orientation table (one quaternion per directrix point) at inputs s.
@@ -295,8 +303,8 @@ class GeneralizedCylinder:
         """
         arr = _as_points(p)
         if arr.ndim == 1:  # the tick's path: only the place s = (j + u) / (N − 1) is needed
-            sec = self._planes.section_one(arr)
-            return self.orientation_at((sec.segment + sec.u) / (len(self.centers) - 1), quaternions)
+            sec = self._planes.section(*_floats(arr))
+            return self.orientation_at((sec[0] + sec[1]) / (len(self.centers) - 1), quaternions)
         return self.orientation_at(self.closest(arr)[0], quaternions)
 
     def to_trimesh(self, n_around: int = 32) -> trimesh.Trimesh:

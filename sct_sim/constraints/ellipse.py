@@ -15,8 +15,7 @@ G is convex and decreasing on t > −b², so Newton's method started at a lower 
 climbs to it monotonically (no overshoot, no bracketing needed). The bound comes from each term
 alone: G(t*) = 0 forces a|z₀| ≤ t* + a² and b|z₁| ≤ t* + b².
 
-Two versions exist: plain Python floats for one point (the control loop's hot path, where numpy
-call overhead on 2-vectors would dominate) and a vectorized one for batches.
+Both the one-point function and the batch loop are compiled (:mod:`sct_sim.constraints.compiled`).
 """
 
 from __future__ import annotations
@@ -25,10 +24,13 @@ import math
 
 import numpy as np
 
+from sct_sim.constraints.compiled import compiled
+
 _MAX_ITER = 100
 _STEP_RTOL = 1e-15
 
 
+@compiled
 def principal_axes(qa: float, qb: float, qc: float) -> tuple[float, float, float, float]:
     """Semi-axes and major-axis direction of the ellipse yᵀ Q y = 1, Q = [[qa, qb], [qb, qc]].
 
@@ -49,6 +51,7 @@ def principal_axes(qa: float, qb: float, qc: float) -> tuple[float, float, float
     return 1.0 / math.sqrt(lmin), 1.0 / math.sqrt(lmax), vx / norm, vy / norm
 
 
+@compiled
 def closest_on_ellipse(
     qa: float, qb: float, qc: float, y0: float, y1: float
 ) -> tuple[float, float]:
@@ -79,8 +82,17 @@ def closest_on_ellipse(
     return ca * x0 - sa * x1, sa * x0 + ca * x1
 
 
+@compiled
+def _closest_on_ellipses(q: np.ndarray, y: np.ndarray) -> np.ndarray:
+    out = np.empty((q.shape[0], 2))
+    for k in range(q.shape[0]):
+        qa, qb, qc = q[k, 0, 0], q[k, 0, 1], q[k, 1, 1]
+        out[k, 0], out[k, 1] = closest_on_ellipse(qa, qb, qc, y[k, 0], y[k, 1])
+    return out
+
+
 def closest_on_ellipses(q: np.ndarray, y: np.ndarray) -> np.ndarray:
-    """Vectorized :func:`closest_on_ellipse`.
+    """:func:`closest_on_ellipse` for many points.
 
     Args:
         q: quadratic forms Q, shape (K, 2, 2), symmetric positive definite.
@@ -89,31 +101,6 @@ def closest_on_ellipses(q: np.ndarray, y: np.ndarray) -> np.ndarray:
     Returns:
         Closest boundary points, shape (K, 2).
     """
-    qa, qb, qc = q[:, 0, 0], q[:, 0, 1], q[:, 1, 1]
-    h = np.hypot(0.5 * (qa - qc), qb)
-    lmax = 0.5 * (qa + qc) + h
-    lmin = (qa * qc - qb * qb) / lmax
-    phi = 0.5 * np.arctan2(2.0 * qb, qa - qc)
-    ca, sa = -np.sin(phi), np.cos(phi)
-    a2, b2 = 1.0 / lmin, 1.0 / lmax
-    z0 = ca * y[:, 0] + sa * y[:, 1]
-    z1 = -sa * y[:, 0] + ca * y[:, 1]
-    w0, w1 = np.sqrt(a2) * np.abs(z0), np.sqrt(b2) * np.abs(z1)
-    t = np.maximum(0.0, np.maximum(w0 - a2, w1 - b2))
-    active = np.ones(t.shape, dtype=bool)
-    for _ in range(_MAX_ITER):
-        ta, tb = t[active] + a2[active], t[active] + b2[active]
-        g0, g1 = w0[active] / ta, w1[active] / tb
-        g = g0 * g0 + g1 * g1 - 1.0
-        step = np.where(g > 0.0, 0.5 * g / (g0 * g0 / ta + g1 * g1 / tb), 0.0)
-        t[active] += step
-        still = step > _STEP_RTOL * (t[active] + b2[active])
-        active[active] = still
-        if not active.any():
-            break
-    x0 = a2 * z0 / (t + a2)
-    x1 = b2 * z1 / (t + b2)
-    k = 1.0 / np.sqrt(x0 * x0 / a2 + x1 * x1 / b2)
-    x0 *= k
-    x1 *= k
-    return np.stack([ca * x0 - sa * x1, sa * x0 + ca * x1], axis=-1)
+    return _closest_on_ellipses(
+        np.ascontiguousarray(q, dtype=np.float64), np.ascontiguousarray(y, dtype=np.float64)
+    )
