@@ -1,7 +1,8 @@
 """Active constraints: what the runtime needs of one (:class:`Constraint`) and the generalized
 cylinder derived from a KMP (paper §IV-A).
 
-numpy/scipy/trimesh/numba only (docs/design.md §2.2): nothing here imports the simulator or the viewer.
+numpy, scipy, trimesh and numba only (docs/design.md §2.2): nothing here imports the simulator
+or the viewer.
 """
 
 from sct_sim.constraints.cylinder import GeneralizedCylinder
