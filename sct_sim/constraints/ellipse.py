@@ -15,7 +15,7 @@ G is convex and decreasing on t > −b², so Newton's method started at a lower 
 climbs to it monotonically (no overshoot, no bracketing needed). The bound comes from each term
 alone: G(t*) = 0 forces a|z₀| ≤ t* + a² and b|z₁| ≤ t* + b².
 
-Both the one-point function and the batch loop are compiled (:mod:`sct_sim.constraints.compiled`).
+Both the one-point function and the batch loop are compiled (:mod:`sct_sim.compiled`).
 """
 
 from __future__ import annotations
@@ -24,7 +24,7 @@ import math
 
 import numpy as np
 
-from sct_sim.constraints.compiled import compiled
+from sct_sim.compiled import compiled
 
 _MAX_ITER = 100
 _STEP_RTOL = 1e-15

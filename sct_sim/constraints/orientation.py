@@ -4,7 +4,7 @@ point, at a place s ∈ [0, 1] (docs/design.md §3.11, §9.11).
 The table is the demonstrations' averaged orientation at each reference input; interpolating
 between the two neighbouring entries keeps the gripper's orientation continuous as the target's
 place moves (the paper takes the closest mean point's, which jumps). The slerp is compiled
-(:mod:`sct_sim.constraints.compiled`): a tick asks for it once per control period.
+(:mod:`sct_sim.compiled`): a tick asks for it once per control period.
 """
 
 from __future__ import annotations
@@ -14,7 +14,7 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike
 
-from sct_sim.constraints.compiled import compiled
+from sct_sim.compiled import compiled
 from sct_sim.errors import InvalidInputError
 
 _ZERO_ROW = "quaternions: expected non-zero quaternions, got a zero row"

@@ -13,7 +13,7 @@ plane, with a nearer centre, where it is outside the section; it is then project
 that place until its own place holds it (one or two steps), so every result passes
 ``contains`` and projecting it again changes nothing: the map is idempotent.
 
-Everything here is compiled (:mod:`sct_sim.constraints.compiled`); a block of points is a loop
+Everything here is compiled (:mod:`sct_sim.compiled`); a block of points is a loop
 over the one-point functions.
 """
 
@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from sct_sim.constraints.compiled import compiled
+from sct_sim.compiled import compiled
 from sct_sim.constraints.ellipse import closest_on_ellipse
 from sct_sim.constraints.sweep import section
 

@@ -20,7 +20,7 @@ in the same plane. (Farther from a bend than its radius of curvature a point lie
 planes and the nearest one can switch; any projection onto a non-convex set jumps somewhere,
 here only far outside the tube.)
 
-The searches are compiled (:mod:`sct_sim.constraints.compiled`) and take one point as three
+The searches are compiled (:mod:`sct_sim.compiled`) and take one point as three
 floats: a block of points is a loop over the same function, so one point and a block are placed
 bit for bit alike by construction.
 """
@@ -31,7 +31,7 @@ import math
 
 import numpy as np
 
-from sct_sim.constraints.compiled import compiled
+from sct_sim.compiled import compiled
 
 _DEGENERATE = 1e-20  # squared norm below which a blended unit vector has no direction
 

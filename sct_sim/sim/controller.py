@@ -33,6 +33,7 @@ import mink.tasks.frame_task
 import mujoco
 import numpy as np
 
+from sct_sim.compiled import compiled
 from sct_sim.errors import InvalidInputError
 from sct_sim.sim.collision_limit import CollisionRows
 from sct_sim.sim.collision_limit import collision_pairs as _collision_pairs
@@ -98,6 +99,32 @@ def _clamp_quat_step(
         return
     out[:] = q_from
     mujoco.mju_quatIntegrate(out, err / angle, max_angle)
+
+
+@compiled
+def _qp_terms(
+    w_jac: np.ndarray, w_err: np.ndarray, diagonal: float, q: np.ndarray, posture: np.ndarray,
+    p2: float, q_limits: np.ndarray, max_step: np.ndarray,
+    hessian: np.ndarray, gradient: np.ndarray, upper: np.ndarray, lower: np.ndarray,
+) -> None:  # fmt: skip
+    """The QP's terms into the buffers (see :meth:`DiffIKController._solve`):
+    ``H = W^T W + diagonal I``, ``c = p² (q - q_home) - W^T e`` and the simple bounds
+    ``max(gain (q_min - q), -v_max dt) <= dq <= min(gain (q_max - q), v_max dt)``."""
+    nv, rows = q.shape[0], w_jac.shape[0]
+    for i in range(nv):
+        for j in range(i, nv):
+            h = 0.0
+            for r in range(rows):
+                h += w_jac[r, i] * w_jac[r, j]
+            hessian[i, j] = h
+            hessian[j, i] = h
+        hessian[i, i] += diagonal
+        g = 0.0
+        for r in range(rows):
+            g += w_err[r] * w_jac[r, i]
+        gradient[i] = (q[i] - posture[i]) * p2 - g
+        upper[i] = min(LIMIT_GAIN * (q_limits[0, i] - q[i]), max_step[i])
+        lower[i] = max(LIMIT_GAIN * (q_limits[1, i] - q[i]), -max_step[i])
 
 
 class DiffIKController:
@@ -176,9 +203,7 @@ class DiffIKController:
         self._tcp_id = model.site("tcp").id
         self._stale = False  # the IK data's kinematics lag its qpos (after command)
         self._max_step = self.max_joint_speed * self.dt
-        self._min_step = -self._max_step
         self._q_limits = np.stack([self.q_max, self.q_min])
-        self._room = np.empty((2, model.nv))
         # Views into the IK data and buffers reused every tick: a tick runs a few dozen small
         # array operations, and their per-call cost is most of the IK's time.
         d = self.configuration.data
@@ -191,7 +216,6 @@ class DiffIKController:
         self._gap = np.empty(model.nv)
         self._jac = np.empty((6, model.nv))
         self._hessian = np.empty((model.nv, model.nv))
-        self._hessian_diag = self._hessian.reshape(-1)[:: model.nv + 1]
         self._gradient = np.empty(model.nv)
         self._cost_column = self.frame_task.cost[:, None]
         n_bounds = model.nv + len(self.collisions.pairs)
@@ -302,18 +326,11 @@ class DiffIKController:
         nv, q = self.model.nv, self._qpos
         w_jac, w_err, mu = self._frame_residual()
         p2 = self.posture_cost**2
-        hessian = self._hessian
-        w_jac.T.dot(w_jac, out=hessian)  # ndarray.dot: matmul's result, cheaper to call
-        self._hessian_diag += DAMPING + mu + p2
-        gradient = self._gradient
-        np.subtract(q, self.posture, out=gradient)
-        gradient *= p2
-        gradient -= w_err.dot(w_jac)
-        room = self._room  # gain (q_max - q) and gain (q_min - q), one row each
-        np.subtract(self._q_limits, q, out=room)
-        room *= LIMIT_GAIN
-        np.minimum(room[0], self._max_step, out=self._upper[:nv])
-        np.maximum(room[1], self._min_step, out=self._lower[:nv])
+        _qp_terms(
+            w_jac, w_err, DAMPING + mu + p2, q, self.posture, p2, self._q_limits,
+            self._max_step, self._hessian, self._gradient, self._upper, self._lower,
+        )  # fmt: skip
+        hessian, gradient = self._hessian, self._gradient
         g_rows, h_rows = self.collisions.rows(self.configuration.data, self.dt)
         n = nv + len(h_rows)
         upper = self._upper
