@@ -16,19 +16,52 @@ from threadpoolctl import threadpool_limits  # noqa: E402
 threadpool_limits(limits=1)  # (in case a plugin loaded numpy's BLAS before this file)
 
 
+def pytest_configure(config):
+    """The order of the xdist groups is chosen below (the longest first): xdist's own reorder
+    (by number of tests per group, on by default) would put the browser modules mid-queue."""
+    if getattr(config.option, "dist", "no") == "loadgroup":
+        config.option.loadscopereorder = False
+
+
+#: Fixture scopes that a module's tests share: those tests must run in one process.
+SHARED_SCOPES = ("module", "class", "package")
+
+
+def shares_a_fixture(item) -> bool:
+    """Does ``item`` use a fixture that its module sets up once for several tests?"""
+    info = getattr(item, "_fixtureinfo", None)  # what pytest resolved for it (a test function)
+    defs = {} if info is None else info.name2fixturedefs
+    return any(defs[name][-1].scope in SHARED_SCOPES for name in item.fixturenames
+               if name in defs)
+
+
 def pytest_collection_modifyitems(config, items):
-    """Groups for pytest-xdist's ``--dist loadgroup`` (the README's test command): a module's
-    tests run in one worker, so that its module fixtures (a served session, a browser, a
-    scene) are set up once; the Ray tests run in one worker, one after another (two local
-    Rays at once would each take the machine's CPUs). The modules with browser tests, the
-    longest groups by far, go first: started last, one of them kept one worker busy alone."""
-    if getattr(config.option, "dist", "no") == "no":  # one process: nothing to group
+    """Groups for pytest-xdist's ``--dist loadgroup`` (the README's test command), made in each
+    worker (xdist sets a worker's ``dist`` to "no"; its ``loadgroup`` says which mode runs): a
+    module's tests that share a module fixture (a served session, a browser, a scene) run in
+    one worker, so that it is set up once; the Ray tests run in one worker, one after another
+    (two local Rays at once would each take the machine's CPUs); every other test goes to
+    whichever worker is free. The longest groups go first, each keeping its tests' order: the
+    browser modules, then those with slow tests (started last, a browser module kept one
+    worker busy alone)."""
+    if not getattr(config.option, "loadgroup", False):  # not an xdist worker of loadgroup
         return
+    group_of = {}
     for item in items:
-        group = "ray" if item.get_closest_marker("ray") else item.nodeid.split("::")[0]
-        item.add_marker(pytest.mark.xdist_group(group))
-    browser = {item.path for item in items if item.get_closest_marker("browser")}
-    items.sort(key=lambda item: item.path not in browser)  # stable: each module keeps its order
+        if item.get_closest_marker("ray"):
+            group_of[item] = "ray"
+        elif shares_a_fixture(item):
+            group_of[item] = item.nodeid.split("::")[0]
+        else:
+            continue
+        item.add_marker(pytest.mark.xdist_group(group_of[item]))
+    rank: dict[str, int] = {}  # per group (or lone test): 0 browser, 1 slow, 2 the rest
+    for item in items:
+        unit = group_of.get(item, item.nodeid)
+        mine = 0 if item.get_closest_marker("browser") else \
+            1 if item.get_closest_marker("slow") else 2
+        rank[unit] = min(rank.get(unit, 2), mine)
+    items.sort(key=lambda item: rank[group_of.get(item, item.nodeid)])  # stable
 
 
 def pytest_sessionfinish(session):
