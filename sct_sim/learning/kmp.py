@@ -359,7 +359,9 @@ class KMP:
         khat = self.kernel(self.s_, s_hat)  # (N, P)
         x = cho_solve(self._chol1, np.kron(khat, np.eye(d)), check_finite=False)
         kq = self.kernel(s_star, self.s_)
-        kpk = np.einsum("qi,iapb->qpab", kq, x.reshape(n, d, p, d))
+        # k* (Ψ K̂) as one matrix product (BLAS): an einsum over the same indices ran as one
+        # unoptimised loop, 0.3 s for the N query inputs and a push's P = 81 actions.
+        kpk = (kq @ x.reshape(n, d * p * d)).reshape(-1, d, p, d).transpose(0, 2, 1, 3)
         proj = self.kernel(s_star, s_hat)[:, :, None, None] * np.eye(d) - kpk
         return proj[:, 0] if scalar else proj
 
