@@ -2,7 +2,7 @@
 
 Starts the page in-process on a free loopback port, opens it, drives the arm up and forward,
 enters correction mode and bends the constraint upward (as a user would with the "+z up"
-button), then saves a screenshot.
+button), then saves a screenshot once the page has drawn the bent constraint.
 
     MUJOCO_GL=egl python scripts/screenshot_teleop.py [--out docs/teleop.png]
 """
@@ -19,10 +19,22 @@ from PIL import Image
 
 from sct_sim.fileio import PNG_FILE, check_outputs
 from sct_sim.ui import serve
-from sct_sim.ui.headless import CHROMIUM, CHROMIUM_ARGS
+from sct_sim.ui.headless import CHROMIUM, CHROMIUM_ARGS, TIMEOUT_MS, canvas_drawn
 
 # The software-WebGL warning toast would cover the scene.
 HIDE_TOASTS = ".mantine-Notification-root { display: none !important; }"
+#: Resolves after this many animation frames: viser applies the messages it received, and
+#: draws, in animation frames.
+FRAMES = "(n) => new Promise(done => { const f = () => --n ? requestAnimationFrame(f) : done(); " \
+    "requestAnimationFrame(f); })"
+
+
+def wait_for(cond, what: str) -> None:
+    end = time.monotonic() + TIMEOUT_MS / 1000
+    while not cond():
+        if time.monotonic() > end:
+            raise SystemExit(f"screenshot_teleop: timed out waiting for {what}")
+        time.sleep(0.1)
 
 
 def main() -> int:
@@ -51,8 +63,10 @@ def main() -> int:
             app.toggle_correction(pilot)
             app.set_command(pilot, np.array([0.0, 0.0, 1.0]))
             time.sleep(args.push_s)
-            app.set_command(pilot, np.zeros(3))
-            time.sleep(6.0)  # software WebGL: let a few frames with the new mesh render
+            app.set_command(pilot, np.zeros(3))  # (the arm holds still in correction mode)
+            wait_for(lambda: page.drawn_geometry == app.geometry_version, "the bent constraint")
+            wait_for(lambda: canvas_drawn(tab), "the scene to be drawn")
+            tab.evaluate(FRAMES, 3)  # the bent constraint's message arrived and was drawn
             raw = Path(args.out).with_suffix(".raw.png")
             tab.screenshot(path=str(raw))
             ctx.close()

@@ -478,8 +478,9 @@ def test_the_readme_picture_is_made_by_its_script_and_shows_a_red_cup(tmp_path):
 
     out = tmp_path / "teleop.png"
     script = Path(__file__).resolve().parents[1] / "scripts" / "screenshot_teleop.py"
-    done = subprocess.run([sys.executable, str(script), "--out", str(out)], capture_output=True,
-                          text=True, timeout=600)
+    # A shorter push than the picture's (3.2 s): any bend shows the path drawn over the scene.
+    done = subprocess.run([sys.executable, str(script), "--out", str(out), "--push-s", "1.0"],
+                          capture_output=True, text=True, timeout=600)
     assert done.returncode == 0, done.stderr[-2000:]
     view = np.asarray(Image.open(out).convert("RGB")).astype(int)[:, :1150]  # left of the panel
     r, g, b = view[..., 0], view[..., 1], view[..., 2]
