@@ -349,11 +349,11 @@ FLOODER = textwrap.dedent("""
 """)
 
 
-def flood(session, knob, cid, rate, seconds, url=None):
-    """Flood the session's gateway (or ``url``) with knob messages from another process, as a
-    browser on another machine would: {"sent", "code"} and the sim's pace meanwhile."""
+def flood(session, knob, cid, rate, seconds):
+    """Flood the session's gateway with knob messages from another process, as a browser on
+    another machine would: {"sent", "code"} and the sim's pace meanwhile."""
     proc = subprocess.Popen(
-        [sys.executable, "-c", FLOODER, url or session.url.replace("http", "ws"), viser_protocol(),
+        [sys.executable, "-c", FLOODER, session.url.replace("http", "ws"), viser_protocol(),
          knob_message(knob, cid, 0.02).hex(), str(rate), str(seconds)],
         stdout=subprocess.PIPE, text=True)
     assert proc.stdout.readline().strip() == "flooding"
@@ -390,12 +390,8 @@ def test_a_flood_of_knob_messages_does_not_slow_the_simulation(session):
         result, steady = flood(session, knob, cid, rate=1.8 * MESSAGE_RATE_HZ, seconds=4.0)
         assert result["code"] is None  # thinned, not cut off
         assert counts.dropped - dropped > 0.5 * MESSAGE_RATE_HZ
-        # For comparison (not asserted: it depends on the machine): the same flood sent to
-        # viser itself, past the gateway.
-        _, bare = flood(session, knob, cid, rate=0, seconds=4.0,
-                        url=f"ws://127.0.0.1:{session.server.get_port()}")
         print(f"sim pace (sim s per wall s): quiet {quiet:.2f}; full-speed flood {fast:.2f}, "
-              f"at 1.8x the rate {steady:.2f}; full-speed flood straight to viser {bare:.2f}")
+              f"at 1.8x the rate {steady:.2f}")
         assert fast >= 0.8 * quiet and steady >= 0.8 * quiet
         assert cid in app.clients and app.pilot == cid  # the browser kept steering
     finally:
