@@ -187,9 +187,9 @@ class Session:
             ctx.add_init_script(self.init_script)
         return ctx
 
-    def open_tab(self, width=800, height=600):
-        """A new browser on the page, once it is usable: connected, its panel and the
-        scene's bodies drawn (the time it takes goes into the test summary)."""
+    def open_tab(self, width=800, height=600, drawn=True):
+        """A new browser on the page, once it is usable: connected, its panel and (if
+        ``drawn``) the scene's bodies drawn (the times it takes go into the test summary)."""
         from sct_sim.ui.headless import canvas_drawn
 
         ctx = self.new_context(width, height)
@@ -200,8 +200,9 @@ class Session:
         tab.get_by_role("button", name="Grasp / next").wait_for(timeout=self.timeout_ms)
         wait_until(lambda: len(self.app.clients) > n, what="the client to connect")
         PAGE_LOAD_S["panel usable"].append(time.monotonic() - start)
-        wait_until(lambda: canvas_drawn(tab), self.timeout_ms / 1000, "the scene to be drawn")
-        PAGE_LOAD_S["scene drawn"].append(time.monotonic() - start)
+        if drawn:
+            wait_until(lambda: canvas_drawn(tab), self.timeout_ms / 1000, "the scene to be drawn")
+            PAGE_LOAD_S["scene drawn"].append(time.monotonic() - start)
         return ctx, tab, self.app.clients[-1]
 
     def open_tab_of(self, tab, name):

@@ -119,7 +119,7 @@ def test_a_gamepad_drives_the_arm_and_its_button_grasps(s):
 def test_a_watchers_keys_do_not_steer(s):
     s.reset()
     app = s.app
-    ctx, tab, watcher = s.open_tab()
+    ctx, tab, watcher = s.open_tab(drawn=False)  # its keys go to the page's script, not the view
     try:
         wait_until(lambda: app.inputs.paired(watcher), 30, "the watcher's input channel")
         tab.mouse.click(5, 300)
