@@ -185,10 +185,11 @@ def test_video_without_offscreen_gl_says_how_to_get_one(tmp_path):
 
 @pytest.mark.slow
 def test_trials_video_record_and_plots_from_the_command_line(tmp_path, capsys):
-    """The real user path: every output on, two workers; the records equal a plain run's."""
-    base = ["trials", "--n", "2", "--workers", "2", "--seed", "5", "--time-limit", "12"]
-    assert cli.main([*base, "--out", str(tmp_path / "plain.json")]) == 0
-    assert cli.main([*base, "--out", str(tmp_path / "kept.json"), "--record",
+    """The real user path: every output on, two workers; the records equal a plain run's (in
+    this process: outputs and worker processes change nothing)."""
+    base = ["trials", "--n", "2", "--seed", "5", "--time-limit", "12"]
+    assert cli.main([*base, "--workers", "1", "--out", str(tmp_path / "plain.json")]) == 0
+    assert cli.main([*base, "--workers", "2", "--out", str(tmp_path / "kept.json"), "--record",
                      str(tmp_path / "e"), "--video", str(tmp_path / "e"), "--plot-episodes",
                      str(tmp_path / "e")]) == 0
     import json
