@@ -17,8 +17,8 @@ threadpool_limits(limits=1)  # (in case a plugin loaded numpy's BLAS before this
 
 
 def pytest_configure(config):
-    """The order of the xdist groups is chosen below (the longest first): xdist's own reorder
-    (by number of tests per group, on by default) would put the browser modules mid-queue."""
+    """The order of the xdist groups is chosen below (browser, then slow ones first): xdist's
+    own reorder (by number of tests per group, on by default) would put them mid-queue."""
     if getattr(config.option, "dist", "no") == "loadgroup":
         config.option.loadscopereorder = False
 
