@@ -5,8 +5,9 @@ project() clamps onto a cap, are judged alike by both paths and whatever block t
 
 On such an end the plane before the last one is crossed by the cap, so a point on the cap can
 be behind both last planes by a rounding error: the sign of F = (p − μ)·t decides which places
-the point has, and a matrix product rounds F differently for one point and for a block. Random
-points in space never hit a plane exactly; these are built on it."""
+the point has, so one point and a block must compute F alike (they share one compiled search;
+tests/test_place.py checks that search against an independent one). Random points in space
+never hit a plane exactly; these are built on it."""
 
 import numpy as np
 from hypothesis import HealthCheck, given, settings

@@ -153,9 +153,10 @@ def test_inside_unchanged_outside_on_boundary_idempotent(seed, n):
 @SETTINGS
 @given(st.integers(0, 2**32 - 1), st.integers(2, 100))
 def test_one_point_path_matches_the_batch_path(seed, n):
-    """The one-point path (plain floats, plane sides from a matrix product where certain) and
-    the batch path (numpy blocks, plane sides element by element) are computed apart: project,
-    contains and closest agree on points in, around and far from the tube and beyond its ends."""
+    """A block is a compiled loop over the one-point functions, with its own entry (array
+    checks, the compiled loop, the offsets written into arrays): project, contains and closest
+    of a block and of its points one by one agree on points in, around and far from the tube
+    and beyond its ends."""
     means, covs = smooth_cylinder(seed, n)
     gc = GeneralizedCylinder.from_distribution(means, covs, n_std=N_STD)
     rng = np.random.default_rng(seed + 7)
@@ -364,18 +365,28 @@ def test_far_points_project_into_the_cylinder(state):
     np.testing.assert_array_equal(batch[inside], p[inside])
 
 
-def test_the_last_resort_pulls_in_towards_the_directrix(monkeypatch):
-    """Without re-projection steps every far result comes from the bisection towards c(u):
-    still admissible, and inside points are untouched."""
+def test_the_last_resort_pulls_in_towards_the_directrix():
+    """The bisection that project() falls back on (no shipped tube needs it: the re-projection
+    settles first) gives, from any point, an admissible point on the segment from the point's
+    directrix point c(u) to its base, and for most points well away from c(u)."""
     from sct_sim.constraints import projection
     from sct_sim.resources import OBJECT_ONLY_SCT
     from sct_sim.sct import SharedControlTemplate
 
-    monkeypatch.setattr(projection, "_REPROJECT", 0)
     gc = SharedControlTemplate.load(OBJECT_ONLY_SCT).states[0].constraint
+    planes, segments, length = gc._planes.planes, gc._planes.segments, gc.length
     rng = np.random.default_rng(3)
-    p = rng.uniform(gc.centers.min(0) - 0.15, gc.centers.max(0) + 0.15, (1500, 3))
-    one = np.array([gc.project(x) for x in p])
-    assert all(gc.contains(x) for x in one)
-    inside = gc.contains(p, tol=0.0)
-    np.testing.assert_array_equal(one[inside], p[inside])
+    p = rng.uniform(gc.centers.min(0) - 0.15, gc.centers.max(0) + 0.15, (300, 3))
+    reach = []
+    for q in p[~gc.contains(p)]:
+        pulled = np.array(projection._pull_in(planes, segments, length, *q))
+        assert gc.contains(pulled)
+        section = gc._planes.section_of(*q)
+        base = np.array(section[3:6])  # q clamped onto its section plane
+        centre = base - np.array(section[12:15])  # c(u)
+        along = np.cross(pulled - centre, base - centre)
+        np.testing.assert_allclose(along, 0.0, atol=1e-12)  # on the line from c(u) to the base
+        lam = (pulled - centre).dot(base - centre) / (base - centre).dot(base - centre)
+        assert 0.0 <= lam <= 1.0
+        reach.append(lam)
+    assert len(reach) > 100 and np.median(reach) > 0.05  # it went out, not stayed at c(u)

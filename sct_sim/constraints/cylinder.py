@@ -34,29 +34,37 @@ __all__ = ["GeneralizedCylinder", "Predictor"]
 
 
 _F64 = np.dtype(np.float64)
+#: Largest coordinate a query takes, m: far beyond any reach, and every square the searches form
+#: from such points stays far from overflow (at 1e155 m they overflowed to inf).
+MAX_COORDINATE_M = 1e6
+_RANGE = f"expected finite coordinates within ±{MAX_COORDINATE_M:g} m"
 
 
 def _as_points(p: ArrayLike, name: str = "p") -> np.ndarray:
     if type(p) is np.ndarray and p.dtype is _F64 and p.shape == (3,):
-        return p  # hot path: finiteness is checked on the floats in _floats
+        return p  # hot path: the range is checked on the floats in _floats
     arr = np.asarray(p, dtype=float)
     if not (arr.shape == (3,) or (arr.ndim == 2 and arr.shape[1] == 3)):
         raise InvalidInputError(f"{name}: expected shape (3,) or (K, 3), got shape {arr.shape}")
-    if not np.isfinite(arr).all():
-        raise InvalidInputError(f"{name}: expected finite values, got NaN or inf")
+    within = np.abs(arr) <= MAX_COORDINATE_M  # False also for NaN
+    if not within.all():
+        raise InvalidInputError(f"{name}: {_RANGE}, got {arr[~within][0]}")
     return arr
 
 
 def _floats(p: np.ndarray) -> tuple[float, float, float]:
     """One point's coordinates as floats, for the compiled one-point queries."""
     x, y, z = p.tolist()
-    if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(z)):
-        raise InvalidInputError("p: expected finite values, got NaN or inf")
+    r = MAX_COORDINATE_M
+    if not (-r <= x <= r and -r <= y <= r and -r <= z <= r):  # also NaN
+        raise InvalidInputError(f"p: {_RANGE}, got {p.tolist()}")
     return x, y, z
 
 
 def _rows(p: np.ndarray) -> np.ndarray:
-    return np.ascontiguousarray(p, dtype=np.float64)
+    """A block as the compiled loops take it: C-ordered, writable float64 (a read-only block
+    would compile a second version of each)."""
+    return np.require(p, dtype=np.float64, requirements=["C_CONTIGUOUS", "WRITEABLE"])
 
 
 class GeneralizedCylinder:
@@ -274,11 +282,11 @@ class GeneralizedCylinder:
         n1 = len(self.centers) - 1
         if arr.ndim == 1:
             x, y, z = _floats(arr)
-            sec = self._planes.section(x, y, z)
+            sec = self._planes.section_of(x, y, z)
             j, u, (bx, by, bz), (vx, vy, vz) = sec[0], sec[1], sec[3:6], sec[12:15]
             offset = np.array((x + (vx - bx), y + (vy - by), z + (vz - bz)))  # p − c(u)
             return (j + u) / n1, int(math.floor(j + u + 0.5)), offset
-        jb, ub, offset = self._planes.places(arr)
+        jb, ub, offset = self._planes.places_of(_rows(arr))
         return (jb + ub) / n1, np.floor(jb + ub + 0.5).astype(int), offset
 
     def orientation_at(self, s: ArrayLike, quaternions: ArrayLike) -> np.ndarray:
@@ -303,7 +311,7 @@ class GeneralizedCylinder:
         """
         arr = _as_points(p)
         if arr.ndim == 1:  # the tick's path: only the place s = (j + u) / (N − 1) is needed
-            sec = self._planes.section(*_floats(arr))
+            sec = self._planes.section_of(*_floats(arr))
             return self.orientation_at((sec[0] + sec[1]) / (len(self.centers) - 1), quaternions)
         return self.orientation_at(self.closest(arr)[0], quaternions)
 

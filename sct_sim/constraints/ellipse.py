@@ -101,6 +101,7 @@ def closest_on_ellipses(q: np.ndarray, y: np.ndarray) -> np.ndarray:
     Returns:
         Closest boundary points, shape (K, 2).
     """
-    return _closest_on_ellipses(
-        np.ascontiguousarray(q, dtype=np.float64), np.ascontiguousarray(y, dtype=np.float64)
+    return _closest_on_ellipses(  # C-ordered and writable, as the compiled loop takes them
+        np.require(q, dtype=np.float64, requirements=["C_CONTIGUOUS", "WRITEABLE"]),
+        np.require(y, dtype=np.float64, requirements=["C_CONTIGUOUS", "WRITEABLE"]),
     )

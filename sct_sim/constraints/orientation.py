@@ -76,10 +76,10 @@ def orientation_at(s: ArrayLike, quaternions: ArrayLike, n: int) -> np.ndarray:
         n: the number of directrix points.
 
     Returns:
-        Unit quaternion(s) (4,) or (K, 4), scalar-last.
+        Unit quaternion(s), scalar-last: (4,) for one s, ``s.shape + (4,)`` for an array.
     """
-    quat = np.ascontiguousarray(quaternions, dtype=np.float64)
-    if quat.shape != (n, 4) or not _finite(quat):
+    quat = np.require(quaternions, dtype=np.float64, requirements=["C_CONTIGUOUS", "WRITEABLE"])
+    if n < 2 or quat.shape != (n, 4) or not _finite(quat):
         raise InvalidInputError(
             f"quaternions: expected finite shape ({n}, 4), got shape {quat.shape}"
         )
@@ -93,7 +93,7 @@ def orientation_at(s: ArrayLike, quaternions: ArrayLike, n: int) -> np.ndarray:
     s_arr = np.asarray(s, dtype=float)
     if not (np.isfinite(s_arr).all() and ((s_arr >= 0.0) & (s_arr <= 1.0)).all()):
         raise InvalidInputError("s: expected finite values in [0, 1]")
-    ok, out = _slerps_at(quat, np.ascontiguousarray(np.atleast_1d(s_arr).ravel()))
+    ok, out = _slerps_at(quat, np.atleast_1d(s_arr).ravel().copy())
     if not ok:
         raise InvalidInputError(_ZERO_ROW)
     return out[0] if s_arr.ndim == 0 else out.reshape(*s_arr.shape, 4)

@@ -74,9 +74,10 @@ def _segment_root(a: float, b: float, c: float) -> float:
 def place(
     planes: np.ndarray, segments: np.ndarray, x: float, y: float, z: float
 ) -> tuple[int, float, float]:
-    """(segment j, parameter u, end-plane shift) of the nearest place of p = (x, y, z): the
-    candidates of the module docstring, nearest centre first, ties to the lowest segment and
-    then to the first end."""
+    """(segment j, parameter u, end-plane shift) of the nearest place of p = (x, y, z): of the
+    candidates of the module docstring the one with the nearest centre; of equally near ones
+    the lowest segment, and an end only when strictly nearer than every segment's (the first
+    candidate is taken even when its distance overflows, for a point beyond ~1e154)."""
     n = planes.shape[0]
     best_j, best_u, best_shift, best_d2 = -1, 0.0, 0.0, math.inf
     f_first = _side(planes, 0, x, y, z)
@@ -91,18 +92,18 @@ def place(
             u = _segment_root(-s[_DM], b, f_prev)
             vx, vy, vz = qx - u * s[_DX], qy - u * s[_DY], qz - u * s[_DZ]
             d2 = vx * vx + vy * vy + vz * vz
-            if d2 < best_d2:
+            if d2 < best_d2 or best_j < 0:
                 best_j, best_u, best_shift, best_d2 = j, u, 0.0, d2
         f_prev = f
     if f_first < 0.0:  # behind the first end plane
         vx, vy, vz = x - planes[0, _CX], y - planes[0, _CY], z - planes[0, _CZ]
         d2 = vx * vx + vy * vy + vz * vz
-        if d2 < best_d2:
+        if d2 < best_d2 or best_j < 0:
             best_j, best_u, best_shift, best_d2 = 0, 0.0, f_first, d2
     if f_prev >= 0.0:  # on or beyond the last end plane
         vx, vy, vz = x - planes[n - 1, _CX], y - planes[n - 1, _CY], z - planes[n - 1, _CZ]
         d2 = vx * vx + vy * vy + vz * vz
-        if d2 < best_d2:
+        if d2 < best_d2 or best_j < 0:
             best_j, best_u, best_shift, best_d2 = n - 2, 1.0, f_prev, d2
     return best_j, best_u, best_shift
 
@@ -176,7 +177,8 @@ def places(planes: np.ndarray, segments: np.ndarray, p: np.ndarray) -> tuple:
 
 class SweptPlanes:
     """The swept section plane of a cylinder, with its per-section and per-segment constants
-    packed into two float arrays for the compiled searches.
+    packed into two float arrays for the compiled searches (writable, also after unpickling:
+    numba compiles a second version of every function for read-only arrays).
 
     Args:
         centers: μ_i, (N, 3); tangents: unit t_i, (N, 3); frames: rows e1_i, e2_i, (N, 2, 3).
@@ -199,10 +201,14 @@ class SweptPlanes:
             [d, m, dt[:, None], dm[:, None], e1[:-1], de, qv[:-1], np.diff(qv, axis=0)], axis=1
         ))  # fmt: skip
 
-    def section(self, x: float, y: float, z: float) -> tuple:
+    def __setstate__(self, state: dict) -> None:
+        # Ray's object store hands arrays back read-only.
+        self.__dict__.update({k: np.array(v) for k, v in state.items()})
+
+    def section_of(self, x: float, y: float, z: float) -> tuple:
         """:func:`section` of one point."""
         return section(self.planes, self.segments, x, y, z)
 
-    def places(self, p: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def places_of(self, p: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """:func:`places` of (K, 3) points."""
-        return places(self.planes, self.segments, np.ascontiguousarray(p, dtype=np.float64))
+        return places(self.planes, self.segments, p)
