@@ -292,3 +292,14 @@ def test_a_step_is_mj_step_then_a_forward_pass_bit_for_bit():
     assert sim.grasped()
     sim.compute_forces()
     assert np.array_equal(sim.data.efc_force, ref.efc_force)
+
+
+def test_a_posture_that_is_not_seven_finite_angles_is_refused(sim):
+    """The QP's terms are compiled without bounds checks: a posture of another length would be
+    read past its end."""
+    c = sim.controller
+    before = c.posture.copy()
+    for bad in (np.zeros(3), np.zeros(8), np.full(7, np.nan)):
+        with pytest.raises(InvalidInputError, match=r"^posture: expected 7 finite joint angles"):
+            c.posture = bad
+    np.testing.assert_array_equal(c.posture, before)

@@ -104,12 +104,13 @@ def _clamp_quat_step(
 @compiled
 def _qp_terms(
     w_jac: np.ndarray, w_err: np.ndarray, diagonal: float, q: np.ndarray, posture: np.ndarray,
-    p2: float, q_limits: np.ndarray, max_step: np.ndarray,
+    p2: float, q_limits: np.ndarray, gain: float, max_step: np.ndarray,
     hessian: np.ndarray, gradient: np.ndarray, upper: np.ndarray, lower: np.ndarray,
 ) -> None:  # fmt: skip
     """The QP's terms into the buffers (see :meth:`DiffIKController._solve`):
     ``H = W^T W + diagonal I``, ``c = p² (q - q_home) - W^T e`` and the simple bounds
-    ``max(gain (q_min - q), -v_max dt) <= dq <= min(gain (q_max - q), v_max dt)``."""
+    ``max(gain (q_min - q), -v_max dt) <= dq <= min(gain (q_max - q), v_max dt)``. Compiled
+    code does not check bounds: the controller made every array with the model's nv."""
     nv, rows = q.shape[0], w_jac.shape[0]
     for i in range(nv):
         for j in range(i, nv):
@@ -123,8 +124,8 @@ def _qp_terms(
         for r in range(rows):
             g += w_err[r] * w_jac[r, i]
         gradient[i] = (q[i] - posture[i]) * p2 - g
-        upper[i] = min(LIMIT_GAIN * (q_limits[0, i] - q[i]), max_step[i])
-        lower[i] = max(LIMIT_GAIN * (q_limits[1, i] - q[i]), -max_step[i])
+        upper[i] = min(gain * (q_limits[0, i] - q[i]), max_step[i])
+        lower[i] = max(gain * (q_limits[1, i] - q[i]), -max_step[i])
 
 
 class DiffIKController:
@@ -176,7 +177,7 @@ class DiffIKController:
         self.frame_task = mink.FrameTask(
             "tcp", "site", position_cost=1.0, orientation_cost=0.5, lm_damping=1e-3
         )
-        self.posture = np.array(posture, dtype=float)
+        self.posture = posture
         self.posture_cost = float(posture_cost)
         # The data-sheet joint speeds are in each joint's `user` field (rad/s).
         self.max_joint_speed = velocity_scale * np.array(
@@ -196,7 +197,7 @@ class DiffIKController:
         self.collisions = CollisionRows(
             model,
             _collision_pairs(model, collision_pairs),
-            gain=LIMIT_GAIN,
+            gain=LIMIT_GAIN,  # the joint limits' gain too (_solve): one home per controller
             min_distance=COLLISION_MIN_DISTANCE,
             detection=COLLISION_DETECTION,
         )
@@ -222,6 +223,20 @@ class DiffIKController:
         self._upper = np.empty(n_bounds)  # simple bounds, then the collision rows' h
         self._lower = np.full(n_bounds, -1e30)  # the rows have no lower bound
         self._sense = np.zeros(n_bounds, dtype=np.int32)
+
+    @property
+    def posture(self) -> np.ndarray:
+        """Arm configuration (7,) the redundancy is pulled toward."""
+        return self._posture
+
+    @posture.setter
+    def posture(self, value: np.ndarray) -> None:
+        posture = np.array(value, dtype=float)
+        if posture.shape != (self.model.nv,) or not np.isfinite(posture).all():
+            raise InvalidInputError(
+                f"posture: expected {self.model.nv} finite joint angles, got shape {posture.shape}"
+            )
+        self._posture = posture
 
     @property
     def q(self) -> np.ndarray:
@@ -328,7 +343,8 @@ class DiffIKController:
         p2 = self.posture_cost**2
         _qp_terms(
             w_jac, w_err, DAMPING + mu + p2, q, self.posture, p2, self._q_limits,
-            self._max_step, self._hessian, self._gradient, self._upper, self._lower,
+            self.collisions.gain, self._max_step, self._hessian, self._gradient, self._upper,
+            self._lower,
         )  # fmt: skip
         hessian, gradient = self._hessian, self._gradient
         g_rows, h_rows = self.collisions.rows(self.configuration.data, self.dt)
