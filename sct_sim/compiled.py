@@ -32,6 +32,7 @@ from pathlib import Path
 from typing import TypeVar, cast
 
 import numba
+import numpy as np
 from numba.core import config as numba_config
 
 #: The package's modules with compiled functions (relative to the package; tested complete).
@@ -93,6 +94,20 @@ def cache_folder(candidates: list[Path], digest: str) -> Path | None:
 
 
 _FOLDER = cache_folder(_candidates(), source_digest())
+
+
+def as_float_array(a: object) -> np.ndarray:
+    """``a`` as the compiled functions take arrays: C-ordered, writable float64 (numba would
+    compile a second version of each function for a read-only or differently laid out array);
+    ``a`` itself when it already is one (the tick's path: no copy)."""
+    if (
+        type(a) is np.ndarray
+        and a.dtype == np.float64
+        and a.flags.c_contiguous
+        and a.flags.writeable
+    ):
+        return a
+    return np.array(a, dtype=np.float64, order="C")
 
 
 def _jit(function: F, cache: bool) -> F:

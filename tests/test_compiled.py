@@ -18,7 +18,7 @@ def test_the_digest_lists_every_module_with_compiled_functions():
     for path in PACKAGE.rglob("*.py"):
         tree = ast.parse(path.read_text(encoding="utf-8"))
         if any(isinstance(n, ast.ImportFrom) and n.module == "sct_sim.compiled"
-               for n in ast.walk(tree)):  # fmt: skip
+               and "compiled" in {a.name for a in n.names} for n in ast.walk(tree)):  # fmt: skip
             using.add(path.relative_to(PACKAGE).as_posix())
     assert using, "no module imports sct_sim.compiled: the walk is broken"
     assert sorted(using | {"compiled.py"}) == sorted(compiled.SOURCES)

@@ -20,6 +20,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import ArrayLike
 
+from sct_sim.compiled import as_float_array
 from sct_sim.constraints import projection
 from sct_sim.constraints.mesh import tube_mesh
 from sct_sim.constraints.orientation import orientation_at
@@ -59,12 +60,6 @@ def _floats(p: np.ndarray) -> tuple[float, float, float]:
     if not (-r <= x <= r and -r <= y <= r and -r <= z <= r):  # also NaN
         raise InvalidInputError(f"p: {_RANGE}, got {p.tolist()}")
     return x, y, z
-
-
-def _rows(p: np.ndarray) -> np.ndarray:
-    """A block as the compiled loops take it: C-ordered, writable float64 (a read-only block
-    would compile a second version of each)."""
-    return np.require(p, dtype=np.float64, requirements=["C_CONTIGUOUS", "WRITEABLE"])
 
 
 class GeneralizedCylinder:
@@ -244,7 +239,7 @@ class GeneralizedCylinder:
         planes, segments = self._planes.planes, self._planes.segments
         if arr.ndim == 1:
             return np.array(projection.project_one(planes, segments, self.length, *_floats(arr)))
-        return projection.project_batch(planes, segments, self.length, _rows(arr))
+        return projection.project_batch(planes, segments, self.length, as_float_array(arr))
 
     def contains(self, p: ArrayLike, tol: float = 1e-9) -> bool | np.ndarray:
         """Whether points lie in the cylinder (between its end planes, inside the section).
@@ -262,7 +257,7 @@ class GeneralizedCylinder:
         planes, segments, tol = self._planes.planes, self._planes.segments, float(tol)
         if arr.ndim == 1:
             return bool(projection.contains_one(planes, segments, self.length, *_floats(arr), tol))
-        return projection.contains_batch(planes, segments, self.length, _rows(arr), tol)
+        return projection.contains_batch(planes, segments, self.length, as_float_array(arr), tol)
 
     def closest(self, p: ArrayLike) -> tuple[Any, Any, np.ndarray]:
         """Place of points along the directrix.
@@ -286,7 +281,7 @@ class GeneralizedCylinder:
             j, u, (bx, by, bz), (vx, vy, vz) = sec[0], sec[1], sec[3:6], sec[12:15]
             offset = np.array((x + (vx - bx), y + (vy - by), z + (vz - bz)))  # p − c(u)
             return (j + u) / n1, int(math.floor(j + u + 0.5)), offset
-        jb, ub, offset = self._planes.places_of(_rows(arr))
+        jb, ub, offset = self._planes.places_of(as_float_array(arr))
         return (jb + ub) / n1, np.floor(jb + ub + 0.5).astype(int), offset
 
     def orientation_at(self, s: ArrayLike, quaternions: ArrayLike) -> np.ndarray:

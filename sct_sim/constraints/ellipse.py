@@ -24,7 +24,7 @@ import math
 
 import numpy as np
 
-from sct_sim.compiled import compiled
+from sct_sim.compiled import as_float_array, compiled
 
 _MAX_ITER = 100
 _STEP_RTOL = 1e-15
@@ -101,7 +101,4 @@ def closest_on_ellipses(q: np.ndarray, y: np.ndarray) -> np.ndarray:
     Returns:
         Closest boundary points, shape (K, 2).
     """
-    return _closest_on_ellipses(  # C-ordered and writable, as the compiled loop takes them
-        np.require(q, dtype=np.float64, requirements=["C_CONTIGUOUS", "WRITEABLE"]),
-        np.require(y, dtype=np.float64, requirements=["C_CONTIGUOUS", "WRITEABLE"]),
-    )
+    return _closest_on_ellipses(as_float_array(q), as_float_array(y))

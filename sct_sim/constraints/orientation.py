@@ -14,7 +14,7 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike
 
-from sct_sim.compiled import compiled
+from sct_sim.compiled import as_float_array, compiled
 from sct_sim.errors import InvalidInputError
 
 _ZERO_ROW = "quaternions: expected non-zero quaternions, got a zero row"
@@ -78,7 +78,7 @@ def orientation_at(s: ArrayLike, quaternions: ArrayLike, n: int) -> np.ndarray:
     Returns:
         Unit quaternion(s), scalar-last: (4,) for one s, ``s.shape + (4,)`` for an array.
     """
-    quat = np.require(quaternions, dtype=np.float64, requirements=["C_CONTIGUOUS", "WRITEABLE"])
+    quat = as_float_array(quaternions)
     if n < 2 or quat.shape != (n, 4) or not _finite(quat):
         raise InvalidInputError(
             f"quaternions: expected finite shape ({n}, 4), got shape {quat.shape}"
