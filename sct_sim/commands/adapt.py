@@ -14,12 +14,8 @@ from sct_sim.commands.argtypes import (
     registered,
     sct_file,
 )
-from sct_sim.fileio import JSON_REPORT, atomic_write_many, check_outputs
-from sct_sim.sct.sct_file import SCT_FILE
-from sct_sim.sim import SCENARIOS
-from sct_sim.sim.scenarios import get_scenario
+from sct_sim.sim.scenarios import SCENARIOS, get_scenario
 from sct_sim.users import CORRECTORS
-from sct_sim.users.adapt import adapt
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -51,6 +47,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    # Imported here so that ``--help`` and argument errors cost no simulation.
+    from sct_sim.fileio import JSON_REPORT, atomic_write_many, check_outputs
+    from sct_sim.sct.sct_file import SCT_FILE
+    from sct_sim.users.adapt import adapt
+
     get_scenario(args.scenario)  # a one-line error before anything else
     check_outputs(
         [("--out", args.out, SCT_FILE), ("--report", args.report, JSON_REPORT)],

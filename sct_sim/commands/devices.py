@@ -6,14 +6,14 @@ from __future__ import annotations
 
 import argparse
 
-from sct_sim.devices import find_devices
-
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     del parser  # no options: it only looks
 
 
 def run(args: argparse.Namespace) -> int:
+    from sct_sim.devices import find_devices  # here: ``--help`` costs no numpy
+
     search = find_devices()
     for device in search.found:
         print(f"{device.kind:<11} {device.name}  ({device.path})")

@@ -4,15 +4,17 @@ trial episodes as a dataset other tools read (:mod:`sct_sim.datasets`)."""
 from __future__ import annotations
 
 import argparse
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from sct_sim import __version__
 from sct_sim.commands.argtypes import demo_file, float_in, int_in
-from sct_sim.datasets import FORMATS, HDF5_FILE, robomimic_bytes
-from sct_sim.demos import DemoSet
+from sct_sim.datasets import FORMATS
 from sct_sim.errors import InvalidInputError
-from sct_sim.fileio import atomic_write_bytes, check_outputs
-from sct_sim.sim import SCENARIOS, Simulation, load_scenario
+from sct_sim.sim.scenarios import SCENARIOS
+
+if TYPE_CHECKING:
+    from sct_sim.demos import DemoSet
+    from sct_sim.sim import Simulation
 
 #: Formats asked for that are not written, and why (the README says the same).
 ABSENT = {
@@ -71,6 +73,12 @@ def env_args(sim: Simulation, sets: list[DemoSet]) -> dict[str, Any]:
 
 
 def run(args: argparse.Namespace) -> int:
+    # Imported here so that ``--help`` and argument errors cost no MuJoCo.
+    from sct_sim.datasets import HDF5_FILE, robomimic_bytes
+    from sct_sim.demos import DemoSet
+    from sct_sim.fileio import atomic_write_bytes, check_outputs
+    from sct_sim.sim import load_scenario
+
     if args.format in ABSENT:
         raise InvalidInputError(f"--format {args.format}: {ABSENT[args.format]}")
     if args.format not in FORMATS:

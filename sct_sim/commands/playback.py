@@ -5,20 +5,18 @@ from __future__ import annotations
 import argparse
 import json
 import os
+from typing import TYPE_CHECKING
 
 # --video renders offscreen: MuJoCo takes its OpenGL backend when first imported (as render).
 os.environ.setdefault("MUJOCO_GL", "egl")
 
 # ruff: noqa: E402
 from sct_sim.commands.argtypes import MIN_TIMESTEP_S, demo_file, float_in
-from sct_sim.demos import DemoSet
 from sct_sim.errors import InvalidInputError, SctSimError
-from sct_sim.fileio import JSON_REPORT, PNG_FILE, atomic_write_many, check_outputs
-from sct_sim.sim import SCENARIOS, load_scenario
-from sct_sim.sim.recording import playback_states, playback_targets
-from sct_sim.sim.render import check_offscreen_gl
-from sct_sim.sim.video import MP4_FILE, VideoRecorder
-from sct_sim.trials.episodes import Episode, replay_outcome
+from sct_sim.sim.scenarios import SCENARIOS
+
+if TYPE_CHECKING:
+    from sct_sim.trials.episodes import Episode
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -47,6 +45,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    # Imported here so that ``--help`` and argument errors cost no MuJoCo.
+    from sct_sim.demos import DemoSet
+    from sct_sim.fileio import JSON_REPORT, PNG_FILE, atomic_write_many, check_outputs
+    from sct_sim.sim import load_scenario
+    from sct_sim.sim.recording import playback_states, playback_targets
+    from sct_sim.sim.render import check_offscreen_gl
+    from sct_sim.sim.video import MP4_FILE, VideoRecorder
+    from sct_sim.trials.episodes import Episode
+
     check_outputs(
         [("--json", args.json, JSON_REPORT), ("--plot", args.plot, PNG_FILE),
          ("--video", args.video, MP4_FILE)],
@@ -116,6 +123,8 @@ def run(args: argparse.Namespace) -> int:
 
 def _print_outcome(episode: Episode, sim) -> None:
     """A recorded trial: the outcome its judge gave and the one the replay reaches."""
+    from sct_sim.trials.episodes import replay_outcome
+
     record = episode.info["record"]
     replayed = replay_outcome(sim, episode)
     print(f"trial outcome: recorded {record['reason']} at {record['time_s']:.2f} s, replayed "

@@ -4,15 +4,9 @@ from __future__ import annotations
 
 import argparse
 
-from tqdm import tqdm
-
 from sct_sim.commands.argtypes import MAX_DEMOS, int_in, xy_pair
-from sct_sim.demos import DEMO_FILE
 from sct_sim.errors import InvalidInputError
-from sct_sim.fileio import check_outputs
-from sct_sim.sim import SCENARIOS, load_scenario
-from sct_sim.sim.placement import PlacementError, placement_checker
-from sct_sim.sim.recording import record_scripted_demos
+from sct_sim.sim.scenarios import SCENARIOS
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -45,6 +39,15 @@ def run(args: argparse.Namespace) -> int:
             "your own demonstrations, press Record demo on the teleop page (sct-sim teleop), "
             "drive the pick, save it, and sct-sim learn the file (2 or more demonstrations)"
         )
+    # Imported here so that ``--help`` and argument errors cost no simulation.
+    from tqdm import tqdm
+
+    from sct_sim.demos import DEMO_FILE
+    from sct_sim.fileio import check_outputs
+    from sct_sim.sim import load_scenario
+    from sct_sim.sim.placement import PlacementError, placement_checker
+    from sct_sim.sim.recording import record_scripted_demos
+
     check_outputs([("--out", args.out, DEMO_FILE)])
     sim = load_scenario(args.scenario)
     for xy in args.placements or ():

@@ -9,14 +9,16 @@ from __future__ import annotations
 
 import argparse
 import os
+from typing import TYPE_CHECKING
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
 # ruff: noqa: E402
 from sct_sim.commands.argtypes import int_in
-from sct_sim.fileio import PNG_FILE, check_outputs
-from sct_sim.sim import SCENARIOS, Simulation, load_scenario
-from sct_sim.sim.render import render_frame, save_png
+from sct_sim.sim.scenarios import SCENARIOS
+
+if TYPE_CHECKING:
+    from sct_sim.sim import Simulation
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -64,6 +66,11 @@ def _drink_to_the_mouth(sim: Simulation) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    # Imported here so that ``--help`` and argument errors cost no MuJoCo.
+    from sct_sim.fileio import PNG_FILE, check_outputs
+    from sct_sim.sim import load_scenario
+    from sct_sim.sim.render import render_frame, save_png
+
     check_outputs([("--out", args.out, PNG_FILE)])
     sim = load_scenario(args.scenario)
     keyframe = "home" if args.at == "home" else "rest"

@@ -13,18 +13,9 @@ from sct_sim.commands.argtypes import (
     sct_file,
 )
 from sct_sim.errors import InvalidInputError
-from sct_sim.sim import SCENARIOS
-from sct_sim.sim.scenarios import get_scenario
-from sct_sim.trials import MAX_TRIALS
-from sct_sim.trials.executors import EXECUTORS, make_executor
-from sct_sim.trials.judge import TIME_LIMITS
-from sct_sim.trials.sweep import (
-    SweepSpec,
-    check_out_dir,
-    format_summary,
-    grid_points,
-    run_sweep,
-)
+from sct_sim.sim.scenarios import SCENARIOS, get_scenario
+from sct_sim.trials.executors import EXECUTORS
+from sct_sim.trials.stats import MAX_TRIALS
 from sct_sim.users import PILOTS
 
 
@@ -76,7 +67,17 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    # Imported here so that ``--help`` and argument errors cost no trial machinery.
     from sct_sim.commands.trials import capped_workers
+    from sct_sim.trials.executors import make_executor
+    from sct_sim.trials.judge import TIME_LIMITS
+    from sct_sim.trials.sweep import (
+        SweepSpec,
+        check_out_dir,
+        format_summary,
+        grid_points,
+        run_sweep,
+    )
 
     workers = capped_workers(args, "sweep")
     if args.ray_address and args.executor != "ray":

@@ -22,7 +22,6 @@ from sct_sim.commands.argtypes import (
 )
 from sct_sim.errors import SctSimError
 from sct_sim.sim.scenarios import SCENARIOS, get_scenario
-from sct_sim.trials.judge import TIME_LIMITS
 from sct_sim.trials.stats import MAX_TRIALS
 from sct_sim.users import PILOTS
 
@@ -99,6 +98,7 @@ def run(args: argparse.Namespace) -> int:
     from sct_sim.resources import default_sct
     from sct_sim.trials import TrialConfig, format_table, run_trials
     from sct_sim.trials.episodes import EpisodeOutputs
+    from sct_sim.trials.judge import TIME_LIMITS
     from sct_sim.trials.output import OUTPUT_KINDS, write_outputs
 
     workers = capped_workers(args, "trials")

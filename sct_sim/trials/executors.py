@@ -19,11 +19,13 @@ from collections.abc import Hashable, Iterable, Iterator
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from dataclasses import dataclass
 from multiprocessing import get_context
-from typing import Any, Protocol
+from typing import TYPE_CHECKING, Any, Protocol
 
 from sct_sim.errors import InvalidInputError, MissingExtraError, SctSimError, check_int
-from sct_sim.trials.episodes import EpisodeOutputs, EpisodeWriter, trial_meta
-from sct_sim.trials.runner import TrialConfig, TrialRunner
+
+if TYPE_CHECKING:
+    from sct_sim.trials.episodes import EpisodeOutputs
+    from sct_sim.trials.runner import TrialConfig, TrialRunner
 
 #: Executor names accepted by :func:`make_executor`.
 EXECUTORS = ("pool", "ray")
@@ -51,6 +53,10 @@ _RUNNERS: OrderedDict[TrialConfig, TrialRunner] = OrderedDict()
 
 def run_task(task: Task) -> tuple[Hashable, dict[str, Any]]:
     """Run one task in this process (the function every executor's workers call)."""
+    # Imported here: ``sct-sim sweep --help`` reads EXECUTORS without MuJoCo and mink.
+    from sct_sim.trials.episodes import EpisodeWriter, trial_meta
+    from sct_sim.trials.runner import TrialRunner
+
     key = task.config.runner_key()
     runner = _RUNNERS.get(key)
     if runner is None:
