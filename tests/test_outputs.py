@@ -49,17 +49,17 @@ def files(tmp_path, monkeypatch):
 # Every command that writes a user-named file: its argv with OUT for one output, and the
 # function that would start its work.
 COMMANDS = {
-    "learn": (["learn", "d.npz", "--out", "OUT"], "sct_sim.commands.learn.DemoSet"),
+    "learn": (["learn", "d.npz", "--out", "OUT"], "sct_sim.demos.DemoSet"),
     "adapt": (["adapt", "--scenario", "thermos", "--sct", "sct.json", "--out", "OUT"],
-              "sct_sim.commands.adapt.adapt"),
+              "sct_sim.users.adapt.adapt"),
     "adapt --report": (["adapt", "--scenario", "thermos", "--sct", "sct.json", "--out",
-                        "new.json", "--report", "OUT"], "sct_sim.commands.adapt.adapt"),
-    "record": (["record", "--scripted", "--out", "OUT"], "sct_sim.commands.record.load_scenario"),
-    "render": (["render", "--out", "OUT"], "sct_sim.commands.render.load_scenario"),
+                        "new.json", "--report", "OUT"], "sct_sim.users.adapt.adapt"),
+    "record": (["record", "--scripted", "--out", "OUT"], "sct_sim.sim.load_scenario"),
+    "render": (["render", "--out", "OUT"], "sct_sim.sim.load_scenario"),
     "playback --json": (["playback", "d.npz", "--json", "OUT"],
-                        "sct_sim.commands.playback.DemoSet"),
+                        "sct_sim.demos.DemoSet"),
     "playback --plot": (["playback", "d.npz", "--plot", "OUT"],
-                        "sct_sim.commands.playback.DemoSet"),
+                        "sct_sim.demos.DemoSet"),
     "trials": (["trials", "--n", "1", "--out", "OUT"], "sct_sim.trials.run_trials"),
     "trials --plot": (["trials", "--n", "1", "--plot", "OUT"],
                       "sct_sim.trials.run_trials"),
@@ -130,7 +130,7 @@ def test_a_symlink_loop_as_an_output_is_one_line(command, files, monkeypatch, ca
 
 def test_learn_onto_its_own_input_leaves_it_byte_identical(files, monkeypatch, capsys):
     before = (files / "d.npz").read_bytes()
-    monkeypatch.setattr("sct_sim.commands.learn.learn_sct", _no_work)
+    monkeypatch.setattr("sct_sim.sct.learn_sct", _no_work)
     assert cli.main(["learn", "d.npz", "--out", "d.npz"]) == 2
     line = "sct-sim learn: error: --out d.npz: is the same file as the input demos d.npz"
     assert _error(capsys) == line
@@ -174,8 +174,8 @@ def test_a_hard_link_to_an_input_as_output_is_refused(files, capsys):
     ],
 )  # fmt: skip
 def test_two_outputs_on_one_file_are_refused_before_the_work(argv, files, monkeypatch, capsys):
-    for worker in ("sct_sim.commands.adapt.adapt", "sct_sim.trials.run_trials",
-                   "sct_sim.benchmarks.kmp.run_benchmark", "sct_sim.commands.playback.DemoSet"):
+    for worker in ("sct_sim.users.adapt.adapt", "sct_sim.trials.run_trials",
+                   "sct_sim.benchmarks.kmp.run_benchmark", "sct_sim.demos.DemoSet"):
         monkeypatch.setattr(worker, _no_work)
     assert cli.main(argv) == 2
     assert "is the same file as the output" in _error(capsys)
@@ -190,7 +190,7 @@ def fake_adapt(monkeypatch):
     def adapt(scenario, sct, *args, **kwargs):
         return SharedControlTemplate.load(sct), dict(REPORT)
 
-    monkeypatch.setattr("sct_sim.commands.adapt.adapt", adapt)
+    monkeypatch.setattr("sct_sim.users.adapt.adapt", adapt)
 
 
 def test_adapt_replaces_files_of_their_own_kind(files, fake_adapt, capsys):

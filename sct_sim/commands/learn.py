@@ -5,22 +5,16 @@ from __future__ import annotations
 import argparse
 import sys
 import warnings
-
-import numpy as np
+from typing import TYPE_CHECKING
 
 from sct_sim.commands.argtypes import demo_file, float_in, int_in, name_arg
-from sct_sim.constraints import GeneralizedCylinder
-from sct_sim.demos import DemoSet
 from sct_sim.errors import DemoWarning, InvalidInputError
-from sct_sim.fileio import check_outputs
-from sct_sim.learning import KMP
-from sct_sim.learning.reference import COV_FLOOR, REG_COVAR
-from sct_sim.learning.taskframes import FrameKind
-from sct_sim.sct import learn_sct
-from sct_sim.sct.entries import MAX_ABS, MAX_N_POINTS, MAX_N_STD
-from sct_sim.sct.learn import MIN_TASK_FRAME_DEMOS, anchor_origin, auto_frames
-from sct_sim.sct.sct_file import SCT_FILE
-from sct_sim.sct.skills import skill_for
+from sct_sim.learning.regularisers import COV_FLOOR, REG_COVAR
+from sct_sim.sct.bounds import MAX_ABS, MAX_N_POINTS, MAX_N_STD
+
+if TYPE_CHECKING:
+    from sct_sim.demos import DemoSet
+    from sct_sim.learning.taskframes import FrameKind
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -76,6 +70,10 @@ FRAME_CHOICES: dict[str, tuple[FrameKind, ...]] = {
 def containment(demo_set: DemoSet, sct) -> list[tuple[str, float]]:
     """Fraction of each learned state's demonstration samples inside its cylinder, each demo's
     path in its own anchor frame (a task-parameterised state situated at the demo's start)."""
+    import numpy as np
+
+    from sct_sim.sct.learn import anchor_origin
+
     out = []
     for state in sct.learned_states:
         phase = demo_set.state_names.index(state.name)
@@ -93,6 +91,9 @@ def containment(demo_set: DemoSet, sct) -> list[tuple[str, float]]:
 
 
 def _frames(demo_set: DemoSet, choice: str) -> tuple[FrameKind, ...] | str:
+    from sct_sim.sct.learn import MIN_TASK_FRAME_DEMOS, auto_frames
+    from sct_sim.sct.skills import skill_for
+
     if choice != "auto":
         return FRAME_CHOICES[choice]
     for spec in skill_for(demo_set.state_names).learned:
@@ -108,6 +109,15 @@ def _frames(demo_set: DemoSet, choice: str) -> tuple[FrameKind, ...] | str:
 
 
 def run(args: argparse.Namespace) -> int:
+    # Imported here so that ``--help`` and argument errors cost no numpy, SciPy or numba.
+    from sct_sim.constraints import GeneralizedCylinder
+    from sct_sim.demos import DemoSet
+    from sct_sim.fileio import check_outputs
+    from sct_sim.learning import KMP
+    from sct_sim.sct import learn_sct
+    from sct_sim.sct.sct_file import SCT_FILE
+    from sct_sim.sct.skills import skill_for
+
     check_outputs([("--out", args.out, SCT_FILE)], [("demos", args.demos)])
     demo_set = DemoSet.load(args.demos)
     skill_for(demo_set.state_names)  # a one-line error before anything is fitted

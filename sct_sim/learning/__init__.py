@@ -7,13 +7,21 @@ viewer. Typical pipeline::
     s, mu, sigma = reference_distribution(aligned.s, aligned.positions, n_points=100)
     kmp = KMP().fit(s, mu, sigma)
     mean, cov = kmp.predict(s, actions=spread_actions(0.8, [0, 0, 0.05], 5, 0.5, 1 / 99))
+
+Names are imported on first use (:mod:`sct_sim.lazy`), so :mod:`~sct_sim.learning.regularisers`
+is read without numpy and SciPy (``sct-sim learn --help``).
 """
 
-from sct_sim.learning.dtw import AlignedDemos, align_demos, dtw_path
-from sct_sim.learning.kernels import RBF, Kernel, Matern
-from sct_sim.learning.kmp import KMP
-from sct_sim.learning.nullspace import NullSpaceAction, spread_actions
-from sct_sim.learning.reference import gmr, reference_distribution
+from typing import TYPE_CHECKING
+
+from sct_sim.lazy import lazy_exports
+
+if TYPE_CHECKING:
+    from sct_sim.learning.dtw import AlignedDemos, align_demos, dtw_path
+    from sct_sim.learning.kernels import RBF, Kernel, Matern
+    from sct_sim.learning.kmp import KMP
+    from sct_sim.learning.nullspace import NullSpaceAction, spread_actions
+    from sct_sim.learning.reference import gmr, reference_distribution
 
 __all__ = [
     "KMP",
@@ -28,3 +36,5 @@ __all__ = [
     "reference_distribution",
     "spread_actions",
 ]
+
+__getattr__, __dir__ = lazy_exports(globals())

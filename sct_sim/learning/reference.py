@@ -12,11 +12,12 @@ Two regularisers enter Σn, both named parameters: ``reg_covar`` (added by sciki
 diagonal of every component's joint covariance while fitting, so that a component on nearly
 collinear samples stays invertible) and ``cov_floor`` (added to every Σn, so that Σn stays
 positive definite where the demos coincide; the KMP solves (K + λΣ) with it). Both are in
-units of ξ² (m²). The defaults, :data:`REG_COVAR` and :data:`COV_FLOOR` = 1e-8 m² ((0.1 mm)²),
-sit below what demonstrations by a person agree to anywhere on a path (the shipped ones: a sd
-of 0.07–0.27 mm at the grasp), so Σn is the data's; scikit-learn's own 1e-6 ((1 mm)²) would set
-the reference sd at the grasp instead of the demonstrations. Smaller still leaves Σn to the
-mixture's blending of its components and makes K + λΣ worse conditioned for no visible gain.
+units of ξ² (m²). The defaults, ``REG_COVAR`` and ``COV_FLOOR`` = 1e-8 m² ((0.1 mm)², in
+:mod:`~sct_sim.learning.regularisers`), sit below what demonstrations by a person agree to
+anywhere on a path (the shipped ones: a sd of 0.07–0.27 mm at the grasp), so Σn is the data's;
+scikit-learn's own 1e-6 ((1 mm)²) would set the reference sd at the grasp instead of the
+demonstrations. Smaller still leaves Σn to the mixture's blending of its components and makes
+K + λΣ worse conditioned for no visible gain.
 """
 
 from __future__ import annotations
@@ -28,11 +29,7 @@ from numpy.typing import ArrayLike
 from scipy.special import logsumexp
 
 from sct_sim.errors import InvalidInputError, check_int
-
-#: Default ``cov_floor``, m²: (0.1 mm)², below the demonstrations' agreement (module docstring).
-COV_FLOOR = 1e-8
-#: Default ``reg_covar`` of the GMM fit, m² and s²; see the module docstring.
-REG_COVAR = 1e-8
+from sct_sim.learning.regularisers import COV_FLOOR, REG_COVAR
 
 
 def reference_distribution(

@@ -3,7 +3,7 @@
 Each reader takes the JSON object holding an entry, the entry's key and where that object is in
 the file (``states[0].cylinder``), so a message says which value is wrong and why, whatever the
 corruption: ``states[0].cylinder.n_std: expected a number in (0, 1000], got 1e+300``. Numbers
-are finite and bounded (:data:`MAX_ABS`), tables have their shapes, and a reference
+are finite and bounded (:mod:`sct_sim.sct.bounds`), tables have their shapes, and a reference
 distribution's inputs strictly increase. :mod:`sct_sim.sct.template` builds the states from
 what these return; nothing here knows a state.
 """
@@ -17,22 +17,7 @@ import numpy as np
 
 from sct_sim.errors import InvalidInputError
 from sct_sim.learning import RBF, Kernel, Matern, NullSpaceAction
-
-#: Directrix points N allowed. The paper uses 100; the KMP solves a 3N × 3N system, so 1000
-#: points (sub-millimetre spacing on a 0.5 m path, a 72 MB matrix, ~1 s) is the useful limit.
-MAX_N_POINTS = 1000
-#: Cylinder size c allowed, standard deviations. The paper uses 5; at 1000 the tube is metres
-#: wide for any demonstration spread and constrains nothing, and c² must stay finite.
-MAX_N_STD = 1000.0
-#: Bound on every number stored in an SCT file. Its quantities are metres, m², seconds and
-#: dimensionless gains of order 1e-6…1e2; 1e6 is far outside any real one, and keeps every
-#: product and square the learning code forms finite (a corrupted 1e300 would overflow).
-MAX_ABS = 1e6
-#: Bound on a null-space action's ξ̂. ξ̂ is a displacement (m) over the projector P(ŝ, ŝ) (eq 3),
-#: which is of the order of the demonstrations' variance (m²) relative to the kernel's unit
-#: variance: where they agree to 0.1 mm, 10 cm takes ξ̂ ~ 1e7, and a regulariser of 1e-12 m²
-#: ~ 1e11. 1e15 still keeps every product of ξ̂ with a kernel value finite.
-MAX_XI_HAT = 1e15
+from sct_sim.sct.bounds import MAX_ABS, MAX_XI_HAT
 
 
 def kernel_to_dict(kernel: Kernel) -> dict[str, Any]:

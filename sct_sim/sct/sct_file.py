@@ -43,9 +43,8 @@ from sct_sim.errors import FileFormatError, InvalidInputError, SctSimError, one_
 from sct_sim.fileio import tagged_json_kind
 from sct_sim.learning import KMP
 from sct_sim.learning.taskframes import FRAME_KINDS, FrameKind, FrameReference
+from sct_sim.sct.bounds import MAX_N_POINTS, MAX_N_STD
 from sct_sim.sct.entries import (
-    MAX_N_POINTS,
-    MAX_N_STD,
     array,
     choice,
     corrections_from_list,

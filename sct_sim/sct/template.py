@@ -38,7 +38,7 @@ from sct_sim.learning import KMP, NullSpaceAction
 from sct_sim.learning.kmp import check_reference
 from sct_sim.learning.taskframes import FrameReference, fuse_frames
 from sct_sim.sct.anchors import check_anchor
-from sct_sim.sct.entries import MAX_ABS, MAX_N_POINTS, MAX_N_STD
+from sct_sim.sct.bounds import MAX_ABS, MAX_N_POINTS, MAX_N_STD
 from sct_sim.sct.input_mappings import InputMapping, Translation
 from sct_sim.sct.tilt import TiltState
 from sct_sim.sct.transitions import Transition, check_transition
