@@ -29,14 +29,13 @@ from typing import TYPE_CHECKING, Any, NamedTuple
 
 from sct_sim.devices import INPUT_KINDS, PRESETS, open_input
 from sct_sim.errors import InvalidInputError
-from sct_sim.sim import SCENARIOS, get_scenario
-from sct_sim.ui.access import check_token, is_loopback, new_token
-from sct_sim.ui.app import TeleopApp
-from sct_sim.ui.gateway import Gateway
-from sct_sim.ui.limits import MAX_BROWSERS, MAX_BROWSERS_LIMIT
-from sct_sim.ui.session import MAX_RECORD_LIMIT_S, MAX_RECORD_S
+from sct_sim.sim.scenarios import SCENARIOS, get_scenario
+from sct_sim.ui.limits import MAX_BROWSERS, MAX_BROWSERS_LIMIT, MAX_RECORD_LIMIT_S, MAX_RECORD_S
 
+# The session, viser and websockets are imported where they are used: ``--help`` needs none.
 if TYPE_CHECKING:
+    from sct_sim.ui.app import TeleopApp
+    from sct_sim.ui.gateway import Gateway
     from sct_sim.ui.page import TeleopPage
 
 #: The environment variable a token can be given in (out of ``ps``, unlike ``--token``).
@@ -89,6 +88,8 @@ def token_from_env(environ: Mapping[str, str] = os.environ) -> str | None:
     Raises:
         InvalidInputError: The variable is set to something that is not a token.
     """
+    from sct_sim.ui.access import check_token
+
     text = environ.get(TOKEN_ENV)
     if text is None:
         return None
@@ -99,6 +100,8 @@ def token_from_env(environ: Mapping[str, str] = os.environ) -> str | None:
 
 
 def _token(text: str) -> str:
+    from sct_sim.ui.access import check_token
+
     try:
         return check_token(text)
     except InvalidInputError as exc:
@@ -174,6 +177,8 @@ class TeleopServer(NamedTuple):
 def session_token(host: str, token: str | None, no_token: bool) -> str | None:
     """The session's token: ``token`` if given, none with ``no_token`` or on loopback, else a
     new random one."""
+    from sct_sim.ui.access import check_token, is_loopback, new_token
+
     if token is not None and no_token:
         raise InvalidInputError("--token and --no-token exclude each other")
     if token is not None:
@@ -206,6 +211,9 @@ def serve(
             (:func:`check_address`).
         SctSimError: A bad profile, a device extra not installed, no device found.
     """
+    from sct_sim.ui.app import TeleopApp
+    from sct_sim.ui.gateway import Gateway
+
     get_scenario(scenario)  # the one-line error for an unknown name, with "did you mean"
     # Before binding: a wrong SCT is the first error.
     steer, chosen = open_input(device, profile)  # before the server: errors are one line
@@ -247,6 +255,8 @@ def _interrupt(signum, frame) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from sct_sim.ui.access import is_loopback
+
     token = args.token if args.token is not None or args.no_token else token_from_env()
     served = serve(args.scenario, args.sct, args.host, args.port, token=token,
                    no_token=args.no_token, max_browsers=args.max_browsers,

@@ -25,6 +25,11 @@ from collections.abc import Callable
 #: Browsers connected at once, by default, and the most ``--max-browsers`` may allow.
 MAX_BROWSERS = 8
 MAX_BROWSERS_LIMIT = 64
+#: A recording takes samples for at most this long by default, and ``--max-record-s`` may
+#: allow at most the second, s (a recording holds ~0.2 MB per second; the limit is applied by
+#: :meth:`~sct_sim.ui.recording.RecordingControls._record_tick`).
+MAX_RECORD_S = 600.0
+MAX_RECORD_LIMIT_S = 3600.0
 #: Messages a browser may send per second, sustained, and in one burst. viser's client
 #: throttles itself: a camera message per 20 ms, a widget's or a gizmo's (the knob's) per 50 ms,
 #: and a held button repeats on the server; a browser sends at most ~100 a second.

@@ -31,6 +31,7 @@ from sct_sim.sim.recording import APPROACH, DemoRecorder
 from sct_sim.trials import Outcome, OutcomeJudge, Sample
 from sct_sim.trials.drink_judge import DrinkJudge, DrinkSample
 from sct_sim.ui.input_channel import InputChannels
+from sct_sim.ui.limits import MAX_RECORD_S
 from sct_sim.ui.roles import Roles
 from sct_sim.ui.status import NOTICES
 from sct_sim.ui.ticking import ErrorLog
@@ -43,11 +44,6 @@ MODES = ("teleop", "correction", "done", "recording", "playback")
 NO_TIME_LIMIT_S = 1e12
 #: How long a notice stays on the page, s of wall-clock time: long enough to read a line twice.
 NOTICE_S = 12.0
-#: A recording takes samples for at most this long by default, and ``--max-record-s`` may
-#: allow at most the second, s (a recording holds ~0.2 MB per second; the limit is applied by
-#: :meth:`~sct_sim.ui.recording.RecordingControls._record_tick`).
-MAX_RECORD_S = 600.0
-MAX_RECORD_LIMIT_S = 3600.0
 
 
 def task_of(scenario: str) -> str:
