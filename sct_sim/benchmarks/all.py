@@ -25,7 +25,6 @@ from typing import Any
 
 from sct_sim.benchmarks import datasets, gc, kmp, sim, startup, sweep, trials
 from sct_sim.benchmarks.report import add_json_flag, write_json
-from sct_sim.fileio import JSON_REPORT, check_outputs
 
 MODULES = {"sim": sim, "trials": trials, "gc": gc, "kmp": kmp, "startup": startup,
            "datasets": datasets, "sweep": sweep}  # fmt: skip
@@ -116,6 +115,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from sct_sim.fileio import JSON_REPORT, check_outputs
+
     check_outputs([("--json", args.json, JSON_REPORT)])
     result = run_benchmark(quick=args.quick)
     for name, module in MODULES.items():

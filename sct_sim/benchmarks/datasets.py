@@ -23,27 +23,32 @@ import statistics
 import tempfile
 import time
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 # The videos render offscreen: MuJoCo takes its OpenGL backend when first imported.
 os.environ.setdefault("MUJOCO_GL", "egl")
 
 # ruff: noqa: E402
-from tqdm import tqdm
-
 from sct_sim.benchmarks.report import add_json_flag, measure_and_report
 from sct_sim.commands.argtypes import int_in
-from sct_sim.datasets import robomimic_bytes
-from sct_sim.demos import DemoSet
-from sct_sim.fileio import atomic_write_bytes
 from sct_sim.resources import DRINK_SCT, SHIPPED_DEMOS
-from sct_sim.trials import TrialConfig, TrialRunner
-from sct_sim.trials.episodes import EpisodeOutputs, EpisodeWriter, trial_meta
 
-#: The filmed trial: the first 10 s of a drink (the target names a 10-s trial).
-CONFIG = TrialConfig("drink", "expert", sct=str(DRINK_SCT), time_limit=10.0)
+if TYPE_CHECKING:
+    from sct_sim.trials import TrialConfig, TrialRunner
+
+
+def filmed_config() -> TrialConfig:
+    """The filmed trial: the first 10 s of a drink (the target names a 10-s trial)."""
+    from sct_sim.trials import TrialConfig
+
+    return TrialConfig("drink", "expert", sct=str(DRINK_SCT), time_limit=10.0)
 
 
 def _export_s(folder: Path) -> tuple[float, int]:
+    from sct_sim.datasets import robomimic_bytes
+    from sct_sim.demos import DemoSet
+    from sct_sim.fileio import atomic_write_bytes
+
     t0 = time.perf_counter()
     demos = DemoSet.load(SHIPPED_DEMOS)
     data = robomimic_bytes(demos, {"env_name": demos.scene})
@@ -73,13 +78,20 @@ def _ten_second_seed(runner: TrialRunner, tries: int = 30) -> int:
     times = {}
     for seed in range(tries):
         times[seed] = runner.run(seed)["time_s"]
-        if times[seed] >= CONFIG.time_limit - 1e-6:
+        if times[seed] >= runner.config.time_limit - 1e-6:
             return seed
     return max(times, key=lambda s: times[s])
 
 
 def run_benchmark(rounds: int = 3, progress: bool = True) -> dict:
-    runner = TrialRunner(CONFIG)
+    # Imported here: ``sct-sim bench datasets --help`` imports none of what it measures.
+    from tqdm import tqdm
+
+    from sct_sim.trials import TrialRunner
+    from sct_sim.trials.episodes import EpisodeOutputs, EpisodeWriter, trial_meta
+
+    config = filmed_config()
+    runner = TrialRunner(config)
     seed = _ten_second_seed(runner)
     export, plain, filmed, sizes, render, encode = [], [], [], [], [], []
     record: dict = {}
@@ -93,7 +105,7 @@ def run_benchmark(rounds: int = 3, progress: bool = True) -> dict:
             record = runner.run(seed)
             plain.append(time.perf_counter() - t0)
             videos = folder / f"videos{r}"
-            writer = EpisodeWriter(EpisodeOutputs(video_dir=str(videos)), trial_meta(CONFIG))
+            writer = EpisodeWriter(EpisodeOutputs(video_dir=str(videos)), trial_meta(config))
             t0 = time.perf_counter()
             filmed_record = runner.run(seed, observer=writer)
             filmed.append(time.perf_counter() - t0)
@@ -108,7 +120,7 @@ def run_benchmark(rounds: int = 3, progress: bool = True) -> dict:
         "export_s": statistics.median(export),
         "export_hdf5_mb": hdf5_bytes / 1e6,
         "export_demos": SHIPPED_DEMOS.stem,
-        "trial": {"scenario": CONFIG.scenario, "user": CONFIG.user, "seed": seed,
+        "trial": {"scenario": config.scenario, "user": config.user, "seed": seed,
                   "sim_s": record["time_s"], "reason": record["reason"]},
         "trial_wall_s": wall,
         "trial_with_video_wall_s": wall_video,

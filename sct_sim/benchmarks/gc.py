@@ -26,24 +26,19 @@ import statistics
 import time
 from collections.abc import Callable
 from functools import partial
+from typing import TYPE_CHECKING
 
-import mujoco
-import numpy as np
-from scipy.spatial.transform import Rotation
-from tqdm import tqdm
-
-from sct_sim.benchmarks.kmp import synthetic_approach_demos
 from sct_sim.benchmarks.report import add_json_flag, measure_and_report
-from sct_sim.constraints import GeneralizedCylinder
-from sct_sim.learning import KMP, align_demos, reference_distribution, spread_actions
-from sct_sim.resources import OBJECT_ONLY_SCT
-from sct_sim.sct import SharedControlTemplate
-from sct_sim.sim import load_scenario
+
+if TYPE_CHECKING:
+    import numpy as np
+
+    from sct_sim.constraints import GeneralizedCylinder
 
 TICK_S = 1e-3  # 1 kHz control loop
 N_POINTS = 100
 BATCH = 10_000
-XI_HAT = np.array([0.0, 0.0, 0.05])
+XI_HAT = (0.0, 0.0, 0.05)
 
 
 def _median(fn: Callable[[], object], repeats: int) -> float:
@@ -71,6 +66,10 @@ def _median_ratio(fn: Callable[[], object], ref: Callable[[], object], repeats: 
 
 def _mj_steps(n: int) -> Callable[[], object]:
     """``n`` physics steps of the cup-edge scene at its rest pose, the unit of the ratios."""
+    import mujoco
+
+    from sct_sim.sim import load_scenario
+
     sim = load_scenario("cup-edge")
     m = sim.model
     d = mujoco.MjData(m)
@@ -88,6 +87,8 @@ def _targets(
     (outside) times the interpolated semi-axes; a draw that contains() does not class as
     asked (possible near a bend) is drawn again.
     """
+    import numpy as np
+
     out: list[tuple[GeneralizedCylinder, np.ndarray]] = []
     while len(out) < k:
         gc = tubes[len(out) % len(tubes)]
@@ -115,6 +116,17 @@ def _each_closest(targets: list[tuple[GeneralizedCylinder, np.ndarray]]) -> list
 
 def run_benchmark(repeats: int, progress: bool = True) -> dict:
     """Time the cylinder's queries and builds; returns the JSON-ready result."""
+    # Imported here: ``sct-sim bench gc --help`` imports none of what it measures.
+    import numpy as np
+    from scipy.spatial.transform import Rotation
+    from tqdm import tqdm
+
+    from sct_sim.benchmarks.kmp import synthetic_approach_demos
+    from sct_sim.constraints import GeneralizedCylinder
+    from sct_sim.learning import KMP, align_demos, reference_distribution, spread_actions
+    from sct_sim.resources import OBJECT_ONLY_SCT
+    from sct_sim.sct import SharedControlTemplate
+
     aligned = align_demos(synthetic_approach_demos(), n_samples=200)
     s, mu, sigma = reference_distribution(aligned.s, aligned.positions, n_points=N_POINTS)
     kmp = KMP().fit(s, mu, sigma)

@@ -24,16 +24,13 @@ import statistics
 import time
 from collections.abc import Callable
 from functools import partial
+from typing import TYPE_CHECKING
 
-import numpy as np
-from threadpoolctl import threadpool_limits
-from tqdm import tqdm
-
-from sct_sim.fileio import JSON_REPORT, PNG_FILE, atomic_write_many, check_outputs
-from sct_sim.learning import KMP, align_demos, reference_distribution, spread_actions
+if TYPE_CHECKING:
+    import numpy as np
 
 P_FRACTIONS = (None, 0.1, 0.2, 0.5, 1.0)  # None means P = 1
-XI_HAT = np.array([0.0, 0.0, 0.05])  # 5 cm upward, the thermos-style correction
+XI_HAT = (0.0, 0.0, 0.05)  # 5 cm upward, the thermos-style correction
 DECAY = 0.3
 VIA_SIGMA = 1e-8
 
@@ -46,6 +43,8 @@ def synthetic_approach_demos(n_demos: int = 5, seed: int = 0) -> list[np.ndarray
     so the variance shrinks toward the end as in the paper's Fig. 5. Demos differ in speed
     profile and length, so they need DTW.
     """
+    import numpy as np
+
     rng = np.random.default_rng(seed)
     goal = np.array([0.65, -0.20, 0.80])
     start = np.array([0.30, -0.45, 0.55])
@@ -85,11 +84,19 @@ def run_benchmark(
     waits for a busy core turns a 1 ms Cholesky into hundreds of ms, so the ratio would measure
     scheduling, not the algorithms.
     """
+    from threadpoolctl import threadpool_limits
+
     with threadpool_limits(limits=1):
         return _run(n_values, budget, min_repeats, progress)
 
 
 def _run(n_values: tuple[int, ...], budget: float, min_repeats: int, progress: bool) -> dict:
+    # Imported here: ``sct-sim bench kmp --help`` imports none of what it measures.
+    import numpy as np
+    from tqdm import tqdm
+
+    from sct_sim.learning import KMP, align_demos, reference_distribution, spread_actions
+
     aligned = align_demos(synthetic_approach_demos(), n_samples=200)
     rows, models = [], {}
     for n in n_values:
@@ -170,6 +177,7 @@ def format_table(result: dict) -> str:
 def plot(result: dict) -> bytes:
     """Log-scale time against P, one panel per N (the layout of the paper's Fig. 6)."""
     import matplotlib
+    import numpy as np
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -207,6 +215,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from sct_sim.fileio import JSON_REPORT, PNG_FILE, atomic_write_many, check_outputs
+
     check_outputs([("--json", args.json, JSON_REPORT), ("--png", args.png, PNG_FILE)])
     if args.quick:
         result = run_benchmark((50, 100), budget=0.02, min_repeats=3)

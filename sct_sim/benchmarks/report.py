@@ -8,8 +8,6 @@ import json
 from collections.abc import Callable
 from typing import Any
 
-from sct_sim.fileio import JSON_REPORT, atomic_write_text, check_outputs
-
 
 def add_json_flag(parser: argparse.ArgumentParser,
                   what: str = "write the measurements as JSON") -> None:
@@ -19,6 +17,8 @@ def add_json_flag(parser: argparse.ArgumentParser,
 def write_json(path: str | None, result: dict[str, Any]) -> None:
     """Write ``result`` to ``path`` (if given) and say so."""
     if path:
+        from sct_sim.fileio import atomic_write_text
+
         atomic_write_text(path, json.dumps(result, indent=2) + "\n")
         print(f"wrote {path}")
 
@@ -26,6 +26,8 @@ def write_json(path: str | None, result: dict[str, Any]) -> None:
 def measure_and_report(args: argparse.Namespace, measure: Callable[[], dict[str, Any]],
                        format_table: Callable[[dict[str, Any]], str]) -> int:
     """Refuse a bad ``--json`` before measuring, then measure, print and write."""
+    from sct_sim.fileio import JSON_REPORT, check_outputs
+
     check_outputs([("--json", args.json, JSON_REPORT)])
     result = measure()
     print(format_table(result))

@@ -19,17 +19,19 @@ import platform
 import statistics
 import time
 
-import mujoco
-import numpy as np
-from tqdm import tqdm
-
 from sct_sim.benchmarks.report import add_json_flag, measure_and_report
-from sct_sim.sim import load_scenario
-from sct_sim.sim.scripted import densify, pick_waypoints
 
 
 def run_benchmark(rounds: int = 7, ticks: int = 400, progress: bool = True) -> dict:
     """Time ``rounds`` × ``ticks`` control periods of bare and controlled stepping."""
+    # Imported here: ``sct-sim bench sim --help`` imports none of what it measures.
+    import mujoco
+    import numpy as np
+    from tqdm import tqdm
+
+    from sct_sim.sim import load_scenario
+    from sct_sim.sim.scripted import densify, pick_waypoints
+
     sim = load_scenario("cup-edge")
     m = sim.model
 

@@ -14,8 +14,6 @@ import subprocess
 import sys
 import time
 
-from tqdm import tqdm
-
 from sct_sim.benchmarks.report import add_json_flag, measure_and_report
 
 COMMAND = ("-m", "sct_sim.cli", "trials", "--help")
@@ -30,6 +28,8 @@ def _wall(args: tuple[str, ...]) -> float:
 
 def run_benchmark(rounds: int = 7, progress: bool = True) -> dict:
     """Time ``rounds`` starts of each, alternating which goes first."""
+    from tqdm import tqdm  # here: this benchmark's own --help stays light
+
     help_s, imports_s, ratios = [], [], []
     for r in tqdm(range(rounds), desc="bench startup", disable=not progress):
         if r % 2:

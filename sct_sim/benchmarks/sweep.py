@@ -20,14 +20,14 @@ import importlib.util
 import os
 import statistics
 import time
-from typing import Any
-
-from tqdm import tqdm
+from typing import TYPE_CHECKING, Any
 
 from sct_sim.benchmarks.report import add_json_flag, measure_and_report
 from sct_sim.commands.argtypes import int_in
-from sct_sim.trials import DEFAULT_SCT, TrialConfig, trial_seeds
 from sct_sim.trials.executors import Task, make_executor
+
+if TYPE_CHECKING:
+    from sct_sim.trials import TrialConfig
 
 PHASES = (("pool", 1), ("pool", 2), ("ray", 1), ("ray", 2))
 
@@ -55,6 +55,11 @@ def run_benchmark(
     """Time every phase (``(executor, workers)``; Ray phases are left out without Ray) in
     ``rounds`` rounds, forward and backward in turn so that a drift of the machine's load
     weighs on every phase alike; the medians over rounds are reported."""
+    # Imported here: ``sct-sim bench sweep --help`` imports none of what it measures.
+    from tqdm import tqdm
+
+    from sct_sim.trials import DEFAULT_SCT, TrialConfig, trial_seeds
+
     config = TrialConfig("cup-edge", "expert", str(DEFAULT_SCT))
     config.validate()
     seeds = trial_seeds(0, trials + 2)

@@ -19,18 +19,20 @@ import argparse
 import statistics
 import time
 
-from tqdm import tqdm
-
 from sct_sim.benchmarks.report import add_json_flag, measure_and_report
-from sct_sim.benchmarks.sim import run_benchmark as bench_sim
 from sct_sim.resources import DEFAULT_SCT
-from sct_sim.trials import TrialConfig, TrialRunner, trial_seeds
 
 MODES = {"sct": str(DEFAULT_SCT), "no-sct": None}
 
 
 def run_benchmark(rounds: int = 5, trials_per_round: int = 4, progress: bool = True) -> dict:
     """Time ``rounds`` rounds of bare physics and of ``trials_per_round`` trials per mode."""
+    # Imported here: ``sct-sim bench trials --help`` imports none of what it measures.
+    from tqdm import tqdm
+
+    from sct_sim.benchmarks.sim import run_benchmark as bench_sim
+    from sct_sim.trials import TrialConfig, TrialRunner, trial_seeds
+
     runners = {m: TrialRunner(TrialConfig("cup-edge", "expert", sct)) for m, sct in MODES.items()}
     seeds = trial_seeds(0, rounds * trials_per_round)
     bare: list[float] = []
