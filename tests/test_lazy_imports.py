@@ -12,7 +12,8 @@ import pytest
 
 from sct_sim.lazy import _type_checking_imports, lazy_exports
 
-LAZY_PACKAGES = ("sct_sim.sim", "sct_sim.sct", "sct_sim.trials", "sct_sim.users")
+LAZY_PACKAGES = ("sct_sim.learning", "sct_sim.sim", "sct_sim.sct", "sct_sim.trials",
+                 "sct_sim.ui", "sct_sim.users")
 
 
 @pytest.mark.parametrize("name", LAZY_PACKAGES)
@@ -95,6 +96,44 @@ def test_trials_help_imports_no_simulation_or_learning():
         assert "--user" in help_text.getvalue() and "expert" in help_text.getvalue()
     """)
     assert _modules_after(code) & HEAVY == set()
+
+
+# What no ``--help`` may import: the simulation, the IK, the page, the compiled kernels, the
+# learning stack and the optional runners (issue #30: a help screen should not wait for them).
+HELP_HEAVY = HEAVY | {"mjviser", "numba", "trimesh", "ray", "daqp", "websockets", "matplotlib",
+                      "h5py", "torch"}
+#: Commands whose parser names a registry or table that lives beside numpy code (the pilots
+#: and correctors, the input profiles, the export formats): numpy is the one import allowed.
+NEEDS_NUMPY = {"trials", "sweep", "adapt", "teleop", "export"}
+
+
+def _help_argvs() -> list[list[str]]:
+    from sct_sim.cli import BENCHMARKS, COMMANDS
+
+    return [[], *([name] for name in COMMANDS), ["bench"],
+            *(["bench", name] for name in BENCHMARKS)]
+
+
+@pytest.mark.parametrize("argv", _help_argvs(), ids=lambda a: " ".join(a) or "sct-sim")
+def test_help_imports_no_heavy_package(argv):
+    # The real entry point in a fresh interpreter, as a user starts it.
+    out = subprocess.run(
+        [sys.executable, "-c", textwrap.dedent(f"""\
+            import runpy, sys
+            sys.argv = ["sct-sim", *{argv!r}, "--help"]
+            try:
+                runpy.run_module("sct_sim.cli", run_name="__main__")
+            except SystemExit as exc:
+                assert exc.code in (0, None), exc.code
+            print("MODULES", " ".join(sys.modules))
+        """)],
+        check=True, capture_output=True, text=True,
+    ).stdout
+    usage, modules = out.rsplit("MODULES ", 1)
+    assert usage.startswith("usage: sct-sim") and "--help" in usage
+    loaded = {m.split(".")[0] for m in modules.split()}
+    heavy = HELP_HEAVY if argv and argv[0] in NEEDS_NUMPY else HELP_HEAVY | {"numpy"}
+    assert loaded & heavy == set()
 
 
 def test_a_submodule_import_does_not_load_its_package_siblings():
