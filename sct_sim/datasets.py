@@ -41,8 +41,6 @@ from sct_sim.demos import Demo, DemoSet
 from sct_sim.errors import InvalidInputError
 from sct_sim.fileio import FileKind, read_head
 
-#: Dataset formats ``sct-sim export`` writes.
-FORMATS = ("robomimic",)
 HDF5_MAGIC = b"\x89HDF\r\n\x1a\n"
 #: What an HDF5 output may replace (:func:`sct_sim.fileio.check_outputs`).
 HDF5_FILE = FileKind("an HDF5 file", lambda p: read_head(p, 8) == HDF5_MAGIC)
@@ -131,4 +129,4 @@ def robomimic_bytes(
     return buf.getvalue()
 
 
-__all__ = ["FORMATS", "HDF5_FILE", "OBS_KEYS", "robomimic_bytes", "split"]
+__all__ = ["HDF5_FILE", "OBS_KEYS", "robomimic_bytes", "split"]

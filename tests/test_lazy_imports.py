@@ -103,8 +103,8 @@ def test_trials_help_imports_no_simulation_or_learning():
 HELP_HEAVY = HEAVY | {"mjviser", "numba", "trimesh", "ray", "daqp", "websockets", "matplotlib",
                       "h5py", "torch"}
 #: Commands whose parser names a registry or table that lives beside numpy code (the pilots
-#: and correctors, the input profiles, the export formats): numpy is the one import allowed.
-NEEDS_NUMPY = {"trials", "sweep", "adapt", "teleop", "export"}
+#: and correctors, the input profiles): numpy is the one import allowed.
+NEEDS_NUMPY = {"trials", "sweep", "adapt", "teleop"}
 
 
 def _help_argvs() -> list[list[str]]:

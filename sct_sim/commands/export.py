@@ -8,7 +8,6 @@ from typing import TYPE_CHECKING, Any
 
 from sct_sim import __version__
 from sct_sim.commands.argtypes import demo_file, float_in, int_in
-from sct_sim.datasets import FORMATS
 from sct_sim.errors import InvalidInputError
 from sct_sim.sim.scenarios import SCENARIOS
 
@@ -16,6 +15,9 @@ if TYPE_CHECKING:
     from sct_sim.demos import DemoSet
     from sct_sim.sim import Simulation
 
+#: Dataset formats written (:mod:`sct_sim.datasets`); here, not there, so that ``--help`` costs
+#: no numpy.
+FORMATS = ("robomimic",)
 #: Formats asked for that are not written, and why (the README says the same).
 ABSENT = {
     "lerobot": "LeRobot datasets are not written: the lerobot package pulls in PyTorch "
