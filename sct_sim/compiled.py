@@ -42,6 +42,7 @@ SOURCES = (
     "constraints/orientation.py",
     "constraints/projection.py",
     "constraints/sweep.py",
+    "sim/collision_limit.py",
     "sim/controller.py",
 )
 _PACKAGE = Path(__file__).resolve().parent

@@ -27,6 +27,8 @@ from collections.abc import Sequence
 import mujoco
 import numpy as np
 
+from sct_sim.compiled import compiled
+
 _BOX_LIKE = {
     int(mujoco.mjtGeom.mjGEOM_BOX): lambda s: s,
     int(mujoco.mjtGeom.mjGEOM_ELLIPSOID): lambda s: s,
@@ -58,6 +60,37 @@ def collision_pairs(
                 continue
             pairs.add((min(a, b), max(a, b)))
     return sorted(pairs)
+
+
+@compiled
+def _near_pairs(
+    xpos: np.ndarray, box_pairs: np.ndarray, box_geom: np.ndarray, box_rot_t: np.ndarray,
+    box_offset: np.ndarray, box_half: np.ndarray, box_reach2: np.ndarray,
+    ss_pairs: np.ndarray, ss_a: np.ndarray, ss_b: np.ndarray, ss_reach2: np.ndarray,
+    out: np.ndarray,
+) -> int:  # fmt: skip
+    """Writes into ``out`` the pairs (box pairs in order, then sphere pairs) whose bounding
+    test cannot rule out ``detection``; returns how many."""
+    n = 0
+    for r in range(box_geom.shape[0]):
+        g = box_geom[r]
+        gap2 = 0.0
+        for a in range(3):
+            local = (box_rot_t[r, a, 0] * xpos[g, 0] + box_rot_t[r, a, 1] * xpos[g, 1]
+                     + box_rot_t[r, a, 2] * xpos[g, 2] - box_offset[r, a])  # fmt: skip
+            outside = abs(local) - box_half[r, a]
+            if outside > 0.0:
+                gap2 += outside * outside
+        if gap2 < box_reach2[r]:
+            out[n] = box_pairs[r]
+            n += 1
+    for r in range(ss_a.shape[0]):
+        a, b = ss_a[r], ss_b[r]
+        dx, dy, dz = xpos[a, 0] - xpos[b, 0], xpos[a, 1] - xpos[b, 1], xpos[a, 2] - xpos[b, 2]
+        if dx * dx + dy * dy + dz * dz < ss_reach2[r]:
+            out[n] = ss_pairs[r]
+            n += 1
+    return n
 
 
 class CollisionRows:
@@ -107,34 +140,21 @@ class CollisionRows:
                 spheres.append((k, a, b))
             else:
                 self._always.append(k)
-        # Sphere against box, for all such pairs at once: with a box's frame (R, o) and half
-        # sizes h, the centre c is  max(|R^T (c - o)| - h, 0)  away from the box per axis,
-        # which is  max(A c - b, 0)  over the two signs: one matrix A for all pairs.
-        # The centres are read as one block of geom_xpos (a view, no gather), from the first
-        # moving geom to the last; the columns of the geoms between stay zero.
-        movers = sorted({g for _, g, *_ in box})
-        self._block = slice(movers[0], movers[-1] + 1) if movers else slice(0, 0)
-        slot = {g: g - self._block.start for g in movers}
-        n_box = len(box)
-        self._to_box = np.zeros((6 * n_box, 3 * (self._block.stop - self._block.start)))
-        self._box_bound = np.zeros(6 * n_box)
-        self._box_sum = np.zeros((n_box, 6 * n_box))
-        for row, (_, g, rot_t, offset, half_size) in enumerate(box):
-            for sign, first in ((1.0, 6 * row), (-1.0, 6 * row + 3)):
-                cols = slice(3 * slot[g], 3 * slot[g] + 3)
-                self._to_box[first : first + 3, cols] = sign * rot_t
-                self._box_bound[first : first + 3] = sign * offset + half_size
-            self._box_sum[row, 6 * row : 6 * row + 6] = 1.0
-        self._box_reach2 = (model.geom_rbound[[g for _, g, *_ in box]] + self.detection) ** 2
-        self._box_pairs = np.array([k for k, *_ in box], dtype=int)
-        self._outside = np.empty(6 * n_box)
-        self._gap2 = np.empty(n_box)
-        # Sphere against sphere, both moving.
-        self._ss_pairs = np.array([k for k, _, _ in spheres], dtype=int)
-        self._ss_a = np.array([a for _, a, _ in spheres], dtype=int)
-        self._ss_b = np.array([b for _, _, b in spheres], dtype=int)
+        # Sphere against box: with a box's frame (R, o) and half sizes h, the centre c is
+        # max(|R^T c - R^T o| - h, 0) away from the box per axis; sphere against sphere, both
+        # moving: the centres' distance. One compiled pass over both lists (_near_pairs).
+        self._box_pairs = np.array([k for k, *_ in box], dtype=np.int64)
+        self._box_geom = np.array([g for _, g, *_ in box], dtype=np.int64)
+        self._box_rot_t = np.array([r for *_, r, _, _ in box], dtype=float).reshape(-1, 3, 3)
+        self._box_offset = np.array([o for *_, o, _ in box], dtype=float).reshape(-1, 3)
+        self._box_half = np.array([h for *_, h in box], dtype=float).reshape(-1, 3)
+        self._box_reach2 = (model.geom_rbound[self._box_geom] + self.detection) ** 2
+        self._ss_pairs = np.array([k for k, _, _ in spheres], dtype=np.int64)
+        self._ss_a = np.array([a for _, a, _ in spheres], dtype=np.int64)
+        self._ss_b = np.array([b for _, _, b in spheres], dtype=np.int64)
         reach = model.geom_rbound[self._ss_a] + model.geom_rbound[self._ss_b] + self.detection
         self._ss_reach2 = reach**2
+        self._near = np.empty(len(box) + len(spheres), dtype=np.int64)
         self._fromto = np.empty(6)
         self._jac1 = np.empty((3, model.nv))
         self._jac2 = np.empty((3, model.nv))
@@ -144,21 +164,12 @@ class CollisionRows:
     def candidates(self, data: mujoco.MjData) -> list[int]:
         """Indices of the pairs that may be within ``detection`` (a superset of those that
         are): the others are provably farther apart."""
-        near = list(self._always)
-        if len(self._box_pairs):
-            outside, gap2 = self._outside, self._gap2
-            np.dot(self._to_box, data.geom_xpos[self._block].reshape(-1), outside)
-            np.subtract(outside, self._box_bound, outside)
-            np.maximum(outside, 0.0, out=outside)
-            np.multiply(outside, outside, outside)
-            np.dot(self._box_sum, outside, gap2)
-            hits = (gap2 < self._box_reach2).nonzero()[0]
-            if len(hits):
-                near.extend(self._box_pairs[hits].tolist())
-        if len(self._ss_pairs):
-            diff = data.geom_xpos[self._ss_a] - data.geom_xpos[self._ss_b]
-            near.extend(self._ss_pairs[(diff * diff).sum(1) < self._ss_reach2].tolist())
-        return near
+        n = _near_pairs(
+            data.geom_xpos, self._box_pairs, self._box_geom, self._box_rot_t, self._box_offset,
+            self._box_half, self._box_reach2, self._ss_pairs, self._ss_a, self._ss_b,
+            self._ss_reach2, self._near,
+        )  # fmt: skip
+        return self._always + self._near[:n].tolist()
 
     def rows(self, data: mujoco.MjData, dt: float) -> tuple[np.ndarray, np.ndarray]:
         """``(G, h)`` with ``G dq <= h`` for every pair within ``detection``; (0, nv) and (0,)
