@@ -43,6 +43,7 @@ SOURCES = (
     "constraints/projection.py",
     "constraints/sweep.py",
     "sim/collision_limit.py",
+    "sim/contacts.py",
     "sim/controller.py",
 )
 _PACKAGE = Path(__file__).resolve().parent

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
+from sct_sim.compiled import compiled
 from sct_sim.errors import InvalidInputError
 
 
@@ -55,6 +56,22 @@ CONTACT_GROUPS: dict[str, tuple[str, str]] = {
 }
 
 
+@compiled
+def _touching(
+    geom: np.ndarray, ncon: int, bits: np.ndarray, first: np.ndarray, second: np.ndarray
+) -> int:
+    """Bit i set when a contact among the first ``ncon`` rows of ``geom`` (geom1, geom2) joins
+    a geom of group bits ``first[i]`` and one of ``second[i]`` (either way round)."""
+    touching = 0
+    for c in range(ncon):
+        p, q = bits[geom[c, 0]], bits[geom[c, 1]]
+        for i in range(first.shape[0]):
+            x, y = first[i], second[i]
+            if (p & x and q & y) or (p & y and q & x):
+                touching |= 1 << i
+    return touching
+
+
 class ContactGroups:
     """A model's geom groups, and which of them touch in a data.
 
@@ -81,43 +98,28 @@ class ContactGroups:
             "right": body_geoms("finger_right"),
             "person": body_geoms(*(b for b in ("person", "head") if b in names)),
         }
-        # One bit per group and geom, as a Python list: touching() loops over the few active
-        # contacts in Python, which is faster than numpy for ncon ~ 10.
+        # One bit per group and geom; touching() reads them in a compiled loop over the contacts.
         self._bit = {k: 1 << i for i, k in enumerate(self._groups)}
-        bits = np.zeros(m.ngeom, dtype=int)
+        bits = np.zeros(m.ngeom, dtype=np.int64)
         for k, ids in self._groups.items():
             bits[ids] |= self._bit[k]
+        self._bits_array = bits
         self._geom_bits: list[int] = bits.tolist()
-        self._pair_flags: dict[tuple[int, int], int] = {}  # see touching()
+        self._first = np.array([self._bit[x] for x, _ in CONTACT_GROUPS.values()], dtype=np.int64)
+        self._second = np.array([self._bit[y] for _, y in CONTACT_GROUPS.values()], dtype=np.int64)
         self._contacts_of: dict[int, Contacts] = {}
 
     def touching(self, data: mujoco.MjData) -> Contacts:
         """Which groups are in contact in ``data`` (its contacts from the last step)."""
-        bits = self._geom_bits
-        touching = 0
-        for g1, g2 in data.contact.geom[: data.ncon].tolist():
-            pair = (bits[g1], bits[g2])
-            found = self._pair_flags.get(pair)
-            if found is None:
-                found = self._pair_flags[pair] = self._flags(*pair)
-            touching |= found
+        touching = _touching(
+            data.contact.geom, data.ncon, self._bits_array, self._first, self._second
+        )
         seen = self._contacts_of.get(touching)
         if seen is None:  # Contacts is immutable: one instance per set of touching groups
             seen = self._contacts_of[touching] = Contacts(
                 **{name: bool(touching >> i & 1) for i, name in enumerate(CONTACT_GROUPS)}
             )
         return seen
-
-    def _flags(self, p: int, q: int) -> int:
-        """Bit i set when geoms of group bits ``p`` and ``q`` touching is the i-th field of
-        :data:`CONTACT_GROUPS` (either way round)."""
-        b = self._bit
-        out = 0
-        for i, (x, y) in enumerate(CONTACT_GROUPS.values()):
-            bx, by = b[x], b[y]
-            if (p & bx and q & by) or (p & by and q & bx):
-                out |= 1 << i
-        return out
 
     def geom_ids(self, group: str) -> np.ndarray:
         """Geom ids of a group (see the class docstring), a copy.
