@@ -95,7 +95,15 @@ def cache_folder(candidates: list[Path], digest: str) -> Path | None:
     return None
 
 
-_FOLDER = cache_folder(_candidates(), source_digest())
+def _folder() -> Path | None:
+    try:
+        digest = source_digest()
+    except OSError:  # sources not readable as files (a zipped install): no cache
+        return None
+    return cache_folder(_candidates(), digest)
+
+
+_FOLDER = _folder()
 
 
 def as_float_array(a: object) -> np.ndarray:
