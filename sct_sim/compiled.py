@@ -84,18 +84,19 @@ def cache_folder(candidates: list[Path], digest: str) -> Path | None:
         folder = base / digest
         if not _writable(folder):
             continue
-        os.utime(folder)  # in use: not stale for other versions sharing this cache
-        for old in base.iterdir():
-            try:
+        try:
+            os.utime(folder)  # in use: not stale for other versions sharing this cache
+            for old in base.iterdir():
                 if old.name != digest and time.time() - old.stat().st_mtime > _STALE_S:
                     shutil.rmtree(old, ignore_errors=True)
-            except OSError:
-                pass
+        except OSError:
+            pass  # tidying is optional
         return folder
     return None
 
 
 def _folder() -> Path | None:
+    """The cache folder of this installation's sources, or None (no cache)."""
     try:
         digest = source_digest()
     except OSError:  # sources not readable as files (a zipped install): no cache
@@ -107,9 +108,9 @@ _FOLDER = _folder()
 
 
 def as_float_array(a: object) -> np.ndarray:
-    """``a`` as the compiled functions take arrays: C-ordered, writable float64 (numba would
-    compile a second version of each function for a read-only or differently laid out array);
-    ``a`` itself when it already is one (the tick's path: no copy)."""
+    """``a`` as the compiled functions take arrays: a plain C-ordered, writable float64 ndarray
+    (numba would compile a second version of each function for a read-only or differently laid
+    out array); ``a`` itself when it already is one (the tick's path: no copy)."""
     if (
         type(a) is np.ndarray
         and a.dtype == np.float64

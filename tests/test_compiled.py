@@ -56,3 +56,38 @@ def test_without_a_cache_folder_functions_still_compile(monkeypatch):
 
     assert twice(np.float64(1.5)) == 3.0
     assert not twice._cache_hits and type(twice._cache).__name__ == "NullCache"
+
+
+def test_unreadable_sources_mean_no_cache_not_a_failed_import(monkeypatch):
+    def unreadable(package=None):
+        raise OSError("not a folder")
+
+    monkeypatch.setattr(compiled, "source_digest", unreadable)
+    assert compiled._folder() is None
+
+
+def test_touching_names_the_groups_in_contact_and_compiles_once():
+    """Against the groups' geom lists, on random contact lists of 0, 1 and 6 rows given as
+    MuJoCo gives them (a strided view from two contacts on, contiguous below): the same flags,
+    and one compiled version of the loop whatever the layout."""
+    from types import SimpleNamespace
+
+    from sct_sim.sim import load_scenario
+    from sct_sim.sim.contacts import CONTACT_GROUPS, ContactGroups, _touching
+
+    sim = load_scenario("drink")  # with a person: every group has geoms
+    groups = ContactGroups(sim.model)
+    members = {name: set(groups.geom_ids(name).tolist()) for name in
+               {g for pair in CONTACT_GROUPS.values() for g in pair}}  # fmt: skip
+    rng = np.random.default_rng(0)
+    for n in [0, 1, 6] * 40:
+        rows = np.zeros((n, 5), dtype=np.int32)
+        rows[:, :2] = rng.integers(0, sim.model.ngeom, (n, 2))
+        data = SimpleNamespace(contact=SimpleNamespace(geom=rows[:, :2]), ncon=n)
+        got = groups.touching(data)
+        for flag, (x, y) in CONTACT_GROUPS.items():
+            x_set, y_set = members[x], members[y]
+            want = any((a in x_set and b in y_set) or (a in y_set and b in x_set)
+                       for a, b in rows[:, :2].tolist())  # fmt: skip
+            assert getattr(got, flag) == want, (flag, rows[:, :2])
+    assert len(_touching.signatures) == 1, _touching.signatures

@@ -57,13 +57,11 @@ CONTACT_GROUPS: dict[str, tuple[str, str]] = {
 
 
 @compiled
-def _touching(
-    geom: np.ndarray, ncon: int, bits: np.ndarray, first: np.ndarray, second: np.ndarray
-) -> int:
-    """Bit i set when a contact among the first ``ncon`` rows of ``geom`` (geom1, geom2) joins
-    a geom of group bits ``first[i]`` and one of ``second[i]`` (either way round)."""
+def _touching(geom: np.ndarray, bits: np.ndarray, first: np.ndarray, second: np.ndarray) -> int:
+    """Bit i set when a contact (a row geom1, geom2 of ``geom``) joins a geom of group bits
+    ``first[i]`` and one of ``second[i]`` (either way round)."""
     touching = 0
-    for c in range(ncon):
+    for c in range(geom.shape[0]):
         p, q = bits[geom[c, 0]], bits[geom[c, 1]]
         for i in range(first.shape[0]):
             x, y = first[i], second[i]
@@ -111,9 +109,10 @@ class ContactGroups:
 
     def touching(self, data: mujoco.MjData) -> Contacts:
         """Which groups are in contact in ``data`` (its contacts from the last step)."""
-        touching = _touching(
-            data.contact.geom, data.ncon, self._bits_array, self._first, self._second
-        )
+        # A C-ordered copy: MuJoCo's view is strided from two contacts on and would compile a
+        # second version of _touching.
+        geom = np.ascontiguousarray(data.contact.geom[: data.ncon])
+        touching = _touching(geom, self._bits_array, self._first, self._second)
         seen = self._contacts_of.get(touching)
         if seen is None:  # Contacts is immutable: one instance per set of touching groups
             seen = self._contacts_of[touching] = Contacts(
