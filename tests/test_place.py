@@ -90,6 +90,11 @@ def test_queries_far_beyond_any_reach_are_refused_in_one_line():
                 query(p)
             with pytest.raises(InvalidInputError, match="expected finite coordinates within"):
                 query(np.stack([np.zeros(3), p]))
+    for query in (gc.project, gc.contains, gc.closest):
+        with pytest.raises(InvalidInputError, match=r"^p: expected numbers, got could not convert"):
+            query([[0.0, 0.1, "a"]])
+    with pytest.raises(InvalidInputError, match=r"^quaternions: expected numbers"):
+        gc.orientation(np.zeros(3), [["x"] * 4] * 20)
     # Up to the limit every projection is admissible.
     rng = np.random.default_rng(5)
     p = rng.normal(size=(3000, 3))

@@ -44,7 +44,10 @@ _RANGE = f"expected finite coordinates within ±{MAX_COORDINATE_M:g} m"
 def _as_points(p: ArrayLike, name: str = "p") -> np.ndarray:
     if type(p) is np.ndarray and p.dtype is _F64 and p.shape == (3,):
         return p  # hot path: the range is checked on the floats in _floats
-    arr = np.asarray(p, dtype=float)
+    try:
+        arr = np.asarray(p, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise InvalidInputError(f"{name}: expected numbers, got {exc}") from None
     if not (arr.shape == (3,) or (arr.ndim == 2 and arr.shape[1] == 3)):
         raise InvalidInputError(f"{name}: expected shape (3,) or (K, 3), got shape {arr.shape}")
     within = np.abs(arr) <= MAX_COORDINATE_M  # False also for NaN

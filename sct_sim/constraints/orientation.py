@@ -78,7 +78,10 @@ def orientation_at(s: ArrayLike, quaternions: ArrayLike, n: int) -> np.ndarray:
     Returns:
         Unit quaternion(s), scalar-last: (4,) for one s, ``s.shape + (4,)`` for an array.
     """
-    quat = as_float_array(quaternions)
+    try:
+        quat = as_float_array(quaternions)
+    except (TypeError, ValueError) as exc:
+        raise InvalidInputError(f"quaternions: expected numbers, got {exc}") from None
     if n < 2 or quat.shape != (n, 4) or not _finite(quat):
         raise InvalidInputError(
             f"quaternions: expected finite shape ({n}, 4), got shape {quat.shape}"
