@@ -102,3 +102,21 @@ def test_queries_far_beyond_any_reach_are_refused_in_one_line():
     p /= np.abs(p).max(1, keepdims=True)
     assert gc.contains(gc.project(p)).all()
     assert all(gc.contains(gc.project(q)) for q in p[:300])
+
+
+def test_a_cylinder_sent_through_an_object_store_gets_writable_arrays():
+    """Ray hands arrays back read-only; the compiled searches would compile a second version of
+    every function for them, so unpickling makes the packed geometry writable again."""
+    import pickle
+
+    line = np.stack([np.linspace(0, 0.3, 20), np.zeros(20), np.zeros(20)], 1)
+    gc = GeneralizedCylinder.from_distribution(line, np.tile(np.eye(3) * 1e-4, (20, 1, 1)))
+    state = pickle.loads(pickle.dumps(gc._planes.__dict__))
+    for value in state.values():
+        value.flags.writeable = False
+    planes = type(gc._planes).__new__(type(gc._planes))
+    planes.__setstate__(state)
+    assert planes.planes.flags.writeable and planes.segments.flags.writeable
+    np.testing.assert_array_equal(planes.planes, gc._planes.planes)
+    copy = pickle.loads(pickle.dumps(gc))
+    np.testing.assert_array_equal(copy.project(line + 0.05), gc.project(line + 0.05))
