@@ -17,7 +17,7 @@ threadpool_limits(limits=1)  # (in case a plugin loaded numpy's BLAS before this
 
 
 def pytest_configure(config):
-    """The order of the xdist groups is chosen below (browser, then slow ones first): xdist's
+    """The order of the xdist groups is chosen below (browser, plain, then slow): xdist's
     own reorder (by number of tests per group, on by default) would put them mid-queue."""
     if getattr(config.option, "dist", "no") == "loadgroup":
         config.option.loadscopereorder = False
@@ -38,28 +38,33 @@ def shares_a_fixture(item) -> bool:
 def pytest_collection_modifyitems(config, items):
     """Groups for pytest-xdist's ``--dist loadgroup`` (the README's test command), made in each
     worker (xdist sets a worker's ``dist`` to "no"; its ``loadgroup`` says which mode runs): a
-    module's tests that share a module fixture (a served session, a browser, a scene) run in
-    one worker, so that it is set up once; the Ray tests run in one worker, one after another
-    (two local Rays at once would each take the machine's CPUs); every other test goes to
-    whichever worker is free. The longest groups go first, each keeping its tests' order: the
-    browser modules, then those with slow tests (started last, a browser module kept one
-    worker busy alone)."""
+    module's tests that share a module fixture (a served session, a scene) run in one worker,
+    so that it is set up once; the Ray tests run in one worker, one after another (two local
+    Rays at once would each take the machine's CPUs); so do all the browser tests, so that at
+    most one headless Chromium draws at a time; every other test goes to whichever worker is
+    free. The order: the browser tests first (the longest group), then the plain tests, the
+    slow and Ray ones last, each group keeping its tests' order. A tab drawing with software
+    WebGL and its session's sim take what CPU they can while the tab is open: with both
+    browser modules at once, or beside the multi-process slow tests, each took longer and the
+    machine more CPU (the whole suite 286 s and 572 core-s → 259 s and 483 core-s)."""
     if not getattr(config.option, "loadgroup", False):  # not an xdist worker of loadgroup
         return
     group_of = {}
     for item in items:
         if item.get_closest_marker("ray"):
             group_of[item] = "ray"
+        elif item.get_closest_marker("browser"):
+            group_of[item] = "browser"
         elif shares_a_fixture(item):
             group_of[item] = item.nodeid.split("::")[0]
         else:
             continue
         item.add_marker(pytest.mark.xdist_group(group_of[item]))
-    rank: dict[str, int] = {}  # per group (or lone test): 0 browser, 1 slow, 2 the rest
+    rank: dict[str, int] = {}  # per group (or lone test): 0 browser, 1 plain, 2 slow or Ray
     for item in items:
         unit = group_of.get(item, item.nodeid)
         mine = 0 if item.get_closest_marker("browser") else \
-            1 if item.get_closest_marker("slow") else 2
+            2 if item.get_closest_marker("slow") or item.get_closest_marker("ray") else 1
         rank[unit] = min(rank.get(unit, 2), mine)
     items.sort(key=lambda item: rank[group_of.get(item, item.nodeid)])  # stable
 
