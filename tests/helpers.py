@@ -4,6 +4,9 @@ where it is used."""
 
 import contextlib
 import http.client
+import os
+import subprocess
+import sys
 import threading
 import time
 from pathlib import Path
@@ -21,6 +24,30 @@ TAP_CM: list[tuple[float, float, float]] = []
 #: A held key in the browser tests (tests/test_ui_browser_input.py): (cm the target moved while
 #: held, s held, cm it moved after the key-up).
 KEY_CM: list[tuple[float, float, float]] = []
+
+#: The runnable examples (tests/test_examples.py runs each one).
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+
+
+def run_example(name: str, *argv: str, cwd: Path) -> str:
+    """Run ``examples/NAME --small ARGV`` as a user would (a fresh process, from ``cwd``);
+    what it printed."""
+    env = dict(os.environ)
+    env.setdefault("MUJOCO_GL", "egl")
+    proc = subprocess.run(
+        [sys.executable, str(EXAMPLES / name), "--small", *argv],
+        cwd=cwd, env=env, capture_output=True, text=True, timeout=900,
+    )
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    return proc.stdout
+
+
+def check_sweep_example(tmp_path: Path, *argv: str) -> None:
+    """examples/04_sweep_ray.py sweeps its two cells, with and without the SCT."""
+    out = run_example("04_sweep_ray.py", "--out", str(tmp_path / "sweep"), *argv, cwd=tmp_path)
+    assert "none (baseline)" in out and "assets/sct/pick_cup.json" in out
+    assert (tmp_path / "sweep" / "summary.json").is_file()
+
 
 #: Where tests keep the teleop app's two browsers.
 PILOT, WATCHER = 7, 9

@@ -2,26 +2,12 @@
 folder), at its --small size, and prints what its docstring promises."""
 
 import importlib.util
-import os
-import subprocess
-import sys
-from pathlib import Path
 
 import pytest
+from helpers import EXAMPLES, check_sweep_example
+from helpers import run_example as run
 
-EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 pytestmark = pytest.mark.slow
-
-
-def run(name: str, *argv: str, cwd: Path) -> str:
-    env = dict(os.environ)
-    env.setdefault("MUJOCO_GL", "egl")
-    proc = subprocess.run(
-        [sys.executable, str(EXAMPLES / name), "--small", *argv],
-        cwd=cwd, env=env, capture_output=True, text=True, timeout=900,
-    )
-    assert proc.returncode == 0, proc.stderr[-3000:]
-    return proc.stdout
 
 
 def test_every_example_is_tested():
@@ -52,12 +38,10 @@ def test_03_adapt(tmp_path):
     assert "unadapted SCT  0/2 picked" in out and "adapted SCT    2/2 picked" in out
 
 
-@pytest.mark.ray
+@pytest.mark.skipif(importlib.util.find_spec("ray") is not None,
+                    reason="with Ray, tests/test_sweep_ray.py runs it on the module's Ray")
 def test_04_sweep_ray(tmp_path):
-    extra = [] if importlib.util.find_spec("ray") else ["--executor", "pool"]
-    out = run("04_sweep_ray.py", "--out", str(tmp_path / "sweep"), *extra, cwd=tmp_path)
-    assert "none (baseline)" in out and "assets/sct/pick_cup.json" in out
-    assert (tmp_path / "sweep" / "summary.json").is_file()
+    check_sweep_example(tmp_path, "--executor", "pool")
 
 
 def test_05_custom_page(tmp_path):

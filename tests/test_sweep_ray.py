@@ -1,11 +1,13 @@
 """The Ray executor (issue #13): the same records as the process pool, and a tiny sweep
 through a local Ray with 2 CPUs. Skipped when Ray is not installed (``pip install '.[ray]'``).
 
-One local Ray is started for the module (its startup costs several seconds)."""
+One local Ray is started for the module (its startup costs several seconds), as the sweep
+command starts one; the example connects to it at its address."""
 
 import json
 
 import pytest
+from helpers import check_sweep_example
 
 pytestmark = pytest.mark.ray
 ray = pytest.importorskip("ray")
@@ -38,9 +40,20 @@ def test_a_ray_address_where_nothing_listens_is_one_line(tmp_path, capsys):
 
 @pytest.fixture(scope="module")
 def local_ray():
-    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
-    yield
-    ray.shutdown()
+    """A local Ray of 2 CPUs, started by the executor as ``sweep --executor ray`` starts it
+    (no address: it owns the Ray) and stopped by its ``close``."""
+    owner = RayExecutor(2)
+    assert ray.is_initialized() and owner.workers == 2
+    yield owner
+    owner.close()
+    assert not ray.is_initialized()  # the executor stops the Ray it started
+
+
+def test_the_sweep_example_runs_on_a_cluster_at_its_address(local_ray, tmp_path):
+    """examples/04_sweep_ray.py, in its own process, on the module's Ray as on a cluster that
+    ``ray start --head`` started (its ``--address``; a second start of a local Ray for the
+    example alone cost ~8 s of CPU)."""
+    check_sweep_example(tmp_path, "--address", ray.get_runtime_context().gcs_address)
 
 
 def test_ray_gives_the_same_records_as_this_process(local_ray):
