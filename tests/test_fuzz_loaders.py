@@ -151,6 +151,8 @@ def mutated_arrays(draw):
         arr = np.array(arrays[key])
         if op in ("value", "dtype") and (arr.dtype.kind not in "iufb" or arr.size == 0):
             op = "delete"  # an earlier round made it text or objects
+        if op == "shape" and (arr.ndim == 0 or arr.size == 0):
+            op = "delete"  # an earlier round made it a scalar or empty: no rows to cut
         if op == "value":
             flat = arr.reshape(-1).astype(float)
             i = draw(st.integers(0, flat.size - 1))
