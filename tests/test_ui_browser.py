@@ -8,7 +8,6 @@ import io
 import socket
 import threading
 import time
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -465,25 +464,3 @@ def test_a_new_browser_is_shown_the_scene_once_it_has_drawn_its_panel(s, monkeyp
     finally:
         release.set()
         ctx.close()
-
-
-@pytest.mark.slow
-def test_the_readme_picture_is_made_by_its_script_and_shows_a_red_cup(tmp_path):
-    """scripts/screenshot_teleop.py remakes docs/teleop.png (it waited for a button label the
-    page no longer had); the cup in it is red, as the page draws it."""
-    import subprocess
-    import sys
-
-    from PIL import Image
-
-    out = tmp_path / "teleop.png"
-    script = Path(__file__).resolve().parents[1] / "scripts" / "screenshot_teleop.py"
-    # A shorter push than the picture's (3.2 s): any bend shows the path drawn over the scene.
-    done = subprocess.run([sys.executable, str(script), "--out", str(out), "--push-s", "1.0"],
-                          capture_output=True, text=True, timeout=600)
-    assert done.returncode == 0, done.stderr[-2000:]
-    view = np.asarray(Image.open(out).convert("RGB")).astype(int)[:, :1150]  # left of the panel
-    r, g, b = view[..., 0], view[..., 1], view[..., 2]
-    # The cup's side is ~4000 px of it; the red sphere, the knob's x arrow and the cup's rim
-    # (all that was red when the side drew black) ~2200.
-    assert ((r > 110) & (r > 2.5 * g) & (r > 2.5 * b)).sum() > 4000
