@@ -164,11 +164,12 @@ def run_ticks(app, seconds=0.3):
 #: are of CSS pixels, the scene is upscaled.
 PAGE_DPR = 0.5
 PAGE_FPS = 5
-#: An init script: ``requestAnimationFrame`` callbacks run at most FPS times a second (all
-#: those due together, as the browser runs them). viser draws, and applies the messages it
-#: receives, in animation frames; the page script polls the gamepad in them.
+#: An init script: ``requestAnimationFrame`` callbacks run at most ``window.__sctFps`` times a
+#: second (all those due together, as the browser runs them; a test may change the rate, see
+#: :meth:`Session.frame_rate`). viser draws, and applies the messages it receives, in
+#: animation frames; the page script polls the gamepad in them.
 FRAME_CAP = """(() => {
-  const FPS = %s;
+  window.__sctFps = %s;
   const raf = window.requestAnimationFrame.bind(window);
   let due = new Map(), next = 1, scheduled = false, last = -Infinity;
   const run = (t) => {
@@ -182,7 +183,7 @@ FRAME_CAP = """(() => {
     due.set(next, callback);
     if (!scheduled) {
       scheduled = true;
-      const wait = last + 1000 / FPS - performance.now();
+      const wait = last + 1000 / window.__sctFps - performance.now();
       if (wait > 0) setTimeout(() => raf(run), wait); else raf(run);
     }
     return next++;
@@ -213,6 +214,16 @@ class Session:
         if self.init_script is not None:  # run in every page before the page's own scripts
             ctx.add_init_script(self.init_script)
         return ctx
+
+    @contextlib.contextmanager
+    def frame_rate(self, tab, fps):
+        """Within the block ``tab`` runs its animation frames (draws, and polls a gamepad) up to
+        ``fps`` times a second, then the session's rate again."""
+        tab.evaluate(f"window.__sctFps = {float(fps)}")
+        try:
+            yield
+        finally:
+            tab.evaluate(f"window.__sctFps = {float(self.fps)}")
 
     def open_tab(self, width=800, height=600, drawn=True):
         """A new browser on the page, once it is usable: connected, its panel and (if

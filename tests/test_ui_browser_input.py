@@ -23,13 +23,25 @@ navigator.getGamepads = () => [{
 """
 
 
+#: Animation frames a second while a test moves the fake gamepad (helpers.PAGE_FPS otherwise:
+#: each frame the arm moves in costs Chromium ~0.1 s of CPU): the page script polls the
+#: gamepad in its animation frames, and the calibration's sweep holds each limit for 0.25 s.
+#: Keys and hold buttons are sent from their events, not in frames.
+GAMEPAD_FPS = 10
+
+
 @pytest.fixture(scope="module")
 def s():
-    # 10 frames a second (not helpers.PAGE_FPS): the page script polls the gamepad in its
-    # animation frames, and the calibration's sweep holds each limit for 0.25 s.
-    with session_in_chromium(FAKE_GAMEPAD, fps=10) as session:
+    with session_in_chromium(FAKE_GAMEPAD) as session:
         wait_until(lambda: session.app.inputs.paired(session.pilot), 30, "the input channel")
         yield session
+
+
+@pytest.fixture
+def gamepad_frames(s):
+    """The test moves the fake gamepad: the pilot's tab polls it GAMEPAD_FPS times a second."""
+    with s.frame_rate(s.tab, GAMEPAD_FPS):
+        yield
 
 
 def target(app):
@@ -94,7 +106,7 @@ def test_a_held_key_moves_continuously_and_stops_within_a_tick_of_key_up(s, seco
             assert np.all(rises >= 0) and np.count_nonzero(rises) > len(rises) // 2, samples
 
 
-def test_a_gamepad_drives_the_arm_and_its_button_grasps(s):
+def test_a_gamepad_drives_the_arm_and_its_button_grasps(s, gamepad_frames):
     s.reset()
     app = s.app
     s.tab.bring_to_front()
@@ -276,7 +288,8 @@ SWEEP = """async ([limits, rest]) => {
 }"""
 
 
-def test_calibrating_the_browser_gamepad_saves_the_sweeps_profile(s, tmp_path, monkeypatch):
+def test_calibrating_the_browser_gamepad_saves_the_sweeps_profile(s, gamepad_frames, tmp_path,
+                                                                  monkeypatch):
     """Calibrate in the page (#27 item 2): the fake gamepad swept to its limits and let go
     gives a saved profile whose ranges, centre and dead zone are the sweep's, named with its
     absolute path in the notice, loaded by load_profile (what --profile reads); the arm holds
