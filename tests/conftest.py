@@ -45,8 +45,9 @@ def pytest_collection_modifyitems(config, items):
     free. The order: the browser tests first (the longest group), then the plain tests, the
     slow and Ray ones last, each group keeping its tests' order. A tab drawing with software
     WebGL and its session's sim take what CPU they can while the tab is open: with both
-    browser modules at once, or beside the multi-process slow tests, each took longer and the
-    machine more CPU (the whole suite 286 s and 572 core-s → 259 s and 483 core-s)."""
+    browser modules at once, or beside the multi-process slow tests, each took longer and
+    spent more CPU (the whole suite, -n 2 on the idle machine: 286 s → 257–263 s; docs/notes.md,
+    *Test suite*)."""
     if not getattr(config.option, "loadgroup", False):  # not an xdist worker of loadgroup
         return
     group_of = {}
