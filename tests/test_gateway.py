@@ -52,8 +52,9 @@ def gateway(viser_port, request):
 def test_loopback_names_and_tokens():
     assert all(map(is_loopback, ["127.0.0.1", "127.3.2.1", "localhost", "::1", "[::1]"]))
     assert not any(map(is_loopback, ["0.0.0.0", "::", "10.0.0.1", "example.org", ""]))
-    assert check_token("a.b_c~d-9") == "a.b_c~d-9"
-    for bad in ["", "x" * 257, "a b", "a;b", "a=b", "é"]:
+    assert check_token("a.b_c~d-9" * 2) == "a.b_c~d-9" * 2
+    assert check_token("x" * 16) == "x" * 16 and check_token("x" * 256) == "x" * 256
+    for bad in ["", "x", "x" * 15, "x" * 257, "a b" * 8, "a;b" * 8, "a=b" * 8, "é" * 16]:
         with pytest.raises(InvalidInputError):
             check_token(bad)
 
@@ -479,9 +480,10 @@ def test_the_command_on_loopback_opens_as_the_readme_says_and_warns_without_a_to
 
 
 @pytest.mark.parametrize("flags, message", [
-    (["--token", "a b"], "argument --token: a token may have letters"),
-    (["--token", ""], "argument --token: a token has 1 to 256 characters"),
-    (["--token", "x", "--no-token"], "not allowed with argument --token"),
+    (["--token", "a b" * 8], "argument --token: a token may have letters"),
+    (["--token", ""], "argument --token: a token has 16 to 256 characters, got 0"),
+    (["--token", "x"], "argument --token: a token has 16 to 256 characters, got 1"),
+    (["--token", "x" * 16, "--no-token"], "not allowed with argument --token"),
     (["--max-browsers", "0"], "argument --max-browsers: expected an integer in [1, 64]"),
     (["--max-record-s", "1e9"], "argument --max-record-s: expected a number in (0, 3600]"),
 ])

@@ -33,6 +33,10 @@ TOKEN_PARAM = "token"
 #: Characters a token may have (URL-safe without escaping, and safe in a cookie) and its length.
 TOKEN_CHARS = frozenset(string.ascii_letters + string.digits + "-._~")
 MAX_TOKEN_LENGTH = 256
+#: Shortest token a user may choose: 16 of the 66 characters hold ~96 bits (as many as a
+#: 1e6-guesses-a-second attacker needs 1e15 years to try), where a token of a few characters is
+#: guessed within the gateway's request allowance in minutes. new_token() makes 32.
+MIN_TOKEN_LENGTH = 16
 
 
 def is_loopback(host: str) -> bool:
@@ -70,15 +74,16 @@ def reachable_host(host: str) -> str:
 
 
 def check_token(text: str) -> str:
-    """A token given by the user, checked: 1 to 256 characters of ``A-Z a-z 0-9 - . _ ~``.
+    """A token given by the user, checked: 16 to 256 characters of ``A-Z a-z 0-9 - . _ ~``.
 
     Raises:
-        InvalidInputError: The token is empty, too long or has another character (it would
-            need escaping in the URL and could not go into a cookie as it is).
+        InvalidInputError: The token is shorter than :data:`MIN_TOKEN_LENGTH` (guessable), too
+            long or has another character (it would need escaping in the URL and could not go
+            into a cookie as it is).
     """
-    if not 0 < len(text) <= MAX_TOKEN_LENGTH:
+    if not MIN_TOKEN_LENGTH <= len(text) <= MAX_TOKEN_LENGTH:
         raise InvalidInputError(
-            f"a token has 1 to {MAX_TOKEN_LENGTH} characters, got {len(text)}")
+            f"a token has {MIN_TOKEN_LENGTH} to {MAX_TOKEN_LENGTH} characters, got {len(text)}")
     bad = sorted(set(text) - TOKEN_CHARS)
     if bad:
         raise InvalidInputError(
