@@ -54,7 +54,8 @@ def test_loopback_names_and_tokens():
     assert not any(map(is_loopback, ["0.0.0.0", "::", "10.0.0.1", "example.org", ""]))
     assert check_token("a.b_c~d-9" * 2) == "a.b_c~d-9" * 2
     assert check_token("x" * 16) == "x" * 16 and check_token("x" * 256) == "x" * 256
-    for bad in ["", "x", "x" * 15, "x" * 257, "a b" * 8, "a;b" * 8, "a=b" * 8, "é" * 16]:
+    for bad in ["", "x", "x" * 15, "x" * 257, "a b" * 8, "a;b" * 8, "a=b" * 8, "é" * 16,
+                12345678901234567890, b"x" * 16, None]:
         with pytest.raises(InvalidInputError):
             check_token(bad)
 

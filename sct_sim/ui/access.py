@@ -33,9 +33,10 @@ TOKEN_PARAM = "token"
 #: Characters a token may have (URL-safe without escaping, and safe in a cookie) and its length.
 TOKEN_CHARS = frozenset(string.ascii_letters + string.digits + "-._~")
 MAX_TOKEN_LENGTH = 256
-#: Shortest token a user may choose: 16 of the 66 characters hold ~96 bits (as many as a
-#: 1e6-guesses-a-second attacker needs 1e15 years to try), where a token of a few characters is
-#: guessed within the gateway's request allowance in minutes. new_token() makes 32.
+#: Shortest token a user may choose: 16 of the 66 characters hold ~96 bits (at a million guesses
+#: a second, 2e15 years to try half of them), where at the gateway's 10 requests a second per
+#: address (sct_sim.ui.limits) one or two characters are guessed in minutes and three in hours.
+#: new_token() makes 32.
 MIN_TOKEN_LENGTH = 16
 
 
@@ -77,10 +78,12 @@ def check_token(text: str) -> str:
     """A token given by the user, checked: 16 to 256 characters of ``A-Z a-z 0-9 - . _ ~``.
 
     Raises:
-        InvalidInputError: The token is shorter than :data:`MIN_TOKEN_LENGTH` (guessable), too
-            long or has another character (it would need escaping in the URL and could not go
-            into a cookie as it is).
+        InvalidInputError: The token is not text, is shorter than :data:`MIN_TOKEN_LENGTH`
+            (guessable), too long or has another character (it would need escaping in the URL
+            and could not go into a cookie as it is).
     """
+    if not isinstance(text, str):  # (the command line gives text; the Python API may not)
+        raise InvalidInputError(f"a token is text, got {type(text).__name__}")
     if not MIN_TOKEN_LENGTH <= len(text) <= MAX_TOKEN_LENGTH:
         raise InvalidInputError(
             f"a token has {MIN_TOKEN_LENGTH} to {MAX_TOKEN_LENGTH} characters, got {len(text)}")
